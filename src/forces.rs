@@ -1,0 +1,217 @@
+//! The contact-force kernel: one pass over the neighbour list and the wall candidates.
+//!
+//! Generic over the normal and tangential parts of the contact law and over periodicity, so the
+//! compiler emits one specialised loop per combination a scene uses.
+
+use crate::contact::{NormalLaw, TangentialLaw};
+use crate::material::MaterialPairTable;
+use crate::neighbor::{NeighborList, min_image};
+use crate::particles::ParticleSet;
+use crate::space::{Linear, Space};
+use crate::walls::WallSet;
+
+/// What the kernel saw in one evaluation.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ContactStats {
+    /// particle–particle contacts (overlap > 0)
+    pub particle_contacts: u32,
+    /// particle–wall contacts
+    pub wall_contacts: u32,
+    /// particle–particle candidate pairs tested
+    pub pairs_tested: u32,
+    /// largest overlap ratio δ / min(r_i, r_j) seen [-]
+    pub max_overlap_ratio: f64,
+    /// the pair (slots; j = u32::MAX for a wall) with the largest overlap ratio
+    pub max_overlap_pair: (u32, u32),
+}
+
+/// Evaluates all contact forces and torques into `p.force` / `p.torque` (which the caller has
+/// zeroed) and the wall reaction sums into `walls` [N].
+#[allow(clippy::too_many_arguments)]
+pub fn contact_forces<S: Space, N: NormalLaw, T: TangentialLaw, const PERIODIC: bool>(
+    normal: N,
+    tangential: T,
+    p: &mut ParticleSet<S>,
+    list: &mut NeighborList<S>,
+    walls: &mut WallSet<S>,
+    table: &MaterialPairTable,
+    periods: &[f64; 3],
+    dt: f64,
+) -> ContactStats {
+    let mut st = ContactStats::default();
+    let n = p.len();
+    let pos = &p.position;
+    let vel = &p.velocity;
+    let omg = &p.angular_velocity;
+    let rad = &p.radius;
+    let mass = &p.mass;
+    let mat = &p.material;
+    let force = &mut p.force;
+    let torque = &mut p.torque;
+    let mut max_ratio = 0.0f64;
+    let mut max_pair = (0u32, 0u32);
+    let mut contacts = 0u32;
+    for i in 0..n {
+        let (a, b) = (list.offsets[i] as usize, list.offsets[i + 1] as usize);
+        if a == b {
+            continue;
+        }
+        let xi = pos[i];
+        let vi = vel[i];
+        let wi = omg[i];
+        let ri = rad[i];
+        let mi = mass[i];
+        let mati = mat[i];
+        let mut fi = S::V::zero();
+        let mut ti = S::A::zero();
+        for k in a..b {
+            let j = list.partner[k] as usize;
+            let mut d = pos[j] - xi;
+            if PERIODIC {
+                min_image::<S>(&mut d, periods);
+            }
+            let rj = rad[j];
+            let rsum = ri + rj;
+            let dist2 = d.norm2();
+            if dist2 >= rsum * rsum {
+                if T::ACTIVE {
+                    list.history[k] = S::V::zero();
+                }
+                continue;
+            }
+            contacts += 1;
+            let dist = dist2.sqrt();
+            let inv_d = 1.0 / dist;
+            let nrm = d * inv_d; // from i to j
+            let delta = rsum - dist;
+            let ratio = delta / ri.min(rj);
+            if ratio > max_ratio {
+                max_ratio = ratio;
+                max_pair = (i as u32, j as u32);
+            }
+            let pp = table.get(mati, mat[j]);
+            let r_eff = ri * rj / rsum;
+            let mj = mass[j];
+            let m_eff = mi * mj / (mi + mj);
+            let (ai, aj) = (ri - 0.5 * delta, rj - 0.5 * delta);
+            // relative velocity of i's contact point with respect to j's
+            let vrel = vi - vel[j] + S::cross_av(wi * ai + omg[j] * aj, nrm);
+            let vn = vrel.inner(nrm); // > 0 approaching
+            let (fel, kn, sqrt_rd) = normal.elastic(pp, delta, r_eff);
+            let cn = pp.eta * (m_eff * kn).sqrt() + pp.beta * kn;
+            let fnm = (fel + cn * vn).max(0.0);
+            let mut f = nrm * (-fnm);
+            if T::ACTIVE {
+                let vt = vrel - nrm * vn;
+                let kt = normal.shear_stiffness(pp, sqrt_rd);
+                let ct = pp.eta * (m_eff * kt).sqrt() + pp.beta * kt;
+                let ft = tangential.force(pp, kt, ct, fnm, vt, nrm, &mut list.history[k], dt);
+                f += ft;
+                let tq = S::cross_vv(nrm, ft);
+                ti += tq * ai;
+                torque[j] += tq * aj;
+            }
+            fi += f;
+            force[j] -= f;
+        }
+        force[i] += fi;
+        torque[i] += ti;
+    }
+    st.particle_contacts = contacts;
+    st.pairs_tested = list.partner.len() as u32;
+    // walls
+    for w in walls.walls.iter_mut() {
+        w.force = S::V::zero();
+    }
+    let mut wall_contacts = 0u32;
+    for (k, &(pi, i)) in list.wall_pairs.iter().enumerate() {
+        let plane = walls.planes[pi as usize];
+        let i = i as usize;
+        let ri = rad[i];
+        let dist = (pos[i] - plane.point).inner(plane.normal);
+        if dist >= ri {
+            if T::ACTIVE {
+                list.wall_history[k] = S::V::zero();
+            }
+            continue;
+        }
+        wall_contacts += 1;
+        let wall = &mut walls.walls[plane.wall as usize];
+        let nrm = -plane.normal; // from particle to wall
+        let delta = ri - dist;
+        let ratio = delta / ri;
+        if ratio > max_ratio {
+            max_ratio = ratio;
+            max_pair = (i as u32, u32::MAX);
+        }
+        let pp = table.get(mat[i], wall.material);
+        let ai = ri - delta;
+        let vrel = vel[i] - wall.velocity + S::cross_av(omg[i] * ai, nrm);
+        let vn = vrel.inner(nrm);
+        let (fel, kn, sqrt_rd) = normal.elastic(pp, delta, ri);
+        let m_eff = mass[i];
+        let cn = pp.eta * (m_eff * kn).sqrt() + pp.beta * kn;
+        let fnm = (fel + cn * vn).max(0.0);
+        let mut f = nrm * (-fnm);
+        if T::ACTIVE {
+            let vt = vrel - nrm * vn;
+            let kt = normal.shear_stiffness(pp, sqrt_rd);
+            let ct = pp.eta * (m_eff * kt).sqrt() + pp.beta * kt;
+            let ft = tangential.force(pp, kt, ct, fnm, vt, nrm, &mut list.wall_history[k], dt);
+            f += ft;
+            torque[i] += S::cross_vv(nrm, ft) * ai;
+        }
+        force[i] += f;
+        wall.force -= f;
+    }
+    st.wall_contacts = wall_contacts;
+    st.max_overlap_ratio = max_ratio;
+    st.max_overlap_pair = max_pair;
+    st
+}
+
+/// Elastic energy stored in all contacts [J]: normal spring plus shear spring `½ k_t |ξ|²`.
+pub fn elastic_energy<S: Space, N: NormalLaw>(
+    normal: N,
+    p: &ParticleSet<S>,
+    list: &NeighborList<S>,
+    walls: &WallSet<S>,
+    table: &MaterialPairTable,
+    periods: &[f64; 3],
+    periodic: bool,
+) -> f64 {
+    let mut e = 0.0;
+    for i in 0..p.len() {
+        for k in list.offsets[i] as usize..list.offsets[i + 1] as usize {
+            let j = list.partner[k] as usize;
+            let mut d = p.position[j] - p.position[i];
+            if periodic {
+                min_image::<S>(&mut d, periods);
+            }
+            let rsum = p.radius[i] + p.radius[j];
+            let dist = d.norm2().sqrt();
+            if dist < rsum {
+                let pp = table.get(p.material[i], p.material[j]);
+                let r_eff = p.radius[i] * p.radius[j] / rsum;
+                let delta = rsum - dist;
+                e += normal.energy(pp, delta, r_eff);
+                let (_, _, s) = normal.elastic(pp, delta, r_eff);
+                e += 0.5 * normal.shear_stiffness(pp, s) * list.history[k].norm2();
+            }
+        }
+    }
+    for (k, &(pi, i)) in list.wall_pairs.iter().enumerate() {
+        let plane = walls.planes[pi as usize];
+        let i = i as usize;
+        let dist = (p.position[i] - plane.point).inner(plane.normal);
+        let r = p.radius[i];
+        if dist < r {
+            let pp = table.get(p.material[i], walls.walls[plane.wall as usize].material);
+            let delta = r - dist;
+            e += normal.energy(pp, delta, r);
+            let (_, _, s) = normal.elastic(pp, delta, r);
+            e += 0.5 * normal.shear_stiffness(pp, s) * list.wall_history[k].norm2();
+        }
+    }
+    e
+}

@@ -1,0 +1,137 @@
+//! Time integrators over the particle columns.
+//!
+//! Every scheme is split around the force evaluation: [`Integrator::pre_force`] runs before the
+//! forces at the new positions are computed (it may use the forces of the previous evaluation,
+//! still in the force column), [`Integrator::post_force`] after.
+//!
+//! | scheme | before forces | after forces | order | stable for ω Δt < |
+//! |---|---|---|---|---|
+//! | central difference (leapfrog, Cundall) | x += v_{n+½} Δt | v_{n+3/2} = v_{n+½} + a Δt | 2 | 2 |
+//! | velocity Verlet | v += a Δt/2; x += v Δt | v += a Δt/2 | 2 | 2 |
+//! | symplectic Euler | v += a Δt; x += v Δt | – | 1 | 2 |
+//! | explicit Euler | x += v Δt; v += a Δt (old a) | – | 1 | never (undamped) |
+//!
+//! Central difference keeps velocities at half steps, as in Cundall & Strack (1979); its first
+//! step is a half kick from the initial velocity, which keeps it second order. Global damping
+//! `C = αm`, `C* = αI` is applied inside its kick in Cundall's centred form
+//! `v_{n+½} = [v_{n−½}(1 − αΔt/2) + (F/m)Δt] / (1 + αΔt/2)`; the other schemes take it as a force.
+
+use crate::particles::ParticleSet;
+use crate::space::{Linear, Space};
+use serde::{Deserialize, Serialize};
+
+/// The time-integration scheme of a scene.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Integrator {
+    /// Cundall's central difference (leapfrog), velocities at half steps
+    CentralDifference,
+    /// velocity Verlet
+    VelocityVerlet,
+    /// symplectic (semi-implicit) Euler
+    SymplecticEuler,
+    /// explicit (forward) Euler, kept as the textbook case that fails
+    ExplicitEuler,
+}
+
+impl Integrator {
+    /// All schemes, for studies.
+    pub const ALL: [Integrator; 4] = [
+        Integrator::CentralDifference,
+        Integrator::VelocityVerlet,
+        Integrator::SymplecticEuler,
+        Integrator::ExplicitEuler,
+    ];
+
+    /// The scene-file name of the scheme.
+    pub fn name(self) -> &'static str {
+        match self {
+            Integrator::CentralDifference => "central_difference",
+            Integrator::VelocityVerlet => "velocity_verlet",
+            Integrator::SymplecticEuler => "symplectic_euler",
+            Integrator::ExplicitEuler => "explicit_euler",
+        }
+    }
+
+    /// True when global damping is applied inside the kick rather than as a force.
+    pub fn damps_in_kick(self) -> bool {
+        matches!(self, Integrator::CentralDifference)
+    }
+
+    /// Start of the run, after the first force evaluation: central difference moves its
+    /// velocities to the half step.
+    pub fn initialise<S: Space>(self, p: &mut ParticleSet<S>, dt: f64, alpha: f64) {
+        if self == Integrator::CentralDifference {
+            kick(p, 0.5 * dt, alpha);
+        }
+    }
+
+    /// Kick/drift before the force evaluation. Returns the largest squared displacement [m²]
+    /// and the sum of squared displacements (non-finite when the state is).
+    pub fn pre_force<S: Space>(self, p: &mut ParticleSet<S>, dt: f64) -> (f64, f64) {
+        match self {
+            Integrator::CentralDifference => drift(p, dt),
+            Integrator::VelocityVerlet => {
+                kick(p, 0.5 * dt, 0.0);
+                drift(p, dt)
+            }
+            Integrator::SymplecticEuler => {
+                kick(p, dt, 0.0);
+                drift(p, dt)
+            }
+            Integrator::ExplicitEuler => {
+                let r = drift(p, dt);
+                kick(p, dt, 0.0);
+                r
+            }
+        }
+    }
+
+    /// Kick after the force evaluation; `alpha` is the global damping [1/s] (used only by
+    /// central difference, see the module docs).
+    pub fn post_force<S: Space>(self, p: &mut ParticleSet<S>, dt: f64, alpha: f64) {
+        match self {
+            Integrator::CentralDifference => kick(p, dt, alpha),
+            Integrator::VelocityVerlet => kick(p, 0.5 * dt, 0.0),
+            Integrator::SymplecticEuler | Integrator::ExplicitEuler => {}
+        }
+    }
+}
+
+/// v += (F/m) h, ω += (T/I) h, with Cundall's centred global damping when `alpha` > 0.
+fn kick<S: Space>(p: &mut ParticleSet<S>, h: f64, alpha: f64) {
+    let n = p.len();
+    let (vel, omg) = (&mut p.velocity, &mut p.angular_velocity);
+    let (f, t) = (&p.force, &p.torque);
+    let (im, ii) = (&p.inv_mass, &p.inv_inertia);
+    if alpha > 0.0 {
+        // h is Δt here (only the full kick carries damping)
+        let a = 1.0 - 0.5 * alpha * h;
+        let b = 1.0 / (1.0 + 0.5 * alpha * h);
+        for i in 0..n {
+            vel[i] = (vel[i] * a + f[i] * (im[i] * h)) * b;
+            omg[i] = (omg[i] * a + t[i] * (ii[i] * h)) * b;
+        }
+    } else {
+        for i in 0..n {
+            vel[i] += f[i] * (im[i] * h);
+            omg[i] += t[i] * (ii[i] * h);
+        }
+    }
+}
+
+/// x += v h; returns (max |Δx|², Σ |Δx|²).
+fn drift<S: Space>(p: &mut ParticleSet<S>, h: f64) -> (f64, f64) {
+    let mut max2 = 0.0f64;
+    let mut sum2 = 0.0f64;
+    for (x, v) in p.position.iter_mut().zip(&p.velocity) {
+        let dx = *v * h;
+        *x += dx;
+        let d2 = dx.norm2();
+        sum2 += d2;
+        if d2 > max2 {
+            max2 = d2;
+        }
+    }
+    (max2, sum2)
+}

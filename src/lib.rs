@@ -1,0 +1,33 @@
+//! # Demeter — discrete element method for granular material beside machines
+//!
+//! Demeter simulates granular material with Cundall's discrete element method (Cundall &
+//! Strack 1979): explicit time steps, a force–displacement law at each contact (normal and shear
+//! springs, Coulomb cap `Fs_max = Fn tanφ + c`, contact damping `C = βK`, global damping
+//! `C = αm`), Newton's second law for translation and rotation, and a critical time step.
+//!
+//! ```
+//! use demeter::scene::Scene;
+//! let scene = Scene::from_str(demeter::scene::DEFAULT_SCENE, "default.toml").unwrap();
+//! let mut sim = scene.build().unwrap();
+//! sim.run_steps(10).unwrap();
+//! assert!(sim.time() > 0.0);
+//! ```
+#![warn(missing_docs)]
+
+pub mod bench;
+pub mod contact;
+pub mod forces;
+pub mod integrator;
+pub mod material;
+pub mod neighbor;
+pub mod output;
+pub mod particles;
+pub mod scene;
+pub mod sim;
+pub mod space;
+pub mod timestep;
+pub mod walls;
+pub mod world;
+
+pub use space::{Planar, Space, Spatial};
+pub use world::World;

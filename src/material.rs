@@ -1,0 +1,211 @@
+//! Materials and the per-pair parameter table.
+//!
+//! A [`MaterialSet`] holds the user's materials; the [`MaterialPairTable`] holds, for every
+//! ordered pair of materials, everything a contact law needs (effective moduli, friction,
+//! cohesion, calibrated damping), computed once when the scene is built.
+
+use crate::contact::{ContactModel, Damping, NormalKind};
+use serde::{Deserialize, Serialize};
+
+/// Handle of a material in a [`MaterialSet`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct MaterialId(pub u16);
+
+/// A solid material.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Material {
+    /// name used by scenes to refer to the material
+    pub name: String,
+    /// Young's modulus E [Pa]
+    pub youngs_modulus: f64,
+    /// Poisson's ratio ν [-]
+    pub poisson_ratio: f64,
+    /// density ρ [kg/m³]
+    pub density: f64,
+    /// coefficient of restitution e [-], 0 < e ≤ 1
+    pub restitution: f64,
+    /// Coulomb friction coefficient μ = tan φ [-]
+    pub friction: f64,
+    /// contact cohesion c [N] in the shear cap `Fs_max = Fn tanφ + c` (Cundall & Strack 1979)
+    pub cohesion: f64,
+}
+
+impl Material {
+    /// Shear modulus G = E / (2(1+ν)) [Pa].
+    pub fn shear_modulus(&self) -> f64 {
+        self.youngs_modulus / (2.0 * (1.0 + self.poisson_ratio))
+    }
+}
+
+/// The materials of a scene.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct MaterialSet {
+    materials: Vec<Material>,
+}
+
+impl MaterialSet {
+    /// Adds a material and returns its handle.
+    pub fn insert(&mut self, m: Material) -> MaterialId {
+        self.materials.push(m);
+        MaterialId((self.materials.len() - 1) as u16)
+    }
+    /// The material behind a handle.
+    pub fn get(&self, id: MaterialId) -> Option<&Material> {
+        self.materials.get(id.0 as usize)
+    }
+    /// Looks a material up by name.
+    pub fn find(&self, name: &str) -> Option<MaterialId> {
+        self.materials
+            .iter()
+            .position(|m| m.name == name)
+            .map(|i| MaterialId(i as u16))
+    }
+    /// Number of materials.
+    pub fn len(&self) -> usize {
+        self.materials.len()
+    }
+    /// True when there is no material.
+    pub fn is_empty(&self) -> bool {
+        self.materials.is_empty()
+    }
+    /// All materials in handle order.
+    pub fn iter(&self) -> impl Iterator<Item = &Material> {
+        self.materials.iter()
+    }
+}
+
+/// Values a scene sets for one material pair instead of the mixing rules.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct PairOverride {
+    /// the two materials
+    pub a: MaterialId,
+    /// the two materials
+    pub b: MaterialId,
+    /// restitution [-]
+    pub restitution: Option<f64>,
+    /// friction coefficient [-]
+    pub friction: Option<f64>,
+    /// cohesion [N]
+    pub cohesion: Option<f64>,
+}
+
+impl Default for MaterialId {
+    fn default() -> Self {
+        MaterialId(0)
+    }
+}
+
+/// Everything a contact law needs for one material pair.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct PairParams {
+    /// effective modulus E* = [(1−ν1²)/E1 + (1−ν2²)/E2]⁻¹ [Pa]
+    pub e_star: f64,
+    /// effective shear modulus G* = [(2−ν1)/G1 + (2−ν2)/G2]⁻¹ [Pa] (Mindlin)
+    pub g_star: f64,
+    /// friction coefficient μ [-]
+    pub friction: f64,
+    /// cohesion c [N]
+    pub cohesion: f64,
+    /// restitution e [-]
+    pub restitution: f64,
+    /// dimensionless viscous damping η: c = η √(m* k) with k the tangent stiffness [-]
+    pub eta: f64,
+    /// stiffness-proportional damping β: c = β k (Cundall & Strack) [s]
+    pub beta: f64,
+    /// linear normal stiffness K_n [N/m] (linear law only)
+    pub kn: f64,
+    /// linear shear stiffness K_s [N/m] (linear law only)
+    pub ks: f64,
+}
+
+/// Per-pair parameters for every ordered pair of materials, computed once.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct MaterialPairTable {
+    n: usize,
+    pairs: Vec<PairParams>,
+}
+
+impl MaterialPairTable {
+    /// Builds the table.
+    ///
+    /// Mixing rules where no override is given: E* and G* after Hertz and Mindlin (see
+    /// [`PairParams`]); restitution, friction and cohesion are the geometric mean of the two
+    /// materials' values. The damping coefficient is calibrated for the chosen normal law so that
+    /// a binary collision gives exactly the pair's restitution (see
+    /// [`crate::contact::damping_for_restitution`]).
+    pub fn build(set: &MaterialSet, overrides: &[PairOverride], model: &ContactModel) -> Self {
+        let n = set.len();
+        let mut pairs = Vec::with_capacity(n * n);
+        let mut cache: Vec<(f64, f64)> = Vec::new();
+        for a in set.iter() {
+            for b in set.iter() {
+                let e_star = 1.0
+                    / ((1.0 - a.poisson_ratio.powi(2)) / a.youngs_modulus
+                        + (1.0 - b.poisson_ratio.powi(2)) / b.youngs_modulus);
+                let g_star = 1.0
+                    / ((2.0 - a.poisson_ratio) / a.shear_modulus()
+                        + (2.0 - b.poisson_ratio) / b.shear_modulus());
+                pairs.push(PairParams {
+                    e_star,
+                    g_star,
+                    friction: (a.friction * b.friction).sqrt(),
+                    cohesion: (a.cohesion * b.cohesion).sqrt(),
+                    restitution: (a.restitution * b.restitution).sqrt(),
+                    ..PairParams::default()
+                });
+            }
+        }
+        for o in overrides {
+            for (x, y) in [(o.a.0 as usize, o.b.0 as usize), (o.b.0 as usize, o.a.0 as usize)] {
+                let p = &mut pairs[x * n + y];
+                if let Some(v) = o.restitution {
+                    p.restitution = v;
+                }
+                if let Some(v) = o.friction {
+                    p.friction = v;
+                }
+                if let Some(v) = o.cohesion {
+                    p.cohesion = v;
+                }
+            }
+        }
+        for p in &mut pairs {
+            if let NormalKind::Linear { kn, ks } = model.normal {
+                p.kn = kn;
+                p.ks = ks;
+            }
+            match model.damping {
+                Damping::Restitution => {
+                    let hit = cache.iter().find(|(e, _)| *e == p.restitution).map(|c| c.1);
+                    p.eta = hit.unwrap_or_else(|| {
+                        let eta = crate::contact::damping_for_restitution(
+                            model.normal.kind_tag(),
+                            p.restitution,
+                        );
+                        cache.push((p.restitution, eta));
+                        eta
+                    });
+                }
+                Damping::StiffnessProportional { beta } => p.beta = beta,
+                Damping::None => {}
+            }
+        }
+        Self { n, pairs }
+    }
+
+    /// Parameters of the pair (a, b).
+    #[inline(always)]
+    pub fn get(&self, a: u16, b: u16) -> &PairParams {
+        &self.pairs[a as usize * self.n + b as usize]
+    }
+
+    /// Number of materials the table covers.
+    pub fn materials(&self) -> usize {
+        self.n
+    }
+
+    /// All pair entries, row-major.
+    pub fn entries(&self) -> &[PairParams] {
+        &self.pairs
+    }
+}

@@ -1,0 +1,364 @@
+//! Contact search: a cell grid and a Verlet neighbour list with a skin.
+//!
+//! The list holds every particle pair closer than `r_i + r_j + skin` (half list, `i < j`, rows
+//! sorted by partner) and every particle within `r + skin` of a wall plane. It is rebuilt when
+//! the summed largest displacement of any particle or wall since the last build exceeds half the
+//! skin, so no contact can be missed in between. At each rebuild particles are reordered by cell
+//! (cache-friendly traversal), periodic positions are wrapped, and each pair's contact history
+//! (shear spring) is carried over to the new list by pair identity. Building is O(N).
+
+use crate::particles::ParticleSet;
+use crate::space::{Linear, Space};
+use crate::walls::WallSet;
+use serde::{Deserialize, Serialize};
+
+/// Periodicity and extent of the simulation box.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(bound = "")]
+pub struct Domain<S: Space> {
+    /// lower corner [m] (used on periodic axes)
+    pub lo: S::V,
+    /// upper corner [m] (used on periodic axes)
+    pub hi: S::V,
+    /// periodic flag per axis
+    pub periodic: [bool; 3],
+}
+
+impl<S: Space> Domain<S> {
+    /// True when any axis is periodic.
+    pub fn any_periodic(&self) -> bool {
+        self.periodic[..S::DIM].iter().any(|&p| p)
+    }
+    /// Period length per axis [m], 0 on open axes.
+    pub fn periods(&self) -> [f64; 3] {
+        let mut l = [0.0; 3];
+        for (k, lk) in l.iter_mut().enumerate().take(S::DIM) {
+            if self.periodic[k] {
+                *lk = S::get(&self.hi, k) - S::get(&self.lo, k);
+            }
+        }
+        l
+    }
+}
+
+/// Applies the minimum-image convention to a separation vector `d` [m] given the periods `l`.
+#[inline(always)]
+pub fn min_image<S: Space>(d: &mut S::V, l: &[f64; 3]) {
+    for (k, &lk) in l.iter().enumerate().take(S::DIM) {
+        if lk > 0.0 {
+            let c = S::get_mut(d, k);
+            if *c > 0.5 * lk {
+                *c -= lk;
+            } else if *c < -0.5 * lk {
+                *c += lk;
+            }
+        }
+    }
+}
+
+/// Particle–particle neighbour list with contact history (CSR, half list).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(bound = "")]
+pub struct NeighborList<S: Space> {
+    /// row start of particle i in `partner` (length N + 1)
+    pub offsets: Vec<u32>,
+    /// partner slot j > i of each pair
+    pub partner: Vec<u32>,
+    /// shear spring displacement of each pair [m] (zero when not touching)
+    pub history: Vec<S::V>,
+    /// particle–wall candidates: (plane primitive, particle slot), sorted
+    pub wall_pairs: Vec<(u32, u32)>,
+    /// shear spring displacement of each particle–wall pair [m]
+    pub wall_history: Vec<S::V>,
+    /// skin [m]
+    pub skin: f64,
+    /// conservative displacement bound since the last build [m]
+    pub travelled: f64,
+    /// number of builds so far
+    pub builds: u64,
+    /// false until the first build
+    pub valid: bool,
+}
+
+impl<S: Space> NeighborList<S> {
+    /// An empty list with the given skin [m]; the first step builds it.
+    pub fn new(skin: f64) -> Self {
+        Self {
+            offsets: vec![0],
+            partner: Vec::new(),
+            history: Vec::new(),
+            wall_pairs: Vec::new(),
+            wall_history: Vec::new(),
+            skin,
+            travelled: 0.0,
+            builds: 0,
+            valid: false,
+        }
+    }
+
+    /// True when the list must be rebuilt before the next force evaluation.
+    pub fn needs_rebuild(&self) -> bool {
+        !self.valid || self.travelled > 0.5 * self.skin
+    }
+
+    /// Number of candidate particle pairs.
+    pub fn pairs(&self) -> usize {
+        self.partner.len()
+    }
+}
+
+/// Scratch of the cell grid, kept between builds to avoid allocation.
+#[derive(Clone, Debug, Default)]
+pub struct GridScratch {
+    cell_of: Vec<u32>,
+    cell_start: Vec<u32>,
+    order: Vec<u32>,
+    new_offsets: Vec<u32>,
+    new_partner: Vec<u32>,
+    new_history: Vec<u8>,
+    row: Vec<u32>,
+    old_slot: Vec<u32>,
+}
+
+/// Rebuilds the neighbour list: wraps periodic positions, sorts particles by cell and carries
+/// contact histories over. Returns nothing; `list.travelled` is reset.
+pub fn rebuild<S: Space>(
+    particles: &mut ParticleSet<S>,
+    walls: &WallSet<S>,
+    domain: &Domain<S>,
+    list: &mut NeighborList<S>,
+    scratch: &mut GridScratch,
+    sort: bool,
+) {
+    let n = particles.len();
+    let periods = domain.periods();
+    // 1. wrap periodic axes
+    if domain.any_periodic() {
+        for x in particles.position.iter_mut() {
+            for (k, &lk) in periods.iter().enumerate().take(S::DIM) {
+                if lk > 0.0 {
+                    let lo = S::get(&domain.lo, k);
+                    let c = S::get_mut(x, k);
+                    if *c < lo || *c >= lo + lk {
+                        *c = lo + (*c - lo).rem_euclid(lk);
+                        if *c >= lo + lk {
+                            *c = lo;
+                        }
+                    }
+                }
+            }
+        }
+    }
+    let rmax = particles.max_radius().unwrap_or(0.0);
+    let cutoff = 2.0 * rmax + list.skin;
+    // 2. grid extent
+    let mut lo = [0.0f64; 3];
+    let mut len = [1.0f64; 3];
+    let mut nc = [1usize; 3];
+    for k in 0..S::DIM {
+        if periods[k] > 0.0 {
+            lo[k] = S::get(&domain.lo, k);
+            len[k] = periods[k];
+        } else {
+            let (mut a, mut b) = (f64::INFINITY, f64::NEG_INFINITY);
+            for x in &particles.position {
+                let c = S::get(x, k);
+                a = a.min(c);
+                b = b.max(c);
+            }
+            if n == 0 {
+                (a, b) = (0.0, 1.0);
+            }
+            lo[k] = a;
+            len[k] = (b - a).max(cutoff) * (1.0 + 1e-12) + 1e-300;
+        }
+    }
+    let mut cell = cutoff.max(1e-300);
+    loop {
+        let mut total = 1usize;
+        for k in 0..S::DIM {
+            nc[k] = ((len[k] / cell).floor() as usize).max(1);
+            total = total.saturating_mul(nc[k]);
+        }
+        if total <= 2 * n + 1024 {
+            break;
+        }
+        cell *= 1.5;
+    }
+    let ncell: usize = nc[..S::DIM].iter().product();
+    let inv = [
+        nc[0] as f64 / len[0],
+        nc[1] as f64 / len[1],
+        nc[2] as f64 / len[2],
+    ];
+    let cell_coord = |x: &S::V, k: usize| -> usize {
+        let c = ((S::get(x, k) - lo[k]) * inv[k]).floor();
+        if c < 0.0 {
+            0
+        } else {
+            (c as usize).min(nc[k] - 1)
+        }
+    };
+    // 3. counting sort into cells
+    scratch.cell_of.clear();
+    scratch.cell_start.clear();
+    scratch.cell_start.resize(ncell + 1, 0);
+    for x in &particles.position {
+        let mut c = 0usize;
+        for k in (0..S::DIM).rev() {
+            c = c * nc[k] + cell_coord(x, k);
+        }
+        scratch.cell_of.push(c as u32);
+        scratch.cell_start[c + 1] += 1;
+    }
+    for c in 0..ncell {
+        scratch.cell_start[c + 1] += scratch.cell_start[c];
+    }
+    scratch.order.clear();
+    scratch.order.resize(n, 0);
+    {
+        let mut fill: Vec<u32> = scratch.cell_start[..ncell].to_vec();
+        for (i, &c) in scratch.cell_of.iter().enumerate() {
+            scratch.order[fill[c as usize] as usize] = i as u32;
+            fill[c as usize] += 1;
+        }
+    }
+    // 4. reorder particles by cell; old_slot[new] = old
+    scratch.old_slot.clear();
+    if sort {
+        particles.permute(&scratch.order);
+        scratch.old_slot.extend_from_slice(&scratch.order);
+        // cell_of in the new slot order
+        let old_cells = std::mem::take(&mut scratch.cell_of);
+        scratch
+            .cell_of
+            .extend(scratch.order.iter().map(|&o| old_cells[o as usize]));
+        for (k, o) in scratch.order.iter_mut().enumerate() {
+            *o = k as u32;
+        }
+    } else {
+        scratch.old_slot.extend(0..n as u32);
+    }
+    // 5. new CSR
+    scratch.new_offsets.clear();
+    scratch.new_partner.clear();
+    scratch.new_offsets.push(0);
+    let mut neigh_cells: Vec<usize> = Vec::with_capacity(27);
+    let pos = &particles.position;
+    let rad = &particles.radius;
+    let skin = list.skin;
+    for i in 0..n {
+        let c = scratch.cell_of[i] as usize;
+        // neighbour cells of c
+        neigh_cells.clear();
+        let mut cc = [0usize; 3];
+        let mut rem = c;
+        for k in 0..S::DIM {
+            cc[k] = rem % nc[k];
+            rem /= nc[k];
+        }
+        let span = |k: usize| -> i64 { if k < S::DIM { 1 } else { 0 } };
+        for dz in -span(2)..=span(2) {
+            for dy in -span(1)..=span(1) {
+                for dx in -1..=1i64 {
+                    let d = [dx, dy, dz];
+                    let mut idx = 0usize;
+                    let mut ok = true;
+                    for k in (0..S::DIM).rev() {
+                        let mut q = cc[k] as i64 + d[k];
+                        if q < 0 || q >= nc[k] as i64 {
+                            if periods[k] > 0.0 {
+                                q = q.rem_euclid(nc[k] as i64);
+                            } else {
+                                ok = false;
+                                break;
+                            }
+                        }
+                        idx = idx * nc[k] + q as usize;
+                    }
+                    if ok {
+                        neigh_cells.push(idx);
+                    }
+                }
+            }
+        }
+        neigh_cells.sort_unstable();
+        neigh_cells.dedup();
+        scratch.row.clear();
+        let xi = pos[i];
+        let ri = rad[i];
+        for &nb in &neigh_cells {
+            let (a, b) = (
+                scratch.cell_start[nb] as usize,
+                scratch.cell_start[nb + 1] as usize,
+            );
+            for &j in &scratch.order[a..b] {
+                let j = j as usize;
+                if j <= i {
+                    continue;
+                }
+                let mut d = pos[j] - xi;
+                min_image::<S>(&mut d, &periods);
+                let cut = ri + rad[j] + skin;
+                if d.norm2() < cut * cut {
+                    scratch.row.push(j as u32);
+                }
+            }
+        }
+        scratch.row.sort_unstable();
+        scratch.new_partner.extend_from_slice(&scratch.row);
+        scratch.new_offsets.push(scratch.new_partner.len() as u32);
+    }
+    // 6. carry histories over by pair identity
+    let mut new_hist: Vec<S::V> = Vec::with_capacity(scratch.new_partner.len());
+    for i in 0..n {
+        let oi = scratch.old_slot[i] as usize;
+        for k in scratch.new_offsets[i] as usize..scratch.new_offsets[i + 1] as usize {
+            let j = scratch.new_partner[k] as usize;
+            let oj = scratch.old_slot[j] as usize;
+            let (a, b) = if oi < oj { (oi, oj) } else { (oj, oi) };
+            let mut h = S::V::zero();
+            if list.valid && a + 1 < list.offsets.len() {
+                let row = &list.partner[list.offsets[a] as usize..list.offsets[a + 1] as usize];
+                if let Ok(p) = row.binary_search(&(b as u32)) {
+                    h = list.history[list.offsets[a] as usize + p];
+                }
+            }
+            new_hist.push(h);
+        }
+    }
+    std::mem::swap(&mut list.offsets, &mut scratch.new_offsets);
+    std::mem::swap(&mut list.partner, &mut scratch.new_partner);
+    list.history = new_hist;
+    // 7. wall candidates
+    let mut wall_pairs = Vec::new();
+    let mut wall_hist = Vec::new();
+    let mut new_of_old = vec![0u32; n];
+    for (new, &old) in scratch.old_slot.iter().enumerate() {
+        new_of_old[old as usize] = new as u32;
+    }
+    let _ = &new_of_old;
+    for (pi, plane) in walls.planes.iter().enumerate() {
+        for i in 0..n {
+            let dist = (pos[i] - plane.point).inner(plane.normal);
+            if dist < rad[i] + skin {
+                let old = scratch.old_slot[i];
+                let h = if list.valid {
+                    match list.wall_pairs.binary_search(&(pi as u32, old)) {
+                        Ok(p) => list.wall_history[p],
+                        Err(_) => S::V::zero(),
+                    }
+                } else {
+                    S::V::zero()
+                };
+                wall_pairs.push((pi as u32, i as u32));
+                wall_hist.push(h);
+            }
+        }
+    }
+    list.wall_pairs = wall_pairs;
+    list.wall_history = wall_hist;
+    list.travelled = 0.0;
+    list.builds += 1;
+    list.valid = true;
+}

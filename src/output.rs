@@ -1,0 +1,1 @@
+//! Outputs: VTK frames for ParaView, CSV time series.

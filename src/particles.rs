@@ -1,0 +1,167 @@
+//! Particles as columns (struct of arrays).
+//!
+//! Every per-particle quantity is one `Vec`, indexed by the particle's slot. Hot loops take the
+//! columns as slices. A particle's stable identity across reordering and checkpoints is its `id`.
+
+use crate::material::MaterialId;
+use crate::space::{Linear, Space};
+use serde::{Deserialize, Serialize};
+
+/// A particle handed to [`ParticleSet::push`] (the API edge; the set stores columns).
+#[derive(Clone, Debug)]
+pub struct ParticleDesc<S: Space> {
+    /// centre position [m]
+    pub position: S::V,
+    /// velocity [m/s]
+    pub velocity: S::V,
+    /// angular velocity [rad/s]
+    pub angular_velocity: S::A,
+    /// radius [m]
+    pub radius: f64,
+    /// mass [kg]
+    pub mass: f64,
+    /// moment of inertia about the centre [kg·m²]
+    pub inertia: f64,
+    /// material of the particle
+    pub material: MaterialId,
+}
+
+/// Mass [kg] and moment of inertia [kg·m²] of a homogeneous sphere (3-D) or a disc of thickness
+/// `thickness` [m] (2-D), radius `r` [m], density `rho` [kg/m³].
+///
+/// Sphere: m = 4/3 π r³ ρ, I = 2/5 m r². Disc: m = π r² t ρ, I = 1/2 m r².
+pub fn mass_and_inertia(dim: usize, r: f64, rho: f64, thickness: f64) -> (f64, f64) {
+    if dim == 2 {
+        let m = std::f64::consts::PI * r * r * thickness * rho;
+        (m, 0.5 * m * r * r)
+    } else {
+        let m = 4.0 / 3.0 * std::f64::consts::PI * r * r * r * rho;
+        (m, 0.4 * m * r * r)
+    }
+}
+
+/// The particle columns.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(bound = "")]
+pub struct ParticleSet<S: Space> {
+    /// stable identity of each particle
+    pub id: Vec<u64>,
+    /// centre position [m]
+    pub position: Vec<S::V>,
+    /// velocity [m/s] (at the half step for the leapfrog integrator)
+    pub velocity: Vec<S::V>,
+    /// angular velocity [rad/s]
+    pub angular_velocity: Vec<S::A>,
+    /// force of the last evaluation [N]
+    pub force: Vec<S::V>,
+    /// torque of the last evaluation [N·m]
+    pub torque: Vec<S::A>,
+    /// radius [m]
+    pub radius: Vec<f64>,
+    /// mass [kg]
+    pub mass: Vec<f64>,
+    /// inverse mass [1/kg]
+    pub inv_mass: Vec<f64>,
+    /// inverse moment of inertia [1/(kg·m²)]
+    pub inv_inertia: Vec<f64>,
+    /// material index into the material set
+    pub material: Vec<u16>,
+    next_id: u64,
+}
+
+impl<S: Space> Default for ParticleSet<S> {
+    fn default() -> Self {
+        Self {
+            id: Vec::new(),
+            position: Vec::new(),
+            velocity: Vec::new(),
+            angular_velocity: Vec::new(),
+            force: Vec::new(),
+            torque: Vec::new(),
+            radius: Vec::new(),
+            mass: Vec::new(),
+            inv_mass: Vec::new(),
+            inv_inertia: Vec::new(),
+            material: Vec::new(),
+            next_id: 0,
+        }
+    }
+}
+
+impl<S: Space> ParticleSet<S> {
+    /// Number of particles.
+    pub fn len(&self) -> usize {
+        self.position.len()
+    }
+
+    /// True when the set holds no particle.
+    pub fn is_empty(&self) -> bool {
+        self.position.is_empty()
+    }
+
+    /// Appends a particle and returns its slot.
+    pub fn push(&mut self, p: ParticleDesc<S>) -> usize {
+        let slot = self.len();
+        self.id.push(self.next_id);
+        self.next_id += 1;
+        self.position.push(p.position);
+        self.velocity.push(p.velocity);
+        self.angular_velocity.push(p.angular_velocity);
+        self.force.push(S::V::zero());
+        self.torque.push(S::A::zero());
+        self.radius.push(p.radius);
+        self.mass.push(p.mass);
+        self.inv_mass.push(1.0 / p.mass);
+        self.inv_inertia.push(1.0 / p.inertia);
+        self.material.push(p.material.0);
+        slot
+    }
+
+    /// Translational plus rotational kinetic energy [J].
+    pub fn kinetic_energy(&self) -> f64 {
+        let mut e = 0.0;
+        for i in 0..self.len() {
+            e += 0.5 * self.mass[i] * self.velocity[i].norm2()
+                + 0.5 * self.angular_velocity[i].norm2() / self.inv_inertia[i];
+        }
+        e
+    }
+
+    /// Total linear momentum [kg·m/s].
+    pub fn momentum(&self) -> S::V {
+        let mut p = S::V::zero();
+        for i in 0..self.len() {
+            p += self.velocity[i] * self.mass[i];
+        }
+        p
+    }
+
+    /// Smallest radius [m], or `None` for an empty set.
+    pub fn min_radius(&self) -> Option<f64> {
+        self.radius.iter().copied().reduce(f64::min)
+    }
+
+    /// Largest radius [m], or `None` for an empty set.
+    pub fn max_radius(&self) -> Option<f64> {
+        self.radius.iter().copied().reduce(f64::max)
+    }
+
+    /// Reorders every column by `order` (new slot `k` takes old slot `order[k]`).
+    pub fn permute(&mut self, order: &[u32]) {
+        fn apply<T: Copy>(col: &mut Vec<T>, order: &[u32]) {
+            let old = std::mem::take(col);
+            col.extend(order.iter().map(|&o| old[o as usize]));
+        }
+        apply(&mut self.id, order);
+        apply(&mut self.position, order);
+        apply(&mut self.velocity, order);
+        apply(&mut self.angular_velocity, order);
+        apply(&mut self.force, order);
+        apply(&mut self.torque, order);
+        apply(&mut self.radius, order);
+        apply(&mut self.mass, order);
+        apply(&mut self.inv_mass, order);
+        apply(&mut self.inv_inertia, order);
+        apply(&mut self.material, order);
+    }
+}

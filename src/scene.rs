@@ -1,0 +1,1247 @@
+//! Scene files (TOML): what to simulate, read with serde, checked, and built into a
+//! [`Simulation`].
+//!
+//! Every error names the file, the key and the reason, on one line:
+//! `scenes/x.toml:12:1: particles[0].radius: must be > 0 (got -0.001 m)`.
+//! See `scenes/*.toml` for documented examples of every section.
+
+use crate::contact::{ContactModel, Damping, NormalKind, TangentialKind};
+use crate::integrator::Integrator;
+use crate::material::{Material, MaterialId, MaterialSet, PairOverride};
+use crate::neighbor::Domain;
+use crate::particles::{ParticleDesc, ParticleSet, mass_and_inertia};
+use crate::sim::Simulation;
+use crate::space::{Linear, Planar, Space, Spatial};
+use crate::timestep::{CriticalStep, DEFAULT_SAFETY_FRACTION, critical_step};
+use crate::walls::{WallSet, WallShape};
+use crate::world::{GuardConfig, SimConfig, World};
+use rand::{RngExt, SeedableRng};
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+
+/// The scene `demeter run` uses when no file is given: spheres poured into a box.
+pub const DEFAULT_SCENE: &str = include_str!("../scenes/default.toml");
+
+/// Error loading or building a scene.
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    /// the file could not be read
+    #[error("{file}: cannot read the scene: {reason}")]
+    Io {
+        /// scene file
+        file: String,
+        /// why
+        reason: String,
+    },
+    /// the TOML does not match the schema (syntax, unknown key, wrong type)
+    #[error("{file}:{line}:{col}: {key}: {reason}")]
+    Parse {
+        /// scene file
+        file: String,
+        /// 1-based line
+        line: usize,
+        /// 1-based column
+        col: usize,
+        /// dotted key path
+        key: String,
+        /// what is wrong
+        reason: String,
+    },
+    /// a value is not physical or not consistent with the rest of the scene
+    #[error("{file}: {key}: {reason}")]
+    Invalid {
+        /// scene file
+        file: String,
+        /// dotted key path
+        key: String,
+        /// what is wrong
+        reason: String,
+    },
+}
+
+/// Time step: a number [s] or "auto".
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum DtSpec {
+    /// a fraction of the critical step
+    Auto,
+    /// a given step [s]
+    Fixed(f64),
+}
+
+impl<'de> Deserialize<'de> for DtSpec {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl serde::de::Visitor<'_> for V {
+            type Value = DtSpec;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a time step in seconds or \"auto\"")
+            }
+            fn visit_f64<E: serde::de::Error>(self, v: f64) -> Result<DtSpec, E> {
+                Ok(DtSpec::Fixed(v))
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<DtSpec, E> {
+                Ok(DtSpec::Fixed(v as f64))
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<DtSpec, E> {
+                if v == "auto" {
+                    Ok(DtSpec::Auto)
+                } else {
+                    Err(E::custom(format!(
+                        "expected a time step in seconds or \"auto\", got \"{v}\""
+                    )))
+                }
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+fn default_dimension() -> u8 {
+    3
+}
+fn default_true() -> bool {
+    true
+}
+fn default_auto() -> DtSpec {
+    DtSpec::Auto
+}
+
+/// `[simulation]`
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimulationSection {
+    /// 3 (spheres) or 2 (discs in the x–y plane)
+    #[serde(default = "default_dimension")]
+    pub dimension: u8,
+    /// simulated time [s]
+    pub duration: f64,
+    /// time step [s] or "auto"
+    #[serde(default = "default_auto")]
+    pub dt: DtSpec,
+    /// fraction of the critical step used by dt = "auto" [-]
+    pub dt_fraction: Option<f64>,
+    /// run even when dt exceeds the critical step (the guard still watches)
+    #[serde(default)]
+    pub allow_unstable_dt: bool,
+    /// integration scheme
+    pub integrator: Option<Integrator>,
+    /// gravity [m/s²]
+    pub gravity: Option<Vec<f64>>,
+    /// seed of every random choice in the scene
+    #[serde(default)]
+    pub seed: u64,
+    /// neighbour-list skin [m]; default 0.4 × smallest radius
+    pub skin: Option<f64>,
+    /// disc thickness for 2-D masses [m]; default 1 m (as in PFC2D)
+    pub thickness: Option<f64>,
+    /// global damping α [1/s]
+    #[serde(default)]
+    pub global_damping: f64,
+    /// Cundall's local damping [-]
+    #[serde(default)]
+    pub local_damping: f64,
+    /// reorder particles by cell at rebuilds
+    #[serde(default = "default_true")]
+    pub sort_particles: bool,
+}
+
+/// `[domain]`
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DomainSection {
+    /// lower corner [m]
+    pub min: Vec<f64>,
+    /// upper corner [m]
+    pub max: Vec<f64>,
+    /// periodic axes, e.g. ["x", "y"]
+    #[serde(default)]
+    pub periodic: Vec<String>,
+}
+
+/// `[contact]`
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ContactSection {
+    /// "hertz" or "linear"
+    pub normal: String,
+    /// "spring" (default) or "none"
+    pub tangential: Option<String>,
+    /// linear normal stiffness [N/m]
+    pub kn: Option<f64>,
+    /// linear shear stiffness [N/m]
+    pub ks: Option<f64>,
+    /// "restitution" (default), "stiffness" (C = βK) or "none"
+    pub damping: Option<String>,
+    /// β of C = βK [s]
+    pub beta: Option<f64>,
+}
+
+/// `[[materials]]`
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialSection {
+    /// name
+    pub name: String,
+    /// Young's modulus [Pa]
+    pub youngs_modulus: Option<f64>,
+    /// Poisson's ratio [-]
+    pub poisson_ratio: Option<f64>,
+    /// density [kg/m³]
+    pub density: f64,
+    /// restitution [-]
+    pub restitution: Option<f64>,
+    /// friction coefficient [-]
+    pub friction: Option<f64>,
+    /// cohesion [N]
+    #[serde(default)]
+    pub cohesion: f64,
+}
+
+/// `[[pairs]]`: values for one material pair
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PairSection {
+    /// the two material names
+    pub materials: [String; 2],
+    /// restitution [-]
+    pub restitution: Option<f64>,
+    /// friction [-]
+    pub friction: Option<f64>,
+    /// cohesion [N]
+    pub cohesion: Option<f64>,
+}
+
+/// One particle of an explicit list.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ParticleEntry {
+    /// centre [m]
+    pub position: Vec<f64>,
+    /// radius [m]
+    pub radius: f64,
+    /// velocity [m/s]
+    pub velocity: Option<Vec<f64>>,
+    /// angular velocity [rad/s] (3 components in 3-D, 1 in 2-D)
+    pub angular_velocity: Option<Vec<f64>>,
+    /// mass [kg], overriding density × volume
+    pub mass: Option<f64>,
+}
+
+/// `[[particles]]`
+#[derive(Clone, Debug, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ParticleSection {
+    /// explicit list
+    List {
+        /// material name
+        material: String,
+        /// the particles
+        entries: Vec<ParticleEntry>,
+    },
+    /// CSV file with columns x, y, z, radius [, vx, vy, vz [, wx, wy, wz]] (2-D: x, y, radius …)
+    Csv {
+        /// material name
+        material: String,
+        /// path relative to the scene file
+        file: String,
+    },
+    /// regular lattice
+    Lattice {
+        /// material name
+        material: String,
+        /// radius [m]
+        radius: f64,
+        /// centre of the first particle [m]
+        origin: Vec<f64>,
+        /// particles along each axis
+        count: Vec<u32>,
+        /// centre spacing [m]; default 2 × radius
+        spacing: Option<f64>,
+        /// initial velocity [m/s]
+        velocity: Option<Vec<f64>>,
+        /// random offset of each centre, uniform in ±jitter per axis [m]
+        jitter: Option<f64>,
+    },
+    /// random non-overlapping packing in a box region
+    Random {
+        /// material name
+        material: String,
+        /// number of particles
+        count: u32,
+        /// radius [m] (or use radius_range)
+        radius: Option<f64>,
+        /// uniform radius range [min, max] [m]
+        radius_range: Option<[f64; 2]>,
+        /// lower corner of the region [m]
+        min: Vec<f64>,
+        /// upper corner of the region [m]
+        max: Vec<f64>,
+        /// initial velocity [m/s]
+        velocity: Option<Vec<f64>>,
+    },
+}
+
+/// `[[walls]]`
+#[derive(Clone, Debug, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub enum WallSection {
+    /// infinite plane
+    Plane {
+        /// name for outputs
+        name: Option<String>,
+        /// material name
+        material: String,
+        /// a point of the plane [m]
+        point: Vec<f64>,
+        /// normal into the particle side
+        normal: Vec<f64>,
+        /// translation velocity [m/s]
+        velocity: Option<Vec<f64>>,
+    },
+    /// box with particles inside
+    Box {
+        /// name for outputs
+        name: Option<String>,
+        /// material name
+        material: String,
+        /// lower corner [m]
+        min: Vec<f64>,
+        /// upper corner [m]
+        max: Vec<f64>,
+        /// translation velocity [m/s]
+        velocity: Option<Vec<f64>>,
+    },
+}
+
+/// `[output]`
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSection {
+    /// output folder; default `out/<scene name>`
+    pub directory: Option<String>,
+    /// time between VTK frames [s]; none when absent
+    pub vtk_interval: Option<f64>,
+    /// time between CSV rows [s]; default duration / 100
+    pub csv_interval: Option<f64>,
+    /// time between checkpoints [s]; only the final one when absent
+    pub checkpoint_interval: Option<f64>,
+}
+
+/// `[guard]`
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GuardSection {
+    /// largest overlap / smaller radius [-]
+    pub max_overlap_ratio: Option<f64>,
+    /// largest displacement per step / smallest radius [-]
+    pub max_step_displacement_ratio: Option<f64>,
+    /// steps between snapshots of the last good state
+    pub snapshot_interval: Option<u64>,
+}
+
+/// A scene file as written.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneFile {
+    /// `[simulation]`
+    pub simulation: SimulationSection,
+    /// `[domain]`
+    pub domain: Option<DomainSection>,
+    /// `[contact]`
+    pub contact: ContactSection,
+    /// `[[materials]]`
+    pub materials: Vec<MaterialSection>,
+    /// `[[pairs]]`
+    #[serde(default)]
+    pub pairs: Vec<PairSection>,
+    /// `[[particles]]`
+    #[serde(default)]
+    pub particles: Vec<ParticleSection>,
+    /// `[[walls]]`
+    #[serde(default)]
+    pub walls: Vec<WallSection>,
+    /// `[output]`
+    #[serde(default)]
+    pub output: OutputSection,
+    /// `[guard]`
+    #[serde(default)]
+    pub guard: GuardSection,
+}
+
+/// A parsed scene, ready to build.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    /// the parsed file
+    pub file: SceneFile,
+    /// where it came from (for messages and relative paths)
+    pub path: PathBuf,
+    /// FNV-1a hash of the source text, to match checkpoints to scenes
+    pub fingerprint: u64,
+}
+
+/// What [`Scene::build`] decided about the time step.
+#[derive(Clone, Debug)]
+pub struct BuildInfo {
+    /// the critical step estimate
+    pub critical: CriticalStep,
+    /// the step in use [s]
+    pub dt: f64,
+    /// true when dt exceeds the critical step under the explicit override
+    pub overridden: bool,
+}
+
+fn fnv1a(s: &str) -> u64 {
+    let mut h: u64 = 0xcbf29ce484222325;
+    for b in s.bytes() {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x100000001b3);
+    }
+    h
+}
+
+fn line_col(src: &str, offset: usize) -> (usize, usize) {
+    let before = &src[..offset.min(src.len())];
+    let line = before.matches('\n').count() + 1;
+    let col = before.rfind('\n').map_or(before.len(), |p| before.len() - p - 1) + 1;
+    (line, col)
+}
+
+impl Scene {
+    /// Reads and parses a scene file.
+    pub fn load(path: &Path) -> Result<Scene, SceneError> {
+        let text = std::fs::read_to_string(path).map_err(|e| SceneError::Io {
+            file: path.display().to_string(),
+            reason: e.to_string(),
+        })?;
+        let mut s = Self::from_str(&text, &path.display().to_string())?;
+        s.path = path.to_path_buf();
+        Ok(s)
+    }
+
+    /// Parses scene text; `name` is used in messages.
+    #[allow(clippy::should_implement_trait)]
+    pub fn from_str(text: &str, name: &str) -> Result<Scene, SceneError> {
+        let de = toml::Deserializer::parse(text).map_err(|e| {
+            let (line, col) = e.span().map_or((1, 1), |s| line_col(text, s.start));
+            SceneError::Parse {
+                file: name.to_string(),
+                line,
+                col,
+                key: "(syntax)".into(),
+                reason: e.message().trim().replace('\n', " "),
+            }
+        })?;
+        let file: SceneFile = serde_path_to_error::deserialize(de).map_err(|e| {
+            let key = e.path().to_string();
+            let inner = e.into_inner();
+            let (line, col) = inner.span().map_or((1, 1), |s| line_col(text, s.start));
+            SceneError::Parse {
+                file: name.to_string(),
+                line,
+                col,
+                key: if key == "." { "(top level)".into() } else { key },
+                reason: inner.message().trim().replace('\n', " "),
+            }
+        })?;
+        Ok(Scene {
+            file,
+            path: PathBuf::from(name),
+            fingerprint: fnv1a(text),
+        })
+    }
+
+    /// Name of the scene (file stem).
+    pub fn name(&self) -> String {
+        self.path
+            .file_stem()
+            .map_or("scene".into(), |s| s.to_string_lossy().into_owned())
+    }
+
+    /// Output folder: `[output] directory`, or `out/<name>`.
+    pub fn output_dir(&self) -> PathBuf {
+        match &self.file.output.directory {
+            Some(d) => PathBuf::from(d),
+            None => PathBuf::from("out").join(self.name()),
+        }
+    }
+
+    fn err(&self, key: impl Into<String>, reason: impl Into<String>) -> SceneError {
+        SceneError::Invalid {
+            file: self.path.display().to_string(),
+            key: key.into(),
+            reason: reason.into(),
+        }
+    }
+
+    /// Builds the simulation: checks every value, computes the critical step and applies the
+    /// time-step rule (a dt above the critical step is refused unless
+    /// `simulation.allow_unstable_dt = true`).
+    pub fn build(&self) -> Result<Simulation, SceneError> {
+        self.build_with_info().map(|(s, _)| s)
+    }
+
+    /// [`Scene::build`], also returning the time-step decision.
+    pub fn build_with_info(&self) -> Result<(Simulation, BuildInfo), SceneError> {
+        match self.file.simulation.dimension {
+            2 => {
+                let (w, i) = self.build_world::<Planar>()?;
+                Ok((Simulation::Planar(w), i))
+            }
+            3 => {
+                let (w, i) = self.build_world::<Spatial>()?;
+                Ok((Simulation::Spatial(w), i))
+            }
+            d => Err(self.err(
+                "simulation.dimension",
+                format!("must be 2 or 3 (got {d})"),
+            )),
+        }
+    }
+
+    fn vector<S: Space>(&self, key: &str, v: &[f64]) -> Result<S::V, SceneError> {
+        if v.len() != S::DIM {
+            return Err(self.err(
+                key,
+                format!(
+                    "expected {} components for a {}-D scene (got {})",
+                    S::DIM,
+                    S::DIM,
+                    v.len()
+                ),
+            ));
+        }
+        if let Some(x) = v.iter().find(|x| !x.is_finite()) {
+            return Err(self.err(key, format!("must be finite (got {x})")));
+        }
+        let mut out = S::V::zero();
+        for (k, &x) in v.iter().enumerate() {
+            *S::get_mut(&mut out, k) = x;
+        }
+        Ok(out)
+    }
+
+    fn opt_vector<S: Space>(&self, key: &str, v: &Option<Vec<f64>>) -> Result<S::V, SceneError> {
+        match v {
+            Some(v) => self.vector::<S>(key, v),
+            None => Ok(S::V::zero()),
+        }
+    }
+
+    fn angular<S: Space>(&self, key: &str, v: &Option<Vec<f64>>) -> Result<S::A, SceneError> {
+        let Some(v) = v else {
+            return Ok(S::A::zero());
+        };
+        let want = if S::DIM == 2 { 1 } else { 3 };
+        if v.len() != want {
+            return Err(self.err(
+                key,
+                format!(
+                    "expected {want} components for a {}-D scene (got {})",
+                    S::DIM,
+                    v.len()
+                ),
+            ));
+        }
+        let v3 = if want == 1 {
+            nalgebra::Vector3::new(0.0, 0.0, v[0])
+        } else {
+            nalgebra::Vector3::new(v[0], v[1], v[2])
+        };
+        Ok(S::ang_from_3(v3))
+    }
+
+    fn positive(&self, key: &str, x: f64, unit: &str) -> Result<f64, SceneError> {
+        if x.is_finite() && x > 0.0 {
+            Ok(x)
+        } else {
+            Err(self.err(key, format!("must be > 0 (got {x} {unit})")))
+        }
+    }
+
+    fn range(&self, key: &str, x: f64, lo: f64, hi: f64, what: &str) -> Result<f64, SceneError> {
+        if x.is_finite() && x >= lo && x <= hi {
+            Ok(x)
+        } else {
+            Err(self.err(key, format!("must be in {what} (got {x})")))
+        }
+    }
+
+    fn material_id(
+        &self,
+        set: &MaterialSet,
+        key: &str,
+        name: &str,
+    ) -> Result<MaterialId, SceneError> {
+        set.find(name).ok_or_else(|| {
+            let names: Vec<_> = set.iter().map(|m| m.name.as_str()).collect();
+            self.err(
+                key,
+                format!(
+                    "material \"{name}\" is not defined (defined: {})",
+                    names.join(", ")
+                ),
+            )
+        })
+    }
+
+    fn build_world<S: Space>(&self) -> Result<(World<S>, BuildInfo), SceneError> {
+        let f = &self.file;
+        let sim = &f.simulation;
+        self.positive("simulation.duration", sim.duration, "s")?;
+        // contact model
+        let c = &f.contact;
+        let tangential = match c.tangential.as_deref().unwrap_or("spring") {
+            "spring" => TangentialKind::Spring,
+            "none" => TangentialKind::None,
+            o => {
+                return Err(self.err(
+                    "contact.tangential",
+                    format!("must be \"spring\" or \"none\" (got \"{o}\")"),
+                ));
+            }
+        };
+        let normal = match c.normal.as_str() {
+            "hertz" => {
+                if c.kn.is_some() || c.ks.is_some() {
+                    return Err(self.err(
+                        "contact.kn",
+                        "kn/ks belong to the linear law; Hertz takes E and ν from the materials",
+                    ));
+                }
+                NormalKind::Hertz
+            }
+            "linear" => {
+                let kn = c
+                    .kn
+                    .ok_or_else(|| self.err("contact.kn", "required by the linear law [N/m]"))?;
+                let kn = self.positive("contact.kn", kn, "N/m")?;
+                let ks = match (c.ks, tangential) {
+                    (Some(ks), _) => {
+                        if !(ks.is_finite() && ks >= 0.0) {
+                            return Err(self.err("contact.ks", format!("must be ≥ 0 (got {ks} N/m)")));
+                        }
+                        ks
+                    }
+                    (None, TangentialKind::None) => 0.0,
+                    (None, TangentialKind::Spring) => {
+                        return Err(self.err(
+                            "contact.ks",
+                            "required by the linear law with tangential = \"spring\" [N/m]",
+                        ));
+                    }
+                };
+                NormalKind::Linear { kn, ks }
+            }
+            o => {
+                return Err(self.err(
+                    "contact.normal",
+                    format!("must be \"hertz\" or \"linear\" (got \"{o}\")"),
+                ));
+            }
+        };
+        let damping = match c.damping.as_deref().unwrap_or("restitution") {
+            "restitution" => Damping::Restitution,
+            "stiffness" => {
+                let beta = c.beta.ok_or_else(|| {
+                    self.err("contact.beta", "required by damping = \"stiffness\" [s]")
+                })?;
+                if !(beta.is_finite() && beta >= 0.0) {
+                    return Err(self.err("contact.beta", format!("must be ≥ 0 (got {beta} s)")));
+                }
+                Damping::StiffnessProportional { beta }
+            }
+            "none" => Damping::None,
+            o => {
+                return Err(self.err(
+                    "contact.damping",
+                    format!("must be \"restitution\", \"stiffness\" or \"none\" (got \"{o}\")"),
+                ));
+            }
+        };
+        if c.beta.is_some() && !matches!(damping, Damping::StiffnessProportional { .. }) {
+            return Err(self.err("contact.beta", "only used with damping = \"stiffness\""));
+        }
+        let model = ContactModel {
+            normal,
+            tangential,
+            damping,
+        };
+        // materials
+        if f.materials.is_empty() {
+            return Err(self.err("materials", "at least one material is required"));
+        }
+        let mut mats = MaterialSet::default();
+        for (i, m) in f.materials.iter().enumerate() {
+            let k = |s: &str| format!("materials[{i}].{s}");
+            if mats.find(&m.name).is_some() {
+                return Err(self.err(k("name"), format!("material \"{}\" is defined twice", m.name)));
+            }
+            let e = match (m.youngs_modulus, normal) {
+                (Some(e), _) => self.positive(&k("youngs_modulus"), e, "Pa")?,
+                (None, NormalKind::Hertz) => {
+                    return Err(self.err(k("youngs_modulus"), "required by the Hertz law [Pa]"));
+                }
+                (None, _) => 1.0,
+            };
+            let nu = self.range(
+                &k("poisson_ratio"),
+                m.poisson_ratio.unwrap_or(0.3),
+                -0.999,
+                0.5,
+                "(-1, 0.5]",
+            )?;
+            let rho = self.positive(&k("density"), m.density, "kg/m³")?;
+            let e_rest = match (m.restitution, damping) {
+                (Some(r), _) => {
+                    if !(r.is_finite() && r > 0.0 && r <= 1.0) {
+                        return Err(self.err(k("restitution"), format!("must be in (0, 1] (got {r})")));
+                    }
+                    r
+                }
+                (None, Damping::Restitution) => {
+                    return Err(self.err(k("restitution"), "required by damping = \"restitution\""));
+                }
+                (None, _) => 1.0,
+            };
+            let mu = match (m.friction, tangential) {
+                (Some(mu), _) => self.range(&k("friction"), mu, 0.0, f64::MAX, "[0, ∞)")?,
+                (None, TangentialKind::Spring) => {
+                    return Err(self.err(k("friction"), "required by tangential = \"spring\""));
+                }
+                (None, _) => 0.0,
+            };
+            let coh = self.range(&k("cohesion"), m.cohesion, 0.0, f64::MAX, "[0, ∞) N")?;
+            mats.insert(Material {
+                name: m.name.clone(),
+                youngs_modulus: e,
+                poisson_ratio: nu,
+                density: rho,
+                restitution: e_rest,
+                friction: mu,
+                cohesion: coh,
+            });
+        }
+        let mut overrides = Vec::new();
+        for (i, p) in f.pairs.iter().enumerate() {
+            let k = |s: &str| format!("pairs[{i}].{s}");
+            let a = self.material_id(&mats, &k("materials"), &p.materials[0])?;
+            let b = self.material_id(&mats, &k("materials"), &p.materials[1])?;
+            if let Some(r) = p.restitution {
+                if !(r.is_finite() && r > 0.0 && r <= 1.0) {
+                    return Err(self.err(k("restitution"), format!("must be in (0, 1] (got {r})")));
+                }
+            }
+            if let Some(mu) = p.friction {
+                self.range(&k("friction"), mu, 0.0, f64::MAX, "[0, ∞)")?;
+            }
+            if let Some(c) = p.cohesion {
+                self.range(&k("cohesion"), c, 0.0, f64::MAX, "[0, ∞) N")?;
+            }
+            overrides.push(PairOverride {
+                a,
+                b,
+                restitution: p.restitution,
+                friction: p.friction,
+                cohesion: p.cohesion,
+            });
+        }
+        // particles
+        let thickness = match sim.thickness {
+            Some(t) => {
+                if S::DIM == 3 {
+                    return Err(self.err("simulation.thickness", "only used by 2-D scenes"));
+                }
+                self.positive("simulation.thickness", t, "m")?
+            }
+            None => 1.0,
+        };
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(sim.seed);
+        let mut particles = ParticleSet::<S>::default();
+        for (gi, group) in f.particles.iter().enumerate() {
+            self.add_group(gi, group, &mats, thickness, &mut rng, &mut particles)?;
+        }
+        // walls
+        let mut walls = WallSet::<S>::default();
+        for (i, w) in f.walls.iter().enumerate() {
+            let k = |s: &str| format!("walls[{i}].{s}");
+            match w {
+                WallSection::Plane {
+                    name,
+                    material,
+                    point,
+                    normal,
+                    velocity,
+                } => {
+                    let m = self.material_id(&mats, &k("material"), material)?;
+                    let p = self.vector::<S>(&k("point"), point)?;
+                    let n = self.vector::<S>(&k("normal"), normal)?;
+                    if n.norm2() == 0.0 {
+                        return Err(self.err(k("normal"), "must not be the zero vector"));
+                    }
+                    let v = self.opt_vector::<S>(&k("velocity"), velocity)?;
+                    let nm = name.clone().unwrap_or(format!("wall{i}"));
+                    walls.insert(&nm, m.0, WallShape::Plane { point: p, normal: n }, v);
+                }
+                WallSection::Box {
+                    name,
+                    material,
+                    min,
+                    max,
+                    velocity,
+                } => {
+                    let m = self.material_id(&mats, &k("material"), material)?;
+                    let lo = self.vector::<S>(&k("min"), min)?;
+                    let hi = self.vector::<S>(&k("max"), max)?;
+                    for d in 0..S::DIM {
+                        if S::get(&hi, d) <= S::get(&lo, d) {
+                            return Err(self.err(k("max"), "must exceed min on every axis"));
+                        }
+                    }
+                    let v = self.opt_vector::<S>(&k("velocity"), velocity)?;
+                    let nm = name.clone().unwrap_or(format!("wall{i}"));
+                    walls.insert(&nm, m.0, WallShape::Box { min: lo, max: hi }, v);
+                }
+            }
+        }
+        // domain
+        let mut domain = Domain::<S> {
+            lo: S::V::zero(),
+            hi: S::V::zero(),
+            periodic: [false; 3],
+        };
+        if let Some(d) = &f.domain {
+            domain.lo = self.vector::<S>("domain.min", &d.min)?;
+            domain.hi = self.vector::<S>("domain.max", &d.max)?;
+            for k in 0..S::DIM {
+                if S::get(&domain.hi, k) <= S::get(&domain.lo, k) {
+                    return Err(self.err("domain.max", "must exceed domain.min on every axis"));
+                }
+            }
+            for a in &d.periodic {
+                let k = match a.as_str() {
+                    "x" => 0,
+                    "y" => 1,
+                    "z" if S::DIM == 3 => 2,
+                    o => {
+                        return Err(self.err(
+                            "domain.periodic",
+                            format!("unknown axis \"{o}\" for a {}-D scene", S::DIM),
+                        ));
+                    }
+                };
+                domain.periodic[k] = true;
+            }
+        }
+        let rmin = particles.min_radius().unwrap_or(1.0);
+        let rmax = particles.max_radius().unwrap_or(1.0);
+        let skin = match sim.skin {
+            Some(s) => self.positive("simulation.skin", s, "m")?,
+            None => 0.4 * rmin,
+        };
+        for k in 0..S::DIM {
+            if domain.periodic[k] {
+                let l = S::get(&domain.hi, k) - S::get(&domain.lo, k);
+                if l < 2.0 * (2.0 * rmax + skin) {
+                    return Err(self.err(
+                        "domain.periodic",
+                        format!(
+                            "the periodic length {l} m along axis {k} must be at least twice the neighbour cut-off {} m",
+                            2.0 * rmax + skin
+                        ),
+                    ));
+                }
+            }
+        }
+        let gravity = self.opt_vector::<S>("simulation.gravity", &sim.gravity)?;
+        if !(sim.global_damping.is_finite() && sim.global_damping >= 0.0) {
+            return Err(self.err(
+                "simulation.global_damping",
+                format!("must be ≥ 0 (got {} 1/s)", sim.global_damping),
+            ));
+        }
+        self.range(
+            "simulation.local_damping",
+            sim.local_damping,
+            0.0,
+            0.999,
+            "[0, 1)",
+        )?;
+        let g = &f.guard;
+        let defaults = GuardConfig::default();
+        let guard = GuardConfig {
+            max_overlap_ratio: self.positive(
+                "guard.max_overlap_ratio",
+                g.max_overlap_ratio.unwrap_or(defaults.max_overlap_ratio),
+                "",
+            )?,
+            max_step_displacement_ratio: self.positive(
+                "guard.max_step_displacement_ratio",
+                g.max_step_displacement_ratio
+                    .unwrap_or(defaults.max_step_displacement_ratio),
+                "",
+            )?,
+            snapshot_interval: g.snapshot_interval.unwrap_or(defaults.snapshot_interval),
+        };
+        let config = SimConfig {
+            dt: 0.0,
+            integrator: sim.integrator.unwrap_or(Integrator::VelocityVerlet),
+            gravity,
+            global_damping: sim.global_damping,
+            local_damping: sim.local_damping,
+            domain,
+            sort_particles: sim.sort_particles,
+            guard,
+        };
+        let mut world = World::new(mats, &overrides, model, config, particles, walls, skin);
+        // time step
+        let crit = critical_step(&world);
+        let frac = match sim.dt_fraction {
+            Some(fr) => {
+                if matches!(sim.dt, DtSpec::Fixed(_)) {
+                    return Err(self.err("simulation.dt_fraction", "only used with dt = \"auto\""));
+                }
+                self.range("simulation.dt_fraction", fr, 1e-6, 1.0, "(0, 1]")?
+            }
+            None => DEFAULT_SAFETY_FRACTION,
+        };
+        let (dt, overridden) = match sim.dt {
+            DtSpec::Auto => {
+                if !crit.dt.is_finite() {
+                    return Err(self.err(
+                        "simulation.dt",
+                        "\"auto\" needs particles with contacts to estimate a critical step; give dt in seconds",
+                    ));
+                }
+                (frac * crit.dt, false)
+            }
+            DtSpec::Fixed(dt) => {
+                self.positive("simulation.dt", dt, "s")?;
+                if dt > crit.dt {
+                    if !sim.allow_unstable_dt {
+                        return Err(self.err(
+                            "simulation.dt",
+                            format!(
+                                "{dt:.4e} s exceeds the {crit}; use a smaller dt, dt = \"auto\", or set simulation.allow_unstable_dt = true to run anyway (the guard will stop a diverging run)"
+                            ),
+                        ));
+                    }
+                    (dt, true)
+                } else {
+                    (dt, false)
+                }
+            }
+        };
+        world.config.dt = dt;
+        world.dt_critical = crit.dt;
+        Ok((
+            world,
+            BuildInfo {
+                critical: crit,
+                dt,
+                overridden,
+            },
+        ))
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn push_particle<S: Space>(
+        &self,
+        key: &str,
+        mats: &MaterialSet,
+        mat: MaterialId,
+        thickness: f64,
+        pos: S::V,
+        radius: f64,
+        vel: S::V,
+        omega: S::A,
+        mass: Option<f64>,
+        out: &mut ParticleSet<S>,
+    ) -> Result<(), SceneError> {
+        self.positive(&format!("{key}.radius"), radius, "m")?;
+        let rho = mats.get(mat).map_or(1.0, |m| m.density);
+        let (m0, i0) = mass_and_inertia(S::DIM, radius, rho, thickness);
+        let (m, i) = match mass {
+            Some(m) => {
+                let m = self.positive(&format!("{key}.mass"), m, "kg")?;
+                (m, i0 * m / m0)
+            }
+            None => (m0, i0),
+        };
+        out.push(ParticleDesc {
+            position: pos,
+            velocity: vel,
+            angular_velocity: omega,
+            radius,
+            mass: m,
+            inertia: i,
+            material: mat,
+        });
+        Ok(())
+    }
+
+    fn add_group<S: Space>(
+        &self,
+        gi: usize,
+        group: &ParticleSection,
+        mats: &MaterialSet,
+        thickness: f64,
+        rng: &mut rand_chacha::ChaCha8Rng,
+        out: &mut ParticleSet<S>,
+    ) -> Result<(), SceneError> {
+        let k = |s: &str| format!("particles[{gi}].{s}");
+        match group {
+            ParticleSection::List { material, entries } => {
+                let mat = self.material_id(mats, &k("material"), material)?;
+                for (pi, e) in entries.iter().enumerate() {
+                    let key = k(&format!("entries[{pi}]"));
+                    let pos = self.vector::<S>(&format!("{key}.position"), &e.position)?;
+                    let vel = self.opt_vector::<S>(&format!("{key}.velocity"), &e.velocity)?;
+                    let om = self.angular::<S>(&format!("{key}.angular_velocity"), &e.angular_velocity)?;
+                    self.push_particle(&key, mats, mat, thickness, pos, e.radius, vel, om, e.mass, out)?;
+                }
+            }
+            ParticleSection::Csv { material, file } => {
+                let mat = self.material_id(mats, &k("material"), material)?;
+                let base = self.path.parent().unwrap_or(Path::new("."));
+                let path = base.join(file);
+                let mut rdr = csv::ReaderBuilder::new()
+                    .has_headers(false)
+                    .comment(Some(b'#'))
+                    .flexible(true)
+                    .trim(csv::Trim::All)
+                    .from_path(&path)
+                    .map_err(|e| self.err(k("file"), format!("{}: {e}", path.display())))?;
+                let d = S::DIM;
+                for (row, rec) in rdr.records().enumerate() {
+                    let rec = rec.map_err(|e| self.err(k("file"), format!("{}: {e}", path.display())))?;
+                    let vals: Result<Vec<f64>, _> = rec.iter().map(|s| s.parse::<f64>()).collect();
+                    let vals = match vals {
+                        Ok(v) => v,
+                        Err(_) if row == 0 => continue, // header line
+                        Err(e) => {
+                            return Err(self.err(
+                                k("file"),
+                                format!("{} line {}: {e}", path.display(), row + 1),
+                            ));
+                        }
+                    };
+                    let na = if d == 2 { 1 } else { 3 };
+                    if ![d + 1, 2 * d + 1, 2 * d + 1 + na].contains(&vals.len()) {
+                        return Err(self.err(
+                            k("file"),
+                            format!(
+                                "{} line {}: expected {} (position, radius), {} (+ velocity) or {} (+ spin) columns, got {}",
+                                path.display(),
+                                row + 1,
+                                d + 1,
+                                2 * d + 1,
+                                2 * d + 1 + na,
+                                vals.len()
+                            ),
+                        ));
+                    }
+                    let key = format!("{}[line {}]", k("file"), row + 1);
+                    let pos = self.vector::<S>(&key, &vals[..d])?;
+                    let vel = if vals.len() > d + 1 {
+                        self.vector::<S>(&key, &vals[d + 1..2 * d + 1])?
+                    } else {
+                        S::V::zero()
+                    };
+                    let om = if vals.len() > 2 * d + 1 {
+                        self.angular::<S>(&key, &Some(vals[2 * d + 1..].to_vec()))?
+                    } else {
+                        S::A::zero()
+                    };
+                    self.push_particle(&key, mats, mat, thickness, pos, vals[d], vel, om, None, out)?;
+                }
+            }
+            ParticleSection::Lattice {
+                material,
+                radius,
+                origin,
+                count,
+                spacing,
+                velocity,
+                jitter,
+            } => {
+                let mat = self.material_id(mats, &k("material"), material)?;
+                let r = self.positive(&k("radius"), *radius, "m")?;
+                let o = self.vector::<S>(&k("origin"), origin)?;
+                let v = self.opt_vector::<S>(&k("velocity"), velocity)?;
+                if count.len() != S::DIM {
+                    return Err(self.err(
+                        k("count"),
+                        format!("expected {} counts (got {})", S::DIM, count.len()),
+                    ));
+                }
+                let a = match spacing {
+                    Some(s) => self.positive(&k("spacing"), *s, "m")?,
+                    None => 2.0 * r,
+                };
+                let jit = match jitter {
+                    Some(j) => self.range(&k("jitter"), *j, 0.0, 0.5 * a, "[0, spacing/2] m")?,
+                    None => 0.0,
+                };
+                let nz = if S::DIM == 3 { count[2] } else { 1 };
+                for iz in 0..nz {
+                    for iy in 0..count[1] {
+                        for ix in 0..count[0] {
+                            let idx = [ix, iy, iz];
+                            let mut p = o;
+                            for d in 0..S::DIM {
+                                let j = if jit > 0.0 {
+                                    rng.random_range(-jit..=jit)
+                                } else {
+                                    0.0
+                                };
+                                *S::get_mut(&mut p, d) += idx[d] as f64 * a + j;
+                            }
+                            self.push_particle(&k("lattice"), mats, mat, thickness, p, r, v, S::A::zero(), None, out)?;
+                        }
+                    }
+                }
+            }
+            ParticleSection::Random {
+                material,
+                count,
+                radius,
+                radius_range,
+                min,
+                max,
+                velocity,
+            } => {
+                let mat = self.material_id(mats, &k("material"), material)?;
+                let (r0, r1) = match (radius, radius_range) {
+                    (Some(r), None) => {
+                        let r = self.positive(&k("radius"), *r, "m")?;
+                        (r, r)
+                    }
+                    (None, Some([a, b])) => {
+                        let a = self.positive(&k("radius_range"), *a, "m")?;
+                        let b = self.positive(&k("radius_range"), *b, "m")?;
+                        if b < a {
+                            return Err(self.err(k("radius_range"), "must be [min, max] with min ≤ max"));
+                        }
+                        (a, b)
+                    }
+                    _ => {
+                        return Err(self.err(k("radius"), "give exactly one of radius and radius_range"));
+                    }
+                };
+                let lo = self.vector::<S>(&k("min"), min)?;
+                let hi = self.vector::<S>(&k("max"), max)?;
+                let v = self.opt_vector::<S>(&k("velocity"), velocity)?;
+                let placed = crate::scene::random_packing::<S>(lo, hi, *count as usize, r0, r1, rng)
+                    .map_err(|placed| {
+                        self.err(
+                            k("count"),
+                            format!(
+                                "only {placed} of {count} non-overlapping particles fit in the region after many attempts; enlarge the region or lower the count"
+                            ),
+                        )
+                    })?;
+                for (p, r) in placed {
+                    self.push_particle(&k("random"), mats, mat, thickness, p, r, v, S::A::zero(), None, out)?;
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Random sequential addition of non-overlapping spheres (discs) with radii uniform in
+/// [`r0`, `r1`] inside the box [`lo`, `hi`] (centres kept one radius inside). A cell grid keeps
+/// the overlap test O(1), so the packing is O(N). Returns the placed count on failure.
+pub fn random_packing<S: Space>(
+    lo: S::V,
+    hi: S::V,
+    count: usize,
+    r0: f64,
+    r1: f64,
+    rng: &mut rand_chacha::ChaCha8Rng,
+) -> Result<Vec<(S::V, f64)>, usize> {
+    let cell = 2.0 * r1;
+    let mut nc = [1usize; 3];
+    for (k, n) in nc.iter_mut().enumerate().take(S::DIM) {
+        let l = S::get(&hi, k) - S::get(&lo, k);
+        if l < 2.0 * r1 {
+            return Err(0);
+        }
+        *n = ((l / cell).ceil() as usize).max(1);
+    }
+    let total: usize = nc.iter().product();
+    if total > 50_000_000 {
+        return Err(0);
+    }
+    let mut grid: Vec<Vec<u32>> = vec![Vec::new(); total];
+    let mut out: Vec<(S::V, f64)> = Vec::with_capacity(count);
+    let cell_of = |p: &S::V| -> [usize; 3] {
+        let mut c = [0usize; 3];
+        for k in 0..S::DIM {
+            c[k] = (((S::get(p, k) - S::get(&lo, k)) / cell) as usize).min(nc[k] - 1);
+        }
+        c
+    };
+    let max_attempts = 200 * count + 10_000;
+    let mut attempts = 0;
+    while out.len() < count {
+        attempts += 1;
+        if attempts > max_attempts {
+            return Err(out.len());
+        }
+        let r = if r1 > r0 { rng.random_range(r0..=r1) } else { r0 };
+        let mut p = S::V::zero();
+        for k in 0..S::DIM {
+            let (a, b) = (S::get(&lo, k) + r, S::get(&hi, k) - r);
+            *S::get_mut(&mut p, k) = if b > a { rng.random_range(a..=b) } else { a };
+        }
+        let c = cell_of(&p);
+        let mut ok = true;
+        'search: for dz in -1i64..=1 {
+            if S::DIM == 2 && dz != 0 {
+                continue;
+            }
+            for dy in -1i64..=1 {
+                for dx in -1i64..=1 {
+                    let d = [dx, dy, dz];
+                    let mut idx = 0usize;
+                    for k in (0..3).rev() {
+                        let q = c[k] as i64 + d[k];
+                        if q < 0 || q >= nc[k] as i64 {
+                            continue;
+                        }
+                        idx = idx * nc[k] + q as usize;
+                    }
+                    // recompute safely (skip out-of-range neighbours)
+                    let mut inside = true;
+                    for k in 0..3 {
+                        let q = c[k] as i64 + d[k];
+                        if q < 0 || q >= nc[k] as i64 {
+                            inside = false;
+                        }
+                    }
+                    if !inside {
+                        continue;
+                    }
+                    for &o in &grid[idx] {
+                        let (q, rq) = out[o as usize];
+                        let s = r + rq;
+                        if (q - p).norm2() < s * s {
+                            ok = false;
+                            break 'search;
+                        }
+                    }
+                }
+            }
+        }
+        if ok {
+            let mut idx = 0usize;
+            for k in (0..3).rev() {
+                idx = idx * nc[k] + c[k];
+            }
+            grid[idx].push(out.len() as u32);
+            out.push((p, r));
+        }
+    }
+    Ok(out)
+}

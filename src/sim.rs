@@ -1,0 +1,249 @@
+//! [`Simulation`]: a world of either dimension behind one type, for the CLI, outputs and the
+//! outer shells (FMU, ROS node), plus checkpoints.
+
+use crate::space::{Planar, Space, Spatial};
+use crate::timestep::{CriticalStep, critical_step};
+use crate::world::{Stage, StepError, World, WorldState};
+use serde::{Deserialize, Serialize};
+use std::io::{Read, Write};
+
+/// A world in 2-D or 3-D.
+#[derive(Clone, Debug)]
+pub enum Simulation {
+    /// discs in the x–y plane
+    Planar(World<Planar>),
+    /// spheres in 3-D
+    Spatial(World<Spatial>),
+}
+
+macro_rules! dispatch {
+    ($s:expr, $w:ident => $e:expr) => {
+        match $s {
+            Simulation::Planar($w) => $e,
+            Simulation::Spatial($w) => $e,
+        }
+    };
+}
+
+/// One particle's state in 3-D components, for outputs.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ParticleFrame {
+    /// stable ids
+    pub id: Vec<u64>,
+    /// positions [m]
+    pub position: Vec<[f64; 3]>,
+    /// velocities [m/s]
+    pub velocity: Vec<[f64; 3]>,
+    /// angular velocities [rad/s]
+    pub angular_velocity: Vec<[f64; 3]>,
+    /// contact + body forces of the last evaluation [N]
+    pub force: Vec<[f64; 3]>,
+    /// radii [m]
+    pub radius: Vec<f64>,
+    /// material indices
+    pub material: Vec<u16>,
+}
+
+/// Error reading or writing a checkpoint.
+#[derive(Debug, thiserror::Error)]
+pub enum CheckpointError {
+    /// the file could not be read or written
+    #[error("checkpoint I/O: {0}")]
+    Io(#[from] std::io::Error),
+    /// the bytes are not a Demeter checkpoint of this version
+    #[error("not a Demeter checkpoint (or another version): {0}")]
+    Format(String),
+    /// the checkpoint belongs to another scene
+    #[error(
+        "checkpoint was written by another scene (dimension {found_dim}, {found_n} particles; this scene: dimension {dim}, fingerprint differs)"
+    )]
+    SceneMismatch {
+        /// dimension stored in the checkpoint
+        found_dim: usize,
+        /// particles stored
+        found_n: usize,
+        /// dimension of the scene
+        dim: usize,
+    },
+}
+
+const MAGIC: &[u8; 8] = b"DEMETER1";
+
+#[derive(Serialize, Deserialize)]
+#[serde(bound = "")]
+struct Checkpoint<S: Space> {
+    dim: usize,
+    fingerprint: u64,
+    state: WorldState<S>,
+}
+
+impl Simulation {
+    /// Spatial dimension (2 or 3).
+    pub fn dim(&self) -> usize {
+        match self {
+            Simulation::Planar(_) => 2,
+            Simulation::Spatial(_) => 3,
+        }
+    }
+
+    /// Advances one step.
+    pub fn step(&mut self) -> Result<(), StepError> {
+        dispatch!(self, w => w.step())
+    }
+
+    /// Advances `n` steps, stopping at the first instability.
+    pub fn run_steps(&mut self, n: u64) -> Result<(), StepError> {
+        dispatch!(self, w => w.run_steps(n))
+    }
+
+    /// Simulated time [s].
+    pub fn time(&self) -> f64 {
+        dispatch!(self, w => w.state.time)
+    }
+
+    /// Steps taken.
+    pub fn steps(&self) -> u64 {
+        dispatch!(self, w => w.state.step)
+    }
+
+    /// Time step [s].
+    pub fn dt(&self) -> f64 {
+        dispatch!(self, w => w.config.dt)
+    }
+
+    /// Number of particles.
+    pub fn particle_count(&self) -> usize {
+        dispatch!(self, w => w.len())
+    }
+
+    /// (particle–particle, particle–wall) contacts of the last force evaluation.
+    pub fn contact_count(&self) -> (u32, u32) {
+        dispatch!(self, w => w.state.last_contacts)
+    }
+
+    /// Kinetic energy [J].
+    pub fn kinetic_energy(&self) -> f64 {
+        dispatch!(self, w => w.kinetic_energy())
+    }
+
+    /// Elastic energy in contacts [J].
+    pub fn elastic_energy(&self) -> f64 {
+        dispatch!(self, w => w.elastic_energy())
+    }
+
+    /// Gravitational potential energy [J].
+    pub fn potential_energy(&self) -> f64 {
+        dispatch!(self, w => w.potential_energy())
+    }
+
+    /// Name and force [N] of each wall (from the last force evaluation).
+    pub fn wall_forces(&self) -> Vec<(String, [f64; 3])> {
+        fn get<S: Space>(w: &World<S>) -> Vec<(String, [f64; 3])> {
+            w.state
+                .walls
+                .walls
+                .iter()
+                .map(|x| (x.name.clone(), to3(S::to_3(x.force))))
+                .collect()
+        }
+        dispatch!(self, w => get(w))
+    }
+
+    /// Critical step of the current configuration.
+    pub fn critical_step(&self) -> CriticalStep {
+        dispatch!(self, w => critical_step(w))
+    }
+
+    /// Sets the critical step the guard quotes in its reports [s].
+    pub fn set_dt_critical(&mut self, dt: f64) {
+        dispatch!(self, w => w.dt_critical = dt)
+    }
+
+    /// Accumulated wall-clock seconds per pipeline stage.
+    pub fn stage_seconds(&self) -> Vec<(Stage, f64)> {
+        dispatch!(self, w => Stage::ALL
+            .iter()
+            .map(|&s| (s, w.pipeline.stage_seconds[s as usize]))
+            .collect())
+    }
+
+    /// Particle–particle contact evaluations so far.
+    pub fn contact_evaluations(&self) -> u64 {
+        dispatch!(self, w => w.pipeline.contact_evaluations)
+    }
+
+    /// Neighbour list builds so far.
+    pub fn neighbor_builds(&self) -> u64 {
+        dispatch!(self, w => w.state.neighbors.builds)
+    }
+
+    /// The particles in 3-D components, ordered by stable id.
+    pub fn frame(&self) -> ParticleFrame {
+        fn build<S: Space>(w: &World<S>) -> ParticleFrame {
+            let p = &w.state.particles;
+            let mut idx: Vec<usize> = (0..p.len()).collect();
+            idx.sort_by_key(|&i| p.id[i]);
+            let mut f = ParticleFrame::default();
+            for i in idx {
+                f.id.push(p.id[i]);
+                f.position.push(to3(S::to_3(p.position[i])));
+                f.velocity.push(to3(S::to_3(p.velocity[i])));
+                f.angular_velocity
+                    .push(to3(S::ang_to_3(p.angular_velocity[i])));
+                f.force.push(to3(S::to_3(p.force[i])));
+                f.radius.push(p.radius[i]);
+                f.material.push(p.material[i]);
+            }
+            f
+        }
+        dispatch!(self, w => build(w))
+    }
+
+    /// Writes the state as a checkpoint; `fingerprint` identifies the scene.
+    pub fn save_checkpoint(&self, out: &mut impl Write, fingerprint: u64) -> Result<(), CheckpointError> {
+        let bytes = dispatch!(self, w => postcard::to_stdvec(&Checkpoint {
+            dim: self.dim(),
+            fingerprint,
+            state: w.state.clone(),
+        }))
+        .map_err(|e| CheckpointError::Format(e.to_string()))?;
+        out.write_all(MAGIC)?;
+        out.write_all(&bytes)?;
+        Ok(())
+    }
+
+    /// Replaces the state with a checkpoint written by [`Simulation::save_checkpoint`] for the
+    /// same scene; the run then continues bit for bit.
+    pub fn load_checkpoint(&mut self, input: &mut impl Read, fingerprint: u64) -> Result<(), CheckpointError> {
+        let mut bytes = Vec::new();
+        input.read_to_end(&mut bytes)?;
+        if bytes.len() < 8 || &bytes[..8] != MAGIC {
+            return Err(CheckpointError::Format("bad magic".into()));
+        }
+        let dim = self.dim();
+        fn load<S: Space>(
+            w: &mut World<S>,
+            b: &[u8],
+            fp: u64,
+            dim: usize,
+        ) -> Result<(), CheckpointError> {
+            let c: Checkpoint<S> =
+                postcard::from_bytes(b).map_err(|e| CheckpointError::Format(e.to_string()))?;
+            if c.dim != dim || c.fingerprint != fp {
+                return Err(CheckpointError::SceneMismatch {
+                    found_dim: c.dim,
+                    found_n: c.state.particles.len(),
+                    dim,
+                });
+            }
+            w.set_state(c.state);
+            Ok(())
+        }
+        dispatch!(self, w => load(w, &bytes[8..], fingerprint, dim))
+    }
+}
+
+fn to3(v: nalgebra::Vector3<f64>) -> [f64; 3] {
+    [v.x, v.y, v.z]
+}
+

@@ -1,0 +1,536 @@
+//! The DEM world: state, model and the pipeline that advances them.
+//!
+//! [`World`] owns the state ([`WorldState`]: particles, walls, neighbour list with contact
+//! history, time), the model (materials, pair table, contact law, configuration) and a
+//! [`DemPipeline`] that holds only scratch and stage timings. [`World::step`] advances one time
+//! step through the stages of [`Stage`], in that order.
+
+use crate::contact::{
+    ContactModel, HertzNormal, LinearNormal, NoFriction, NormalKind, ShearSpring, TangentialKind,
+};
+use crate::forces::{ContactStats, contact_forces, elastic_energy};
+use crate::integrator::Integrator;
+use crate::material::{MaterialPairTable, MaterialSet};
+use crate::neighbor::{Domain, GridScratch, NeighborList, rebuild};
+use crate::particles::ParticleSet;
+use crate::space::{Linear, Space};
+use crate::walls::WallSet;
+use serde::{Deserialize, Serialize};
+use std::time::Instant;
+
+/// The stages of one time step, in execution order.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Stage {
+    /// 1. walls move by their prescribed velocity
+    WallKinematics = 0,
+    /// 2. the integrator's kick/drift before the force evaluation
+    KickDrift = 1,
+    /// 3. neighbour check; rebuild (sort, wrap, carry history) when the skin is used up
+    NeighborCheck = 2,
+    /// 4. contact detection and contact forces, reaction onto walls
+    ContactForces = 3,
+    /// 5. body forces: gravity, global and local damping
+    BodyForces = 4,
+    /// 6. the integrator's kick after the force evaluation
+    FinalKick = 5,
+    /// 7. stability guard: non-finite state, overlaps, displacement per step
+    Guard = 6,
+}
+
+impl Stage {
+    /// All stages in order.
+    pub const ALL: [Stage; 7] = [
+        Stage::WallKinematics,
+        Stage::KickDrift,
+        Stage::NeighborCheck,
+        Stage::ContactForces,
+        Stage::BodyForces,
+        Stage::FinalKick,
+        Stage::Guard,
+    ];
+    /// Display name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Stage::WallKinematics => "wall kinematics",
+            Stage::KickDrift => "kick + drift",
+            Stage::NeighborCheck => "neighbour check/rebuild",
+            Stage::ContactForces => "contact forces",
+            Stage::BodyForces => "body forces",
+            Stage::FinalKick => "final kick",
+            Stage::Guard => "guard",
+        }
+    }
+}
+
+/// Limits of the stability guard.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GuardConfig {
+    /// largest allowed overlap as a fraction of the smaller radius [-]
+    pub max_overlap_ratio: f64,
+    /// largest allowed displacement in one step as a fraction of the smallest radius [-]
+    pub max_step_displacement_ratio: f64,
+    /// steps between snapshots of the last good state
+    pub snapshot_interval: u64,
+}
+
+impl Default for GuardConfig {
+    fn default() -> Self {
+        Self {
+            max_overlap_ratio: 0.5,
+            max_step_displacement_ratio: 0.25,
+            snapshot_interval: 100,
+        }
+    }
+}
+
+/// Global settings of a world.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(bound = "")]
+pub struct SimConfig<S: Space> {
+    /// time step [s]
+    pub dt: f64,
+    /// integration scheme
+    pub integrator: Integrator,
+    /// gravity [m/s²]
+    pub gravity: S::V,
+    /// global damping α [1/s]: `C = α m`, `C* = α I` (Cundall & Strack 1979)
+    pub global_damping: f64,
+    /// Cundall's local non-viscous damping coefficient [-], 0 ≤ α < 1
+    /// (`F_d = −α |F| sgn(v)` per component; Cundall 1987, as in PFC)
+    pub local_damping: f64,
+    /// box, periodicity
+    pub domain: Domain<S>,
+    /// reorder particles by cell at each neighbour rebuild
+    pub sort_particles: bool,
+    /// stability guard limits
+    pub guard: GuardConfig,
+}
+
+/// Everything that evolves in time; what a checkpoint stores.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(bound = "")]
+pub struct WorldState<S: Space> {
+    /// particle columns
+    pub particles: ParticleSet<S>,
+    /// walls
+    pub walls: WallSet<S>,
+    /// neighbour list with contact history
+    pub neighbors: NeighborList<S>,
+    /// simulated time [s]
+    pub time: f64,
+    /// steps taken
+    pub step: u64,
+    /// true once the first force evaluation has run
+    pub initialised: bool,
+    /// contacts seen by the last force evaluation
+    pub last_contacts: (u32, u32),
+}
+
+/// Why the guard stopped a run.
+#[derive(Clone, Debug, PartialEq)]
+pub enum InstabilityCause {
+    /// a position or velocity became NaN or infinite
+    NonFinite,
+    /// two bodies overlap by more than the allowed fraction of the smaller radius
+    ExcessiveOverlap {
+        /// stable id of the first particle
+        a: u64,
+        /// stable id of the second particle, or `None` for a wall
+        b: Option<u64>,
+        /// overlap / min radius [-]
+        ratio: f64,
+    },
+    /// a particle moved more than the allowed fraction of the smallest radius in one step
+    ExcessiveDisplacement {
+        /// displacement / smallest radius [-]
+        ratio: f64,
+    },
+}
+
+/// The guard's report of a diverging run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct InstabilityReport {
+    /// step at which the guard tripped
+    pub step: u64,
+    /// time at which it tripped [s]
+    pub time: f64,
+    /// time step [s]
+    pub dt: f64,
+    /// critical step of the scene [s]
+    pub dt_critical: f64,
+    /// what was seen
+    pub cause: InstabilityCause,
+    /// step of the last good state the world was reset to
+    pub restored_step: u64,
+    /// time of the last good state [s]
+    pub restored_time: f64,
+}
+
+impl std::fmt::Display for InstabilityReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "unstable at step {} (t = {:.6e} s, dt = {:.4e} s, critical step {:.4e} s): ",
+            self.step, self.time, self.dt, self.dt_critical
+        )?;
+        match &self.cause {
+            InstabilityCause::NonFinite => write!(f, "non-finite positions or velocities")?,
+            InstabilityCause::ExcessiveOverlap { a, b, ratio } => match b {
+                Some(b) => write!(
+                    f,
+                    "particles {a} and {b} overlap by {ratio:.3} of the smaller radius"
+                )?,
+                None => write!(f, "particle {a} overlaps a wall by {ratio:.3} of its radius")?,
+            },
+            InstabilityCause::ExcessiveDisplacement { ratio } => write!(
+                f,
+                "a particle moved {ratio:.3} of the smallest radius in one step"
+            )?,
+        }
+        write!(
+            f,
+            "; state reset to the last good step {} (t = {:.6e} s)",
+            self.restored_step, self.restored_time
+        )
+    }
+}
+
+/// Error of [`World::step`].
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum StepError {
+    /// the guard detected a diverging run; the world holds its last good state
+    #[error("{0}")]
+    Unstable(Box<InstabilityReport>),
+}
+
+/// Scratch and timings of the pipeline; never part of the state.
+#[derive(Clone, Debug, Default)]
+pub struct DemPipeline {
+    grid: GridScratch,
+    /// accumulated wall-clock time per stage [s]
+    pub stage_seconds: [f64; 7],
+    /// contact statistics of the last evaluation
+    pub last_stats: ContactStats,
+    /// total particle–particle contact evaluations so far
+    pub contact_evaluations: u64,
+}
+
+/// A DEM world in space `S`.
+#[derive(Clone, Debug)]
+pub struct World<S: Space> {
+    /// materials of the scene
+    pub materials: MaterialSet,
+    /// per-pair parameters
+    pub pairs: MaterialPairTable,
+    /// the contact law
+    pub contact: ContactModel,
+    /// global settings
+    pub config: SimConfig<S>,
+    /// the evolving state
+    pub state: WorldState<S>,
+    /// critical step used by the guard's reports [s]
+    pub dt_critical: f64,
+    /// pipeline scratch and timings
+    pub pipeline: DemPipeline,
+    snapshot: Option<WorldState<S>>,
+}
+
+impl<S: Space> World<S> {
+    /// Assembles a world; the material pair table is computed here.
+    pub fn new(
+        materials: MaterialSet,
+        overrides: &[crate::material::PairOverride],
+        contact: ContactModel,
+        config: SimConfig<S>,
+        particles: ParticleSet<S>,
+        walls: WallSet<S>,
+        skin: f64,
+    ) -> Self {
+        let pairs = MaterialPairTable::build(&materials, overrides, &contact);
+        Self {
+            materials,
+            pairs,
+            contact,
+            config,
+            state: WorldState {
+                particles,
+                walls,
+                neighbors: NeighborList::new(skin),
+                time: 0.0,
+                step: 0,
+                initialised: false,
+                last_contacts: (0, 0),
+            },
+            dt_critical: f64::INFINITY,
+            pipeline: DemPipeline::default(),
+            snapshot: None,
+        }
+    }
+
+    /// Number of particles.
+    pub fn len(&self) -> usize {
+        self.state.particles.len()
+    }
+
+    /// True when there is no particle.
+    pub fn is_empty(&self) -> bool {
+        self.state.particles.is_empty()
+    }
+
+    /// Replaces the state (resume from a checkpoint).
+    pub fn set_state(&mut self, state: WorldState<S>) {
+        self.state = state;
+        self.snapshot = None;
+    }
+
+    /// Slot of the particle with stable id `id`.
+    pub fn slot_of(&self, id: u64) -> Option<usize> {
+        self.state.particles.id.iter().position(|&x| x == id)
+    }
+
+    fn evaluate_forces(&mut self) -> ContactStats {
+        let dt = self.config.dt;
+        let periods = self.config.domain.periods();
+        let periodic = self.config.domain.any_periodic();
+        let st = &mut self.state;
+        for f in st.particles.force.iter_mut() {
+            *f = S::V::zero();
+        }
+        for t in st.particles.torque.iter_mut() {
+            *t = S::A::zero();
+        }
+        let (p, l, w, tb) = (
+            &mut st.particles,
+            &mut st.neighbors,
+            &mut st.walls,
+            &self.pairs,
+        );
+        macro_rules! go {
+            ($n:expr, $t:expr) => {
+                if periodic {
+                    contact_forces::<S, _, _, true>($n, $t, p, l, w, tb, &periods, dt)
+                } else {
+                    contact_forces::<S, _, _, false>($n, $t, p, l, w, tb, &periods, dt)
+                }
+            };
+        }
+        match (self.contact.normal, self.contact.tangential) {
+            (NormalKind::Linear { .. }, TangentialKind::None) => go!(LinearNormal, NoFriction),
+            (NormalKind::Linear { .. }, TangentialKind::Spring) => go!(LinearNormal, ShearSpring),
+            (NormalKind::Hertz, TangentialKind::None) => go!(HertzNormal, NoFriction),
+            (NormalKind::Hertz, TangentialKind::Spring) => go!(HertzNormal, ShearSpring),
+        }
+    }
+
+    fn body_forces(&mut self) {
+        let g = self.config.gravity;
+        let p = &mut self.state.particles;
+        let alpha = if self.config.integrator.damps_in_kick() {
+            0.0
+        } else {
+            self.config.global_damping
+        };
+        let g_on = g.norm2() > 0.0;
+        if g_on || alpha > 0.0 {
+            for i in 0..p.len() {
+                p.force[i] += (g - p.velocity[i] * alpha) * p.mass[i];
+                if alpha > 0.0 {
+                    p.torque[i] -= p.angular_velocity[i] * (alpha / p.inv_inertia[i]);
+                }
+            }
+        }
+        let al = self.config.local_damping;
+        if al > 0.0 {
+            for i in 0..p.len() {
+                let f = p.force[i];
+                p.force[i] -= signed_abs(f, p.velocity[i], al);
+                let t = p.torque[i];
+                p.torque[i] -= signed_abs(t, p.angular_velocity[i], al);
+            }
+        }
+    }
+
+    fn rebuild_neighbors(&mut self) {
+        let st = &mut self.state;
+        rebuild(
+            &mut st.particles,
+            &st.walls,
+            &self.config.domain,
+            &mut st.neighbors,
+            &mut self.pipeline.grid,
+            self.config.sort_particles,
+        );
+    }
+
+    /// First force evaluation at t = 0 (called by the first [`World::step`]).
+    pub fn initialise(&mut self) {
+        if self.state.initialised {
+            return;
+        }
+        self.rebuild_neighbors();
+        let st = self.evaluate_forces();
+        self.body_forces();
+        self.state.last_contacts = (st.particle_contacts, st.wall_contacts);
+        self.pipeline.last_stats = st;
+        self.config.integrator.initialise(
+            &mut self.state.particles,
+            self.config.dt,
+            self.config.global_damping,
+        );
+        self.state.initialised = true;
+        self.snapshot = Some(self.state.clone());
+    }
+
+    /// Advances one time step through the stages of [`Stage`].
+    pub fn step(&mut self) -> Result<(), StepError> {
+        if !self.state.initialised {
+            self.initialise();
+        }
+        let dt = self.config.dt;
+        let mut t0 = Instant::now();
+        let mut lap = |pipe: &mut DemPipeline, s: Stage| {
+            let t1 = Instant::now();
+            pipe.stage_seconds[s as usize] += (t1 - t0).as_secs_f64();
+            t0 = t1;
+        };
+        // 1
+        let wall_dx = self.state.walls.advance(dt);
+        lap(&mut self.pipeline, Stage::WallKinematics);
+        // 2
+        let (max_dx2, sum_dx2) = self
+            .config
+            .integrator
+            .pre_force(&mut self.state.particles, dt);
+        lap(&mut self.pipeline, Stage::KickDrift);
+        // 3
+        self.state.neighbors.travelled += max_dx2.sqrt() + wall_dx;
+        if !sum_dx2.is_finite() {
+            return Err(self.trip(InstabilityCause::NonFinite));
+        }
+        if self.state.neighbors.needs_rebuild() {
+            self.rebuild_neighbors();
+        }
+        lap(&mut self.pipeline, Stage::NeighborCheck);
+        // 4
+        let st = self.evaluate_forces();
+        self.pipeline.contact_evaluations += st.particle_contacts as u64;
+        lap(&mut self.pipeline, Stage::ContactForces);
+        // 5
+        self.body_forces();
+        lap(&mut self.pipeline, Stage::BodyForces);
+        // 6
+        self.config.integrator.post_force(
+            &mut self.state.particles,
+            dt,
+            self.config.global_damping,
+        );
+        self.state.time = (self.state.step + 1) as f64 * dt;
+        self.state.step += 1;
+        self.state.last_contacts = (st.particle_contacts, st.wall_contacts);
+        self.pipeline.last_stats = st;
+        lap(&mut self.pipeline, Stage::FinalKick);
+        // 7
+        let g = self.config.guard;
+        let rmin = self.state.particles.min_radius().unwrap_or(1.0);
+        let result = if st.max_overlap_ratio > g.max_overlap_ratio {
+            let (a, b) = st.max_overlap_pair;
+            let ids = &self.state.particles.id;
+            Err(InstabilityCause::ExcessiveOverlap {
+                a: ids[a as usize],
+                b: (b != u32::MAX).then(|| ids[b as usize]),
+                ratio: st.max_overlap_ratio,
+            })
+        } else if max_dx2.sqrt() > g.max_step_displacement_ratio * rmin {
+            Err(InstabilityCause::ExcessiveDisplacement {
+                ratio: max_dx2.sqrt() / rmin,
+            })
+        } else {
+            Ok(())
+        };
+        let out = match result {
+            Err(c) => Err(self.trip(c)),
+            Ok(()) => {
+                if g.snapshot_interval > 0 && self.state.step % g.snapshot_interval == 0 {
+                    match &mut self.snapshot {
+                        Some(s) => s.clone_from(&self.state),
+                        None => self.snapshot = Some(self.state.clone()),
+                    }
+                }
+                Ok(())
+            }
+        };
+        lap(&mut self.pipeline, Stage::Guard);
+        out
+    }
+
+    fn trip(&mut self, cause: InstabilityCause) -> StepError {
+        let (step, time) = (self.state.step, self.state.time);
+        if let Some(s) = &self.snapshot {
+            self.state = s.clone();
+        }
+        StepError::Unstable(Box::new(InstabilityReport {
+            step,
+            time,
+            dt: self.config.dt,
+            dt_critical: self.dt_critical,
+            cause,
+            restored_step: self.state.step,
+            restored_time: self.state.time,
+        }))
+    }
+
+    /// Advances `n` steps, stopping at the first instability.
+    pub fn run_steps(&mut self, n: u64) -> Result<(), StepError> {
+        for _ in 0..n {
+            self.step()?;
+        }
+        Ok(())
+    }
+
+    /// Kinetic energy of the particles [J].
+    ///
+    /// With central difference the velocities are half a step old (Cundall's scheme).
+    pub fn kinetic_energy(&self) -> f64 {
+        self.state.particles.kinetic_energy()
+    }
+
+    /// Elastic energy stored in contacts [J].
+    pub fn elastic_energy(&self) -> f64 {
+        let periods = self.config.domain.periods();
+        let periodic = self.config.domain.any_periodic();
+        let st = &self.state;
+        match self.contact.normal {
+            NormalKind::Linear { .. } => elastic_energy(
+                LinearNormal,
+                &st.particles,
+                &st.neighbors,
+                &st.walls,
+                &self.pairs,
+                &periods,
+                periodic,
+            ),
+            NormalKind::Hertz => elastic_energy(
+                HertzNormal,
+                &st.particles,
+                &st.neighbors,
+                &st.walls,
+                &self.pairs,
+                &periods,
+                periodic,
+            ),
+        }
+    }
+
+    /// Gravitational potential energy −Σ m g·x [J].
+    pub fn potential_energy(&self) -> f64 {
+        let g = self.config.gravity;
+        let p = &self.state.particles;
+        (0..p.len()).map(|i| -p.mass[i] * g.inner(p.position[i])).sum()
+    }
+}
+
+/// Cundall's local damping term `α |f_k| sgn(v_k)` per component.
+#[inline]
+fn signed_abs<V: Linear>(f: V, v: V, alpha: f64) -> V {
+    v.signum_scaled(alpha).hadamard(f.hadamard(f.signum_scaled(1.0)))
+}
