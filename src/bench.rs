@@ -1,6 +1,18 @@
 //! The reference benchmark: a settled Hertz bed (see `demeter bench`).
+//!
+//! The bed is the one the peer figures were measured on: monodisperse spheres R = 1 mm,
+//! ρ = 2500 kg/m³, E = 1e7 Pa, ν = 0.3, e = 0.5, μ = 0.5 (particle and floor), Hertz–Mindlin with
+//! history, no rolling friction and no damping beyond restitution, a 40 mm × 40 mm footprint
+//! periodic in x and y on a flat floor, dt = 0.2 T_R = 1.7308e-5 s, skin 0.4 mm. 10⁴ spheres are
+//! poured from a random loose packing and settled (once; the settled state is cached); larger N
+//! tiles the settled footprint in x and y. Measured single-threaded.
 
+use crate::scene::{Scene, SceneError};
+use crate::sim::Simulation;
+use crate::space::Space;
+use crate::world::World;
 use std::path::PathBuf;
+use std::time::Instant;
 
 /// Options of the reference benchmark.
 #[derive(Clone, Debug)]
@@ -26,27 +38,45 @@ pub struct BenchReport {
     pub particle_steps_per_s: f64,
     /// particle–particle contact evaluations per second
     pub contacts_per_s: f64,
-    /// mean contacts per particle (coordination number, walls included)
+    /// mean contacts per particle (2 × pair contacts + wall contacts) / N
     pub coordination: f64,
-    /// peak resident memory [bytes]
+    /// bed height (highest sphere top) [m]
+    pub bed_height: f64,
+    /// neighbour-list rebuilds during the measured steps
+    pub rebuilds: u64,
+    /// peak resident memory of the process [bytes]
     pub peak_rss: u64,
-    /// bytes per particle of the world state
+    /// bytes per particle held by the world state (columns and neighbour list)
     pub bytes_per_particle: f64,
+    /// seconds spent settling the bed (0 when loaded from the cache)
+    pub settle_seconds: f64,
 }
 
 impl std::fmt::Display for BenchReport {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(
+            f,
+            "reference bed: N = {}, bed height {:.1} mm, coordination {:.2}",
+            self.n,
+            self.bed_height * 1e3,
+            self.coordination
+        )?;
+        writeln!(
+            f,
+            "{} steps in {:.3} s, {} neighbour rebuilds (single thread)",
+            self.steps, self.seconds, self.rebuilds
+        )?;
+        writeln!(
+            f,
+            "particle-steps/s:        {:.3e}",
+            self.particle_steps_per_s
+        )?;
+        writeln!(f, "contact evaluations/s:   {:.3e}", self.contacts_per_s)?;
         write!(
             f,
-            "N = {}, {} steps in {:.3} s: {:.3e} particle-steps/s, {:.3e} contact evaluations/s, coordination {:.2}, peak RSS {:.1} MiB, {:.0} B/particle",
-            self.n,
-            self.steps,
-            self.seconds,
-            self.particle_steps_per_s,
-            self.contacts_per_s,
-            self.coordination,
-            self.peak_rss as f64 / 1048576.0,
-            self.bytes_per_particle
+            "memory: state {:.0} B/particle, peak RSS {:.1} MiB",
+            self.bytes_per_particle,
+            self.peak_rss as f64 / 1048576.0
         )
     }
 }
@@ -54,9 +84,12 @@ impl std::fmt::Display for BenchReport {
 /// Error of the benchmark.
 #[derive(Debug, thiserror::Error)]
 pub enum BenchError {
-    /// N must be positive
+    /// bad options
     #[error("bench: {0}")]
     Invalid(String),
+    /// the bed scene did not build
+    #[error("bench: {0}")]
+    Scene(#[from] SceneError),
     /// the bed went unstable
     #[error("bench: {0}")]
     Unstable(String),
@@ -65,7 +98,209 @@ pub enum BenchError {
     Io(#[from] std::io::Error),
 }
 
+/// Side of the periodic footprint [m].
+pub const FOOTPRINT: f64 = 0.04;
+
+/// The reference bed before settling, as a scene file.
+pub const BED_SCENE: &str = r#"
+[simulation]
+duration = 1.0
+dt = 1.7308e-5
+integrator = "velocity_verlet"
+gravity = [0.0, 0.0, -9.81]
+seed = 2026
+skin = 0.0004
+
+[domain]
+min = [0.0, 0.0, -0.01]
+max = [0.04, 0.04, 0.2]
+periodic = ["x", "y"]
+
+[contact]
+normal = "hertz"
+tangential = "spring"
+damping = "restitution"
+
+[[materials]]
+name = "bead"
+youngs_modulus = 1.0e7
+poisson_ratio = 0.3
+density = 2500.0
+restitution = 0.5
+friction = 0.5
+
+[[particles]]
+kind = "random"
+material = "bead"
+count = 10000
+radius = 0.001
+min = [0.0, 0.0, 0.0]
+max = [0.04, 0.04, 0.085]
+
+[[walls]]
+kind = "plane"
+name = "floor"
+material = "bead"
+point = [0.0, 0.0, 0.0]
+normal = [0.0, 0.0, 1.0]
+"#;
+
+fn peak_rss() -> u64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("VmHWM:"))
+                .and_then(|l| l.split_whitespace().nth(1))
+                .and_then(|v| v.parse::<u64>().ok())
+        })
+        .map_or(0, |kb| kb * 1024)
+}
+
+/// Bytes held by the world state per particle (column and list capacities).
+pub fn state_bytes_per_particle<S: Space>(w: &World<S>) -> f64 {
+    let p = &w.state.particles;
+    let v = std::mem::size_of::<S::V>();
+    let a = std::mem::size_of::<S::A>();
+    let cols = p.id.capacity() * 8
+        + (p.position.capacity() + p.velocity.capacity() + p.force.capacity()) * v
+        + (p.angular_velocity.capacity() + p.torque.capacity()) * a
+        + (p.radius.capacity() + p.mass.capacity() + p.inv_mass.capacity() + p.inv_inertia.capacity())
+            * 8
+        + p.material.capacity() * 2;
+    let l = &w.state.neighbors;
+    let list = l.offsets.capacity() * 4
+        + l.partner.capacity() * 4
+        + l.history.capacity() * v
+        + l.wall_pairs.capacity() * 8
+        + l.wall_history.capacity() * v;
+    (cols + list) as f64 / p.len().max(1) as f64
+}
+
+/// Pours and settles the 10⁴ bed (or loads it from the cache).
+fn settled_bed(opts: &BenchOptions) -> Result<(Simulation, f64), BenchError> {
+    let scene = Scene::from_str(BED_SCENE, "bench-bed.toml")?;
+    let mut sim = scene.build()?;
+    if let Some(path) = &opts.cache {
+        if let Ok(mut f) = std::fs::File::open(path) {
+            if sim.load_checkpoint(&mut f, scene.fingerprint).is_ok() {
+                return Ok((sim, 0.0));
+            }
+        }
+    }
+    let t0 = Instant::now();
+    // settle: at least 0.25 s, then until the mean speed falls below 1 mm/s (max 1.5 s)
+    let steps_per_check = 500;
+    loop {
+        sim.run_steps(steps_per_check)
+            .map_err(|e| BenchError::Unstable(e.to_string()))?;
+        let n = sim.particle_count() as f64;
+        let m = 4.0 / 3.0 * std::f64::consts::PI * 1e-9 * 2500.0;
+        let v_mean = (2.0 * sim.kinetic_energy() / (n * m)).sqrt();
+        if (sim.time() > 0.25 && v_mean < 1e-3) || sim.time() > 1.5 {
+            break;
+        }
+    }
+    let secs = t0.elapsed().as_secs_f64();
+    if let Some(path) = &opts.cache {
+        if let Some(dir) = path.parent() {
+            std::fs::create_dir_all(dir)?;
+        }
+        let mut f = std::fs::File::create(path)?;
+        sim.save_checkpoint(&mut f, scene.fingerprint)
+            .map_err(|e| BenchError::Io(std::io::Error::other(e.to_string())))?;
+    }
+    Ok((sim, secs))
+}
+
+/// Tiles the settled footprint `tx` × `ty` times in x and y.
+fn tile(sim: &mut Simulation, tx: usize, ty: usize) {
+    if let Simulation::Spatial(w) = sim {
+        let src = w.state.particles.clone();
+        let mut out = src.clone();
+        for ix in 0..tx {
+            for iy in 0..ty {
+                if ix == 0 && iy == 0 {
+                    continue;
+                }
+                let shift = nalgebra::Vector3::new(ix as f64 * FOOTPRINT, iy as f64 * FOOTPRINT, 0.0);
+                for i in 0..src.len() {
+                    out.push(crate::particles::ParticleDesc {
+                        position: src.position[i] + shift,
+                        velocity: src.velocity[i],
+                        angular_velocity: src.angular_velocity[i],
+                        radius: src.radius[i],
+                        mass: src.mass[i],
+                        inertia: 1.0 / src.inv_inertia[i],
+                        material: crate::material::MaterialId(src.material[i]),
+                    });
+                }
+            }
+        }
+        w.state.particles = out;
+        w.config.domain.hi.x = tx as f64 * FOOTPRINT;
+        w.config.domain.hi.y = ty as f64 * FOOTPRINT;
+        w.state.neighbors = crate::neighbor::NeighborList::new(w.state.neighbors.skin);
+        w.state.initialised = false;
+    }
+}
+
 /// Runs the benchmark.
 pub fn run(opts: &BenchOptions) -> Result<BenchReport, BenchError> {
-    Err(BenchError::Invalid(format!("not built yet (n = {})", opts.n)))
+    const BASE: usize = 10_000;
+    if opts.n < BASE || opts.n % BASE != 0 {
+        return Err(BenchError::Invalid(format!(
+            "--n must be a multiple of {BASE} (the settled footprint is tiled), got {}",
+            opts.n
+        )));
+    }
+    if opts.steps == 0 {
+        return Err(BenchError::Invalid("--steps must be > 0".into()));
+    }
+    let (mut sim, settle_seconds) = settled_bed(opts)?;
+    let tiles = opts.n / BASE;
+    if tiles > 1 {
+        // the most square tiling
+        let mut tx = (tiles as f64).sqrt() as usize;
+        while tiles % tx != 0 {
+            tx -= 1;
+        }
+        tile(&mut sim, tx, tiles / tx);
+    }
+    // warm-up: histories of tiled copies rebuild, caches fill
+    sim.run_steps(200)
+        .map_err(|e| BenchError::Unstable(e.to_string()))?;
+    let builds0 = sim.neighbor_builds();
+    let evals0 = sim.contact_evaluations();
+    let t0 = Instant::now();
+    sim.run_steps(opts.steps)
+        .map_err(|e| BenchError::Unstable(e.to_string()))?;
+    let seconds = t0.elapsed().as_secs_f64();
+    let evals = sim.contact_evaluations() - evals0;
+    let n = sim.particle_count();
+    let (pc, wc) = sim.contact_count();
+    let frame = sim.frame();
+    let bed_height = frame
+        .position
+        .iter()
+        .zip(&frame.radius)
+        .map(|(p, r)| p[2] + r)
+        .fold(0.0, f64::max);
+    let bytes = match &sim {
+        Simulation::Spatial(w) => state_bytes_per_particle(w),
+        Simulation::Planar(w) => state_bytes_per_particle(w),
+    };
+    Ok(BenchReport {
+        n,
+        steps: opts.steps,
+        seconds,
+        particle_steps_per_s: n as f64 * opts.steps as f64 / seconds,
+        contacts_per_s: evals as f64 / seconds,
+        coordination: (2.0 * pc as f64 + wc as f64) / n as f64,
+        bed_height,
+        rebuilds: sim.neighbor_builds() - builds0,
+        peak_rss: peak_rss(),
+        bytes_per_particle: bytes,
+        settle_seconds,
+    })
 }

@@ -323,14 +323,15 @@ mod tests {
     }
 
     #[test]
-    fn linear_damping_with_the_force_limit_is_weaker_than_the_closed_form() {
-        // The closed form assumes tension at the end of contact; with the limit the particle
-        // leaves earlier and faster, so a smaller η already reaches the same e... or a larger one:
-        // the check is only that the two differ, so the calibration matters.
+    fn closed_form_linear_damping_overshoots_restitution_under_the_force_limit() {
+        // The closed form assumes the dashpot may pull at the end of contact; with the force
+        // limited to ≥ 0 the particle leaves as soon as the force vanishes, faster, so the
+        // closed-form η gives a larger e than asked and the calibrated η is larger.
         let e: f64 = 0.5;
         let zeta = -e.ln() / (std::f64::consts::PI.powi(2) + e.ln().powi(2)).sqrt();
         let closed = collision_restitution(NormalTag::Linear, 2.0 * zeta);
-        assert!((closed - e).abs() > 1e-3, "closed form gives {closed}");
+        assert!(closed > e + 0.01, "closed form gives {closed}");
+        assert!(damping_for_restitution(NormalTag::Linear, e) > 2.0 * zeta);
     }
 
     #[test]

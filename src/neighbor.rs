@@ -115,9 +115,10 @@ pub struct GridScratch {
     order: Vec<u32>,
     new_offsets: Vec<u32>,
     new_partner: Vec<u32>,
-    new_history: Vec<u8>,
     row: Vec<u32>,
     old_slot: Vec<u32>,
+    fill: Vec<u32>,
+    neigh_cells: Vec<usize>,
 }
 
 /// Rebuilds the neighbour list: wraps periodic positions, sorts particles by cell and carries
@@ -216,12 +217,11 @@ pub fn rebuild<S: Space>(
     }
     scratch.order.clear();
     scratch.order.resize(n, 0);
-    {
-        let mut fill: Vec<u32> = scratch.cell_start[..ncell].to_vec();
-        for (i, &c) in scratch.cell_of.iter().enumerate() {
-            scratch.order[fill[c as usize] as usize] = i as u32;
-            fill[c as usize] += 1;
-        }
+    scratch.fill.clear();
+    scratch.fill.extend_from_slice(&scratch.cell_start[..ncell]);
+    for (i, &c) in scratch.cell_of.iter().enumerate() {
+        scratch.order[scratch.fill[c as usize] as usize] = i as u32;
+        scratch.fill[c as usize] += 1;
     }
     // 4. reorder particles by cell; old_slot[new] = old
     scratch.old_slot.clear();
@@ -243,7 +243,7 @@ pub fn rebuild<S: Space>(
     scratch.new_offsets.clear();
     scratch.new_partner.clear();
     scratch.new_offsets.push(0);
-    let mut neigh_cells: Vec<usize> = Vec::with_capacity(27);
+    let neigh_cells = &mut scratch.neigh_cells;
     let pos = &particles.position;
     let rad = &particles.radius;
     let skin = list.skin;
@@ -287,7 +287,7 @@ pub fn rebuild<S: Space>(
         scratch.row.clear();
         let xi = pos[i];
         let ri = rad[i];
-        for &nb in &neigh_cells {
+        for &nb in neigh_cells.iter() {
             let (a, b) = (
                 scratch.cell_start[nb] as usize,
                 scratch.cell_start[nb + 1] as usize,
@@ -327,17 +327,12 @@ pub fn rebuild<S: Space>(
             new_hist.push(h);
         }
     }
+    list.history = new_hist;
     std::mem::swap(&mut list.offsets, &mut scratch.new_offsets);
     std::mem::swap(&mut list.partner, &mut scratch.new_partner);
-    list.history = new_hist;
     // 7. wall candidates
-    let mut wall_pairs = Vec::new();
-    let mut wall_hist = Vec::new();
-    let mut new_of_old = vec![0u32; n];
-    for (new, &old) in scratch.old_slot.iter().enumerate() {
-        new_of_old[old as usize] = new as u32;
-    }
-    let _ = &new_of_old;
+    let mut wall_pairs = Vec::with_capacity(list.wall_pairs.len());
+    let mut wall_hist = Vec::with_capacity(list.wall_pairs.len());
     for (pi, plane) in walls.planes.iter().enumerate() {
         for i in 0..n {
             let dist = (pos[i] - plane.point).inner(plane.normal);
@@ -361,4 +356,116 @@ pub fn rebuild<S: Space>(
     list.travelled = 0.0;
     list.builds += 1;
     list.valid = true;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::material::MaterialId;
+    use crate::particles::ParticleDesc;
+    use crate::space::Spatial;
+    use nalgebra::Vector3;
+    use rand::{RngExt, SeedableRng};
+
+    fn cloud(n: usize, seed: u64, box_len: f64) -> ParticleSet<Spatial> {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let mut p = ParticleSet::default();
+        for _ in 0..n {
+            let x = Vector3::new(
+                rng.random_range(0.0..box_len),
+                rng.random_range(0.0..box_len),
+                rng.random_range(0.0..box_len),
+            );
+            p.push(ParticleDesc {
+                position: x,
+                velocity: Vector3::zeros(),
+                angular_velocity: Vector3::zeros(),
+                radius: rng.random_range(0.5..1.0),
+                mass: 1.0,
+                inertia: 1.0,
+                material: MaterialId(0),
+            });
+        }
+        p
+    }
+
+    fn brute_pairs(p: &ParticleSet<Spatial>, skin: f64, periods: &[f64; 3]) -> Vec<(u64, u64)> {
+        let mut out = Vec::new();
+        for i in 0..p.len() {
+            for j in i + 1..p.len() {
+                let mut d = p.position[j] - p.position[i];
+                min_image::<Spatial>(&mut d, periods);
+                let c = p.radius[i] + p.radius[j] + skin;
+                if d.norm_squared() < c * c {
+                    let (a, b) = (p.id[i].min(p.id[j]), p.id[i].max(p.id[j]));
+                    out.push((a, b));
+                }
+            }
+        }
+        out.sort_unstable();
+        out
+    }
+
+    fn listed_pairs(p: &ParticleSet<Spatial>, l: &NeighborList<Spatial>) -> Vec<(u64, u64)> {
+        let mut out = Vec::new();
+        for i in 0..p.len() {
+            for k in l.offsets[i] as usize..l.offsets[i + 1] as usize {
+                let j = l.partner[k] as usize;
+                out.push((p.id[i].min(p.id[j]), p.id[i].max(p.id[j])));
+            }
+        }
+        out.sort_unstable();
+        out
+    }
+
+    #[test]
+    fn cell_grid_finds_exactly_the_pairs_brute_force_finds() {
+        for periodic in [false, true] {
+            let mut p = cloud(600, 3, 12.0);
+            let domain = Domain::<Spatial> {
+                lo: Vector3::zeros(),
+                hi: Vector3::new(12.0, 12.0, 12.0),
+                periodic: [periodic, periodic, false],
+            };
+            let mut l = NeighborList::new(0.3);
+            rebuild(&mut p, &WallSet::default(), &domain, &mut l, &mut GridScratch::default(), true);
+            let want = brute_pairs(&p, 0.3, &domain.periods());
+            assert!(!want.is_empty());
+            assert_eq!(listed_pairs(&p, &l), want, "periodic = {periodic}");
+        }
+    }
+
+    #[test]
+    fn contact_history_follows_the_pair_across_reordering_rebuilds() {
+        let mut p = cloud(400, 9, 10.0);
+        let domain = Domain::<Spatial> {
+            lo: Vector3::zeros(),
+            hi: Vector3::new(10.0, 10.0, 10.0),
+            periodic: [true, false, false],
+        };
+        let mut l = NeighborList::new(0.4);
+        let mut scratch = GridScratch::default();
+        rebuild(&mut p, &WallSet::default(), &domain, &mut l, &mut scratch, false);
+        // tag each pair's history with its ids
+        let tag = |a: u64, b: u64| Vector3::new(a.min(b) as f64, a.max(b) as f64, 1.0);
+        for i in 0..p.len() {
+            for k in l.offsets[i] as usize..l.offsets[i + 1] as usize {
+                let j = l.partner[k] as usize;
+                l.history[k] = tag(p.id[i], p.id[j]);
+            }
+        }
+        let before = l.pairs();
+        // sort by cell: slots change, pairs do not
+        rebuild(&mut p, &WallSet::default(), &domain, &mut l, &mut scratch, true);
+        assert_eq!(l.pairs(), before);
+        let mut moved = false;
+        for i in 0..p.len() {
+            moved |= p.id[i] != i as u64;
+            for k in l.offsets[i] as usize..l.offsets[i + 1] as usize {
+                let j = l.partner[k] as usize;
+                assert_eq!(l.history[k], tag(p.id[i], p.id[j]));
+            }
+        }
+        assert!(moved, "the cell sort should have reordered the particles");
+    }
 }

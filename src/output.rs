@@ -1,1 +1,396 @@
-//! Outputs: VTK frames for ParaView, CSV time series.
+//! Outputs of a run: VTK frames for ParaView, a ParaView collection (`.pvd`) that gives each
+//! frame its simulated time, and a CSV time series of energies, contacts and wall forces.
+//!
+//! Plain file I/O, no transports. Frames are XML PolyData (`.vtp`, binary base64 arrays) with the
+//! particles as points (one vertex cell each) and these point arrays:
+//!
+//! | array              | unit  | components |
+//! |--------------------|-------|------------|
+//! | `id`               | –     | 1 (UInt64) |
+//! | `radius`           | m     | 1          |
+//! | `velocity`         | m/s   | 3          |
+//! | `angular_velocity` | rad/s | 3          |
+//! | `force`            | N     | 3          |
+//! | `material`         | –     | 1 (UInt16) |
+//!
+//! 2-D scenes are written with z = 0 (and the spin on z).
+//!
+//! ```
+//! use demeter::output::{EnergyCsv, VtkSeries};
+//! use demeter::scene::Scene;
+//! let dir = std::env::temp_dir().join(format!("demeter-output-doc-{}", std::process::id()));
+//! let scene = Scene::from_str(demeter::scene::DEFAULT_SCENE, "default.toml").unwrap();
+//! let mut sim = scene.build().unwrap();
+//! sim.run_steps(2).unwrap();
+//! let mut vtk = VtkSeries::create(&dir).unwrap();
+//! vtk.write_frame(sim.steps(), sim.time(), &sim.frame()).unwrap();
+//! let mut csv = EnergyCsv::create(&dir.join("energy.csv"), &sim).unwrap();
+//! csv.write_row(&sim).unwrap();
+//! csv.flush().unwrap();
+//! assert!(dir.join("particles.pvd").exists());
+//! std::fs::remove_dir_all(&dir).unwrap();
+//! ```
+
+use crate::sim::{ParticleFrame, Simulation};
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+use vtkio::model::{
+    Attribute, Attributes, ByteOrder, DataArray, DataSet, ElementType, IOBuffer, PolyDataPiece,
+    Version, VertexNumbers, Vtk,
+};
+
+/// Error writing an output file.
+#[derive(Debug, thiserror::Error)]
+pub enum OutputError {
+    /// a file or folder could not be created, read or written
+    #[error("{path}: {source}")]
+    Io {
+        /// the file or folder
+        path: PathBuf,
+        /// the I/O error
+        source: std::io::Error,
+    },
+    /// the VTK writer failed
+    #[error("{path}: writing VTK: {reason}")]
+    Vtk {
+        /// the frame file
+        path: PathBuf,
+        /// what the writer reported
+        reason: String,
+    },
+    /// the CSV writer or reader failed
+    #[error("{path}: CSV: {source}")]
+    Csv {
+        /// the CSV file
+        path: PathBuf,
+        /// the CSV error
+        source: csv::Error,
+    },
+    /// an existing file to append to does not have the expected layout
+    #[error("{path}: {reason}")]
+    Layout {
+        /// the file
+        path: PathBuf,
+        /// what does not match
+        reason: String,
+    },
+}
+
+fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> OutputError + '_ {
+    move |source| OutputError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+/// Name of the ParaView collection file in the output folder.
+pub const PVD_NAME: &str = "particles.pvd";
+
+/// File name of the frame written after `step` steps: `particles_<step, 10 digits>.vtp`.
+pub fn frame_file_name(step: u64) -> String {
+    format!("particles_{step:010}.vtp")
+}
+
+/// Writes one VTK XML PolyData file (`.vtp`) of the particles in `frame` to `path`.
+pub fn write_vtp(path: &Path, frame: &ParticleFrame) -> Result<(), OutputError> {
+    let n = frame.id.len();
+    let flat = |v: &[[f64; 3]]| -> Vec<f64> { v.iter().flat_map(|x| x.iter().copied()).collect() };
+    let scalars = |name: &str, data: IOBuffer| {
+        Attribute::DataArray(DataArray {
+            name: name.into(),
+            elem: ElementType::Scalars {
+                num_comp: 1,
+                lookup_table: None,
+            },
+            data,
+        })
+    };
+    let vectors = |name: &str, v: &[[f64; 3]]| {
+        Attribute::DataArray(DataArray::vectors(name).with_data(flat(v)))
+    };
+    let point = vec![
+        scalars("id", IOBuffer::from(frame.id.clone())),
+        scalars("radius", IOBuffer::from(frame.radius.clone())),
+        vectors("velocity", &frame.velocity),
+        vectors("angular_velocity", &frame.angular_velocity),
+        vectors("force", &frame.force),
+        scalars("material", IOBuffer::from(frame.material.clone())),
+    ];
+    let piece = PolyDataPiece {
+        points: IOBuffer::from(flat(&frame.position)),
+        verts: Some(VertexNumbers::XML {
+            connectivity: (0..n as u64).collect(),
+            offsets: (1..=n as u64).collect(),
+        }),
+        data: Attributes {
+            point,
+            cell: Vec::new(),
+        },
+        ..Default::default()
+    };
+    let vtk = Vtk {
+        version: Version::new_xml(1, 0),
+        title: String::from("Demeter particles"),
+        byte_order: ByteOrder::LittleEndian,
+        file_path: None,
+        data: DataSet::inline(piece),
+    };
+    let file = File::create(path).map_err(io_err(path))?;
+    let mut w = BufWriter::new(file);
+    vtk.write_xml(&mut w).map_err(|e| OutputError::Vtk {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    })?;
+    w.flush().map_err(io_err(path))
+}
+
+/// A series of VTK frames in one folder, listed with their times [s] in `particles.pvd`.
+///
+/// The collection file is rewritten after every frame, so an interrupted run leaves a valid
+/// series behind.
+#[derive(Clone, Debug)]
+pub struct VtkSeries {
+    dir: PathBuf,
+    /// (simulated time [s], file name relative to the folder)
+    entries: Vec<(f64, String)>,
+}
+
+impl VtkSeries {
+    /// Starts a new series in `dir` (created if missing); an existing collection is replaced.
+    pub fn create(dir: &Path) -> Result<VtkSeries, OutputError> {
+        std::fs::create_dir_all(dir).map_err(io_err(dir))?;
+        Ok(VtkSeries {
+            dir: dir.to_path_buf(),
+            entries: Vec::new(),
+        })
+    }
+
+    /// Continues the series in `dir` after a resume at time `t` [s]: frames of an existing
+    /// `particles.pvd` up to and including `t` are kept, later ones are dropped (they are written
+    /// again as the run continues).
+    pub fn resume(dir: &Path, t: f64) -> Result<VtkSeries, OutputError> {
+        let mut s = VtkSeries::create(dir)?;
+        let pvd = dir.join(PVD_NAME);
+        let text = match std::fs::read_to_string(&pvd) {
+            Ok(t) => t,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(s),
+            Err(e) => return Err(io_err(&pvd)(e)),
+        };
+        for line in text.lines().filter(|l| l.contains("<DataSet")) {
+            let (Some(ts), Some(file)) = (attr(line, "timestep"), attr(line, "file")) else {
+                continue;
+            };
+            let time: f64 = ts.parse().map_err(|_| OutputError::Layout {
+                path: pvd.clone(),
+                reason: format!("timestep \"{ts}\" is not a number"),
+            })?;
+            if time <= t {
+                s.entries.push((time, file.to_string()));
+            }
+        }
+        Ok(s)
+    }
+
+    /// Frames listed so far.
+    pub fn len(&self) -> usize {
+        self.entries.len()
+    }
+
+    /// True when no frame has been listed.
+    pub fn is_empty(&self) -> bool {
+        self.entries.is_empty()
+    }
+
+    /// Writes the frame after `step` steps at simulated time `time` [s] and updates the
+    /// collection; returns the frame's path.
+    pub fn write_frame(
+        &mut self,
+        step: u64,
+        time: f64,
+        frame: &ParticleFrame,
+    ) -> Result<PathBuf, OutputError> {
+        let name = frame_file_name(step);
+        let path = self.dir.join(&name);
+        write_vtp(&path, frame)?;
+        self.entries.retain(|(_, f)| *f != name);
+        self.entries.push((time, name));
+        self.write_pvd()?;
+        Ok(path)
+    }
+
+    fn write_pvd(&self) -> Result<(), OutputError> {
+        let path = self.dir.join(PVD_NAME);
+        let mut s = String::from(
+            "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n  <Collection>\n",
+        );
+        for (t, f) in &self.entries {
+            s.push_str(&format!(
+                "    <DataSet timestep=\"{t:e}\" group=\"\" part=\"0\" file=\"{f}\"/>\n"
+            ));
+        }
+        s.push_str("  </Collection>\n</VTKFile>\n");
+        std::fs::write(&path, s).map_err(io_err(&path))
+    }
+}
+
+/// The value of `name="…"` in one XML tag line.
+fn attr<'a>(line: &'a str, name: &str) -> Option<&'a str> {
+    let key = format!(" {name}=\"");
+    let start = line.find(&key)? + key.len();
+    let len = line[start..].find('"')?;
+    Some(&line[start..start + len])
+}
+
+/// Shortest text that reads back as exactly `x`: plain for moderate magnitudes, scientific
+/// otherwise; −0 is written as 0.
+fn num(x: f64) -> String {
+    let x = x + 0.0;
+    let a = x.abs();
+    if a == 0.0 || (1e-4..1e15).contains(&a) || !a.is_finite() {
+        x.to_string()
+    } else {
+        format!("{x:e}")
+    }
+}
+
+/// The CSV header for a simulation: fixed columns, then `<wall>_fx_N,<wall>_fy_N,<wall>_fz_N`
+/// for each wall in handle order.
+pub fn csv_header(sim: &Simulation) -> Vec<String> {
+    let mut h: Vec<String> = [
+        "time_s",
+        "kinetic_energy_J",
+        "elastic_energy_J",
+        "potential_energy_J",
+        "total_energy_J",
+        "particle_contacts",
+        "wall_contacts",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .collect();
+    for (name, _) in sim.wall_forces() {
+        for c in ["x", "y", "z"] {
+            h.push(format!("{name}_f{c}_N"));
+        }
+    }
+    h
+}
+
+/// The time series `energy.csv`: one row per call of [`EnergyCsv::write_row`] with time [s],
+/// kinetic, elastic, potential and total energy [J], particle–particle and particle–wall
+/// contacts, and each wall's force [N]. Floats are written in their shortest exact form, so a
+/// deterministic run gives byte-identical files.
+pub struct EnergyCsv {
+    path: PathBuf,
+    writer: csv::Writer<File>,
+}
+
+impl std::fmt::Debug for EnergyCsv {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("EnergyCsv").field("path", &self.path).finish()
+    }
+}
+
+impl EnergyCsv {
+    /// Creates (or truncates) `path` and writes the header for `sim`'s walls.
+    pub fn create(path: &Path, sim: &Simulation) -> Result<EnergyCsv, OutputError> {
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(io_err(dir))?;
+        }
+        let file = File::create(path).map_err(io_err(path))?;
+        let mut out = EnergyCsv {
+            path: path.to_path_buf(),
+            writer: csv::Writer::from_writer(file),
+        };
+        out.record(csv_header(sim))?;
+        Ok(out)
+    }
+
+    /// Continues `path` after a resume at time `t` [s]: rows of an existing file up to and
+    /// including `t` are kept (later ones are dropped, they are written again); without an
+    /// existing file this is [`EnergyCsv::create`]. Fails if the existing header does not match.
+    pub fn resume(path: &Path, sim: &Simulation, t: f64) -> Result<EnergyCsv, OutputError> {
+        let csv_err = |source| OutputError::Csv {
+            path: path.to_path_buf(),
+            source,
+        };
+        let mut rdr = match csv::ReaderBuilder::new().has_headers(false).from_path(path) {
+            Ok(r) => r,
+            Err(e) => {
+                let missing = matches!(e.kind(), csv::ErrorKind::Io(io) if io.kind() == std::io::ErrorKind::NotFound);
+                return if missing {
+                    EnergyCsv::create(path, sim)
+                } else {
+                    Err(csv_err(e))
+                };
+            }
+        };
+        let header = csv_header(sim);
+        let mut kept: Vec<csv::StringRecord> = Vec::new();
+        for (i, rec) in rdr.records().enumerate() {
+            let rec = rec.map_err(csv_err)?;
+            if i == 0 {
+                if rec.iter().ne(header.iter().map(String::as_str)) {
+                    return Err(OutputError::Layout {
+                        path: path.to_path_buf(),
+                        reason: "the existing header does not match this scene's columns; remove the file or choose another output folder".into(),
+                    });
+                }
+                continue;
+            }
+            let time: f64 = rec
+                .get(0)
+                .and_then(|s| s.parse().ok())
+                .ok_or_else(|| OutputError::Layout {
+                    path: path.to_path_buf(),
+                    reason: format!("row {}: time_s is not a number", i + 1),
+                })?;
+            if time <= t {
+                kept.push(rec);
+            }
+        }
+        let mut out = EnergyCsv::create(path, sim)?;
+        for rec in &kept {
+            out.writer.write_record(rec).map_err(csv_err)?;
+        }
+        Ok(out)
+    }
+
+    fn record(&mut self, fields: Vec<String>) -> Result<(), OutputError> {
+        self.writer
+            .write_record(&fields)
+            .map_err(|source| OutputError::Csv {
+                path: self.path.clone(),
+                source,
+            })
+    }
+
+    /// Appends the row of `sim`'s current state.
+    pub fn write_row(&mut self, sim: &Simulation) -> Result<(), OutputError> {
+        let (ke, ee, pe) = (
+            sim.kinetic_energy(),
+            sim.elastic_energy(),
+            sim.potential_energy(),
+        );
+        let (pc, wc) = sim.contact_count();
+        let mut row = vec![
+            num(sim.time()),
+            num(ke),
+            num(ee),
+            num(pe),
+            num(ke + ee + pe),
+            pc.to_string(),
+            wc.to_string(),
+        ];
+        for (_, f) in sim.wall_forces() {
+            row.extend(f.iter().map(|&x| num(x)));
+        }
+        self.record(row)
+    }
+
+    /// Flushes buffered rows to the file.
+    pub fn flush(&mut self) -> Result<(), OutputError> {
+        self.writer.flush().map_err(io_err(&self.path))
+    }
+}

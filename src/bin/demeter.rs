@@ -1,7 +1,517 @@
-fn main() {
-    let path = std::env::args().nth(1).unwrap();
-    let scene = demeter::scene::Scene::load(std::path::Path::new(&path)).unwrap_or_else(|e| { eprintln!("{e}"); std::process::exit(2) });
-    let (mut sim, info) = scene.build_with_info().unwrap_or_else(|e| { eprintln!("{e}"); std::process::exit(2) });
-    println!("{} dt {}", info.critical, info.dt);
-    for _ in 0..10 { sim.step().unwrap(); let f = sim.frame(); println!("t {:.4} x {:?} v {:?} f {:?}", sim.time(), f.position, f.velocity, f.force); }
+//! `demeter`: run, check and benchmark DEM scenes from the command line.
+//!
+//! * `demeter run [SCENE] [--out DIR] [--resume CKPT] [--quiet]` runs a scene (the embedded
+//!   default scene without SCENE), writing VTK frames, `energy.csv`, checkpoints and
+//!   `final.ckpt` into the output folder.
+//! * `demeter check SCENE` validates a scene and prints its model summary and time step.
+//! * `demeter bench [--n N] [--steps S] [--cache PATH]` runs the reference benchmark.
+//!
+//! Exit status: 0 on success, 2 on any error (one line on stderr, prefixed `error: `), 3 when the
+//! stability guard stopped a run (the last good state is saved as `unstable-last-good.ckpt`).
+
+use clap::{Parser, Subcommand};
+use demeter::bench::{BenchError, BenchOptions};
+use demeter::output::{EnergyCsv, OutputError, VtkSeries};
+use demeter::scene::{DEFAULT_SCENE, DtSpec, Scene, SceneError};
+use demeter::sim::{CheckpointError, Simulation};
+use demeter::world::{InstabilityReport, StepError};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::fs::File;
+use std::io::{BufWriter, IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+/// Discrete element method simulator of granular material.
+#[derive(Parser, Debug)]
+#[command(name = "demeter", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Run a scene, writing VTK frames, energy.csv and checkpoints.
+    Run {
+        /// Scene file (TOML); the embedded default scene when absent.
+        scene: Option<PathBuf>,
+        /// Output folder [default: [output] directory of the scene, or out/<scene name>].
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// Continue from a checkpoint written by a run of the same scene.
+        #[arg(long, value_name = "CKPT")]
+        resume: Option<PathBuf>,
+        /// No progress bar and no report on stdout (warnings and errors still go to stderr).
+        #[arg(long, short)]
+        quiet: bool,
+    },
+    /// Validate a scene; print the model summary, the critical step and the time step.
+    Check {
+        /// Scene file (TOML).
+        scene: PathBuf,
+    },
+    /// Run the reference benchmark (a settled Hertz bed).
+    Bench {
+        /// Number of spheres.
+        #[arg(long, default_value_t = 10_000)]
+        n: usize,
+        /// Measured steps.
+        #[arg(long, default_value_t = 2000)]
+        steps: u64,
+        /// Where the settled bed is cached between runs.
+        #[arg(long, value_name = "PATH", default_value = "target/demeter-bench-bed.ckpt")]
+        cache: PathBuf,
+    },
+}
+
+/// Why a command failed (exit status 2).
+#[derive(Debug, thiserror::Error)]
+enum CliError {
+    #[error("{0}")]
+    Scene(#[from] SceneError),
+    #[error("{0}")]
+    Output(#[from] OutputError),
+    #[error("{0}")]
+    Bench(#[from] BenchError),
+    #[error("{}: {source}", path.display())]
+    Checkpoint {
+        path: PathBuf,
+        source: CheckpointError,
+    },
+    #[error("{}: {source}", path.display())]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+}
+
+/// How a command ended when it did not succeed.
+enum Failure {
+    /// an error: exit status 2
+    Error(CliError),
+    /// the guard stopped the run (already reported): exit status 3
+    Unstable,
+}
+
+impl<E: Into<CliError>> From<E> for Failure {
+    fn from(e: E) -> Self {
+        Failure::Error(e.into())
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Run {
+            scene,
+            out,
+            resume,
+            quiet,
+        } => run(scene.as_deref(), out, resume, quiet),
+        Command::Check { scene } => check(&scene).map_err(Failure::Error),
+        Command::Bench { n, steps, cache } => bench(n, steps, cache).map_err(Failure::Error),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(Failure::Error(e)) => {
+            let msg = e.to_string().replace(['\n', '\r'], " ");
+            eprintln!("error: {msg}");
+            ExitCode::from(2)
+        }
+        Err(Failure::Unstable) => ExitCode::from(3),
+    }
+}
+
+fn load_scene(path: Option<&Path>) -> Result<Scene, SceneError> {
+    match path {
+        Some(p) => Scene::load(p),
+        None => Scene::from_str(DEFAULT_SCENE, "default.toml"),
+    }
+}
+
+fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> CliError + '_ {
+    move |source| CliError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+/// Number of steps that covers `interval` [s] at step `dt` [s]: round(interval/dt), at least 1.
+/// `key` names the scene key for the error.
+fn interval_steps(
+    scene: &Scene,
+    key: &str,
+    interval: Option<f64>,
+    dt: f64,
+) -> Result<Option<u64>, SceneError> {
+    let Some(iv) = interval else {
+        return Ok(None);
+    };
+    if !(iv.is_finite() && iv > 0.0) {
+        return Err(SceneError::Invalid {
+            file: scene.path.display().to_string(),
+            key: key.into(),
+            reason: format!("must be > 0 (got {iv} s)"),
+        });
+    }
+    Ok(Some(((iv / dt).round() as u64).max(1)))
+}
+
+fn initialise(sim: &mut Simulation) {
+    match sim {
+        Simulation::Planar(w) => w.initialise(),
+        Simulation::Spatial(w) => w.initialise(),
+    }
+}
+
+/// Writes a checkpoint through a temporary file, so that a crash never leaves a torn one.
+fn write_checkpoint(sim: &Simulation, fingerprint: u64, path: &Path) -> Result<(), CliError> {
+    let tmp = path.with_extension("ckpt.tmp");
+    let file = File::create(&tmp).map_err(io_err(&tmp))?;
+    let mut w = BufWriter::new(file);
+    sim.save_checkpoint(&mut w, fingerprint)
+        .map_err(|source| CliError::Checkpoint {
+            path: tmp.clone(),
+            source,
+        })?;
+    w.flush().map_err(io_err(&tmp))?;
+    drop(w);
+    std::fs::rename(&tmp, path).map_err(io_err(path))
+}
+
+fn dt_line(sim_dt: &DtSpec, dt: f64, crit: f64, overridden: bool) -> String {
+    let how = match sim_dt {
+        DtSpec::Auto => "auto".to_string(),
+        DtSpec::Fixed(_) => "fixed".to_string(),
+    };
+    let ratio = if crit.is_finite() && crit > 0.0 {
+        format!(", {:.3} × critical", dt / crit)
+    } else {
+        String::new()
+    };
+    let flag = if overridden {
+        " — ABOVE the critical step"
+    } else {
+        ""
+    };
+    format!("dt {dt:.4e} s ({how}{ratio}){flag}")
+}
+
+fn run(
+    scene_path: Option<&Path>,
+    out: Option<PathBuf>,
+    resume: Option<PathBuf>,
+    quiet: bool,
+) -> Result<(), Failure> {
+    let scene = load_scene(scene_path)?;
+    let (mut sim, info) = scene.build_with_info()?;
+    let say = |s: &str| {
+        if !quiet {
+            println!("{s}");
+        }
+    };
+    let fsim = &scene.file.simulation;
+    let dt = info.dt;
+    say(&format!(
+        "scene {} ({}-D, {} particles)",
+        scene.path.display(),
+        sim.dim(),
+        sim.particle_count()
+    ));
+    say(&info.critical.to_string());
+    say(&dt_line(&fsim.dt, dt, info.critical.dt, info.overridden));
+    if info.overridden {
+        eprintln!(
+            "warning: dt {dt:.4e} s exceeds the critical step {:.4e} s (simulation.allow_unstable_dt = true); the run may diverge, the guard will stop it",
+            info.critical.dt
+        );
+    }
+    let total = ((fsim.duration / dt).round() as u64).max(1);
+    let o = &scene.file.output;
+    let vtk_every = interval_steps(&scene, "output.vtk_interval", o.vtk_interval, dt)?;
+    let csv_every = interval_steps(
+        &scene,
+        "output.csv_interval",
+        Some(o.csv_interval.unwrap_or(fsim.duration / 100.0)),
+        dt,
+    )?
+    .unwrap_or(1);
+    let ckpt_every = interval_steps(
+        &scene,
+        "output.checkpoint_interval",
+        o.checkpoint_interval,
+        dt,
+    )?;
+    let dir = out.unwrap_or_else(|| scene.output_dir());
+    std::fs::create_dir_all(&dir).map_err(io_err(&dir))?;
+
+    if let Some(ck) = &resume {
+        let mut f = File::open(ck).map_err(io_err(ck))?;
+        sim.load_checkpoint(&mut f, scene.fingerprint)
+            .map_err(|source| CliError::Checkpoint {
+                path: ck.clone(),
+                source,
+            })?;
+        say(&format!(
+            "resumed from {} at step {} (t = {:.6e} s)",
+            ck.display(),
+            sim.steps(),
+            sim.time()
+        ));
+    }
+    initialise(&mut sim);
+    let start = sim.steps();
+    // Outputs strictly before the start are kept on resume; the start step is written again
+    // (the state is the same), so fresh and resumed runs share one code path.
+    let t_keep = sim.time();
+    let csv_path = dir.join("energy.csv");
+    let (mut csv, mut vtk) = if resume.is_some() {
+        (
+            EnergyCsv::resume(&csv_path, &sim, t_keep)?,
+            match vtk_every {
+                Some(_) => Some(VtkSeries::resume(&dir, t_keep)?),
+                None => None,
+            },
+        )
+    } else {
+        (
+            EnergyCsv::create(&csv_path, &sim)?,
+            match vtk_every {
+                Some(_) => Some(VtkSeries::create(&dir)?),
+                None => None,
+            },
+        )
+    };
+    say(&format!(
+        "{total} steps to t = {:.6e} s; output in {} (csv every {csv_every} steps{}{})",
+        total as f64 * dt,
+        dir.display(),
+        vtk_every.map_or(String::new(), |n| format!(", vtk every {n}")),
+        ckpt_every.map_or(String::new(), |n| format!(", checkpoint every {n}")),
+    ));
+
+    let pb = if quiet || !std::io::stderr().is_terminal() {
+        ProgressBar::hidden()
+    } else {
+        let pb = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
+        if let Ok(style) = ProgressStyle::with_template(
+            "{bar:40.cyan/blue} {pos}/{len} steps, t = {msg} s [{elapsed_precise} < {eta_precise}]",
+        ) {
+            pb.set_style(style);
+        }
+        pb.set_position(start);
+        pb
+    };
+
+    let mut frames = 0usize;
+    let mut rows = 0usize;
+    let emit = |sim: &Simulation,
+                    csv: &mut EnergyCsv,
+                    vtk: &mut Option<VtkSeries>,
+                    frames: &mut usize,
+                    rows: &mut usize|
+     -> Result<(), CliError> {
+        let s = sim.steps();
+        if s % csv_every == 0 || s == total {
+            csv.write_row(sim)?;
+            *rows += 1;
+        }
+        if let (Some(every), Some(v)) = (vtk_every, vtk.as_mut()) {
+            if s % every == 0 || s == total {
+                v.write_frame(s, sim.time(), &sim.frame())?;
+                *frames += 1;
+            }
+        }
+        let ckpt_due = ckpt_every.is_some_and(|every| s % every == 0);
+        if ckpt_due && s != 0 && s != start && s != total {
+            let p = dir.join(format!("checkpoint_{s:010}.ckpt"));
+            write_checkpoint(sim, scene.fingerprint, &p)?;
+            csv.flush()?;
+        }
+        Ok(())
+    };
+    emit(&sim, &mut csv, &mut vtk, &mut frames, &mut rows)?;
+    let wall = Instant::now();
+    while sim.steps() < total {
+        match sim.step() {
+            Ok(()) => {}
+            Err(StepError::Unstable(report)) => {
+                pb.finish_and_clear();
+                csv.flush()?;
+                return Err(unstable(&sim, &scene, &dir, &report));
+            }
+        }
+        emit(&sim, &mut csv, &mut vtk, &mut frames, &mut rows)?;
+        let s = sim.steps();
+        if s % 64 == 0 || s == total {
+            pb.set_position(s);
+            pb.set_message(format!("{:.4e}", sim.time()));
+        }
+    }
+    let secs = wall.elapsed().as_secs_f64();
+    pb.finish_and_clear();
+    csv.flush()?;
+    let final_path = dir.join("final.ckpt");
+    write_checkpoint(&sim, scene.fingerprint, &final_path)?;
+
+    if !quiet {
+        summary(&sim, start, secs, rows, frames, &final_path);
+    }
+    Ok(())
+}
+
+fn unstable(sim: &Simulation, scene: &Scene, dir: &Path, report: &InstabilityReport) -> Failure {
+    eprintln!("error: {report}");
+    let path = dir.join("unstable-last-good.ckpt");
+    match write_checkpoint(sim, scene.fingerprint, &path) {
+        Ok(()) => eprintln!(
+            "note: last good state (step {}, t = {:.6e} s) written to {}",
+            report.restored_step,
+            report.restored_time,
+            path.display()
+        ),
+        Err(e) => eprintln!("note: could not save the last good state: {e}"),
+    }
+    Failure::Unstable
+}
+
+fn summary(sim: &Simulation, start: u64, secs: f64, rows: usize, frames: usize, ckpt: &Path) {
+    let steps = sim.steps() - start;
+    let ps = if secs > 0.0 {
+        (steps as f64 * sim.particle_count() as f64) / secs
+    } else {
+        0.0
+    };
+    let (pc, wc) = sim.contact_count();
+    // `+ 0.0` prints −0 as 0
+    let (ke, ee, pe) = (
+        sim.kinetic_energy() + 0.0,
+        sim.elastic_energy() + 0.0,
+        sim.potential_energy() + 0.0,
+    );
+    println!(
+        "done: {steps} steps (now step {}, t = {:.6e} s) in {secs:.3} s wall, {ps:.3e} particle-steps/s",
+        sim.steps(),
+        sim.time()
+    );
+    println!("contacts: {pc} particle–particle, {wc} particle–wall");
+    println!(
+        "energy: kinetic {ke:.6e} J, elastic {ee:.6e} J, potential {pe:.6e} J, total {:.6e} J",
+        ke + ee + pe
+    );
+    println!("neighbour rebuilds: {}", sim.neighbor_builds());
+    let stages = sim.stage_seconds();
+    let sum: f64 = stages.iter().map(|(_, s)| s).sum();
+    println!("stage timings:");
+    for (stage, s) in stages {
+        let pct = if sum > 0.0 { 100.0 * s / sum } else { 0.0 };
+        println!("  {:<26} {s:>10.4} s {pct:>6.1} %", stage.name());
+    }
+    println!(
+        "wrote {rows} csv rows, {frames} vtk frames, final checkpoint {}",
+        ckpt.display()
+    );
+}
+
+fn check(path: &Path) -> Result<(), CliError> {
+    let scene = Scene::load(path)?;
+    let (sim, info) = scene.build_with_info()?;
+    let f = &scene.file;
+    println!("scene {} (fingerprint {:016x})", path.display(), scene.fingerprint);
+    println!(
+        "dimension: {} ({})",
+        sim.dim(),
+        if sim.dim() == 2 { "discs" } else { "spheres" }
+    );
+    println!("particles: {}", sim.particle_count());
+    let mats = match &sim {
+        Simulation::Planar(w) => w.materials.iter().cloned().collect::<Vec<_>>(),
+        Simulation::Spatial(w) => w.materials.iter().cloned().collect::<Vec<_>>(),
+    };
+    println!("materials:");
+    let hertz = f.contact.normal == "hertz";
+    for m in &mats {
+        let elastic = if hertz {
+            format!("E {:.4e} Pa, ν {}, ", m.youngs_modulus, m.poisson_ratio)
+        } else {
+            String::new()
+        };
+        println!(
+            "  {}: {elastic}ρ {} kg/m³, e {}, μ {}, cohesion {} N",
+            m.name, m.density, m.restitution, m.friction, m.cohesion
+        );
+    }
+    let c = &f.contact;
+    let mut law = format!(
+        "contact: normal {}, tangential {}, damping {}",
+        c.normal,
+        c.tangential.as_deref().unwrap_or("spring"),
+        c.damping.as_deref().unwrap_or("restitution")
+    );
+    if let Some(kn) = c.kn {
+        law.push_str(&format!(", kn {kn:e} N/m"));
+    }
+    if let Some(ks) = c.ks {
+        law.push_str(&format!(", ks {ks:e} N/m"));
+    }
+    if let Some(b) = c.beta {
+        law.push_str(&format!(", β {b:e} s"));
+    }
+    println!("{law}");
+    let integrator = match &sim {
+        Simulation::Planar(w) => w.config.integrator.name(),
+        Simulation::Spatial(w) => w.config.integrator.name(),
+    };
+    println!("integrator: {integrator}");
+    let walls = sim.wall_forces();
+    if walls.is_empty() {
+        println!("walls: none");
+    } else {
+        println!("walls:");
+        for (i, (name, _)) in walls.iter().enumerate() {
+            let kind = match f.walls.get(i) {
+                Some(demeter::scene::WallSection::Plane { .. }) => "plane",
+                Some(demeter::scene::WallSection::Box { .. }) => "box",
+                None => "wall",
+            };
+            println!("  {name} ({kind})");
+        }
+    }
+    let periodic = f
+        .domain
+        .as_ref()
+        .map(|d| d.periodic.join(", "))
+        .filter(|s| !s.is_empty())
+        .unwrap_or_else(|| "none".into());
+    println!("periodic axes: {periodic}");
+    println!("{}", info.critical);
+    println!(
+        "{}",
+        dt_line(&f.simulation.dt, info.dt, info.critical.dt, info.overridden)
+    );
+    if info.overridden {
+        println!(
+            "warning: dt exceeds the critical step (simulation.allow_unstable_dt = true); the run may diverge"
+        );
+    }
+    let total = ((f.simulation.duration / info.dt).round() as u64).max(1);
+    println!(
+        "duration {} s: {total} steps",
+        f.simulation.duration
+    );
+    Ok(())
+}
+
+fn bench(n: usize, steps: u64, cache: PathBuf) -> Result<(), CliError> {
+    if let Some(dir) = cache.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(io_err(dir))?;
+    }
+    let report = demeter::bench::run(&BenchOptions {
+        n,
+        steps,
+        cache: Some(cache),
+    })?;
+    println!("{report}");
+    Ok(())
 }
