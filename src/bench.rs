@@ -101,49 +101,8 @@ pub enum BenchError {
 /// Side of the periodic footprint [m].
 pub const FOOTPRINT: f64 = 0.04;
 
-/// The reference bed before settling, as a scene file.
-pub const BED_SCENE: &str = r#"
-[simulation]
-duration = 1.0
-dt = 1.7308e-5
-integrator = "velocity_verlet"
-gravity = [0.0, 0.0, -9.81]
-seed = 2026
-skin = 0.0004
-
-[domain]
-min = [0.0, 0.0, -0.01]
-max = [0.04, 0.04, 0.2]
-periodic = ["x", "y"]
-
-[contact]
-normal = "hertz"
-tangential = "spring"
-damping = "restitution"
-
-[[materials]]
-name = "bead"
-youngs_modulus = 1.0e7
-poisson_ratio = 0.3
-density = 2500.0
-restitution = 0.5
-friction = 0.5
-
-[[particles]]
-kind = "random"
-material = "bead"
-count = 10000
-radius = 0.001
-min = [0.0, 0.0, 0.0]
-max = [0.04, 0.04, 0.085]
-
-[[walls]]
-kind = "plane"
-name = "floor"
-material = "bead"
-point = [0.0, 0.0, 0.0]
-normal = [0.0, 0.0, 1.0]
-"#;
+/// The reference bed before settling, as a scene file (`scenes/reference_bed.toml`).
+pub const BED_SCENE: &str = include_str!("../scenes/reference_bed.toml");
 
 fn peak_rss() -> u64 {
     std::fs::read_to_string("/proc/self/status")
@@ -165,7 +124,10 @@ pub fn state_bytes_per_particle<S: Space>(w: &World<S>) -> f64 {
     let cols = p.id.capacity() * 8
         + (p.position.capacity() + p.velocity.capacity() + p.force.capacity()) * v
         + (p.angular_velocity.capacity() + p.torque.capacity()) * a
-        + (p.radius.capacity() + p.mass.capacity() + p.inv_mass.capacity() + p.inv_inertia.capacity())
+        + (p.radius.capacity()
+            + p.mass.capacity()
+            + p.inv_mass.capacity()
+            + p.inv_inertia.capacity())
             * 8
         + p.material.capacity() * 2;
     let l = &w.state.neighbors;
@@ -223,7 +185,8 @@ fn tile(sim: &mut Simulation, tx: usize, ty: usize) {
                 if ix == 0 && iy == 0 {
                     continue;
                 }
-                let shift = nalgebra::Vector3::new(ix as f64 * FOOTPRINT, iy as f64 * FOOTPRINT, 0.0);
+                let shift =
+                    nalgebra::Vector3::new(ix as f64 * FOOTPRINT, iy as f64 * FOOTPRINT, 0.0);
                 for i in 0..src.len() {
                     out.push(crate::particles::ParticleDesc {
                         position: src.position[i] + shift,

@@ -145,6 +145,7 @@ pub trait TangentialLaw: Copy + Send + Sync + 'static {
     /// Tangential force [N] on the first body, given the shear stiffness `kt` [N/m], shear damping
     /// `ct` [N·s/m], normal force `fn_` [N], relative tangential velocity `vt` [m/s], contact
     /// normal `n`, time step `dt` [s]; updates the stored shear displacement `hist` [m].
+    #[allow(clippy::too_many_arguments)]
     fn force<V: Linear>(
         &self,
         p: &PairParams,
@@ -165,6 +166,7 @@ pub struct NoFriction;
 impl TangentialLaw for NoFriction {
     const ACTIVE: bool = false;
     #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
     fn force<V: Linear>(
         &self,
         _p: &PairParams,
@@ -191,6 +193,7 @@ pub struct ShearSpring;
 impl TangentialLaw for ShearSpring {
     const ACTIVE: bool = true;
     #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
     fn force<V: Linear>(
         &self,
         p: &PairParams,

@@ -13,6 +13,9 @@
 //! assert!(sim.time() > 0.0);
 //! ```
 #![warn(missing_docs)]
+// Doc comments state units in brackets (`/// normal stiffness [N/m]`), which rustdoc would read as
+// intra-doc links; links in this crate are written with backticks and paths.
+#![allow(rustdoc::broken_intra_doc_links)]
 
 pub mod bench;
 pub mod contact;

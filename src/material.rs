@@ -8,7 +8,7 @@ use crate::contact::{ContactModel, Damping, NormalKind};
 use serde::{Deserialize, Serialize};
 
 /// Handle of a material in a [`MaterialSet`].
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub struct MaterialId(pub u16);
 
 /// A solid material.
@@ -89,12 +89,6 @@ pub struct PairOverride {
     pub cohesion: Option<f64>,
 }
 
-impl Default for MaterialId {
-    fn default() -> Self {
-        MaterialId(0)
-    }
-}
-
 /// Everything a contact law needs for one material pair.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct PairParams {
@@ -156,7 +150,10 @@ impl MaterialPairTable {
             }
         }
         for o in overrides {
-            for (x, y) in [(o.a.0 as usize, o.b.0 as usize), (o.b.0 as usize, o.a.0 as usize)] {
+            for (x, y) in [
+                (o.a.0 as usize, o.b.0 as usize),
+                (o.b.0 as usize, o.a.0 as usize),
+            ] {
                 let p = &mut pairs[x * n + y];
                 if let Some(v) = o.restitution {
                     p.restitution = v;

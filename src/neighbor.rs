@@ -115,10 +115,36 @@ pub struct GridScratch {
     order: Vec<u32>,
     new_offsets: Vec<u32>,
     new_partner: Vec<u32>,
+    cell_len: Vec<u32>,
+    keys: Vec<(u64, u32)>,
     row: Vec<u32>,
     old_slot: Vec<u32>,
-    fill: Vec<u32>,
     neigh_cells: Vec<usize>,
+}
+
+/// Morton (Z-order) key of integer cell coordinates `q` in `dim` dimensions.
+fn morton(q: [u64; 3], dim: usize) -> u64 {
+    fn spread3(mut x: u64) -> u64 {
+        x &= 0x1f_ffff;
+        x = (x | x << 32) & 0x1f00000000ffff;
+        x = (x | x << 16) & 0x1f0000ff0000ff;
+        x = (x | x << 8) & 0x100f00f00f00f00f;
+        x = (x | x << 4) & 0x10c30c30c30c30c3;
+        (x | x << 2) & 0x1249249249249249
+    }
+    fn spread2(mut x: u64) -> u64 {
+        x &= 0xffff_ffff;
+        x = (x | x << 16) & 0x0000ffff0000ffff;
+        x = (x | x << 8) & 0x00ff00ff00ff00ff;
+        x = (x | x << 4) & 0x0f0f0f0f0f0f0f0f;
+        x = (x | x << 2) & 0x3333333333333333;
+        (x | x << 1) & 0x5555555555555555
+    }
+    if dim == 3 {
+        spread3(q[0]) | spread3(q[1]) << 1 | spread3(q[2]) << 2
+    } else {
+        spread2(q[0]) | spread2(q[1]) << 1
+    }
 }
 
 /// Rebuilds the neighbour list: wraps periodic positions, sorts particles by cell and carries
@@ -200,35 +226,29 @@ pub fn rebuild<S: Space>(
             (c as usize).min(nc[k] - 1)
         }
     };
-    // 3. counting sort into cells
+    // 3. sort particles along a Morton (Z-order) curve of their cells, so that particles close in
+    //    space are close in memory on every axis; each cell is then one contiguous run
     scratch.cell_of.clear();
-    scratch.cell_start.clear();
-    scratch.cell_start.resize(ncell + 1, 0);
-    for x in &particles.position {
+    scratch.keys.clear();
+    for (i, x) in particles.position.iter().enumerate() {
         let mut c = 0usize;
+        let mut q = [0u64; 3];
         for k in (0..S::DIM).rev() {
-            c = c * nc[k] + cell_coord(x, k);
+            let ck = cell_coord(x, k);
+            q[k] = ck as u64;
+            c = c * nc[k] + ck;
         }
         scratch.cell_of.push(c as u32);
-        scratch.cell_start[c + 1] += 1;
+        scratch.keys.push((morton(q, S::DIM), i as u32));
     }
-    for c in 0..ncell {
-        scratch.cell_start[c + 1] += scratch.cell_start[c];
-    }
+    scratch.keys.sort_unstable();
     scratch.order.clear();
-    scratch.order.resize(n, 0);
-    scratch.fill.clear();
-    scratch.fill.extend_from_slice(&scratch.cell_start[..ncell]);
-    for (i, &c) in scratch.cell_of.iter().enumerate() {
-        scratch.order[scratch.fill[c as usize] as usize] = i as u32;
-        scratch.fill[c as usize] += 1;
-    }
-    // 4. reorder particles by cell; old_slot[new] = old
+    scratch.order.extend(scratch.keys.iter().map(|&(_, i)| i));
+    // 4. reorder particles; old_slot[new] = old
     scratch.old_slot.clear();
     if sort {
         particles.permute(&scratch.order);
         scratch.old_slot.extend_from_slice(&scratch.order);
-        // cell_of in the new slot order
         let old_cells = std::mem::take(&mut scratch.cell_of);
         scratch
             .cell_of
@@ -238,6 +258,18 @@ pub fn rebuild<S: Space>(
         }
     } else {
         scratch.old_slot.extend(0..n as u32);
+    }
+    // cell c holds order[cell_start[c] .. cell_start[c] + cell_len[c]]
+    scratch.cell_start.clear();
+    scratch.cell_start.resize(ncell, 0);
+    scratch.cell_len.clear();
+    scratch.cell_len.resize(ncell, 0);
+    for (pos_in_order, &slot) in scratch.order.iter().enumerate() {
+        let c = scratch.cell_of[slot as usize] as usize;
+        if scratch.cell_len[c] == 0 {
+            scratch.cell_start[c] = pos_in_order as u32;
+        }
+        scratch.cell_len[c] += 1;
     }
     // 5. new CSR
     scratch.new_offsets.clear();
@@ -288,10 +320,8 @@ pub fn rebuild<S: Space>(
         let xi = pos[i];
         let ri = rad[i];
         for &nb in neigh_cells.iter() {
-            let (a, b) = (
-                scratch.cell_start[nb] as usize,
-                scratch.cell_start[nb + 1] as usize,
-            );
+            let a = scratch.cell_start[nb] as usize;
+            let b = a + scratch.cell_len[nb] as usize;
             for &j in &scratch.order[a..b] {
                 let j = j as usize;
                 if j <= i {
@@ -428,7 +458,14 @@ mod tests {
                 periodic: [periodic, periodic, false],
             };
             let mut l = NeighborList::new(0.3);
-            rebuild(&mut p, &WallSet::default(), &domain, &mut l, &mut GridScratch::default(), true);
+            rebuild(
+                &mut p,
+                &WallSet::default(),
+                &domain,
+                &mut l,
+                &mut GridScratch::default(),
+                true,
+            );
             let want = brute_pairs(&p, 0.3, &domain.periods());
             assert!(!want.is_empty());
             assert_eq!(listed_pairs(&p, &l), want, "periodic = {periodic}");
@@ -445,7 +482,14 @@ mod tests {
         };
         let mut l = NeighborList::new(0.4);
         let mut scratch = GridScratch::default();
-        rebuild(&mut p, &WallSet::default(), &domain, &mut l, &mut scratch, false);
+        rebuild(
+            &mut p,
+            &WallSet::default(),
+            &domain,
+            &mut l,
+            &mut scratch,
+            false,
+        );
         // tag each pair's history with its ids
         let tag = |a: u64, b: u64| Vector3::new(a.min(b) as f64, a.max(b) as f64, 1.0);
         for i in 0..p.len() {
@@ -456,7 +500,14 @@ mod tests {
         }
         let before = l.pairs();
         // sort by cell: slots change, pairs do not
-        rebuild(&mut p, &WallSet::default(), &domain, &mut l, &mut scratch, true);
+        rebuild(
+            &mut p,
+            &WallSet::default(),
+            &domain,
+            &mut l,
+            &mut scratch,
+            true,
+        );
         assert_eq!(l.pairs(), before);
         let mut moved = false;
         for i in 0..p.len() {

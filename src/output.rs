@@ -145,14 +145,14 @@ pub fn write_vtp(path: &Path, frame: &ParticleFrame) -> Result<(), OutputError> 
     w.flush().map_err(io_err(path))
 }
 
-/// A series of VTK frames in one folder, listed with their times [s] in `particles.pvd`.
+/// A series of VTK frames in one folder, listed with their times \[s\] in `particles.pvd`.
 ///
 /// The collection file is rewritten after every frame, so an interrupted run leaves a valid
 /// series behind.
 #[derive(Clone, Debug)]
 pub struct VtkSeries {
     dir: PathBuf,
-    /// (simulated time [s], file name relative to the folder)
+    /// (simulated time \[s\], file name relative to the folder)
     entries: Vec<(f64, String)>,
 }
 
@@ -166,9 +166,9 @@ impl VtkSeries {
         })
     }
 
-    /// Continues the series in `dir` after a resume at time `t` [s]: frames of an existing
-    /// `particles.pvd` up to and including `t` are kept, later ones are dropped (they are written
-    /// again as the run continues).
+    /// Continues the series in `dir` after a resume at time `t` \[s\]: frames of an existing
+    /// `particles.pvd` before `t` are kept, the rest are dropped (the run writes them again, the
+    /// frame at `t` included).
     pub fn resume(dir: &Path, t: f64) -> Result<VtkSeries, OutputError> {
         let mut s = VtkSeries::create(dir)?;
         let pvd = dir.join(PVD_NAME);
@@ -185,7 +185,7 @@ impl VtkSeries {
                 path: pvd.clone(),
                 reason: format!("timestep \"{ts}\" is not a number"),
             })?;
-            if time <= t {
+            if time < t {
                 s.entries.push((time, file.to_string()));
             }
         }
@@ -202,7 +202,7 @@ impl VtkSeries {
         self.entries.is_empty()
     }
 
-    /// Writes the frame after `step` steps at simulated time `time` [s] and updates the
+    /// Writes the frame after `step` steps at simulated time `time` \[s\] and updates the
     /// collection; returns the frame's path.
     pub fn write_frame(
         &mut self,
@@ -277,9 +277,9 @@ pub fn csv_header(sim: &Simulation) -> Vec<String> {
     h
 }
 
-/// The time series `energy.csv`: one row per call of [`EnergyCsv::write_row`] with time [s],
-/// kinetic, elastic, potential and total energy [J], particle–particle and particle–wall
-/// contacts, and each wall's force [N]. Floats are written in their shortest exact form, so a
+/// The time series `energy.csv`: one row per call of [`EnergyCsv::write_row`] with time \[s\],
+/// kinetic, elastic, potential and total energy \[J\], particle–particle and particle–wall
+/// contacts, and each wall's force \[N\]. Floats are written in their shortest exact form, so a
 /// deterministic run gives byte-identical files.
 pub struct EnergyCsv {
     path: PathBuf,
@@ -288,7 +288,9 @@ pub struct EnergyCsv {
 
 impl std::fmt::Debug for EnergyCsv {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("EnergyCsv").field("path", &self.path).finish()
+        f.debug_struct("EnergyCsv")
+            .field("path", &self.path)
+            .finish()
     }
 }
 
@@ -307,9 +309,10 @@ impl EnergyCsv {
         Ok(out)
     }
 
-    /// Continues `path` after a resume at time `t` [s]: rows of an existing file up to and
-    /// including `t` are kept (later ones are dropped, they are written again); without an
-    /// existing file this is [`EnergyCsv::create`]. Fails if the existing header does not match.
+    /// Continues `path` after a resume at time `t` \[s\]: rows of an existing file before `t`
+    /// are kept (the rest are dropped; the run writes them again, the row at `t` included);
+    /// without an existing file this is [`EnergyCsv::create`]. Fails if the existing header does
+    /// not match.
     pub fn resume(path: &Path, sim: &Simulation, t: f64) -> Result<EnergyCsv, OutputError> {
         let csv_err = |source| OutputError::Csv {
             path: path.to_path_buf(),
@@ -339,14 +342,14 @@ impl EnergyCsv {
                 }
                 continue;
             }
-            let time: f64 = rec
-                .get(0)
-                .and_then(|s| s.parse().ok())
-                .ok_or_else(|| OutputError::Layout {
-                    path: path.to_path_buf(),
-                    reason: format!("row {}: time_s is not a number", i + 1),
-                })?;
-            if time <= t {
+            let time: f64 =
+                rec.get(0)
+                    .and_then(|s| s.parse().ok())
+                    .ok_or_else(|| OutputError::Layout {
+                        path: path.to_path_buf(),
+                        reason: format!("row {}: time_s is not a number", i + 1),
+                    })?;
+            if time < t {
                 kept.push(rec);
             }
         }

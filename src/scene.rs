@@ -335,8 +335,10 @@ pub struct GuardSection {
     pub max_overlap_ratio: Option<f64>,
     /// largest displacement per step / smallest radius [-]
     pub max_step_displacement_ratio: Option<f64>,
-    /// steps between snapshots of the last good state
+    /// steps between snapshots of the last good state and energy checks
     pub snapshot_interval: Option<u64>,
+    /// largest energy the numerics may create, in multiples of the run's energy scale [-]
+    pub max_energy_growth: Option<f64>,
 }
 
 /// A scene file as written.
@@ -402,7 +404,10 @@ fn fnv1a(s: &str) -> u64 {
 fn line_col(src: &str, offset: usize) -> (usize, usize) {
     let before = &src[..offset.min(src.len())];
     let line = before.matches('\n').count() + 1;
-    let col = before.rfind('\n').map_or(before.len(), |p| before.len() - p - 1) + 1;
+    let col = before
+        .rfind('\n')
+        .map_or(before.len(), |p| before.len() - p - 1)
+        + 1;
     (line, col)
 }
 
@@ -439,7 +444,11 @@ impl Scene {
                 file: name.to_string(),
                 line,
                 col,
-                key: if key == "." { "(top level)".into() } else { key },
+                key: if key == "." {
+                    "(top level)".into()
+                } else {
+                    key
+                },
                 reason: inner.message().trim().replace('\n', " "),
             }
         })?;
@@ -491,10 +500,7 @@ impl Scene {
                 let (w, i) = self.build_world::<Spatial>()?;
                 Ok((Simulation::Spatial(w), i))
             }
-            d => Err(self.err(
-                "simulation.dimension",
-                format!("must be 2 or 3 (got {d})"),
-            )),
+            d => Err(self.err("simulation.dimension", format!("must be 2 or 3 (got {d})"))),
         }
     }
 
@@ -611,14 +617,15 @@ impl Scene {
                 NormalKind::Hertz
             }
             "linear" => {
-                let kn = c
-                    .kn
-                    .ok_or_else(|| self.err("contact.kn", "required by the linear law [N/m]"))?;
+                let kn =
+                    c.kn.ok_or_else(|| self.err("contact.kn", "required by the linear law [N/m]"))?;
                 let kn = self.positive("contact.kn", kn, "N/m")?;
                 let ks = match (c.ks, tangential) {
                     (Some(ks), _) => {
                         if !(ks.is_finite() && ks >= 0.0) {
-                            return Err(self.err("contact.ks", format!("must be ≥ 0 (got {ks} N/m)")));
+                            return Err(
+                                self.err("contact.ks", format!("must be ≥ 0 (got {ks} N/m)"))
+                            );
                         }
                         ks
                     }
@@ -674,7 +681,10 @@ impl Scene {
         for (i, m) in f.materials.iter().enumerate() {
             let k = |s: &str| format!("materials[{i}].{s}");
             if mats.find(&m.name).is_some() {
-                return Err(self.err(k("name"), format!("material \"{}\" is defined twice", m.name)));
+                return Err(self.err(
+                    k("name"),
+                    format!("material \"{}\" is defined twice", m.name),
+                ));
             }
             let e = match (m.youngs_modulus, normal) {
                 (Some(e), _) => self.positive(&k("youngs_modulus"), e, "Pa")?,
@@ -694,7 +704,9 @@ impl Scene {
             let e_rest = match (m.restitution, damping) {
                 (Some(r), _) => {
                     if !(r.is_finite() && r > 0.0 && r <= 1.0) {
-                        return Err(self.err(k("restitution"), format!("must be in (0, 1] (got {r})")));
+                        return Err(
+                            self.err(k("restitution"), format!("must be in (0, 1] (got {r})"))
+                        );
                     }
                     r
                 }
@@ -780,7 +792,15 @@ impl Scene {
                     }
                     let v = self.opt_vector::<S>(&k("velocity"), velocity)?;
                     let nm = name.clone().unwrap_or(format!("wall{i}"));
-                    walls.insert(&nm, m.0, WallShape::Plane { point: p, normal: n }, v);
+                    walls.insert(
+                        &nm,
+                        m.0,
+                        WallShape::Plane {
+                            point: p,
+                            normal: n,
+                        },
+                        v,
+                    );
                 }
                 WallSection::Box {
                     name,
@@ -832,6 +852,15 @@ impl Scene {
                 domain.periodic[k] = true;
             }
         }
+        for (key, v) in [
+            ("output.vtk_interval", f.output.vtk_interval),
+            ("output.csv_interval", f.output.csv_interval),
+            ("output.checkpoint_interval", f.output.checkpoint_interval),
+        ] {
+            if let Some(v) = v {
+                self.positive(key, v, "s")?;
+            }
+        }
         let rmin = particles.min_radius().unwrap_or(1.0);
         let rmax = particles.max_radius().unwrap_or(1.0);
         let skin = match sim.skin {
@@ -881,6 +910,11 @@ impl Scene {
                 "",
             )?,
             snapshot_interval: g.snapshot_interval.unwrap_or(defaults.snapshot_interval),
+            max_energy_growth: self.positive(
+                "guard.max_energy_growth",
+                g.max_energy_growth.unwrap_or(defaults.max_energy_growth),
+                "",
+            )?,
         };
         let config = SimConfig {
             dt: 0.0,
@@ -996,8 +1030,11 @@ impl Scene {
                     let key = k(&format!("entries[{pi}]"));
                     let pos = self.vector::<S>(&format!("{key}.position"), &e.position)?;
                     let vel = self.opt_vector::<S>(&format!("{key}.velocity"), &e.velocity)?;
-                    let om = self.angular::<S>(&format!("{key}.angular_velocity"), &e.angular_velocity)?;
-                    self.push_particle(&key, mats, mat, thickness, pos, e.radius, vel, om, e.mass, out)?;
+                    let om =
+                        self.angular::<S>(&format!("{key}.angular_velocity"), &e.angular_velocity)?;
+                    self.push_particle(
+                        &key, mats, mat, thickness, pos, e.radius, vel, om, e.mass, out,
+                    )?;
                 }
             }
             ParticleSection::Csv { material, file } => {
@@ -1013,7 +1050,8 @@ impl Scene {
                     .map_err(|e| self.err(k("file"), format!("{}: {e}", path.display())))?;
                 let d = S::DIM;
                 for (row, rec) in rdr.records().enumerate() {
-                    let rec = rec.map_err(|e| self.err(k("file"), format!("{}: {e}", path.display())))?;
+                    let rec =
+                        rec.map_err(|e| self.err(k("file"), format!("{}: {e}", path.display())))?;
                     let vals: Result<Vec<f64>, _> = rec.iter().map(|s| s.parse::<f64>()).collect();
                     let vals = match vals {
                         Ok(v) => v,
@@ -1052,7 +1090,9 @@ impl Scene {
                     } else {
                         S::A::zero()
                     };
-                    self.push_particle(&key, mats, mat, thickness, pos, vals[d], vel, om, None, out)?;
+                    self.push_particle(
+                        &key, mats, mat, thickness, pos, vals[d], vel, om, None, out,
+                    )?;
                 }
             }
             ParticleSection::Lattice {
@@ -1088,15 +1128,26 @@ impl Scene {
                         for ix in 0..count[0] {
                             let idx = [ix, iy, iz];
                             let mut p = o;
-                            for d in 0..S::DIM {
+                            for (d, &q) in idx.iter().enumerate().take(S::DIM) {
                                 let j = if jit > 0.0 {
                                     rng.random_range(-jit..=jit)
                                 } else {
                                     0.0
                                 };
-                                *S::get_mut(&mut p, d) += idx[d] as f64 * a + j;
+                                *S::get_mut(&mut p, d) += q as f64 * a + j;
                             }
-                            self.push_particle(&k("lattice"), mats, mat, thickness, p, r, v, S::A::zero(), None, out)?;
+                            self.push_particle(
+                                &k("lattice"),
+                                mats,
+                                mat,
+                                thickness,
+                                p,
+                                r,
+                                v,
+                                S::A::zero(),
+                                None,
+                                out,
+                            )?;
                         }
                     }
                 }
@@ -1111,23 +1162,26 @@ impl Scene {
                 velocity,
             } => {
                 let mat = self.material_id(mats, &k("material"), material)?;
-                let (r0, r1) = match (radius, radius_range) {
-                    (Some(r), None) => {
-                        let r = self.positive(&k("radius"), *r, "m")?;
-                        (r, r)
-                    }
-                    (None, Some([a, b])) => {
-                        let a = self.positive(&k("radius_range"), *a, "m")?;
-                        let b = self.positive(&k("radius_range"), *b, "m")?;
-                        if b < a {
-                            return Err(self.err(k("radius_range"), "must be [min, max] with min ≤ max"));
+                let (r0, r1) =
+                    match (radius, radius_range) {
+                        (Some(r), None) => {
+                            let r = self.positive(&k("radius"), *r, "m")?;
+                            (r, r)
                         }
-                        (a, b)
-                    }
-                    _ => {
-                        return Err(self.err(k("radius"), "give exactly one of radius and radius_range"));
-                    }
-                };
+                        (None, Some([a, b])) => {
+                            let a = self.positive(&k("radius_range"), *a, "m")?;
+                            let b = self.positive(&k("radius_range"), *b, "m")?;
+                            if b < a {
+                                return Err(self
+                                    .err(k("radius_range"), "must be [min, max] with min ≤ max"));
+                            }
+                            (a, b)
+                        }
+                        _ => {
+                            return Err(self
+                                .err(k("radius"), "give exactly one of radius and radius_range"));
+                        }
+                    };
                 let lo = self.vector::<S>(&k("min"), min)?;
                 let hi = self.vector::<S>(&k("max"), max)?;
                 let v = self.opt_vector::<S>(&k("velocity"), velocity)?;
@@ -1141,7 +1195,18 @@ impl Scene {
                         )
                     })?;
                 for (p, r) in placed {
-                    self.push_particle(&k("random"), mats, mat, thickness, p, r, v, S::A::zero(), None, out)?;
+                    self.push_particle(
+                        &k("random"),
+                        mats,
+                        mat,
+                        thickness,
+                        p,
+                        r,
+                        v,
+                        S::A::zero(),
+                        None,
+                        out,
+                    )?;
                 }
             }
         }
@@ -1189,7 +1254,11 @@ pub fn random_packing<S: Space>(
         if attempts > max_attempts {
             return Err(out.len());
         }
-        let r = if r1 > r0 { rng.random_range(r0..=r1) } else { r0 };
+        let r = if r1 > r0 {
+            rng.random_range(r0..=r1)
+        } else {
+            r0
+        };
         let mut p = S::V::zero();
         for k in 0..S::DIM {
             let (a, b) = (S::get(&lo, k) + r, S::get(&hi, k) - r);

@@ -54,16 +54,14 @@ pub enum CheckpointError {
     #[error("not a Demeter checkpoint (or another version): {0}")]
     Format(String),
     /// the checkpoint belongs to another scene
-    #[error(
-        "checkpoint was written by another scene (dimension {found_dim}, {found_n} particles; this scene: dimension {dim}, fingerprint differs)"
-    )]
+    #[error("checkpoint was written by another scene ({})", if *same_dim { "the scene file differs".to_string() } else { format!("a {found_dim}-D scene; this one is {dim}-D") })]
     SceneMismatch {
         /// dimension stored in the checkpoint
         found_dim: usize,
-        /// particles stored
-        found_n: usize,
         /// dimension of the scene
         dim: usize,
+        /// true when only the scene text differs
+        same_dim: bool,
     },
 }
 
@@ -84,6 +82,32 @@ impl Simulation {
             Simulation::Planar(_) => 2,
             Simulation::Spatial(_) => 3,
         }
+    }
+
+    /// Runs the first force evaluation (t = 0) if it has not run yet, so outputs at t = 0 see
+    /// the initial forces; [`Simulation::step`] calls it itself.
+    pub fn initialise(&mut self) {
+        dispatch!(self, w => w.initialise())
+    }
+
+    /// The materials of the scene.
+    pub fn materials(&self) -> &crate::material::MaterialSet {
+        dispatch!(self, w => &w.materials)
+    }
+
+    /// The integration scheme.
+    pub fn integrator(&self) -> crate::integrator::Integrator {
+        dispatch!(self, w => w.config.integrator)
+    }
+
+    /// The contact model.
+    pub fn contact_model(&self) -> crate::contact::ContactModel {
+        dispatch!(self, w => w.contact)
+    }
+
+    /// Number of walls.
+    pub fn wall_count(&self) -> usize {
+        dispatch!(self, w => w.state.walls.len())
     }
 
     /// Advances one step.
@@ -200,7 +224,11 @@ impl Simulation {
     }
 
     /// Writes the state as a checkpoint; `fingerprint` identifies the scene.
-    pub fn save_checkpoint(&self, out: &mut impl Write, fingerprint: u64) -> Result<(), CheckpointError> {
+    pub fn save_checkpoint(
+        &self,
+        out: &mut impl Write,
+        fingerprint: u64,
+    ) -> Result<(), CheckpointError> {
         let bytes = dispatch!(self, w => postcard::to_stdvec(&Checkpoint {
             dim: self.dim(),
             fingerprint,
@@ -214,36 +242,37 @@ impl Simulation {
 
     /// Replaces the state with a checkpoint written by [`Simulation::save_checkpoint`] for the
     /// same scene; the run then continues bit for bit.
-    pub fn load_checkpoint(&mut self, input: &mut impl Read, fingerprint: u64) -> Result<(), CheckpointError> {
+    pub fn load_checkpoint(
+        &mut self,
+        input: &mut impl Read,
+        fingerprint: u64,
+    ) -> Result<(), CheckpointError> {
         let mut bytes = Vec::new();
         input.read_to_end(&mut bytes)?;
         if bytes.len() < 8 || &bytes[..8] != MAGIC {
             return Err(CheckpointError::Format("bad magic".into()));
         }
         let dim = self.dim();
-        fn load<S: Space>(
-            w: &mut World<S>,
-            b: &[u8],
-            fp: u64,
-            dim: usize,
-        ) -> Result<(), CheckpointError> {
+        // the header (dimension, fingerprint) decodes without knowing the dimension
+        let ((found_dim, found_fp), _) = postcard::take_from_bytes::<(usize, u64)>(&bytes[8..])
+            .map_err(|e| CheckpointError::Format(e.to_string()))?;
+        if found_dim != dim || found_fp != fingerprint {
+            return Err(CheckpointError::SceneMismatch {
+                found_dim,
+                dim,
+                same_dim: found_dim == dim,
+            });
+        }
+        fn load<S: Space>(w: &mut World<S>, b: &[u8]) -> Result<(), CheckpointError> {
             let c: Checkpoint<S> =
                 postcard::from_bytes(b).map_err(|e| CheckpointError::Format(e.to_string()))?;
-            if c.dim != dim || c.fingerprint != fp {
-                return Err(CheckpointError::SceneMismatch {
-                    found_dim: c.dim,
-                    found_n: c.state.particles.len(),
-                    dim,
-                });
-            }
             w.set_state(c.state);
             Ok(())
         }
-        dispatch!(self, w => load(w, &bytes[8..], fingerprint, dim))
+        dispatch!(self, w => load(w, &bytes[8..]))
     }
 }
 
 fn to3(v: nalgebra::Vector3<f64>) -> [f64; 3] {
     [v.x, v.y, v.z]
 }
-

@@ -97,7 +97,11 @@ pub fn critical_step<S: Space>(w: &World<S>) -> CriticalStep {
     let lightest = (0..n)
         .min_by(|&a, &b| p.mass[a].total_cmp(&p.mass[b]))
         .unwrap_or(0);
-    let (ml, il, rl) = (p.mass[lightest], 1.0 / p.inv_inertia[lightest], p.radius[lightest]);
+    let (ml, il, rl) = (
+        p.mass[lightest],
+        1.0 / p.inv_inertia[lightest],
+        p.radius[lightest],
+    );
     let wall_mats: Vec<u16> = w.state.walls.walls.iter().map(|x| x.material).collect();
     let shear_on = w.contact.tangential == TangentialKind::Spring;
     match w.contact.normal {

@@ -69,8 +69,11 @@ pub struct GuardConfig {
     pub max_overlap_ratio: f64,
     /// largest allowed displacement in one step as a fraction of the smallest radius [-]
     pub max_step_displacement_ratio: f64,
-    /// steps between snapshots of the last good state
+    /// steps between snapshots of the last good state (and energy checks)
     pub snapshot_interval: u64,
+    /// largest allowed energy created by the numerics, as a multiple of the energy scale of
+    /// the run [-] (see [`EnergyLedger`])
+    pub max_energy_growth: f64,
 }
 
 impl Default for GuardConfig {
@@ -79,6 +82,7 @@ impl Default for GuardConfig {
             max_overlap_ratio: 0.5,
             max_step_displacement_ratio: 0.25,
             snapshot_interval: 100,
+            max_energy_growth: 10.0,
         }
     }
 }
@@ -124,6 +128,31 @@ pub struct WorldState<S: Space> {
     pub initialised: bool,
     /// contacts seen by the last force evaluation
     pub last_contacts: (u32, u32),
+    /// energy bookkeeping of the guard
+    pub ledger: EnergyLedger,
+}
+
+/// Energy bookkeeping of the guard.
+///
+/// Without numerical error the mechanical energy `E = KE + elastic + potential` can only grow by
+/// the work the moving walls do on the particles: `E(t) ≤ E(0) + W_walls(t)`. The guard trips
+/// when `E − E(0) − W_walls` exceeds `max_energy_growth` times the run's energy scale (the
+/// largest of the initial kinetic + elastic energy, the potential energy released so far and
+/// |W_walls|). The factor is generous (10 by default) because a stable central-difference run
+/// near its limit shows apparent energy errors of a few times (its velocities are half a step
+/// off); a diverging run grows exponentially and passes any factor within a few periods.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct EnergyLedger {
+    /// E(0) = KE + elastic + potential at the first force evaluation [J]
+    pub start: f64,
+    /// initial kinetic + elastic energy [J]
+    pub start_free: f64,
+    /// potential energy at the first force evaluation [J]
+    pub start_potential: f64,
+    /// largest potential energy released so far [J]
+    pub released: f64,
+    /// work done by walls on the particles so far [J]
+    pub wall_work: f64,
 }
 
 /// Why the guard stopped a run.
@@ -144,6 +173,15 @@ pub enum InstabilityCause {
     ExcessiveDisplacement {
         /// displacement / smallest radius [-]
         ratio: f64,
+    },
+    /// the numerics created energy (see [`EnergyLedger`])
+    EnergyGrowth {
+        /// energy created beyond the budget [J]
+        excess: f64,
+        /// energy scale of the run [J]
+        scale: f64,
+        /// kinetic energy now [J]
+        kinetic: f64,
     },
 }
 
@@ -180,11 +218,23 @@ impl std::fmt::Display for InstabilityReport {
                     f,
                     "particles {a} and {b} overlap by {ratio:.3} of the smaller radius"
                 )?,
-                None => write!(f, "particle {a} overlaps a wall by {ratio:.3} of its radius")?,
+                None => write!(
+                    f,
+                    "particle {a} overlaps a wall by {ratio:.3} of its radius"
+                )?,
             },
             InstabilityCause::ExcessiveDisplacement { ratio } => write!(
                 f,
                 "a particle moved {ratio:.3} of the smallest radius in one step"
+            )?,
+            InstabilityCause::EnergyGrowth {
+                excess,
+                scale,
+                kinetic,
+            } => write!(
+                f,
+                "the numerics created {excess:.3e} J of energy ({:.1} × the run's energy scale {scale:.3e} J; kinetic energy {kinetic:.3e} J)",
+                excess / scale
             )?,
         }
         write!(
@@ -260,6 +310,7 @@ impl<S: Space> World<S> {
                 step: 0,
                 initialised: false,
                 last_contacts: (0, 0),
+                ledger: EnergyLedger::default(),
             },
             dt_critical: f64::INFINITY,
             pipeline: DemPipeline::default(),
@@ -277,10 +328,10 @@ impl<S: Space> World<S> {
         self.state.particles.is_empty()
     }
 
-    /// Replaces the state (resume from a checkpoint).
+    /// Replaces the state (resume from a checkpoint); it becomes the last good state.
     pub fn set_state(&mut self, state: WorldState<S>) {
         self.state = state;
-        self.snapshot = None;
+        self.snapshot = Some(self.state.clone());
     }
 
     /// Slot of the particle with stable id `id`.
@@ -378,6 +429,18 @@ impl<S: Space> World<S> {
             self.config.global_damping,
         );
         self.state.initialised = true;
+        let (ke, el, pe) = (
+            self.kinetic_energy(),
+            self.elastic_energy(),
+            self.potential_energy(),
+        );
+        self.state.ledger = EnergyLedger {
+            start: ke + el + pe,
+            start_free: ke + el,
+            start_potential: pe,
+            released: 0.0,
+            wall_work: 0.0,
+        };
         self.snapshot = Some(self.state.clone());
     }
 
@@ -414,6 +477,10 @@ impl<S: Space> World<S> {
         // 4
         let st = self.evaluate_forces();
         self.pipeline.contact_evaluations += st.particle_contacts as u64;
+        for w in &self.state.walls.walls {
+            // the particles push the wall with `force`; the wall does work −force·v on them
+            self.state.ledger.wall_work -= w.force.inner(w.velocity) * dt;
+        }
         lap(&mut self.pipeline, Stage::ContactForces);
         // 5
         self.body_forces();
@@ -447,10 +514,15 @@ impl<S: Space> World<S> {
         } else {
             Ok(())
         };
+        let check = g.snapshot_interval > 0 && self.state.step % g.snapshot_interval == 0;
+        let result = match result {
+            Ok(()) if check => self.energy_check(),
+            r => r,
+        };
         let out = match result {
             Err(c) => Err(self.trip(c)),
             Ok(()) => {
-                if g.snapshot_interval > 0 && self.state.step % g.snapshot_interval == 0 {
+                if check {
                     match &mut self.snapshot {
                         Some(s) => s.clone_from(&self.state),
                         None => self.snapshot = Some(self.state.clone()),
@@ -461,6 +533,33 @@ impl<S: Space> World<S> {
         };
         lap(&mut self.pipeline, Stage::Guard);
         out
+    }
+
+    fn energy_check(&mut self) -> Result<(), InstabilityCause> {
+        let (ke, el, pe) = (
+            self.kinetic_energy(),
+            self.elastic_energy(),
+            self.potential_energy(),
+        );
+        let l = &mut self.state.ledger;
+        l.released = l.released.max(l.start_potential - pe);
+        let scale = l
+            .start_free
+            .max(l.released)
+            .max(l.wall_work.abs())
+            .max(f64::MIN_POSITIVE);
+        let excess = ke + el + pe - l.start - l.wall_work;
+        if !(ke + el).is_finite() {
+            return Err(InstabilityCause::NonFinite);
+        }
+        if excess > self.config.guard.max_energy_growth * scale {
+            return Err(InstabilityCause::EnergyGrowth {
+                excess,
+                scale,
+                kinetic: ke,
+            });
+        }
+        Ok(())
     }
 
     fn trip(&mut self, cause: InstabilityCause) -> StepError {
@@ -525,12 +624,15 @@ impl<S: Space> World<S> {
     pub fn potential_energy(&self) -> f64 {
         let g = self.config.gravity;
         let p = &self.state.particles;
-        (0..p.len()).map(|i| -p.mass[i] * g.inner(p.position[i])).sum()
+        (0..p.len())
+            .map(|i| -p.mass[i] * g.inner(p.position[i]))
+            .sum()
     }
 }
 
 /// Cundall's local damping term `α |f_k| sgn(v_k)` per component.
 #[inline]
 fn signed_abs<V: Linear>(f: V, v: V, alpha: f64) -> V {
-    v.signum_scaled(alpha).hadamard(f.hadamard(f.signum_scaled(1.0)))
+    v.signum_scaled(alpha)
+        .hadamard(f.hadamard(f.signum_scaled(1.0)))
 }

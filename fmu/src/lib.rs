@@ -4,6 +4,8 @@
 //! split into `n` DEM substeps of the scene's `h`, with a round-off tolerance, and a step that
 //! does not divide is refused rather than silently changing the time base.
 #![warn(missing_docs)]
+// units are written in brackets (`[m/s]`), not intra-doc links
+#![allow(rustdoc::broken_intra_doc_links)]
 
 /// Relative tolerance on `H / h` being an integer: 1e-9, far above the round-off of an
 /// importer's `t + H` arithmetic (≈1e-16 relative per operation) and far below one substep.

@@ -4,6 +4,8 @@
 //! Wire types are not compute types: every field states its unit and frame (REP 103: SI units,
 //! right-handed frames).
 #![warn(missing_docs)]
+// units are written in brackets (`[m/s]`), not intra-doc links
+#![allow(rustdoc::broken_intra_doc_links)]
 
 use serde::{Deserialize, Serialize};
 

@@ -3,6 +3,8 @@
 //! This crate starts with what every receiver of coupling messages needs: detection of lost
 //! (sequence gaps) and stale (simulation time not advancing) messages.
 #![warn(missing_docs)]
+// units are written in brackets (`[m/s]`), not intra-doc links
+#![allow(rustdoc::broken_intra_doc_links)]
 
 /// What a receiver noticed about one incoming message.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -68,7 +70,10 @@ mod tests {
         assert_eq!(m.observe(2, 0.01, 0.01, 0.1), Arrival::InOrder);
         assert_eq!(m.observe(5, 0.04, 0.04, 0.1), Arrival::Gap { lost: 2 });
         assert_eq!(m.observe(5, 0.04, 0.04, 0.1), Arrival::Duplicate);
-        assert!(matches!(m.observe(6, 0.05, 0.5, 0.1), Arrival::Stale { .. }));
+        assert!(matches!(
+            m.observe(6, 0.05, 0.5, 0.1),
+            Arrival::Stale { .. }
+        ));
         assert_eq!((m.lost, m.stale), (2, 1));
     }
 }

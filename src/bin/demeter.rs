@@ -60,7 +60,11 @@ enum Command {
         #[arg(long, default_value_t = 2000)]
         steps: u64,
         /// Where the settled bed is cached between runs.
-        #[arg(long, value_name = "PATH", default_value = "target/demeter-bench-bed.ckpt")]
+        #[arg(
+            long,
+            value_name = "PATH",
+            default_value = "target/demeter-bench-bed.ckpt"
+        )]
         cache: PathBuf,
     },
 }
@@ -159,10 +163,7 @@ fn interval_steps(
 }
 
 fn initialise(sim: &mut Simulation) {
-    match sim {
-        Simulation::Planar(w) => w.initialise(),
-        Simulation::Spatial(w) => w.initialise(),
-    }
+    sim.initialise();
 }
 
 /// Writes a checkpoint through a temporary file, so that a crash never leaves a torn one.
@@ -307,10 +308,10 @@ fn run(
     let mut frames = 0usize;
     let mut rows = 0usize;
     let emit = |sim: &Simulation,
-                    csv: &mut EnergyCsv,
-                    vtk: &mut Option<VtkSeries>,
-                    frames: &mut usize,
-                    rows: &mut usize|
+                csv: &mut EnergyCsv,
+                vtk: &mut Option<VtkSeries>,
+                frames: &mut usize,
+                rows: &mut usize|
      -> Result<(), CliError> {
         let s = sim.steps();
         if s % csv_every == 0 || s == total {
@@ -418,17 +419,18 @@ fn check(path: &Path) -> Result<(), CliError> {
     let scene = Scene::load(path)?;
     let (sim, info) = scene.build_with_info()?;
     let f = &scene.file;
-    println!("scene {} (fingerprint {:016x})", path.display(), scene.fingerprint);
+    println!(
+        "scene {} (fingerprint {:016x})",
+        path.display(),
+        scene.fingerprint
+    );
     println!(
         "dimension: {} ({})",
         sim.dim(),
         if sim.dim() == 2 { "discs" } else { "spheres" }
     );
     println!("particles: {}", sim.particle_count());
-    let mats = match &sim {
-        Simulation::Planar(w) => w.materials.iter().cloned().collect::<Vec<_>>(),
-        Simulation::Spatial(w) => w.materials.iter().cloned().collect::<Vec<_>>(),
-    };
+    let mats: Vec<_> = sim.materials().iter().cloned().collect();
     println!("materials:");
     let hertz = f.contact.normal == "hertz";
     for m in &mats {
@@ -459,10 +461,7 @@ fn check(path: &Path) -> Result<(), CliError> {
         law.push_str(&format!(", β {b:e} s"));
     }
     println!("{law}");
-    let integrator = match &sim {
-        Simulation::Planar(w) => w.config.integrator.name(),
-        Simulation::Spatial(w) => w.config.integrator.name(),
-    };
+    let integrator = sim.integrator().name();
     println!("integrator: {integrator}");
     let walls = sim.wall_forces();
     if walls.is_empty() {
@@ -496,10 +495,7 @@ fn check(path: &Path) -> Result<(), CliError> {
         );
     }
     let total = ((f.simulation.duration / info.dt).round() as u64).max(1);
-    println!(
-        "duration {} s: {total} steps",
-        f.simulation.duration
-    );
+    println!("duration {} s: {total} steps", f.simulation.duration);
     Ok(())
 }
 

@@ -12,7 +12,10 @@ pub const SEED_SCENE: &str = include_str!("../../scenes/cundall_strack_two_discs
 /// does not occur exactly once, so a scene edit can never silently do nothing.
 pub fn replace_once(text: &str, from: &str, to: &str) -> String {
     let n = text.matches(from).count();
-    assert_eq!(n, 1, "expected exactly one {from:?} in the scene text, found {n}");
+    assert_eq!(
+        n, 1,
+        "expected exactly one {from:?} in the scene text, found {n}"
+    );
     text.replacen(from, to, 1)
 }
 

@@ -46,7 +46,10 @@ fn run_impact(
             }
         }
     }
-    assert!(touched && after > 10, "contact never ended within {max_steps} steps");
+    assert!(
+        touched && after > 10,
+        "contact never ended within {max_steps} steps"
+    );
     out.t_c = contact_steps as f64 * sim.dt();
     out
 }
@@ -115,7 +118,11 @@ entries = [
     // (5e-4); the 2.87 coefficient is 0.06 % off the exact 2.868. 1 % leaves margin for both and
     // is ten times tighter than practice (Kratos: < 10 %).
     assert!(rel_err(got.f_max, h.f_max()) < 0.01, "F_max {}", got.f_max);
-    assert!(rel_err(got.delta_max, h.delta_max()) < 0.01, "δ_max {}", got.delta_max);
+    assert!(
+        rel_err(got.delta_max, h.delta_max()) < 0.01,
+        "δ_max {}",
+        got.delta_max
+    );
     assert!(rel_err(got.t_c, h.contact_time()) < 0.01, "t_c {}", got.t_c);
     // the paper's rounded figures, to 3 significant figures (0.5 %)
     assert!(rel_err(h.f_max(), 10.7e3) < 5e-3 && rel_err(h.delta_max(), 274e-6) < 5e-3);
@@ -183,7 +190,12 @@ fn plane_measure(r: f64) -> impl Fn(&Simulation) -> (f64, f64, bool, f64) {
         let wf = s.wall_forces();
         assert_eq!(wf[0].0, "plate");
         let d = r - f.position[0][2];
-        (wf[0].1[2].abs(), d.max(0.0), s.contact_count().1 > 0, f.velocity[0][2])
+        (
+            wf[0].1[2].abs(),
+            d.max(0.0),
+            s.contact_count().1 > 0,
+            f.velocity[0][2],
+        )
     }
 }
 
@@ -214,7 +226,11 @@ fn chung_ooi_2_aluminium_sphere_on_rigid_plane_matches_hertz() {
     );
     // 1 %, as in test 1 (same resolution, same arguments)
     assert!(rel_err(got.f_max, h.f_max()) < 0.01, "F_max {}", got.f_max);
-    assert!(rel_err(got.delta_max, h.delta_max()) < 0.01, "δ_max {}", got.delta_max);
+    assert!(
+        rel_err(got.delta_max, h.delta_max()) < 0.01,
+        "δ_max {}",
+        got.delta_max
+    );
     assert!(rel_err(got.t_c, h.contact_time()) < 0.01, "t_c {}", got.t_c);
     // the paper's rounded figures (3 significant figures: 0.5 %)
     assert!(rel_err(h.f_max(), 11.4e3) < 5e-3 && rel_err(h.contact_time(), 0.732e-3) < 5e-3);
@@ -256,7 +272,10 @@ fn chung_ooi_3_hertz_restitution_sweep_returns_the_input_restitution() {
     for k in 1..=10 {
         let e_in = k as f64 / 10.0;
         let e = restitution_of(r#"normal = "hertz""#, e_in, None);
-        eprintln!("C&O 3 Hertz: input e {e_in:.1} → measured {e:.6} ({:+.3e} rel)", e / e_in - 1.0);
+        eprintln!(
+            "C&O 3 Hertz: input e {e_in:.1} → measured {e:.6} ({:+.3e} rel)",
+            e / e_in - 1.0
+        );
         worst = worst.max(rel_err(e, e_in));
     }
     // 1 %: the damping is calibrated (RK4 + bisection to 1e-10) for exactly this dimensionless
@@ -272,7 +291,10 @@ fn chung_ooi_3_linear_restitution_sweep_returns_the_input_restitution() {
     for k in 1..=10 {
         let e_in = k as f64 / 10.0;
         let e = restitution_of(r#"normal = "linear""#, e_in, Some(1e7));
-        eprintln!("C&O 3 linear: input e {e_in:.1} → measured {e:.6} ({:+.3e} rel)", e / e_in - 1.0);
+        eprintln!(
+            "C&O 3 linear: input e {e_in:.1} → measured {e:.6} ({:+.3e} rel)",
+            e / e_in - 1.0
+        );
         worst = worst.max(rel_err(e, e_in));
     }
     // 1 %, as for Hertz

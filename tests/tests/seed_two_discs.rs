@@ -59,7 +59,11 @@ fn critical_step_of_the_seed_is_two_over_omega_max_of_three_springs() {
     );
     // 1e-6 relative: the Gershgorin bound is exact for this chain (one row sum K/m + K/m + K/m),
     // so only round-off separates it from the closed form.
-    assert!(rel_err(info.critical.dt, want) < 1e-6, "{}", info.critical.dt);
+    assert!(
+        rel_err(info.critical.dt, want) < 1e-6,
+        "{}",
+        info.critical.dt
+    );
     assert!(!info.overridden);
 }
 
@@ -70,7 +74,8 @@ fn seed_at_dt_0_08_stays_bounded_between_the_closing_walls() {
     let steps = (DURATION / info.dt).round() as u64;
     let mut e_max: f64 = 0.0;
     for _ in 0..steps {
-        sim.step().unwrap_or_else(|e| panic!("guard tripped at a stable step: {e}"));
+        sim.step()
+            .unwrap_or_else(|e| panic!("guard tripped at a stable step: {e}"));
         let [xl, xr, xa, xb, ..] = state(&sim);
         for x in [xa, xb] {
             assert!(x.is_finite());
@@ -93,7 +98,10 @@ fn seed_at_dt_0_08_stays_bounded_between_the_closing_walls() {
         "dt 0.08 s, {steps} steps: max(KE + elastic) {e_max:.3e} J (bound {bound:.3e} J); \
          final walls [{xl:.6e}, {xr:.6e}] m, discs at {xa:.6e}, {xb:.6e} m"
     );
-    assert!(e_max > 0.0 && e_max < bound, "energy {e_max:e} J exceeds {bound:e} J");
+    assert!(
+        e_max > 0.0 && e_max < bound,
+        "energy {e_max:e} J exceeds {bound:e} J"
+    );
     assert!(rel_err(sim.time(), DURATION) < 1e-12);
 }
 
@@ -143,7 +151,12 @@ fn seed_with_unstable_override_diverges_and_the_guard_restores_the_last_good_sta
     // dt_critical is the build's estimate, 0.1 s (1e-6 as in the critical-step test)
     assert!(rel_err(r.dt_critical, 0.1) < 1e-6, "{}", r.dt_critical);
     assert!(rel_err(r.dt, 0.1732) < 1e-12);
-    assert!(r.restored_step < r.step, "restored {} ≥ tripped {}", r.restored_step, r.step);
+    assert!(
+        r.restored_step < r.step,
+        "restored {} ≥ tripped {}",
+        r.restored_step,
+        r.step
+    );
     // the world holds the restored state: its step counter and time are the report's, all finite
     assert_eq!(sim.steps(), r.restored_step);
     assert!((sim.time() - r.restored_time).abs() <= 1e-12 * r.restored_time.max(1.0));

@@ -1,0 +1,460 @@
+//! Tests of the `demeter` binary: error messages, the time-step rule, the stability guard,
+//! determinism of outputs and bit-identical resume from checkpoints.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+const BIN: &str = env!("CARGO_BIN_EXE_demeter");
+
+/// A temporary folder under the system temp dir, removed when dropped.
+struct TempDir(PathBuf);
+
+impl TempDir {
+    fn new(name: &str) -> TempDir {
+        let p = std::env::temp_dir().join(format!("demeter-cli-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&p);
+        std::fs::create_dir_all(&p).expect("create temp dir");
+        TempDir(p)
+    }
+
+    fn path(&self) -> &Path {
+        &self.0
+    }
+
+    /// Writes `text` to `name` inside the folder and returns its path.
+    fn write(&self, name: &str, text: &str) -> PathBuf {
+        let p = self.0.join(name);
+        std::fs::write(&p, text).expect("write scene");
+        p
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+fn demeter(args: &[&std::ffi::OsStr]) -> Output {
+    Command::new(BIN)
+        .args(args)
+        .output()
+        .expect("run the demeter binary")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn repo(p: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(p)
+}
+
+fn two_disc_scene() -> String {
+    std::fs::read_to_string(repo("scenes/cundall_strack_two_discs.toml")).expect("two-disc scene")
+}
+
+/// The two-disc scene with `dt = 0.08` replaced by `line`.
+fn two_disc_with(line: &str) -> String {
+    let text = two_disc_scene();
+    assert!(text.contains("\ndt = 0.08"), "two-disc scene changed");
+    text.replacen("\ndt = 0.08", &format!("\n{line}"), 1)
+}
+
+/// A small valid 2-D scene; `particle` is the `[[particles]]` table body.
+fn small_scene(particle: &str) -> String {
+    format!(
+        r#"
+[simulation]
+dimension = 2
+duration = 0.01
+dt = 1.0e-4
+gravity = [0.0, -9.81]
+
+[contact]
+normal = "linear"
+kn = 1000.0
+ks = 800.0
+
+[[materials]]
+name = "sand"
+density = 2600.0
+restitution = 0.5
+friction = 0.5
+
+[[particles]]
+{particle}
+
+[[walls]]
+kind = "plane"
+name = "floor"
+material = "sand"
+point = [0.0, 0.0]
+normal = [0.0, 1.0]
+"#
+    )
+}
+
+/// Asserts a one-line `error: ` message on stderr naming every `needle`, non-zero exit, no panic.
+fn assert_one_line_error(o: &Output, needles: &[&str]) {
+    let err = stderr(o);
+    assert!(!o.status.success(), "expected failure, stderr: {err}");
+    assert_eq!(o.status.code(), Some(2), "stderr: {err}");
+    assert!(!err.contains("panicked"), "panicked: {err}");
+    let lines: Vec<&str> = err.lines().collect();
+    assert_eq!(
+        lines.len(),
+        1,
+        "expected exactly one stderr line, got: {err}"
+    );
+    assert!(lines[0].starts_with("error: "), "{err}");
+    for n in needles {
+        assert!(lines[0].contains(n), "error should name {n:?}: {err}");
+    }
+}
+
+/// A few hundred Hertz spheres dropped on a plane: 2000 steps of 1e-5 s, checkpoint at half way.
+const FALLING_SPHERES: &str = r#"
+[simulation]
+dimension = 3
+duration = 0.02
+dt = 1.0e-5
+gravity = [0.0, 0.0, -9.81]
+seed = 3
+
+[contact]
+normal = "hertz"
+
+[[materials]]
+name = "glass"
+youngs_modulus = 1.0e7
+poisson_ratio = 0.3
+density = 2500.0
+restitution = 0.5
+friction = 0.5
+
+[[particles]]
+kind = "lattice"
+material = "glass"
+radius = 0.001
+origin = [0.0011, 0.0011, 0.0012]
+count = [10, 10, 3]
+spacing = 0.0022
+jitter = 0.0001
+
+[[walls]]
+kind = "plane"
+name = "floor"
+material = "glass"
+point = [0.0, 0.0, 0.0]
+normal = [0.0, 0.0, 1.0]
+
+[output]
+csv_interval = 0.001
+checkpoint_interval = 0.01
+vtk_interval = 0.005
+"#;
+
+#[test]
+fn negative_radius_is_one_line_error_naming_the_radius_key() {
+    let dir = TempDir::new("negative-radius");
+    let scene = dir.write(
+        "neg.toml",
+        &small_scene(
+            r#"kind = "list"
+material = "sand"
+entries = [{ position = [0.0, 0.01], radius = -0.001 }]"#,
+        ),
+    );
+    let o = demeter(&["check".as_ref(), scene.as_os_str()]);
+    assert_one_line_error(&o, &["neg.toml", "radius", "-0.001"]);
+    let o = demeter(&[
+        "run".as_ref(),
+        scene.as_os_str(),
+        "--out".as_ref(),
+        dir.path().as_os_str(),
+    ]);
+    assert_one_line_error(&o, &["neg.toml", "radius"]);
+}
+
+#[test]
+fn misspelled_key_is_one_line_error_naming_the_key() {
+    let dir = TempDir::new("unknown-key");
+    let scene = dir.write(
+        "typo.toml",
+        &small_scene(
+            r#"kind = "list"
+material = "sand"
+entries = [{ position = [0.0, 0.01], raduis = 0.001 }]"#,
+        ),
+    );
+    let o = demeter(&["check".as_ref(), scene.as_os_str()]);
+    assert_one_line_error(&o, &["typo.toml", "raduis"]);
+}
+
+#[test]
+fn undefined_material_is_one_line_error_naming_the_material() {
+    let dir = TempDir::new("undefined-material");
+    let scene = dir.write(
+        "mat.toml",
+        &small_scene(
+            r#"kind = "list"
+material = "granite"
+entries = [{ position = [0.0, 0.01], radius = 0.001 }]"#,
+        ),
+    );
+    let o = demeter(&["check".as_ref(), scene.as_os_str()]);
+    assert_one_line_error(&o, &["mat.toml", "granite", "material"]);
+}
+
+#[test]
+fn missing_scene_file_is_one_line_error_naming_the_file() {
+    let dir = TempDir::new("missing-file");
+    let scene = dir.path().join("nowhere.toml");
+    let o = demeter(&["run".as_ref(), scene.as_os_str(), "--quiet".as_ref()]);
+    assert_one_line_error(&o, &["nowhere.toml"]);
+}
+
+#[test]
+fn check_prints_the_two_disc_critical_step() {
+    let o = demeter(&[
+        "check".as_ref(),
+        repo("scenes/cundall_strack_two_discs.toml").as_os_str(),
+    ]);
+    let out = stdout(&o);
+    assert!(o.status.success(), "stderr: {}", stderr(&o));
+    assert!(out.contains("critical step 1.0000e-1 s"), "{out}");
+    assert!(out.contains("dt 8.0000e-2 s"), "{out}");
+    assert!(out.contains("central_difference"), "{out}");
+    assert!(out.contains("left") && out.contains("right"), "{out}");
+}
+
+#[test]
+fn check_accepts_the_shipped_default_scene() {
+    let o = demeter(&["check".as_ref(), repo("scenes/default.toml").as_os_str()]);
+    assert!(o.status.success(), "stderr: {}", stderr(&o));
+    assert!(stdout(&o).contains("particles: 2000"), "{}", stdout(&o));
+}
+
+#[test]
+fn dt_above_the_critical_step_is_refused_naming_the_override() {
+    let dir = TempDir::new("dt-refused");
+    let scene = dir.write("discs.toml", &two_disc_with("dt = 0.1732"));
+    let needles = ["simulation.dt", "critical step", "allow_unstable_dt"];
+    let o = demeter(&["check".as_ref(), scene.as_os_str()]);
+    assert_one_line_error(&o, &needles);
+    let o = demeter(&[
+        "run".as_ref(),
+        scene.as_os_str(),
+        "--out".as_ref(),
+        dir.path().as_os_str(),
+    ]);
+    assert_one_line_error(&o, &needles);
+    assert!(!dir.path().join("final.ckpt").exists());
+}
+
+#[test]
+fn unstable_run_exits_3_with_report_and_saves_last_good_state() {
+    let dir = TempDir::new("unstable");
+    let scene = dir.write(
+        "discs.toml",
+        &two_disc_with("dt = 0.1732\nallow_unstable_dt = true"),
+    );
+    let out = dir.path().join("out");
+    let o = demeter(&[
+        "run".as_ref(),
+        scene.as_os_str(),
+        "--out".as_ref(),
+        out.as_os_str(),
+        "--quiet".as_ref(),
+    ]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(3), "stderr: {err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(err.contains("unstable"), "{err}");
+    assert!(err.contains("unstable-last-good.ckpt"), "{err}");
+    let ckpt = out.join("unstable-last-good.ckpt");
+    assert!(
+        std::fs::metadata(&ckpt)
+            .map(|m| m.len() > 8)
+            .unwrap_or(false)
+    );
+    assert!(!out.join("final.ckpt").exists());
+    // the saved state is a valid checkpoint of this scene: a stable resume is not possible at
+    // this dt, but loading must succeed and the run must trip the guard again (exit 3, not 2)
+    let o = demeter(&[
+        "run".as_ref(),
+        scene.as_os_str(),
+        "--out".as_ref(),
+        out.as_os_str(),
+        "--resume".as_ref(),
+        ckpt.as_os_str(),
+        "--quiet".as_ref(),
+    ]);
+    assert_eq!(o.status.code(), Some(3), "stderr: {}", stderr(&o));
+}
+
+#[test]
+fn identical_runs_write_byte_identical_energy_csv() {
+    let dir = TempDir::new("determinism");
+    let scene = dir.write("spheres.toml", FALLING_SPHERES);
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    for out in [&a, &b] {
+        let o = demeter(&[
+            "run".as_ref(),
+            scene.as_os_str(),
+            "--out".as_ref(),
+            out.as_os_str(),
+            "--quiet".as_ref(),
+        ]);
+        assert!(o.status.success(), "stderr: {}", stderr(&o));
+    }
+    let ca = std::fs::read(a.join("energy.csv")).expect("csv a");
+    let cb = std::fs::read(b.join("energy.csv")).expect("csv b");
+    assert_eq!(ca, cb);
+    let text = String::from_utf8_lossy(&ca);
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next(),
+        Some(
+            "time_s,kinetic_energy_J,elastic_energy_J,potential_energy_J,total_energy_J,particle_contacts,wall_contacts,floor_fx_N,floor_fy_N,floor_fz_N"
+        )
+    );
+    // t = 0 plus one row per 100 steps
+    assert_eq!(lines.count(), 21);
+    let fa = std::fs::read(a.join("final.ckpt")).expect("final a");
+    let fb = std::fs::read(b.join("final.ckpt")).expect("final b");
+    assert_eq!(fa, fb);
+}
+
+#[test]
+fn run_writes_vtk_frames_listed_with_their_times_in_the_pvd() {
+    let dir = TempDir::new("vtk");
+    let scene = dir.write("spheres.toml", FALLING_SPHERES);
+    let out = dir.path().join("out");
+    let o = demeter(&[
+        "run".as_ref(),
+        scene.as_os_str(),
+        "--out".as_ref(),
+        out.as_os_str(),
+        "--quiet".as_ref(),
+    ]);
+    assert!(o.status.success(), "stderr: {}", stderr(&o));
+    let pvd = std::fs::read_to_string(out.join("particles.pvd")).expect("pvd");
+    // frames every 500 steps of 1e-5 s: t = 0, 0.005, …, 0.02
+    assert_eq!(pvd.matches("<DataSet").count(), 5, "{pvd}");
+    assert!(pvd.contains("timestep=\"5e-3\""), "{pvd}");
+    assert!(pvd.contains("file=\"particles_0000002000.vtp\""), "{pvd}");
+    let vtp = std::fs::read_to_string(out.join("particles_0000002000.vtp")).expect("vtp");
+    assert!(vtp.contains("type=\"PolyData\""));
+    assert!(
+        vtp.contains("NumberOfPoints=\"300\""),
+        "{}",
+        &vtp[..300.min(vtp.len())]
+    );
+    for name in [
+        "id",
+        "radius",
+        "velocity",
+        "angular_velocity",
+        "force",
+        "material",
+    ] {
+        assert!(vtp.contains(&format!("Name=\"{name}\"")), "missing {name}");
+    }
+}
+
+#[test]
+fn resumed_run_matches_the_uninterrupted_run_bit_for_bit() {
+    let dir = TempDir::new("resume");
+    let scene = dir.write("spheres.toml", FALLING_SPHERES);
+    let (full, resumed) = (dir.path().join("full"), dir.path().join("resumed"));
+    let o = demeter(&[
+        "run".as_ref(),
+        scene.as_os_str(),
+        "--out".as_ref(),
+        full.as_os_str(),
+        "--quiet".as_ref(),
+    ]);
+    assert!(o.status.success(), "stderr: {}", stderr(&o));
+    let half = full.join("checkpoint_0000001000.ckpt");
+    assert!(half.exists(), "half-way checkpoint missing");
+    let o = demeter(&[
+        "run".as_ref(),
+        scene.as_os_str(),
+        "--out".as_ref(),
+        resumed.as_os_str(),
+        "--resume".as_ref(),
+        half.as_os_str(),
+        "--quiet".as_ref(),
+    ]);
+    assert!(o.status.success(), "stderr: {}", stderr(&o));
+    let a = std::fs::read(full.join("final.ckpt")).expect("final full");
+    let b = std::fs::read(resumed.join("final.ckpt")).expect("final resumed");
+    assert!(a == b, "final checkpoints differ after resume");
+    let csv_full = std::fs::read_to_string(full.join("energy.csv")).expect("csv full");
+    let csv_res = std::fs::read_to_string(resumed.join("energy.csv")).expect("csv resumed");
+    // the resumed series starts at the checkpoint and matches the tail of the full one
+    assert!(csv_res.lines().count() > 2);
+    let tail: Vec<&str> = csv_full.lines().skip(11).collect();
+    let res: Vec<&str> = csv_res.lines().skip(1).collect();
+    assert_eq!(tail, res);
+
+    // resuming in place keeps the rows before the checkpoint: the file equals the full run's
+    let o = demeter(&[
+        "run".as_ref(),
+        scene.as_os_str(),
+        "--out".as_ref(),
+        full.as_os_str(),
+        "--resume".as_ref(),
+        half.as_os_str(),
+        "--quiet".as_ref(),
+    ]);
+    assert!(o.status.success(), "stderr: {}", stderr(&o));
+    let again = std::fs::read_to_string(full.join("energy.csv")).expect("csv again");
+    assert_eq!(again, csv_full);
+    let pvd = std::fs::read_to_string(full.join("particles.pvd")).expect("pvd");
+    assert_eq!(pvd.matches("<DataSet").count(), 5, "{pvd}");
+}
+
+#[test]
+fn checkpoint_of_another_scene_is_refused() {
+    let dir = TempDir::new("foreign-ckpt");
+    let spheres = dir.write("spheres.toml", FALLING_SPHERES);
+    let reseeded = dir.write(
+        "reseeded.toml",
+        &FALLING_SPHERES.replace("seed = 3", "seed = 4"),
+    );
+    let discs = dir.write("discs.toml", &two_disc_scene());
+    let run = |scene: &Path, out: &str, resume: Option<&Path>| {
+        let out = dir.path().join(out);
+        let mut args = vec![
+            "run".as_ref(),
+            scene.as_os_str(),
+            "--out".as_ref(),
+            out.as_os_str(),
+            "--quiet".as_ref(),
+        ];
+        if let Some(r) = resume {
+            args.push("--resume".as_ref());
+            args.push(r.as_os_str());
+        }
+        demeter(&args)
+    };
+    let o = run(&discs, "discs", None);
+    assert!(o.status.success(), "stderr: {}", stderr(&o));
+    let o = run(&spheres, "spheres", None);
+    assert!(o.status.success(), "stderr: {}", stderr(&o));
+    // same dimension and particle count, different scene text
+    let ckpt = dir.path().join("spheres").join("final.ckpt");
+    let o = run(&reseeded, "reseeded", Some(&ckpt));
+    assert_one_line_error(&o, &["final.ckpt", "another scene"]);
+    // another dimension
+    let ckpt = dir.path().join("discs").join("final.ckpt");
+    let o = run(&spheres, "spheres2", Some(&ckpt));
+    assert_one_line_error(&o, &["final.ckpt"]);
+}

@@ -1,0 +1,165 @@
+//! Bad scene input through the library API: typed errors that name the file, the key and the
+//! reason on one line, and never a panic.
+
+use demeter::scene::{Scene, SceneError};
+
+const FILE: &str = "scenes/bad.toml";
+
+const GOOD: &str = r#"
+[simulation]
+dimension = 3
+duration = 0.01
+dt = 1e-6
+gravity = [0.0, 0.0, -9.81]
+[contact]
+normal = "hertz"
+tangential = "none"
+damping = "restitution"
+[[materials]]
+name = "glass"
+youngs_modulus = 1e7
+poisson_ratio = 0.3
+density = 2500.0
+restitution = 0.5
+[[particles]]
+kind = "list"
+material = "glass"
+entries = [ { position = [0.0, 0.0, 0.01], radius = 0.001 } ]
+"#;
+
+/// Parses and builds without letting a panic escape; a panic fails the test with its input.
+fn load(text: &str) -> Result<(), SceneError> {
+    let r = std::panic::catch_unwind(|| Scene::from_str(text, FILE)?.build().map(|_| ()));
+    match r {
+        Ok(x) => x,
+        Err(_) => panic!("the scene API panicked on:\n{text}"),
+    }
+}
+
+fn expect_err(text: &str) -> SceneError {
+    let e = load(text).expect_err("bad input was accepted");
+    let msg = e.to_string();
+    eprintln!("{msg}");
+    assert!(!msg.contains('\n'), "message is not one line: {msg:?}");
+    assert!(
+        msg.starts_with(FILE),
+        "message does not start with the file name: {msg}"
+    );
+    e
+}
+
+#[test]
+fn the_reference_scene_is_good() {
+    load(GOOD).unwrap();
+}
+
+#[test]
+fn negative_radius_is_invalid_and_names_the_radius_key() {
+    let e = expect_err(&GOOD.replace("radius = 0.001", "radius = -0.001"));
+    match &e {
+        SceneError::Invalid { key, reason, .. } => {
+            assert!(key.contains("radius"), "key {key}");
+            assert!(
+                reason.contains("-0.001"),
+                "reason should quote the value: {reason}"
+            );
+        }
+        other => panic!("expected Invalid, got {other:?}"),
+    }
+}
+
+#[test]
+fn misspelt_key_is_a_parse_error_naming_it() {
+    let e = expect_err(&GOOD.replace("radius = 0.001", "raduis = 0.001"));
+    match &e {
+        SceneError::Parse { key, reason, .. } => {
+            assert!(
+                key.contains("raduis") || reason.contains("raduis"),
+                "key {key}, reason {reason}"
+            );
+        }
+        other => panic!("expected Parse, got {other:?}"),
+    }
+}
+
+#[test]
+fn misspelt_top_level_key_is_a_parse_error_with_its_line() {
+    let text = GOOD.replace("duration = 0.01", "duraton = 0.01");
+    let e = expect_err(&text);
+    let want_line = text.lines().position(|l| l.starts_with("duraton")).unwrap() + 1;
+    match &e {
+        SceneError::Parse {
+            key, reason, line, ..
+        } => {
+            assert!(
+                key.contains("duraton") || reason.contains("duraton"),
+                "{key}: {reason}"
+            );
+            eprintln!("line {line} (key on line {want_line})");
+            assert_eq!(*line, want_line, "line of the misspelt key");
+        }
+        other => panic!("expected Parse, got {other:?}"),
+    }
+}
+
+#[test]
+fn undefined_material_names_the_material() {
+    let e = expect_err(&GOOD.replace("material = \"glass\"", "material = \"granite\""));
+    let msg = e.to_string();
+    assert!(msg.contains("granite"), "{msg}");
+    assert!(matches!(e, SceneError::Invalid { .. }), "{e:?}");
+}
+
+#[test]
+fn assorted_bad_input_gives_one_line_errors_and_no_panic() {
+    let cases: Vec<(&str, String)> = vec![
+        ("syntax", GOOD.replace("[contact]", "[contact")),
+        ("dimension", GOOD.replace("dimension = 3", "dimension = 4")),
+        (
+            "wrong type",
+            GOOD.replace("duration = 0.01", "duration = \"long\""),
+        ),
+        ("dt word", GOOD.replace("dt = 1e-6", "dt = \"fast\"")),
+        ("zero dt", GOOD.replace("dt = 1e-6", "dt = 0.0")),
+        ("NaN dt", GOOD.replace("dt = 1e-6", "dt = nan")),
+        (
+            "2-D vector in 3-D",
+            GOOD.replace("[0.0, 0.0, 0.01]", "[0.0, 0.01]"),
+        ),
+        (
+            "inf position",
+            GOOD.replace("[0.0, 0.0, 0.01]", "[0.0, 0.0, inf]"),
+        ),
+        (
+            "restitution 0",
+            GOOD.replace("restitution = 0.5", "restitution = 0.0"),
+        ),
+        (
+            "poisson 0.7",
+            GOOD.replace("poisson_ratio = 0.3", "poisson_ratio = 0.7"),
+        ),
+        (
+            "no materials",
+            GOOD.split("[[materials]]").next().unwrap().to_string(),
+        ),
+        (
+            "unknown law",
+            GOOD.replace("normal = \"hertz\"", "normal = \"hooke\""),
+        ),
+        (
+            "zero density",
+            GOOD.replace("density = 2500.0", "density = 0.0"),
+        ),
+        (
+            "zero wall normal",
+            format!(
+                "{GOOD}\n[[walls]]\nkind = \"plane\"\nmaterial = \"glass\"\npoint = [0.0, 0.0, 0.0]\nnormal = [0.0, 0.0, 0.0]\n"
+            ),
+        ),
+        ("empty", String::new()),
+    ];
+    for (what, text) in cases {
+        eprint!("{what}: ");
+        expect_err(&text);
+    }
+}
