@@ -32,10 +32,12 @@ pub struct BenchReport {
     pub n: usize,
     /// measured steps
     pub steps: u64,
-    /// wall-clock seconds of the measured steps
+    /// wall-clock seconds of the measured steps (five times the median round)
     pub seconds: f64,
-    /// particle-steps per second
+    /// particle-steps per second (median of five rounds)
     pub particle_steps_per_s: f64,
+    /// slowest and fastest round [particle-steps/s]
+    pub spread: (f64, f64),
     /// particle–particle contact evaluations per second
     pub contacts_per_s: f64,
     /// mean contacts per particle (2 × pair contacts + wall contacts) / N
@@ -68,8 +70,8 @@ impl std::fmt::Display for BenchReport {
         )?;
         writeln!(
             f,
-            "particle-steps/s:        {:.3e}",
-            self.particle_steps_per_s
+            "particle-steps/s:        {:.3e} (median of 5 rounds; rounds {:.3e} … {:.3e})",
+            self.particle_steps_per_s, self.spread.0, self.spread.1
         )?;
         writeln!(f, "contact evaluations/s:   {:.3e}", self.contacts_per_s)?;
         write!(
@@ -233,13 +235,24 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport, BenchError> {
     // warm-up: histories of tiled copies rebuild, caches fill
     sim.run_steps(200)
         .map_err(|e| BenchError::Unstable(e.to_string()))?;
+    // five rounds; the figure is the median round (these machines are shared VMs, and single
+    // rounds scatter by ±10 %)
     let builds0 = sim.neighbor_builds();
-    let evals0 = sim.contact_evaluations();
-    let t0 = Instant::now();
-    sim.run_steps(opts.steps)
-        .map_err(|e| BenchError::Unstable(e.to_string()))?;
-    let seconds = t0.elapsed().as_secs_f64();
-    let evals = sim.contact_evaluations() - evals0;
+    let rounds = 5u64;
+    let per = opts.steps.div_ceil(rounds);
+    let mut samples = Vec::new();
+    for _ in 0..rounds {
+        let e0 = sim.contact_evaluations();
+        let t0 = Instant::now();
+        sim.run_steps(per)
+            .map_err(|e| BenchError::Unstable(e.to_string()))?;
+        samples.push((t0.elapsed().as_secs_f64(), sim.contact_evaluations() - e0));
+    }
+    samples.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let (median, evals) = samples[samples.len() / 2];
+    let (fastest, slowest) = (samples[0].0, samples[samples.len() - 1].0);
+    let seconds = median * rounds as f64;
+    let evals = evals * rounds;
     let n = sim.particle_count();
     let (pc, wc) = sim.contact_count();
     let frame = sim.frame();
@@ -255,9 +268,13 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport, BenchError> {
     };
     Ok(BenchReport {
         n,
-        steps: opts.steps,
+        steps: per * rounds,
+        spread: (
+            n as f64 * per as f64 / slowest,
+            n as f64 * per as f64 / fastest,
+        ),
         seconds,
-        particle_steps_per_s: n as f64 * opts.steps as f64 / seconds,
+        particle_steps_per_s: n as f64 * (per * rounds) as f64 / seconds,
         contacts_per_s: evals as f64 / seconds,
         coordination: (2.0 * pc as f64 + wc as f64) / n as f64,
         bed_height,

@@ -184,8 +184,9 @@ impl TangentialLaw for NoFriction {
 
 /// Incremental shear spring with Coulomb cap `Fs_max = μ F_n + c` (Cundall & Strack 1979).
 ///
-/// The stored displacement is first rotated into the current tangent plane (its magnitude is
-/// kept), then incremented by `v_t Δt`; the trial force `−k_t ξ − c_t v_t` is capped at
+/// The stored displacement is first projected onto the current tangent plane (as LAMMPS and
+/// LIGGGHTS do; the magnitude lost is second order in the rotation per step), then incremented
+/// by `v_t Δt`; the trial force `−k_t ξ − c_t v_t` is capped at
 /// `Fs_max`, and on sliding the spring is reset to the capped force (as in LAMMPS/LIGGGHTS).
 #[derive(Clone, Copy, Debug, Default)]
 pub struct ShearSpring;
@@ -206,15 +207,7 @@ impl TangentialLaw for ShearSpring {
         dt: f64,
     ) -> V {
         let mut h = *hist;
-        let hn = h.inner(n);
-        if hn != 0.0 {
-            let before = h.norm2();
-            h -= n * hn;
-            let after = h.norm2();
-            if after > 0.0 {
-                h *= (before / after).sqrt();
-            }
-        }
+        h -= n * h.inner(n);
         h += vt * dt;
         let mut ft = -(h * kt) - vt * ct;
         let cap = p.friction * fn_ + p.cohesion;

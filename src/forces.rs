@@ -27,11 +27,17 @@ pub struct ContactStats {
 
 /// Evaluates all contact forces and torques into `p.force` / `p.torque` (which the caller has
 /// zeroed) and the wall reaction sums into `walls` [N].
+///
+/// `vn_eval` are the velocities [m/s] the normal dashpot uses (predicted to the force time by the
+/// half-step integrators); `None` uses the particles' velocity column. Shear increments and the
+/// shear dashpot always use the stored velocities, whose `v Δt` is exactly the displacement of
+/// the drift, so a sticking contact's spring stays consistent with the motion.
 #[allow(clippy::too_many_arguments)]
 pub fn contact_forces<S: Space, N: NormalLaw, T: TangentialLaw, const PERIODIC: bool>(
     normal: N,
     tangential: T,
     p: &mut ParticleSet<S>,
+    vn_eval: Option<&[S::V]>,
     list: &mut NeighborList<S>,
     walls: &mut WallSet<S>,
     table: &MaterialPairTable,
@@ -43,6 +49,7 @@ pub fn contact_forces<S: Space, N: NormalLaw, T: TangentialLaw, const PERIODIC: 
     let pos = &p.position;
     let vel = &p.velocity;
     let omg = &p.angular_velocity;
+    let vpred = vn_eval.unwrap_or(&p.velocity[..]);
     let rad = &p.radius;
     let mass = &p.mass;
     let mat = &p.material;
@@ -58,6 +65,7 @@ pub fn contact_forces<S: Space, N: NormalLaw, T: TangentialLaw, const PERIODIC: 
         }
         let xi = pos[i];
         let vi = vel[i];
+        let vpi = vpred[i];
         let wi = omg[i];
         let ri = rad[i];
         let mi = mass[i];
@@ -84,27 +92,32 @@ pub fn contact_forces<S: Space, N: NormalLaw, T: TangentialLaw, const PERIODIC: 
             let inv_d = 1.0 / dist;
             let nrm = d * inv_d; // from i to j
             let delta = rsum - dist;
-            let ratio = delta / ri.min(rj);
-            if ratio > max_ratio {
-                max_ratio = ratio;
+            let rmin = ri.min(rj);
+            if delta > max_ratio * rmin {
+                max_ratio = delta / rmin;
                 max_pair = (i as u32, j as u32);
             }
             let pp = table.get(mati, mat[j]);
-            let r_eff = ri * rj / rsum;
             let mj = mass[j];
-            let m_eff = mi * mj / (mi + mj);
+            // R* = ri rj/(ri + rj) and m* = mi mj/(mi + mj) with one division
+            let q = 1.0 / (rsum * (mi + mj));
+            let r_eff = ri * rj * (mi + mj) * q;
+            let m_eff = mi * mj * rsum * q;
             let (ai, aj) = (ri - 0.5 * delta, rj - 0.5 * delta);
             // relative velocity of i's contact point with respect to j's
             let vrel = vi - vel[j] + S::cross_av(wi * ai + omg[j] * aj, nrm);
             let vn = vrel.inner(nrm); // > 0 approaching
+            let vn_damp = (vpi - vpred[j]).inner(nrm);
             let (fel, kn, sqrt_rd) = normal.elastic(pp, delta, r_eff);
-            let cn = pp.eta * (m_eff * kn).sqrt() + pp.beta * kn;
-            let fnm = (fel + cn * vn).max(0.0);
+            let visc = pp.eta * (m_eff * kn).sqrt();
+            let cn = visc + pp.beta * kn;
+            let fnm = (fel + cn * vn_damp).max(0.0);
             let mut f = nrm * (-fnm);
             if T::ACTIVE {
                 let vt = vrel - nrm * vn;
                 let kt = normal.shear_stiffness(pp, sqrt_rd);
-                let ct = pp.eta * (m_eff * kt).sqrt() + pp.beta * kt;
+                // η √(m* k_t) = η √(m* k_n) √(k_t/k_n), the ratio being a pair constant
+                let ct = visc * pp.sqrt_kt_kn + pp.beta * kt;
                 let ft = tangential.force(pp, kt, ct, fnm, vt, nrm, &mut list.history[k], dt);
                 f += ft;
                 let tq = S::cross_vv(nrm, ft);
@@ -139,24 +152,25 @@ pub fn contact_forces<S: Space, N: NormalLaw, T: TangentialLaw, const PERIODIC: 
         let wall = &mut walls.walls[plane.wall as usize];
         let nrm = -plane.normal; // from particle to wall
         let delta = ri - dist;
-        let ratio = delta / ri;
-        if ratio > max_ratio {
-            max_ratio = ratio;
+        if delta > max_ratio * ri {
+            max_ratio = delta / ri;
             max_pair = (i as u32, u32::MAX);
         }
         let pp = table.get(mat[i], wall.material);
         let ai = ri - delta;
         let vrel = vel[i] - wall.velocity + S::cross_av(omg[i] * ai, nrm);
         let vn = vrel.inner(nrm);
+        let vn_damp = (vpred[i] - wall.velocity).inner(nrm);
         let (fel, kn, sqrt_rd) = normal.elastic(pp, delta, ri);
         let m_eff = mass[i];
-        let cn = pp.eta * (m_eff * kn).sqrt() + pp.beta * kn;
-        let fnm = (fel + cn * vn).max(0.0);
+        let visc = pp.eta * (m_eff * kn).sqrt();
+        let cn = visc + pp.beta * kn;
+        let fnm = (fel + cn * vn_damp).max(0.0);
         let mut f = nrm * (-fnm);
         if T::ACTIVE {
             let vt = vrel - nrm * vn;
             let kt = normal.shear_stiffness(pp, sqrt_rd);
-            let ct = pp.eta * (m_eff * kt).sqrt() + pp.beta * kt;
+            let ct = visc * pp.sqrt_kt_kn + pp.beta * kt;
             let ft = tangential.force(pp, kt, ct, fnm, vt, nrm, &mut list.wall_history[k], dt);
             f += ft;
             torque[i] += S::cross_vv(nrm, ft) * ai;

@@ -53,6 +53,17 @@ impl Integrator {
         }
     }
 
+    /// True when the stored velocity lags the force time by half a step (velocity Verlet and
+    /// central difference hold v_{n+½} when forces at x_{n+1} are evaluated); the pipeline then
+    /// evaluates velocity-dependent forces with `v_{n+½} + (F_n/m)Δt/2`, which is second-order
+    /// accurate, instead of the lagging v_{n+½} (first order in the damping force).
+    pub fn predicts_velocity(self) -> bool {
+        matches!(
+            self,
+            Integrator::CentralDifference | Integrator::VelocityVerlet
+        )
+    }
+
     /// True when global damping is applied inside the kick rather than as a force.
     pub fn damps_in_kick(self) -> bool {
         matches!(self, Integrator::CentralDifference)
@@ -66,25 +77,79 @@ impl Integrator {
         }
     }
 
-    /// Kick/drift before the force evaluation. Returns the largest squared displacement [m²]
-    /// and the sum of squared displacements (non-finite when the state is).
-    pub fn pre_force<S: Space>(self, p: &mut ParticleSet<S>, dt: f64) -> (f64, f64) {
-        match self {
-            Integrator::CentralDifference => drift(p, dt),
-            Integrator::VelocityVerlet => {
-                kick(p, 0.5 * dt, 0.0);
-                drift(p, dt)
-            }
-            Integrator::SymplecticEuler => {
-                kick(p, dt, 0.0);
-                drift(p, dt)
-            }
-            Integrator::ExplicitEuler => {
-                let r = drift(p, dt);
-                kick(p, dt, 0.0);
-                r
-            }
+    /// Kick/drift before the force evaluation, fused with the two other per-particle passes
+    /// that must happen before it: the velocities predicted to the force time (into `vpred`,
+    /// for the half-step schemes, see [`Integrator::predicts_velocity`]) and the reset of the
+    /// force and torque accumulators to gravity `m g` [N] and zero. One pass over the columns
+    /// instead of four keeps the step memory-light at large N.
+    ///
+    /// Returns the largest squared displacement [m²] and the sum of squared displacements
+    /// (non-finite when the state is).
+    pub fn pre_force<S: Space>(
+        self,
+        p: &mut ParticleSet<S>,
+        dt: f64,
+        gravity: S::V,
+        vpred: &mut Vec<S::V>,
+    ) -> (f64, f64) {
+        let n = p.len();
+        if self.predicts_velocity() {
+            vpred.resize(n, S::V::zero());
+        } else {
+            vpred.clear();
         }
+        let h = 0.5 * dt;
+        let mut max2 = 0.0f64;
+        let mut sum2 = 0.0f64;
+        macro_rules! pass {
+            (|$f:ident, $t:ident, $im:ident, $ii:ident, $v:ident, $w:ident, $i:ident| $body:block) => {
+                for $i in 0..n {
+                    let $f = p.force[$i];
+                    let $t = p.torque[$i];
+                    let $im = p.inv_mass[$i];
+                    let $ii = p.inv_inertia[$i];
+                    #[allow(unused_mut)]
+                    let mut $v = p.velocity[$i];
+                    #[allow(unused_mut)]
+                    let mut $w = p.angular_velocity[$i];
+                    let dx: S::V = $body;
+                    p.position[$i] += dx;
+                    p.velocity[$i] = $v;
+                    p.angular_velocity[$i] = $w;
+                    p.force[$i] = gravity * p.mass[$i];
+                    p.torque[$i] = S::A::zero();
+                    let d2 = dx.norm2();
+                    sum2 += d2;
+                    if d2 > max2 {
+                        max2 = d2;
+                    }
+                }
+            };
+        }
+        match self {
+            Integrator::CentralDifference => pass!(|f, _t, im, _ii, v, _w, i| {
+                vpred[i] = v + f * (im * h);
+                v * dt
+            }),
+            Integrator::VelocityVerlet => pass!(|f, t, im, ii, v, w, i| {
+                v += f * (im * h);
+                w += t * (ii * h);
+                vpred[i] = v + f * (im * h);
+                v * dt
+            }),
+            Integrator::SymplecticEuler => pass!(|f, t, im, ii, v, w, i| {
+                v += f * (im * dt);
+                w += t * (ii * dt);
+                v * dt
+            }),
+            Integrator::ExplicitEuler => pass!(|f, t, im, ii, v, w, i| {
+                let dx = v * dt;
+                v += f * (im * dt);
+                w += t * (ii * dt);
+                dx
+            }),
+        }
+        (max2, sum2)
     }
 
     /// Kick after the force evaluation; `alpha` is the global damping [1/s] (used only by
@@ -118,20 +183,4 @@ fn kick<S: Space>(p: &mut ParticleSet<S>, h: f64, alpha: f64) {
             omg[i] += t[i] * (ii[i] * h);
         }
     }
-}
-
-/// x += v h; returns (max |Δx|², Σ |Δx|²).
-fn drift<S: Space>(p: &mut ParticleSet<S>, h: f64) -> (f64, f64) {
-    let mut max2 = 0.0f64;
-    let mut sum2 = 0.0f64;
-    for (x, v) in p.position.iter_mut().zip(&p.velocity) {
-        let dx = *v * h;
-        *x += dx;
-        let d2 = dx.norm2();
-        sum2 += d2;
-        if d2 > max2 {
-            max2 = d2;
-        }
-    }
-    (max2, sum2)
 }

@@ -110,6 +110,9 @@ pub struct PairParams {
     pub kn: f64,
     /// linear shear stiffness K_s [N/m] (linear law only)
     pub ks: f64,
+    /// √(k_t / k_n) [-]: constant per pair in both laws (linear √(K_s/K_n), Hertz–Mindlin
+    /// √(8G*/2E*)), so the shear dashpot η √(m* k_t) needs no square root of its own
+    pub sqrt_kt_kn: f64,
 }
 
 /// Per-pair parameters for every ordered pair of materials, computed once.
@@ -167,9 +170,13 @@ impl MaterialPairTable {
             }
         }
         for p in &mut pairs {
-            if let NormalKind::Linear { kn, ks } = model.normal {
-                p.kn = kn;
-                p.ks = ks;
+            match model.normal {
+                NormalKind::Linear { kn, ks } => {
+                    p.kn = kn;
+                    p.ks = ks;
+                    p.sqrt_kt_kn = (ks / kn).sqrt();
+                }
+                NormalKind::Hertz => p.sqrt_kt_kn = (4.0 * p.g_star / p.e_star).sqrt(),
             }
             match model.damping {
                 Damping::Restitution => {

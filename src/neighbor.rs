@@ -122,6 +122,13 @@ pub struct GridScratch {
     neigh_cells: Vec<usize>,
 }
 
+impl GridScratch {
+    /// Slot order of the last rebuild: new slot `k` held old slot `last_order()[k]`.
+    pub fn last_order(&self) -> &[u32] {
+        &self.old_slot
+    }
+}
+
 /// Morton (Z-order) key of integer cell coordinates `q` in `dim` dimensions.
 fn morton(q: [u64; 3], dim: usize) -> u64 {
     fn spread3(mut x: u64) -> u64 {

@@ -23,13 +23,14 @@ use std::time::Instant;
 pub enum Stage {
     /// 1. walls move by their prescribed velocity
     WallKinematics = 0,
-    /// 2. the integrator's kick/drift before the force evaluation
+    /// 2. the integrator's kick/drift before the force evaluation, fused with the velocity
+    ///    prediction and the reset of the accumulators to gravity
     KickDrift = 1,
     /// 3. neighbour check; rebuild (sort, wrap, carry history) when the skin is used up
     NeighborCheck = 2,
     /// 4. contact detection and contact forces, reaction onto walls
     ContactForces = 3,
-    /// 5. body forces: gravity, global and local damping
+    /// 5. velocity-dependent body forces: global and local damping
     BodyForces = 4,
     /// 6. the integrator's kick after the force evaluation
     FinalKick = 5,
@@ -254,15 +255,30 @@ pub enum StepError {
 }
 
 /// Scratch and timings of the pipeline; never part of the state.
-#[derive(Clone, Debug, Default)]
-pub struct DemPipeline {
+#[derive(Clone, Debug)]
+pub struct DemPipeline<S: Space> {
     grid: GridScratch,
+    /// velocities the force evaluation uses [m/s] (predicted to the force time, see
+    /// [`Integrator::predicts_velocity`])
+    vel_eval: Vec<S::V>,
     /// accumulated wall-clock time per stage [s]
     pub stage_seconds: [f64; 7],
     /// contact statistics of the last evaluation
     pub last_stats: ContactStats,
     /// total particle–particle contact evaluations so far
     pub contact_evaluations: u64,
+}
+
+impl<S: Space> Default for DemPipeline<S> {
+    fn default() -> Self {
+        Self {
+            grid: GridScratch::default(),
+            vel_eval: Vec::new(),
+            stage_seconds: [0.0; 7],
+            last_stats: ContactStats::default(),
+            contact_evaluations: 0,
+        }
+    }
 }
 
 /// A DEM world in space `S`.
@@ -281,7 +297,7 @@ pub struct World<S: Space> {
     /// critical step used by the guard's reports [s]
     pub dt_critical: f64,
     /// pipeline scratch and timings
-    pub pipeline: DemPipeline,
+    pub pipeline: DemPipeline<S>,
     snapshot: Option<WorldState<S>>,
 }
 
@@ -339,29 +355,24 @@ impl<S: Space> World<S> {
         self.state.particles.id.iter().position(|&x| x == id)
     }
 
-    fn evaluate_forces(&mut self) -> ContactStats {
+    fn evaluate_forces(&mut self, predicted: bool) -> ContactStats {
         let dt = self.config.dt;
         let periods = self.config.domain.periods();
         let periodic = self.config.domain.any_periodic();
         let st = &mut self.state;
-        for f in st.particles.force.iter_mut() {
-            *f = S::V::zero();
-        }
-        for t in st.particles.torque.iter_mut() {
-            *t = S::A::zero();
-        }
         let (p, l, w, tb) = (
             &mut st.particles,
             &mut st.neighbors,
             &mut st.walls,
             &self.pairs,
         );
+        let ev = predicted.then_some(&self.pipeline.vel_eval[..]);
         macro_rules! go {
             ($n:expr, $t:expr) => {
                 if periodic {
-                    contact_forces::<S, _, _, true>($n, $t, p, l, w, tb, &periods, dt)
+                    contact_forces::<S, _, _, true>($n, $t, p, ev, l, w, tb, &periods, dt)
                 } else {
-                    contact_forces::<S, _, _, false>($n, $t, p, l, w, tb, &periods, dt)
+                    contact_forces::<S, _, _, false>($n, $t, p, ev, l, w, tb, &periods, dt)
                 }
             };
         }
@@ -373,30 +384,35 @@ impl<S: Space> World<S> {
         }
     }
 
-    fn body_forces(&mut self) {
-        let g = self.config.gravity;
+    /// Velocity-dependent body forces, after the contacts (gravity is the accumulators'
+    /// initial value, written in stage 2): global damping `−α m v`, `−α I ω` for the schemes
+    /// that do not damp in their kick, and Cundall's local damping.
+    fn body_forces(&mut self, predicted: bool) {
         let p = &mut self.state.particles;
+        let vel = if predicted && self.pipeline.vel_eval.len() == p.len() {
+            &self.pipeline.vel_eval[..]
+        } else {
+            &p.velocity[..]
+        };
+        let omg = &p.angular_velocity;
         let alpha = if self.config.integrator.damps_in_kick() {
             0.0
         } else {
             self.config.global_damping
         };
-        let g_on = g.norm2() > 0.0;
-        if g_on || alpha > 0.0 {
+        if alpha > 0.0 {
             for i in 0..p.len() {
-                p.force[i] += (g - p.velocity[i] * alpha) * p.mass[i];
-                if alpha > 0.0 {
-                    p.torque[i] -= p.angular_velocity[i] * (alpha / p.inv_inertia[i]);
-                }
+                p.force[i] -= vel[i] * (alpha * p.mass[i]);
+                p.torque[i] -= omg[i] * (alpha / p.inv_inertia[i]);
             }
         }
         let al = self.config.local_damping;
         if al > 0.0 {
             for i in 0..p.len() {
                 let f = p.force[i];
-                p.force[i] -= signed_abs(f, p.velocity[i], al);
+                p.force[i] -= signed_abs(f, vel[i], al);
                 let t = p.torque[i];
-                p.torque[i] -= signed_abs(t, p.angular_velocity[i], al);
+                p.torque[i] -= signed_abs(t, omg[i], al);
             }
         }
     }
@@ -411,6 +427,14 @@ impl<S: Space> World<S> {
             &mut self.pipeline.grid,
             self.config.sort_particles,
         );
+        // the predicted velocities follow the particles' new order
+        let order = self.pipeline.grid.last_order();
+        if self.config.sort_particles && self.pipeline.vel_eval.len() == order.len() {
+            let old = std::mem::take(&mut self.pipeline.vel_eval);
+            self.pipeline
+                .vel_eval
+                .extend(order.iter().map(|&o| old[o as usize]));
+        }
     }
 
     /// First force evaluation at t = 0 (called by the first [`World::step`]).
@@ -419,8 +443,14 @@ impl<S: Space> World<S> {
             return;
         }
         self.rebuild_neighbors();
-        let st = self.evaluate_forces();
-        self.body_forces();
+        let g = self.config.gravity;
+        let p = &mut self.state.particles;
+        for i in 0..p.len() {
+            p.force[i] = g * p.mass[i];
+            p.torque[i] = S::A::zero();
+        }
+        let st = self.evaluate_forces(false);
+        self.body_forces(false);
         self.state.last_contacts = (st.particle_contacts, st.wall_contacts);
         self.pipeline.last_stats = st;
         self.config.integrator.initialise(
@@ -451,7 +481,7 @@ impl<S: Space> World<S> {
         }
         let dt = self.config.dt;
         let mut t0 = Instant::now();
-        let mut lap = |pipe: &mut DemPipeline, s: Stage| {
+        let mut lap = |pipe: &mut DemPipeline<S>, s: Stage| {
             let t1 = Instant::now();
             pipe.stage_seconds[s as usize] += (t1 - t0).as_secs_f64();
             t0 = t1;
@@ -460,10 +490,12 @@ impl<S: Space> World<S> {
         let wall_dx = self.state.walls.advance(dt);
         lap(&mut self.pipeline, Stage::WallKinematics);
         // 2
-        let (max_dx2, sum_dx2) = self
-            .config
-            .integrator
-            .pre_force(&mut self.state.particles, dt);
+        let (max_dx2, sum_dx2) = self.config.integrator.pre_force(
+            &mut self.state.particles,
+            dt,
+            self.config.gravity,
+            &mut self.pipeline.vel_eval,
+        );
         lap(&mut self.pipeline, Stage::KickDrift);
         // 3
         self.state.neighbors.travelled += max_dx2.sqrt() + wall_dx;
@@ -475,7 +507,8 @@ impl<S: Space> World<S> {
         }
         lap(&mut self.pipeline, Stage::NeighborCheck);
         // 4
-        let st = self.evaluate_forces();
+        let predicted = self.config.integrator.predicts_velocity();
+        let st = self.evaluate_forces(predicted);
         self.pipeline.contact_evaluations += st.particle_contacts as u64;
         for w in &self.state.walls.walls {
             // the particles push the wall with `force`; the wall does work −force·v on them
@@ -483,7 +516,7 @@ impl<S: Space> World<S> {
         }
         lap(&mut self.pipeline, Stage::ContactForces);
         // 5
-        self.body_forces();
+        self.body_forces(predicted);
         lap(&mut self.pipeline, Stage::BodyForces);
         // 6
         self.config.integrator.post_force(
@@ -593,8 +626,14 @@ impl<S: Space> World<S> {
         self.state.particles.kinetic_energy()
     }
 
-    /// Elastic energy stored in contacts [J].
+    /// Elastic energy stored in contacts [J]. Before the first step (no neighbour list yet) a
+    /// temporary list is built for the purpose.
     pub fn elastic_energy(&self) -> f64 {
+        if !self.state.neighbors.valid {
+            let mut tmp = self.clone();
+            tmp.rebuild_neighbors();
+            return tmp.elastic_energy();
+        }
         let periods = self.config.domain.periods();
         let periodic = self.config.domain.any_periodic();
         let st = &self.state;

@@ -1,6 +1,8 @@
 //! Shared helpers of Demeter's integration tests: scene text surgery, building, analytic
 //! Hertz values (Hertz 1882; the formulas of Chung & Ooi 2011 as in the physics notes) and a
 //! small deterministic random source, so tests need no extra dependencies.
+// units are written in brackets (`[m/s]`), not intra-doc links
+#![allow(rustdoc::broken_intra_doc_links)]
 
 use demeter::scene::{BuildInfo, Scene, SceneError};
 use demeter::sim::Simulation;

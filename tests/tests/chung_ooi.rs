@@ -238,7 +238,7 @@ fn chung_ooi_2_aluminium_sphere_on_rigid_plane_matches_hertz() {
 }
 
 /// Rebound/impact normal speed for one restitution `e` of a sphere on the rigid plane.
-fn restitution_of(normal: &str, e_in: f64, kn: Option<f64>) -> f64 {
+fn restitution_of(normal: &str, e_in: f64, kn: Option<f64>, steps_per_contact: f64) -> f64 {
     // Test 3: aluminium oxide 380 GPa, ν 0.23, ρ 4000, R 2.5 mm, 3.9 m/s
     let (e, nu, rho, r, v) = (380e9, 0.23, 4000.0, 2.5e-3, 3.9);
     let m = sphere_mass(r, rho);
@@ -258,7 +258,7 @@ fn restitution_of(normal: &str, e_in: f64, kn: Option<f64>) -> f64 {
         None => normal.to_string(),
         Some(k) => format!("{normal}\nkn = {k:e}"),
     };
-    let text = sphere_on_plane_scene(&law, e, nu, rho, r, v, e_in, t_c / 1000.0);
+    let text = sphere_on_plane_scene(&law, e, nu, rho, r, v, e_in, t_c / steps_per_contact);
     let (mut sim, _) = build(&text, "chung_ooi_3.toml");
     let got = run_impact(&mut sim, 1_000_000, plane_measure(r));
     got.v_out / v
@@ -271,7 +271,7 @@ fn chung_ooi_3_hertz_restitution_sweep_returns_the_input_restitution() {
     let mut worst: f64 = 0.0;
     for k in 1..=10 {
         let e_in = k as f64 / 10.0;
-        let e = restitution_of(r#"normal = "hertz""#, e_in, None);
+        let e = restitution_of(r#"normal = "hertz""#, e_in, None, 1000.0);
         eprintln!(
             "C&O 3 Hertz: input e {e_in:.1} → measured {e:.6} ({:+.3e} rel)",
             e / e_in - 1.0
@@ -290,7 +290,7 @@ fn chung_ooi_3_linear_restitution_sweep_returns_the_input_restitution() {
     let mut worst: f64 = 0.0;
     for k in 1..=10 {
         let e_in = k as f64 / 10.0;
-        let e = restitution_of(r#"normal = "linear""#, e_in, Some(1e7));
+        let e = restitution_of(r#"normal = "linear""#, e_in, Some(1e7), 1000.0);
         eprintln!(
             "C&O 3 linear: input e {e_in:.1} → measured {e:.6} ({:+.3e} rel)",
             e / e_in - 1.0
@@ -299,4 +299,34 @@ fn chung_ooi_3_linear_restitution_sweep_returns_the_input_restitution() {
     }
     // 1 %, as for Hertz
     assert!(worst < 0.01, "worst relative error {worst:e}");
+}
+
+/// At coarse steps the restitution still holds within a stated error: the normal dashpot sees
+/// the velocity predicted to the force time (second order), not the half-step velocity that
+/// lags by a·Δt/2 (which gave −27 % for linear e = 0.1 at 20 steps per contact).
+#[test]
+fn restitution_holds_at_coarse_steps() {
+    // (law, kn, steps per contact, tolerance)
+    // Hertz at 20 steps (≈ what dt = "auto" gives an impact at its characteristic speed): the
+    // dashpot ∝ δ^¼ vanishes at touch, the error is second order; measured worst +3.8 % at
+    // e = 0.1 (a small rebound from large velocities), so 5 %.
+    // Linear at 50 steps: the dashpot force c·v jumps at touch, and where in the step the touch
+    // falls is an O(Δt) error in impulse, so the error is first order; measured worst −8.2 % at
+    // e = 0.1, so 10 %.
+    let cases = [
+        (r#"normal = "hertz""#, None, 20.0, 0.05),
+        (r#"normal = "linear""#, Some(1e7), 50.0, 0.10),
+    ];
+    for (law, kn, steps, tol) in cases {
+        let mut worst: f64 = 0.0;
+        for e_in in [0.1, 0.3, 0.5, 0.7, 0.9] {
+            let e = restitution_of(law, e_in, kn, steps);
+            eprintln!(
+                "restitution at {steps} steps/contact, {law}: input {e_in:.1} → {e:.5} ({:+.3e} rel)",
+                e / e_in - 1.0
+            );
+            worst = worst.max(rel_err(e, e_in));
+        }
+        assert!(worst < tol, "{law}: worst relative error {worst:e}");
+    }
 }
