@@ -227,90 +227,187 @@ pub struct ParticleEntry {
     pub mass: Option<f64>,
 }
 
-/// `[[particles]]`
+/// `kind = "list"`: explicit list
 #[derive(Clone, Debug, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+#[serde(deny_unknown_fields)]
+pub struct ListParticles {
+    /// material name
+    pub material: String,
+    /// the particles
+    pub entries: Vec<ParticleEntry>,
+}
+/// `kind = "csv"`: CSV file with columns x, y, z, radius [, vx, vy, vz [, wx, wy, wz]] (2-D: x, y, radius …)
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CsvParticles {
+    /// material name
+    pub material: String,
+    /// path relative to the scene file
+    pub file: String,
+}
+/// `kind = "lattice"`: regular lattice
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LatticeParticles {
+    /// material name
+    pub material: String,
+    /// radius [m]
+    pub radius: f64,
+    /// centre of the first particle [m]
+    pub origin: Vec<f64>,
+    /// particles along each axis
+    pub count: Vec<u32>,
+    /// centre spacing [m]; default 2 × radius
+    pub spacing: Option<f64>,
+    /// initial velocity [m/s]
+    pub velocity: Option<Vec<f64>>,
+    /// random offset of each centre, uniform in ±jitter per axis [m]
+    pub jitter: Option<f64>,
+}
+/// `kind = "random"`: random non-overlapping packing in a box region
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RandomParticles {
+    /// material name
+    pub material: String,
+    /// number of particles
+    pub count: u32,
+    /// radius [m] (or use radius_range)
+    pub radius: Option<f64>,
+    /// uniform radius range [min, max] [m]
+    pub radius_range: Option<[f64; 2]>,
+    /// lower corner of the region [m]
+    pub min: Vec<f64>,
+    /// upper corner of the region [m]
+    pub max: Vec<f64>,
+    /// initial velocity [m/s]
+    pub velocity: Option<Vec<f64>>,
+}
+
+/// `[[particles]]`
+#[derive(Clone, Debug)]
 pub enum ParticleSection {
     /// explicit list
-    List {
-        /// material name
-        material: String,
-        /// the particles
-        entries: Vec<ParticleEntry>,
-    },
+    List(ListParticles),
     /// CSV file with columns x, y, z, radius [, vx, vy, vz [, wx, wy, wz]] (2-D: x, y, radius …)
-    Csv {
-        /// material name
-        material: String,
-        /// path relative to the scene file
-        file: String,
-    },
+    Csv(CsvParticles),
     /// regular lattice
-    Lattice {
-        /// material name
-        material: String,
-        /// radius [m]
-        radius: f64,
-        /// centre of the first particle [m]
-        origin: Vec<f64>,
-        /// particles along each axis
-        count: Vec<u32>,
-        /// centre spacing [m]; default 2 × radius
-        spacing: Option<f64>,
-        /// initial velocity [m/s]
-        velocity: Option<Vec<f64>>,
-        /// random offset of each centre, uniform in ±jitter per axis [m]
-        jitter: Option<f64>,
-    },
+    Lattice(LatticeParticles),
     /// random non-overlapping packing in a box region
-    Random {
-        /// material name
-        material: String,
-        /// number of particles
-        count: u32,
-        /// radius [m] (or use radius_range)
-        radius: Option<f64>,
-        /// uniform radius range [min, max] [m]
-        radius_range: Option<[f64; 2]>,
-        /// lower corner of the region [m]
-        min: Vec<f64>,
-        /// upper corner of the region [m]
-        max: Vec<f64>,
-        /// initial velocity [m/s]
-        velocity: Option<Vec<f64>>,
-    },
+    Random(RandomParticles),
+}
+
+/// `kind = "plane"`: infinite plane
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlaneWall {
+    /// name for outputs
+    pub name: Option<String>,
+    /// material name
+    pub material: String,
+    /// a point of the plane [m]
+    pub point: Vec<f64>,
+    /// normal into the particle side
+    pub normal: Vec<f64>,
+    /// translation velocity [m/s]
+    pub velocity: Option<Vec<f64>>,
+}
+/// `kind = "box"`: box with particles inside
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BoxWall {
+    /// name for outputs
+    pub name: Option<String>,
+    /// material name
+    pub material: String,
+    /// lower corner [m]
+    pub min: Vec<f64>,
+    /// upper corner [m]
+    pub max: Vec<f64>,
+    /// translation velocity [m/s]
+    pub velocity: Option<Vec<f64>>,
 }
 
 /// `[[walls]]`
-#[derive(Clone, Debug, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+#[derive(Clone, Debug)]
 pub enum WallSection {
     /// infinite plane
-    Plane {
-        /// name for outputs
-        name: Option<String>,
-        /// material name
-        material: String,
-        /// a point of the plane [m]
-        point: Vec<f64>,
-        /// normal into the particle side
-        normal: Vec<f64>,
-        /// translation velocity [m/s]
-        velocity: Option<Vec<f64>>,
-    },
+    Plane(PlaneWall),
     /// box with particles inside
-    Box {
-        /// name for outputs
-        name: Option<String>,
-        /// material name
-        material: String,
-        /// lower corner [m]
-        min: Vec<f64>,
-        /// upper corner [m]
-        max: Vec<f64>,
-        /// translation velocity [m/s]
-        velocity: Option<Vec<f64>>,
-    },
+    Box(BoxWall),
+}
+
+/// Marks a nested key path inside an error message, so [`Scene::from_str`] can report the full
+/// key of an error inside a `kind`-tagged table.
+const PATH_START: char = '\u{1}';
+/// Ends the nested key path started by [`PATH_START`].
+const PATH_MARK: char = '\u{2}';
+
+/// Deserializes a table tagged by `kind` into the struct of that kind, keeping the key path of
+/// errors inside it (serde's internally tagged enums buffer their content and lose it).
+fn tagged<'de, D, T>(
+    d: D,
+    kinds: &[&str],
+    pick: impl Fn(&str, toml::Value) -> Option<Result<T, serde_path_to_error::Error<toml::de::Error>>>,
+) -> Result<T, D::Error>
+where
+    D: serde::Deserializer<'de>,
+{
+    use serde::de::Error;
+    let mut table = toml::Table::deserialize(d)?;
+    let kind = match table.remove("kind") {
+        Some(toml::Value::String(k)) => k,
+        Some(other) => {
+            return Err(D::Error::custom(format!(
+                "{PATH_START}kind{PATH_MARK}must be a string, one of {} (got {other})",
+                kinds.join(", ")
+            )));
+        }
+        None => {
+            return Err(D::Error::custom(format!(
+                "{PATH_START}kind{PATH_MARK}missing: one of {}",
+                kinds.join(", ")
+            )));
+        }
+    };
+    match pick(&kind, toml::Value::Table(table)) {
+        Some(Ok(v)) => Ok(v),
+        Some(Err(e)) => Err(D::Error::custom(format!(
+            "{PATH_START}{}{PATH_MARK}{}",
+            e.path(),
+            e.inner().message().trim()
+        ))),
+        None => Err(D::Error::custom(format!(
+            "{PATH_START}kind{PATH_MARK}unknown kind \"{kind}\", expected one of {}",
+            kinds.join(", ")
+        ))),
+    }
+}
+
+impl<'de> Deserialize<'de> for ParticleSection {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        tagged(d, &["list", "csv", "lattice", "random"], |k, v| {
+            Some(match k {
+                "list" => serde_path_to_error::deserialize(v).map(ParticleSection::List),
+                "csv" => serde_path_to_error::deserialize(v).map(ParticleSection::Csv),
+                "lattice" => serde_path_to_error::deserialize(v).map(ParticleSection::Lattice),
+                "random" => serde_path_to_error::deserialize(v).map(ParticleSection::Random),
+                _ => return None,
+            })
+        })
+    }
+}
+
+impl<'de> Deserialize<'de> for WallSection {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        tagged(d, &["plane", "box"], |k, v| {
+            Some(match k {
+                "plane" => serde_path_to_error::deserialize(v).map(WallSection::Plane),
+                "box" => serde_path_to_error::deserialize(v).map(WallSection::Box),
+                _ => return None,
+            })
+        })
+    }
 }
 
 /// `[output]`
@@ -437,19 +534,27 @@ impl Scene {
             }
         })?;
         let file: SceneFile = serde_path_to_error::deserialize(de).map_err(|e| {
-            let key = e.path().to_string();
+            let mut key = e.path().to_string();
             let inner = e.into_inner();
             let (line, col) = inner.span().map_or((1, 1), |s| line_col(text, s.start));
+            let mut reason = inner.message().trim().replace('\n', " ");
+            // an error inside a kind-tagged table carries its inner key path
+            if let Some((path, msg)) = reason.clone().split_once(PATH_MARK) {
+                let path = path.trim_start_matches(PATH_START);
+                if path != "." && !path.is_empty() {
+                    key = format!("{key}.{path}");
+                }
+                reason = msg.to_string();
+            }
+            if key == "." {
+                key = "(top level)".into();
+            }
             SceneError::Parse {
                 file: name.to_string(),
                 line,
                 col,
-                key: if key == "." {
-                    "(top level)".into()
-                } else {
-                    key
-                },
-                reason: inner.message().trim().replace('\n', " "),
+                key,
+                reason,
             }
         })?;
         Ok(Scene {
@@ -777,13 +882,13 @@ impl Scene {
         for (i, w) in f.walls.iter().enumerate() {
             let k = |s: &str| format!("walls[{i}].{s}");
             match w {
-                WallSection::Plane {
+                WallSection::Plane(PlaneWall {
                     name,
                     material,
                     point,
                     normal,
                     velocity,
-                } => {
+                }) => {
                     let m = self.material_id(&mats, &k("material"), material)?;
                     let p = self.vector::<S>(&k("point"), point)?;
                     let n = self.vector::<S>(&k("normal"), normal)?;
@@ -802,13 +907,13 @@ impl Scene {
                         v,
                     );
                 }
-                WallSection::Box {
+                WallSection::Box(BoxWall {
                     name,
                     material,
                     min,
                     max,
                     velocity,
-                } => {
+                }) => {
                     let m = self.material_id(&mats, &k("material"), material)?;
                     let lo = self.vector::<S>(&k("min"), min)?;
                     let hi = self.vector::<S>(&k("max"), max)?;
@@ -1024,7 +1129,7 @@ impl Scene {
     ) -> Result<(), SceneError> {
         let k = |s: &str| format!("particles[{gi}].{s}");
         match group {
-            ParticleSection::List { material, entries } => {
+            ParticleSection::List(ListParticles { material, entries }) => {
                 let mat = self.material_id(mats, &k("material"), material)?;
                 for (pi, e) in entries.iter().enumerate() {
                     let key = k(&format!("entries[{pi}]"));
@@ -1037,7 +1142,7 @@ impl Scene {
                     )?;
                 }
             }
-            ParticleSection::Csv { material, file } => {
+            ParticleSection::Csv(CsvParticles { material, file }) => {
                 let mat = self.material_id(mats, &k("material"), material)?;
                 let base = self.path.parent().unwrap_or(Path::new("."));
                 let path = base.join(file);
@@ -1095,7 +1200,7 @@ impl Scene {
                     )?;
                 }
             }
-            ParticleSection::Lattice {
+            ParticleSection::Lattice(LatticeParticles {
                 material,
                 radius,
                 origin,
@@ -1103,7 +1208,7 @@ impl Scene {
                 spacing,
                 velocity,
                 jitter,
-            } => {
+            }) => {
                 let mat = self.material_id(mats, &k("material"), material)?;
                 let r = self.positive(&k("radius"), *radius, "m")?;
                 let o = self.vector::<S>(&k("origin"), origin)?;
@@ -1152,7 +1257,7 @@ impl Scene {
                     }
                 }
             }
-            ParticleSection::Random {
+            ParticleSection::Random(RandomParticles {
                 material,
                 count,
                 radius,
@@ -1160,7 +1265,7 @@ impl Scene {
                 min,
                 max,
                 velocity,
-            } => {
+            }) => {
                 let mat = self.material_id(mats, &k("material"), material)?;
                 let (r0, r1) =
                     match (radius, radius_range) {
