@@ -68,7 +68,9 @@ impl Stage {
 pub struct GuardConfig {
     /// largest allowed overlap as a fraction of the smaller radius [-]
     pub max_overlap_ratio: f64,
-    /// largest allowed displacement in one step as a fraction of the smallest radius [-]
+    /// largest allowed displacement in one step as a fraction of the smallest radius [-]:
+    /// beyond one radius per step a particle can pass through another between two force
+    /// evaluations (tunnelling), so contacts are no longer resolved
     pub max_step_displacement_ratio: f64,
     /// steps between snapshots of the last good state (and energy checks)
     pub snapshot_interval: u64,
@@ -81,7 +83,7 @@ impl Default for GuardConfig {
     fn default() -> Self {
         Self {
             max_overlap_ratio: 0.5,
-            max_step_displacement_ratio: 0.25,
+            max_step_displacement_ratio: 1.0,
             snapshot_interval: 100,
             max_energy_growth: 10.0,
         }
@@ -226,7 +228,7 @@ impl std::fmt::Display for InstabilityReport {
             },
             InstabilityCause::ExcessiveDisplacement { ratio } => write!(
                 f,
-                "a particle moved {ratio:.3} of the smallest radius in one step"
+                "a particle moved {ratio:.3} × the smallest radius in one step, so contacts can no longer be resolved (lower dt, or raise guard.max_step_displacement_ratio for fast free flight)"
             )?,
             InstabilityCause::EnergyGrowth {
                 excess,
