@@ -28,6 +28,7 @@ pub mod particles;
 pub mod scene;
 pub mod sim;
 pub mod space;
+pub mod study;
 pub mod timestep;
 pub mod walls;
 pub mod world;
