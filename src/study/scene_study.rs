@@ -1,0 +1,1 @@
+//! Accuracy studies on a user's scene (placeholder until it lands).

@@ -1,0 +1,1 @@
+//! Where integrators fail (placeholder until the stability study lands).
