@@ -160,6 +160,12 @@ impl Simulation {
         dispatch!(self, w => w.potential_energy())
     }
 
+    /// Energy created by the numerics so far and the run's energy scale [J]
+    /// (see [`crate::world::EnergyLedger`]).
+    pub fn energy_excess(&mut self) -> (f64, f64) {
+        dispatch!(self, w => w.energy_excess())
+    }
+
     /// Name and force [N] of each wall (from the last force evaluation).
     pub fn wall_forces(&self) -> Vec<(String, [f64; 3])> {
         fn get<S: Space>(w: &World<S>) -> Vec<(String, [f64; 3])> {

@@ -12,6 +12,13 @@
 //!   `ω_peak² = 2E*√(R*δ_max)/m*`, `δ_max = (15 m* v² / (16 E* √R*))^{2/5}` (≈ 0.50 of the Hertz
 //!   contact time `t_c = 2.87 (m*²/(R* E*² v))^{1/5}`). The critical step is the smaller.
 //!
+//!   The Rayleigh time assumes loosely touching grains; in a compressed pack the contacts are
+//!   stiffer, so the block Gershgorin bound with each present contact's tangent stiffnesses
+//!   (`k_n = 2E*√(R*δ)`, `k_t = 8G*√(R*δ)`) is also taken (a compressed simple-cubic bed of
+//!   δ/R = 0.02 diverges at 0.71 T_R with central difference — see the stability study).
+//! * Contact damping lowers the limit of an explicit scheme by `√(1+ζ²) − ζ` (ζ the largest
+//!   damping ratio of the pairs), applied to the dynamic bounds above.
+//!
 //! `dt = "auto"` takes [`DEFAULT_SAFETY_FRACTION`] of the critical step.
 
 use crate::contact::{NormalKind, TangentialKind};
@@ -43,6 +50,8 @@ pub struct CriticalStep {
     pub hertz_contact_time: Option<f64>,
     /// characteristic impact speed used for the Hertz estimates [m/s]
     pub impact_speed: Option<f64>,
+    /// factor `√(1+ζ²) − ζ` by which contact damping lowered the dynamic bound [-]
+    pub damping_factor: f64,
 }
 
 impl std::fmt::Display for CriticalStep {
@@ -59,6 +68,9 @@ impl std::fmt::Display for CriticalStep {
         }
         if let (Some(t), Some(v)) = (self.hertz_contact_time, self.impact_speed) {
             write!(f, ", Hertz contact time {t:.4e} s at {v:.3} m/s")?;
+        }
+        if self.damping_factor < 1.0 {
+            write!(f, ", damping factor {:.3}", self.damping_factor)?;
         }
         Ok(())
     }
@@ -77,6 +89,83 @@ fn rows(kn: f64, ks: f64, mi: f64, ii: f64, ri: f64, other: Option<(f64, f64, f6
     (tr, rot)
 }
 
+/// Block-Gershgorin bound on ω_max² [1/s²] over the contacts present (overlap ≥ 0, within a
+/// relative touching tolerance of 1e-9), each with its tangent stiffnesses from `stiff(pair,
+/// overlap, R*)` → (k_n, k_t) [N/m]; returns the bound and the number of contacts.
+fn assembly_bound<S: Space>(
+    w: &World<S>,
+    stiff: impl Fn(&PairParams, f64, f64) -> (f64, f64),
+) -> (f64, usize) {
+    let p = &w.state.particles;
+    let n = p.len();
+    let rl = p.min_radius().unwrap_or(1.0);
+    let mut parts = p.clone();
+    let mut list = NeighborList::<S>::new(1e-9 * rl.max(1e-300));
+    let mut scratch = Default::default();
+    rebuild(
+        &mut parts,
+        &w.state.walls,
+        &w.config.domain,
+        &mut list,
+        &mut scratch,
+        false,
+    );
+    let periods = w.config.domain.periods();
+    let mut tr = vec![0.0f64; n];
+    let mut rot = vec![0.0f64; n];
+    let mut contacts = 0usize;
+    let tol = 1e-9;
+    let body = |i: usize| (parts.mass[i], 1.0 / parts.inv_inertia[i], parts.radius[i]);
+    for i in 0..n {
+        for k in list.offsets[i] as usize..list.offsets[i + 1] as usize {
+            let j = list.partner[k] as usize;
+            let mut d = parts.position[j] - parts.position[i];
+            crate::neighbor::min_image::<S>(&mut d, &periods);
+            let rs = parts.radius[i] + parts.radius[j];
+            let dist = d.norm2().sqrt();
+            if dist <= rs * (1.0 + tol) {
+                contacts += 1;
+                let pp = w.pairs.get(parts.material[i], parts.material[j]);
+                let r_eff = parts.radius[i] * parts.radius[j] / rs;
+                let (kn, ks) = stiff(pp, (rs - dist).max(0.0), r_eff);
+                let (bi, bj) = (body(i), body(j));
+                let (a, b) = rows(kn, ks, bi.0, bi.1, bi.2, Some(bj));
+                tr[i] += a;
+                rot[i] += b;
+                let (a, b) = rows(kn, ks, bj.0, bj.1, bj.2, Some(bi));
+                tr[j] += a;
+                rot[j] += b;
+            }
+        }
+    }
+    for &(pi, i) in &list.wall_pairs {
+        let plane = w.state.walls.planes[pi as usize];
+        let i = i as usize;
+        let dist = (parts.position[i] - plane.point).inner(plane.normal);
+        let r = parts.radius[i];
+        if dist <= r * (1.0 + tol) {
+            contacts += 1;
+            let pp = w.pairs.get(
+                parts.material[i],
+                w.state.walls.walls[plane.wall as usize].material,
+            );
+            let (kn, ks) = stiff(pp, (r - dist).max(0.0), r);
+            let bi = body(i);
+            let (a, b) = rows(kn, ks, bi.0, bi.1, bi.2, None);
+            tr[i] += a;
+            rot[i] += b;
+        }
+    }
+    let w2 = tr.iter().chain(rot.iter()).copied().fold(0.0f64, f64::max);
+    (w2, contacts)
+}
+
+/// Factor by which contact damping lowers the central-difference limit of an oscillator:
+/// `Δt < (2/ω)(√(1+ζ²) − ζ)` for damping ratio ζ (Belytschko, Liu & Moran 2000, §6.3).
+pub fn damping_factor(zeta: f64) -> f64 {
+    (1.0 + zeta * zeta).sqrt() - zeta
+}
+
 /// Estimates the critical step of the world's current configuration.
 pub fn critical_step<S: Space>(w: &World<S>) -> CriticalStep {
     let p = &w.state.particles;
@@ -90,6 +179,7 @@ pub fn critical_step<S: Space>(w: &World<S>) -> CriticalStep {
         rayleigh_time: None,
         hertz_contact_time: None,
         impact_speed: None,
+        damping_factor: 1.0,
     };
     if n == 0 {
         return out;
@@ -104,66 +194,14 @@ pub fn critical_step<S: Space>(w: &World<S>) -> CriticalStep {
     );
     let wall_mats: Vec<u16> = w.state.walls.walls.iter().map(|x| x.material).collect();
     let shear_on = w.contact.tangential == TangentialKind::Spring;
+    // damping ratio of the most damped pair (ζ = η/2 for c = η√(m*k)); β-damping below
+    let eta_max = w.pairs.entries().iter().map(|e| e.eta).fold(0.0, f64::max);
+    let beta_max = w.pairs.entries().iter().map(|e| e.beta).fold(0.0, f64::max);
+    let factor = |omega: f64| damping_factor(0.5 * eta_max + 0.5 * beta_max * omega);
     match w.contact.normal {
         NormalKind::Linear { kn, ks } => {
             let ks = if shear_on { ks } else { 0.0 };
-            // contacts present now
-            let mut parts = p.clone();
-            let mut list = NeighborList::<S>::new(1e-9 * rl.max(1e-300));
-            let mut scratch = Default::default();
-            rebuild(
-                &mut parts,
-                &w.state.walls,
-                &w.config.domain,
-                &mut list,
-                &mut scratch,
-                false,
-            );
-            let periods = w.config.domain.periods();
-            let mut tr = vec![0.0f64; n];
-            let mut rot = vec![0.0f64; n];
-            let mut contacts = 0usize;
-            let tol = 1e-9;
-            for i in 0..n {
-                for k in list.offsets[i] as usize..list.offsets[i + 1] as usize {
-                    let j = list.partner[k] as usize;
-                    let mut d = parts.position[j] - parts.position[i];
-                    crate::neighbor::min_image::<S>(&mut d, &periods);
-                    let rs = parts.radius[i] + parts.radius[j];
-                    if d.norm2().sqrt() <= rs * (1.0 + tol) {
-                        contacts += 1;
-                        let (mi, ii, ri) =
-                            (parts.mass[i], 1.0 / parts.inv_inertia[i], parts.radius[i]);
-                        let (mj, ij, rj) =
-                            (parts.mass[j], 1.0 / parts.inv_inertia[j], parts.radius[j]);
-                        let (a, b) = rows(kn, ks, mi, ii, ri, Some((mj, ij, rj)));
-                        tr[i] += a;
-                        rot[i] += b;
-                        let (a, b) = rows(kn, ks, mj, ij, rj, Some((mi, ii, ri)));
-                        tr[j] += a;
-                        rot[j] += b;
-                    }
-                }
-            }
-            for &(pi, i) in &list.wall_pairs {
-                let plane = w.state.walls.planes[pi as usize];
-                let i = i as usize;
-                let dist = (parts.position[i] - plane.point).inner(plane.normal);
-                if dist <= parts.radius[i] * (1.0 + tol) {
-                    contacts += 1;
-                    let (a, b) = rows(
-                        kn,
-                        ks,
-                        parts.mass[i],
-                        1.0 / parts.inv_inertia[i],
-                        parts.radius[i],
-                        None,
-                    );
-                    tr[i] += a;
-                    rot[i] += b;
-                }
-            }
-            let assembly = tr.iter().chain(rot.iter()).copied().fold(0.0f64, f64::max);
+            let (assembly, contacts) = assembly_bound(w, |_, _, _| (kn, ks));
             let (a, b) = rows(kn, ks, ml, il, rl, Some((ml, il, rl)));
             let mut single = a.max(b);
             if !wall_mats.is_empty() {
@@ -171,10 +209,12 @@ pub fn critical_step<S: Space>(w: &World<S>) -> CriticalStep {
                 single = single.max(a).max(b);
             }
             let w2 = assembly.max(single);
+            let f = factor(w2.sqrt());
             out.omega_max = Some(w2.sqrt());
             out.contacts = contacts;
             out.single_spring_time = Some((ml / kn).sqrt());
-            out.dt = 2.0 / w2.sqrt();
+            out.damping_factor = f;
+            out.dt = 2.0 / w2.sqrt() * f;
             out.method = if assembly >= single {
                 "2/ω_max, Gershgorin over the contacts present"
             } else {
@@ -195,6 +235,23 @@ pub fn critical_step<S: Space>(w: &World<S>) -> CriticalStep {
             out.rayleigh_time = Some(tr);
             out.dt = tr;
             out.method = "Rayleigh time";
+            // compressed contacts present now: Gershgorin with the tangent stiffnesses
+            let (assembly, contacts) = assembly_bound(w, |pp, delta, r_eff| {
+                let s = (r_eff * delta).sqrt();
+                let kt = if shear_on { 8.0 * pp.g_star * s } else { 0.0 };
+                (2.0 * pp.e_star * s, kt)
+            });
+            out.contacts = contacts;
+            if assembly > 0.0 {
+                let f = factor(assembly.sqrt());
+                let dt = 2.0 / assembly.sqrt() * f;
+                out.omega_max = Some(assembly.sqrt());
+                if dt < out.dt {
+                    out.dt = dt;
+                    out.damping_factor = f;
+                    out.method = "2/ω_max, Gershgorin over the compressed contacts present";
+                }
+            }
             let v = impact_speed(w);
             if v > 0.0 {
                 out.impact_speed = Some(v);
@@ -211,8 +268,10 @@ pub fn critical_step<S: Space>(w: &World<S>) -> CriticalStep {
                     check(w.pairs.get(mat, wm), ml, rl);
                 }
                 out.hertz_contact_time = Some(tc_min);
-                if worst < out.dt {
-                    out.dt = worst;
+                let f = factor(2.0 / worst);
+                if worst * f < out.dt {
+                    out.dt = worst * f;
+                    out.damping_factor = f;
                     out.method = "2/ω at the peak overlap of a Hertz impact";
                 }
             }

@@ -570,7 +570,9 @@ impl<S: Space> World<S> {
         out
     }
 
-    fn energy_check(&mut self) -> Result<(), InstabilityCause> {
+    /// Energy the numerics created so far and the run's energy scale [J] (see
+    /// [`EnergyLedger`]); also updates the released potential energy.
+    pub fn energy_excess(&mut self) -> (f64, f64) {
         let (ke, el, pe) = (
             self.kinetic_energy(),
             self.elastic_energy(),
@@ -583,15 +585,19 @@ impl<S: Space> World<S> {
             .max(l.released)
             .max(l.wall_work.abs())
             .max(f64::MIN_POSITIVE);
-        let excess = ke + el + pe - l.start - l.wall_work;
-        if !(ke + el).is_finite() {
+        (ke + el + pe - l.start - l.wall_work, scale)
+    }
+
+    fn energy_check(&mut self) -> Result<(), InstabilityCause> {
+        let (excess, scale) = self.energy_excess();
+        if !excess.is_finite() {
             return Err(InstabilityCause::NonFinite);
         }
         if excess > self.config.guard.max_energy_growth * scale {
             return Err(InstabilityCause::EnergyGrowth {
                 excess,
                 scale,
-                kinetic: ke,
+                kinetic: self.kinetic_energy(),
             });
         }
         Ok(())

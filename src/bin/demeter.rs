@@ -67,6 +67,53 @@ enum Command {
         )]
         cache: PathBuf,
     },
+    /// Speed against accuracy, and where the integrators fail.
+    Study {
+        #[command(subcommand)]
+        what: StudyCommand,
+    },
+}
+
+#[derive(Subcommand, Debug)]
+enum StudyCommand {
+    /// Sweep dt fraction × integrator × contact law × softening on a reference case
+    /// (hertz-impact, restitution, oblique-impact, two-discs) or a scene file; chart error
+    /// against cost with the Pareto front.
+    Accuracy {
+        /// Reference case name or scene file.
+        target: String,
+        /// Output folder [default: out/study/<target>].
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// Smaller sweep and charts (as CI runs it).
+        #[arg(long)]
+        quick: bool,
+        /// Simulated time of each scene run [s] (scene targets; default: the scene's duration).
+        #[arg(long)]
+        duration: Option<f64>,
+    },
+    /// Largest stable step of each integrator (two-disc example, dense bed); energy-growth charts.
+    Stability {
+        /// Output folder [default: out/study/stability].
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// Fewer points on the charts.
+        #[arg(long)]
+        quick: bool,
+    },
+    /// Measured convergence order of each integrator (smooth oscillator and Hertz impact).
+    Order,
+    /// Recommend the cheapest variant of a scene whose error stays under a tolerance.
+    Advise {
+        /// Scene file.
+        scene: PathBuf,
+        /// Tolerance on the largest relative error of the observables [-].
+        #[arg(long)]
+        tol: f64,
+        /// Simulated time of each run [s] (default: the scene's duration).
+        #[arg(long)]
+        duration: Option<f64>,
+    },
 }
 
 /// Why a command failed (exit status 2).
@@ -78,6 +125,10 @@ enum CliError {
     Output(#[from] OutputError),
     #[error("{0}")]
     Bench(#[from] BenchError),
+    #[error("{0}")]
+    Study(#[from] demeter::study::StudyError),
+    #[error("{0}")]
+    Usage(String),
     #[error("{}: {source}", path.display())]
     Checkpoint {
         path: PathBuf,
@@ -115,6 +166,7 @@ fn main() -> ExitCode {
         } => run(scene.as_deref(), out, resume, quiet),
         Command::Check { scene } => check(&scene).map_err(Failure::Error),
         Command::Bench { n, steps, cache } => bench(n, steps, cache).map_err(Failure::Error),
+        Command::Study { what } => study(what).map_err(Failure::Error),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -496,7 +548,84 @@ fn check(path: &Path) -> Result<(), CliError> {
     }
     let total = ((f.simulation.duration / info.dt).round() as u64).max(1);
     println!("duration {} s: {total} steps", f.simulation.duration);
+    model_costs(&scene, total.min(300));
     Ok(())
+}
+
+/// Which optional parts of the model the scene switches on and what each costs: a short timed
+/// run of the scene, then of the scene with each part switched off; the difference per step is
+/// the part's cost. (Short runs on a shared machine scatter by ±10 %.)
+fn model_costs(scene: &Scene, steps: u64) {
+    fn time_per_step(s: &Scene, steps: u64) -> Option<(f64, Vec<(&'static str, f64)>)> {
+        let mut sim = s.build().ok()?;
+        sim.initialise();
+        let t0 = std::time::Instant::now();
+        sim.run_steps(steps).ok()?;
+        let per = t0.elapsed().as_secs_f64() / steps as f64;
+        let stages = sim
+            .stage_seconds()
+            .into_iter()
+            .map(|(st, secs)| (st.name(), secs / steps as f64))
+            .collect();
+        Some((per, stages))
+    }
+    let Some((base, stages)) = time_per_step(scene, steps) else {
+        println!("model costs: the scene does not run {steps} steps cleanly; skipped");
+        return;
+    };
+    println!("model costs over {steps} steps: {:.3e} s/step", base);
+    for (name, secs) in stages {
+        println!(
+            "  stage {name:<26} {:>10.3e} s/step {:>5.1} %",
+            secs,
+            100.0 * secs / base
+        );
+    }
+    let f = &scene.file;
+    let mut parts: Vec<(&str, Scene)> = Vec::new();
+    if f.contact.tangential.as_deref().unwrap_or("spring") == "spring" {
+        let mut s = scene.clone();
+        s.file.contact.tangential = Some("none".into());
+        s.file.contact.ks = None;
+        parts.push(("tangential spring with history (friction)", s));
+    }
+    if f.contact.damping.as_deref().unwrap_or("restitution") != "none" {
+        let mut s = scene.clone();
+        s.file.contact.damping = Some("none".into());
+        s.file.contact.beta = None;
+        parts.push(("contact damping", s));
+    }
+    if f.simulation.global_damping > 0.0 {
+        let mut s = scene.clone();
+        s.file.simulation.global_damping = 0.0;
+        parts.push(("global damping", s));
+    }
+    if f.simulation.local_damping > 0.0 {
+        let mut s = scene.clone();
+        s.file.simulation.local_damping = 0.0;
+        parts.push(("local damping", s));
+    }
+    if parts.is_empty() {
+        println!("  optional parts switched on: none");
+    }
+    for (name, mut s) in parts {
+        // keep the time step of the full model so that only the part differs
+        s.file.simulation.dt = demeter::scene::DtSpec::Fixed(scene_dt(scene));
+        s.file.simulation.dt_fraction = None;
+        s.file.simulation.allow_unstable_dt = true;
+        match time_per_step(&s, steps) {
+            Some((without, _)) => println!(
+                "  part {name:<44} on: costs {:>+10.3e} s/step ({:+.1} %)",
+                base - without,
+                100.0 * (base - without) / base
+            ),
+            None => println!("  part {name:<44} on: (the scene without it does not run)"),
+        }
+    }
+}
+
+fn scene_dt(scene: &Scene) -> f64 {
+    scene.build().map_or(f64::NAN, |s| s.dt())
 }
 
 fn bench(n: usize, steps: u64, cache: PathBuf) -> Result<(), CliError> {
@@ -510,4 +639,146 @@ fn bench(n: usize, steps: u64, cache: PathBuf) -> Result<(), CliError> {
     })?;
     println!("{report}");
     Ok(())
+}
+
+fn study(what: StudyCommand) -> Result<(), CliError> {
+    use demeter::integrator::Integrator;
+    use demeter::study::{self, Law, Variant, cases::Case, scene_study};
+    match what {
+        StudyCommand::Accuracy {
+            target,
+            out,
+            quick,
+            duration,
+        } => {
+            let (fractions, softenings): (&[f64], &[f64]) = if quick {
+                (&[0.1, 0.4, 1.0], &[1.0, 0.01])
+            } else {
+                (&[0.025, 0.05, 0.1, 0.2, 0.4, 0.7, 1.0], &[1.0, 0.1, 0.01])
+            };
+            let size = if quick { (640, 480) } else { (1200, 800) };
+            let dir = out.unwrap_or_else(|| PathBuf::from("out/study").join(&target));
+            let (results, title) = if let Some(case) = Case::from_name(&target) {
+                let integs: &[Integrator] = if case == Case::TwoDiscs {
+                    &[
+                        Integrator::CentralDifference,
+                        Integrator::VelocityVerlet,
+                        Integrator::SymplecticEuler,
+                        Integrator::ExplicitEuler,
+                    ]
+                } else {
+                    &[
+                        Integrator::VelocityVerlet,
+                        Integrator::SymplecticEuler,
+                        Integrator::ExplicitEuler,
+                    ]
+                };
+                let variants = Variant::sweep(fractions, integs, case.laws(), softenings);
+                let mut results = Vec::new();
+                for v in &variants {
+                    results.push(case.run(v, 3)?);
+                }
+                (results, format!("{}: error against cost", case.name()))
+            } else {
+                let scene = Scene::load(Path::new(&target))?;
+                let d = duration.unwrap_or(scene.file.simulation.duration);
+                let variants = Variant::sweep(
+                    fractions,
+                    &[Integrator::VelocityVerlet, Integrator::SymplecticEuler],
+                    &[Law::Hertz],
+                    softenings,
+                );
+                (
+                    scene_study::study(&scene, &variants, d)?,
+                    format!("{}: error against cost", scene.name()),
+                )
+            };
+            let outcome = study::write_accuracy_outputs(&results, &title, &dir, size)?;
+            println!("{:<48} {:>11} {:>11}", "variant", "wall [s]", "error [-]");
+            for r in &results {
+                println!(
+                    "{:<48} {:>11.3e} {:>11.3e}",
+                    r.variant.label(),
+                    r.wall_seconds,
+                    r.error
+                );
+            }
+            println!(
+                "wrote {}/results.csv, points.csv, accuracy.png, accuracy.svg",
+                dir.display()
+            );
+            if !outcome.png_has_text {
+                eprintln!(
+                    "warning: no TrueType font found: the PNG has no text (the SVG has); set DEMETER_FONT"
+                );
+            }
+            Ok(())
+        }
+        StudyCommand::Stability { out, quick } => {
+            let dir = out.unwrap_or_else(|| PathBuf::from("out/study/stability"));
+            let ratios: Vec<f64> = if quick {
+                vec![0.1, 0.5, 0.9, 1.1, 2.0]
+            } else {
+                vec![
+                    0.05, 0.1, 0.2, 0.4, 0.6, 0.8, 0.9, 0.95, 1.05, 1.2, 1.5, 2.0, 3.0, 4.0,
+                ]
+            };
+            let size = if quick { (640, 480) } else { (1200, 800) };
+            let report = study::stability_study(&dir, &ratios, size)?;
+            print!("{report}");
+            println!(
+                "wrote {}/limits.csv and stability_*.png/.svg",
+                dir.display()
+            );
+            Ok(())
+        }
+        StudyCommand::Order => {
+            println!(
+                "{:20} {:>14} {:>16} {:>18}",
+                "integrator", "smooth order", "Hertz F_max order", "Hertz t_c order"
+            );
+            for integ in Integrator::ALL {
+                let s = study::order::smooth_order(integ)?;
+                let (f, t) = study::order::hertz_order(integ)?;
+                println!("{:20} {:>14.3} {:>16.3} {:>18.3}", integ.name(), s, f, t);
+            }
+            Ok(())
+        }
+        StudyCommand::Advise {
+            scene,
+            tol,
+            duration,
+        } => {
+            if !(tol.is_finite() && tol > 0.0) {
+                return Err(CliError::Usage(format!("--tol must be > 0 (got {tol})")));
+            }
+            let sc = Scene::load(&scene)?;
+            let d = duration.unwrap_or(sc.file.simulation.duration);
+            let variants = Variant::sweep(
+                &[0.1, 0.2, 0.4, 0.7, 1.0],
+                &[Integrator::VelocityVerlet, Integrator::SymplecticEuler],
+                &[Law::Hertz],
+                &[1.0, 0.1, 0.01],
+            );
+            let results = scene_study::study(&sc, &variants, d)?;
+            match scene_study::advise(&results, tol) {
+                Some(r) => {
+                    println!(
+                        "cheapest variant with error < {tol}: {} (error {:.3e}, {:.3e} s wall)",
+                        r.variant.label(),
+                        r.error,
+                        r.wall_seconds
+                    );
+                    println!(
+                        "paste into the scene:\n{}",
+                        scene_study::fragment(&r.variant)
+                    );
+                    Ok(())
+                }
+                None => Err(CliError::Usage(format!(
+                    "no variant keeps the error under {tol}; the reference itself is the fine-step run (velocity Verlet at 0.05 of the critical step)"
+                ))),
+            }
+        }
+    }
 }

@@ -231,7 +231,10 @@ normal = [0.0, 0.0, 1.0]
             Case::TwoDiscs => {
                 let (k, m, v, t): (f64, f64, f64, f64) = (0.002, 1.5e-5, 1e-5, 4.0);
                 let w = (3.0 * k / m).sqrt();
-                vec![("u1(4 s) [m]".into(), v * t / 3.0 - v / (3.0 * w) * (w * t).sin())]
+                vec![(
+                    "u1(4 s) [m]".into(),
+                    v * t / 3.0 - v / (3.0 * w) * (w * t).sin(),
+                )]
             }
             Case::HertzImpact => {
                 let p = self.impact();
@@ -358,7 +361,9 @@ normal = [0.0, 0.0, 1.0]
             Case::Restitution => vec![f.velocity[0][2] / (p.speed * p.angle.cos())],
             _ => vec![f.velocity[0][0], f.angular_velocity[0][1]],
         };
-        let failure = t_end.is_none().then(|| "the impact did not end".to_string());
+        let failure = t_end
+            .is_none()
+            .then(|| "the impact did not end".to_string());
         (values, failure)
     }
 }

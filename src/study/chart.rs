@@ -85,7 +85,7 @@ pub const FONT_PATHS: &[&str] = &[
 
 /// Font family under which the chart font is registered (and named in SVGs).
 const FAMILY: &str = "sans-serif";
-/// Colour of the Pareto front line and of the marker lines.
+/// Colour of the Pareto front line.
 const FRONT_COLOUR: RGBColor = RGBColor(0, 0, 0);
 /// Colour of vertical marker lines of line charts.
 const MARKER_COLOUR: RGBColor = RGBColor(80, 80, 80);
@@ -274,6 +274,7 @@ pub fn error_cost_chart(
         .collect();
     let x = axis_range(kept.iter().map(|p| p.cost), true);
     let y = axis_range(kept.iter().map(|p| p.error), true);
+    let legend = Corner::emptiest(kept.iter().map(|p| (p.cost, p.error)), &x, &y, (true, true));
 
     let scatter = Scatter {
         title,
@@ -283,6 +284,7 @@ pub fn error_cost_chart(
         y,
         groups: &groups,
         front: &front,
+        legend,
     };
     create_parent(png)?;
     create_parent(svg)?;
@@ -358,12 +360,20 @@ pub fn line_chart(
     );
     let y = axis_range(all().map(|p| p.1), opts.log_y);
 
+    // marker labels sit at the top of their lines: keep the legend off them too
+    let legend = Corner::emptiest(
+        all().chain(markers.iter().map(|m| (m.0, y.end))),
+        &x,
+        &y,
+        (opts.log_x, opts.log_y),
+    );
     let plot = Lines {
         opts,
         x,
         y,
         lines: &lines,
         markers: &markers,
+        legend,
     };
     create_parent(png)?;
     create_parent(svg)?;
@@ -431,6 +441,7 @@ struct Scatter<'a> {
     y: Range<f64>,
     groups: &'a [(&'a str, Vec<(f64, f64)>)],
     front: &'a [(f64, f64)],
+    legend: Corner,
 }
 
 /// Data of a line chart, ready to draw.
@@ -440,6 +451,7 @@ struct Lines<'a> {
     y: Range<f64>,
     lines: &'a [(&'a str, Vec<(f64, f64)>)],
     markers: &'a [(f64, &'a str)],
+    legend: Corner,
 }
 
 /// Marker shapes of groups, cycled (with an 8-colour palette, 40 groups are told apart).
@@ -465,8 +477,10 @@ fn draw_scatter<DB: DrawingBackend>(
         .configure_mesh()
         .x_desc(s.x_label)
         .y_desc(s.y_label)
-        .x_label_formatter(&|v| tick_label(*v))
-        .y_label_formatter(&|v| tick_label(*v))
+        .x_labels(12)
+        .y_labels(12)
+        .x_label_formatter(&|v| tick_label(*v, 0.0))
+        .y_label_formatter(&|v| tick_label(*v, 0.0))
         .label_style((FAMILY, 13))
         .axis_desc_style((FAMILY, 15))
         .draw()?;
@@ -498,7 +512,7 @@ fn draw_scatter<DB: DrawingBackend>(
         .label_font((FAMILY, 13))
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK.mix(0.5))
-        .position(SeriesLabelPosition::UpperRight)
+        .position(s.legend.position())
         .draw()?;
     Ok(())
 }
@@ -539,6 +553,15 @@ where
     X::CoordDescType: ValueFormatter<f64>,
     Y::CoordDescType: ValueFormatter<f64>,
 {
+    // tick values within rounding of zero are labelled "0" on linear axes
+    let zero = |r: &Range<f64>, log: bool| {
+        if log {
+            0.0
+        } else {
+            1e-9 * r.start.abs().max(r.end.abs())
+        }
+    };
+    let (zero_x, zero_y) = (zero(&l.x, l.opts.log_x), zero(&l.y, l.opts.log_y));
     root.fill(&WHITE)?;
     let mut chart = ChartBuilder::on(root)
         .caption(&l.opts.title, (FAMILY, 22))
@@ -550,8 +573,10 @@ where
         .configure_mesh()
         .x_desc(&l.opts.x_label)
         .y_desc(&l.opts.y_label)
-        .x_label_formatter(&|v| tick_label(*v))
-        .y_label_formatter(&|v| tick_label(*v))
+        .x_labels(12)
+        .y_labels(12)
+        .x_label_formatter(&|v| tick_label(*v, zero_x))
+        .y_label_formatter(&|v| tick_label(*v, zero_y))
         .label_style((FAMILY, 13))
         .axis_desc_style((FAMILY, 15))
         .draw()?;
@@ -590,7 +615,7 @@ where
         .label_font((FAMILY, 13))
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK.mix(0.5))
-        .position(SeriesLabelPosition::UpperRight)
+        .position(l.legend.position())
         .draw()?;
     Ok(())
 }
@@ -607,6 +632,70 @@ fn draw_error<E: std::error::Error + Send + Sync>(
 
 // ---------------------------------------------------------------------------------------------
 // Ranges and labels
+
+/// Corner of the plot for the legend.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Corner {
+    UpperRight,
+    UpperLeft,
+    LowerRight,
+    LowerLeft,
+}
+
+impl Corner {
+    fn position(self) -> SeriesLabelPosition {
+        match self {
+            Corner::UpperRight => SeriesLabelPosition::UpperRight,
+            Corner::UpperLeft => SeriesLabelPosition::UpperLeft,
+            Corner::LowerRight => SeriesLabelPosition::LowerRight,
+            Corner::LowerLeft => SeriesLabelPosition::LowerLeft,
+        }
+    }
+
+    /// The corner whose box (40 % of the width, 35 % of the height, in axis space) holds the
+    /// fewest points; ties go to upper right, upper left, lower right, lower left in turn.
+    fn emptiest(
+        points: impl Iterator<Item = (f64, f64)>,
+        x: &Range<f64>,
+        y: &Range<f64>,
+        (log_x, log_y): (bool, bool),
+    ) -> Corner {
+        let unit = |v: f64, r: &Range<f64>, log: bool| {
+            if log {
+                (v.ln() - r.start.ln()) / (r.end.ln() - r.start.ln())
+            } else {
+                (v - r.start) / (r.end - r.start)
+            }
+        };
+        let corners = [
+            Corner::UpperRight,
+            Corner::UpperLeft,
+            Corner::LowerRight,
+            Corner::LowerLeft,
+        ];
+        let mut counts = [0usize; 4];
+        for (px, py) in points {
+            let (u, v) = (unit(px, x, log_x), unit(py, y, log_y));
+            let (right, left, top, bottom) = (u >= 0.6, u <= 0.4, v >= 0.65, v <= 0.35);
+            for (c, n) in corners.iter().zip(counts.iter_mut()) {
+                let inside = match c {
+                    Corner::UpperRight => right && top,
+                    Corner::UpperLeft => left && top,
+                    Corner::LowerRight => right && bottom,
+                    Corner::LowerLeft => left && bottom,
+                };
+                *n += usize::from(inside);
+            }
+        }
+        let mut best = 0;
+        for i in 1..4 {
+            if counts[i] < counts[best] {
+                best = i;
+            }
+        }
+        corners[best]
+    }
+}
 
 fn positive_finite(v: f64) -> bool {
     v.is_finite() && v > 0.0
@@ -649,10 +738,11 @@ fn axis_range(values: impl Iterator<Item = f64>, log: bool) -> Range<f64> {
     }
 }
 
-/// Short tick label: plain decimals between 1e-3 and 1e4, else `1e-5`, `2.5e6`.
-fn tick_label(v: f64) -> String {
+/// Short tick label: plain decimals between 1e-3 and 1e4, else `1e-5`, `2.5e6`; `0` for
+/// `|v| <= zero`.
+fn tick_label(v: f64, zero: f64) -> String {
     let a = v.abs();
-    if v == 0.0 {
+    if a <= zero {
         "0".to_string()
     } else if (1e-3..1e4).contains(&a) {
         let digits = (3 - a.log10().floor() as i32).clamp(0, 6) as usize;
@@ -889,11 +979,13 @@ mod tests {
 
     #[test]
     fn tick_labels_are_short() {
-        assert_eq!(tick_label(0.001), "0.001");
-        assert_eq!(tick_label(1.0), "1");
-        assert_eq!(tick_label(250.0), "250");
-        assert_eq!(tick_label(1e-5), "1e-5");
-        assert_eq!(tick_label(2.5e6), "2.5e6");
+        assert_eq!(tick_label(0.001, 0.0), "0.001");
+        assert_eq!(tick_label(1.0, 0.0), "1");
+        assert_eq!(tick_label(250.0, 0.0), "250");
+        assert_eq!(tick_label(-0.25, 0.0), "-0.25");
+        assert_eq!(tick_label(1e-5, 0.0), "1e-5");
+        assert_eq!(tick_label(2.5e6, 0.0), "2.5e6");
+        assert_eq!(tick_label(-2.22e-16, 1e-9), "0");
     }
 
     #[test]

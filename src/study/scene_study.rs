@@ -1,1 +1,164 @@
-//! Accuracy studies on a user's scene (placeholder until it lands).
+//! Accuracy studies on a user's scene: each variant is the same scene with the integrator,
+//! time step fraction and Young's moduli changed; the reference is a fine-step run (velocity
+//! Verlet at 0.05 of the critical step, moduli as given). Observables:
+//!
+//! * `kinetic energy [J]` at the end,
+//! * `<wall> force [N]` — the magnitude of each wall's force, averaged over the last quarter of
+//!   the run,
+//! * `front x [m]` — the largest particle x at the end (the runout of a flow along x).
+//!
+//! Mass flow through measurement planes and bruise energy join when those models land.
+//! [`advise`] picks the cheapest variant whose error stays under a tolerance.
+
+use super::{Law, StudyError, Variant, VariantResult, max_relative_error};
+use crate::integrator::Integrator;
+use crate::scene::{DtSpec, Scene};
+use std::time::Instant;
+
+/// The fine-step reference variant of a scene study.
+pub const REFERENCE: Variant = Variant {
+    integrator: Integrator::VelocityVerlet,
+    dt_fraction: 0.05,
+    law: Law::Hertz,
+    softening: 1.0,
+};
+
+/// The scene with a variant applied (the contact law stays the scene's own).
+pub fn apply(scene: &Scene, v: &Variant) -> Scene {
+    let mut s = scene.clone();
+    let sim = &mut s.file.simulation;
+    sim.integrator = Some(v.integrator);
+    sim.dt = DtSpec::Auto;
+    sim.dt_fraction = Some(v.dt_fraction.min(1.0));
+    sim.allow_unstable_dt = false;
+    for m in &mut s.file.materials {
+        if let Some(e) = m.youngs_modulus.as_mut() {
+            *e *= v.softening;
+        }
+    }
+    if let Some(k) = s.file.contact.kn.as_mut() {
+        *k *= v.softening;
+    }
+    if let Some(k) = s.file.contact.ks.as_mut() {
+        *k *= v.softening;
+    }
+    s
+}
+
+/// What one scene run measured: observables (name, value), wall time [s], particle-steps,
+/// and the guard's report if the run diverged.
+pub type SceneRun = (Vec<(String, f64)>, f64, u64, Option<String>);
+
+/// Runs a scene variant for `duration` [s] and returns its observables and cost.
+pub fn run_variant(scene: &Scene, v: &Variant, duration: f64) -> Result<SceneRun, StudyError> {
+    let s = apply(scene, v);
+    let mut sim = s.build()?;
+    let steps = (duration / sim.dt()).round().max(1.0) as u64;
+    let avg_from = steps - steps / 4;
+    let nw = sim.wall_forces().len();
+    let mut wall_sum = vec![0.0; nw];
+    let mut samples = 0u64;
+    let t0 = Instant::now();
+    let mut failure = None;
+    for k in 0..steps {
+        if let Err(e) = sim.step() {
+            failure = Some(e.to_string());
+            break;
+        }
+        if k >= avg_from {
+            for (acc, (_, f)) in wall_sum.iter_mut().zip(sim.wall_forces()) {
+                *acc += (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt();
+            }
+            samples += 1;
+        }
+    }
+    let secs = t0.elapsed().as_secs_f64();
+    let frame = sim.frame();
+    let mut obs = vec![("kinetic energy [J]".to_string(), sim.kinetic_energy())];
+    for ((name, _), acc) in sim.wall_forces().iter().zip(&wall_sum) {
+        obs.push((format!("{name} force [N]"), acc / samples.max(1) as f64));
+    }
+    obs.push((
+        "front x [m]".to_string(),
+        frame
+            .position
+            .iter()
+            .map(|p| p[0])
+            .fold(f64::NEG_INFINITY, f64::max),
+    ));
+    Ok((
+        obs,
+        secs,
+        sim.steps() * sim.particle_count() as u64,
+        failure,
+    ))
+}
+
+/// Runs every variant of `variants` and the reference on the scene for `duration` [s].
+///
+/// The kinetic energy of a settling scene tends to zero, where a relative error means
+/// little; observables whose reference is below 1e-9 of the largest reference value of the
+/// same unit are left out of the error.
+pub fn study(
+    scene: &Scene,
+    variants: &[Variant],
+    duration: f64,
+) -> Result<Vec<VariantResult>, StudyError> {
+    let (reference, _, _, fail) = run_variant(scene, &REFERENCE, duration)?;
+    if let Some(f) = fail {
+        return Err(StudyError::Reference(f));
+    }
+    let mut out = Vec::new();
+    for v in variants {
+        let (obs, secs, ps, failure) = run_variant(scene, v, duration)?;
+        let observables: Vec<(String, f64, f64)> = obs
+            .into_iter()
+            .zip(&reference)
+            .map(|((n, m), (_, r))| (n, m, *r))
+            .collect();
+        let counted: Vec<(String, f64, f64)> = observables
+            .iter()
+            .filter(|(n, _, r)| !(n.starts_with("kinetic") && r.abs() < 1e-12))
+            .cloned()
+            .collect();
+        let error = if failure.is_some() {
+            f64::INFINITY
+        } else {
+            max_relative_error(&counted)
+        };
+        out.push(VariantResult {
+            variant: *v,
+            wall_seconds: secs,
+            particle_steps: ps,
+            particle_steps_per_s: ps as f64 / secs.max(1e-12),
+            observables,
+            error,
+            failure,
+        });
+    }
+    Ok(out)
+}
+
+/// The cheapest (least wall time) result whose error is below `tol`, if any.
+pub fn advise(results: &[VariantResult], tol: f64) -> Option<&VariantResult> {
+    results
+        .iter()
+        .filter(|r| r.error < tol)
+        .min_by(|a, b| a.wall_seconds.total_cmp(&b.wall_seconds))
+}
+
+/// The scene fragment that selects a variant, to paste into the scene file.
+pub fn fragment(v: &Variant) -> String {
+    let mut s = format!(
+        "[simulation]\nintegrator = \"{}\"\ndt = \"auto\"\ndt_fraction = {}\n",
+        v.integrator.name(),
+        v.dt_fraction
+    );
+    if v.softening != 1.0 {
+        s.push_str(&format!(
+            "# and multiply youngs_modulus of every [[materials]] entry (or kn/ks) by {}\n",
+            v.softening
+        ));
+    }
+    s
+}

@@ -10,7 +10,8 @@ use demeter::study::chart::{
     pareto_front, write_points_csv,
 };
 
-/// A temporary folder under `std::env::temp_dir()`, removed on drop.
+/// A temporary folder under `std::env::temp_dir()`, removed on drop (kept when the environment
+/// variable `DEMETER_KEEP_CHARTS` is set, to look at the charts).
 struct TempDir(PathBuf);
 
 impl TempDir {
@@ -290,13 +291,13 @@ fn line_chart_writes_png_and_svg_with_series_names_log_axes_and_markers() {
             "no log tick {tick}: {texts:?}"
         );
     }
-    for i in 0..series.len() {
+    for (i, &colour) in PALETTE.iter().enumerate().take(series.len()) {
         assert_eq!(
-            filled_markers(&lines, PALETTE[i]),
+            filled_markers(&lines, colour),
             ratios.len(),
             "points of series {i}"
         );
-        let stroke = format!("stroke=\"{}\"", hex(PALETTE[i]));
+        let stroke = format!("stroke=\"{}\"", hex(colour));
         let polylines = lines
             .iter()
             .filter(|l| l.trim_start().starts_with("<polyline") && l.contains(&stroke))
@@ -321,9 +322,16 @@ fn line_chart_writes_png_and_svg_with_series_names_log_axes_and_markers() {
             points: vec![(0.5, 1.0)],
         },
     ];
+    let (png, svg) = (dir.path("linear.png"), dir.path("linear.svg"));
     let out = line_chart(&series, &lin, &png, &svg).expect("linear chart");
     assert_eq!(out.dropped_points, 0);
     check_png(&png, lin.size, &[PALETTE[0], PALETTE[1]]);
+    let texts = svg_texts(&svg_elements(&svg));
+    assert!(texts.iter().any(|t| t == "0"), "no tick 0: {texts:?}");
+    assert!(
+        !texts.iter().any(|t| t.contains("e-1")),
+        "rounding noise in ticks: {texts:?}"
+    );
 }
 
 #[test]
@@ -426,6 +434,21 @@ fn degenerate_inputs_give_errors_or_widened_charts_not_panics() {
     }];
     line_chart(&flat, &opts, &png, &svg).expect("flat series");
     check_png(&png, size, &[PALETTE[0]]);
+    // extreme magnitudes on linear and log axes draw without overflow trouble
+    let extreme = [Series {
+        name: "extreme".into(),
+        points: vec![
+            (-1e308, -1e308),
+            (1e308, 1e308),
+            (f64::MIN_POSITIVE, 1e-300),
+        ],
+    }];
+    line_chart(&extreme, &opts, &png, &svg).expect("extreme log y");
+    let linear = LineChartOptions {
+        log_y: false,
+        ..opts.clone()
+    };
+    line_chart(&extreme, &linear, &png, &svg).expect("extreme linear");
     let small = LineChartOptions {
         size: (10, 10),
         ..opts
@@ -443,7 +466,7 @@ const CHILD: &str = "DEMETER_CHARTS_NO_FONT_DIR";
 fn without_a_font_the_png_is_drawn_without_text_and_the_svg_keeps_its_text() {
     let dir = TempDir::new("no-font");
     let exe = std::env::current_exe().expect("test executable");
-    let status = Command::new(exe)
+    let out = Command::new(exe)
         .args([
             "--exact",
             "no_font_child",
@@ -452,9 +475,14 @@ fn without_a_font_the_png_is_drawn_without_text_and_the_svg_keeps_its_text() {
         ])
         .env("DEMETER_FONT", "none")
         .env(CHILD, &dir.0)
-        .status()
+        .output()
         .expect("run child test");
-    assert!(status.success(), "child test failed");
+    assert!(
+        out.status.success(),
+        "child test failed:\n{}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
     assert!(dir.path("done").exists(), "child test did not run");
 }
 

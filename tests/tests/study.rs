@@ -1,0 +1,162 @@
+//! The speed/accuracy and stability studies (`demeter study`).
+
+use demeter::integrator::Integrator;
+use demeter::study::order::{hertz_order, smooth_order};
+use demeter::study::stability::{StabilityCase, oscillator_energy_ratio, stability_limit};
+use demeter::study::{Law, Variant, scene_study};
+
+#[test]
+fn stability_sweep_finds_the_central_difference_limit_of_the_two_disc_example() {
+    let crit = StabilityCase::TwoDiscs.critical_step().expect("builds");
+    // the engine's critical step is the analytic 2/ω_max = 2/√(3K/m) = 0.100 s
+    assert!((crit - 0.1).abs() < 1e-9, "critical step {crit}");
+    for integ in [Integrator::CentralDifference, Integrator::VelocityVerlet] {
+        let lim = stability_limit(StabilityCase::TwoDiscs, integ)
+            .expect("runs")
+            .expect("stable below the limit");
+        eprintln!("{}: largest stable dt = {lim:.4} × 0.100 s", integ.name());
+        // 1 % of the analytic limit (the bisection stops at 0.1 %)
+        assert!((lim - 1.0).abs() < 0.01, "{}: {lim}", integ.name());
+    }
+}
+
+#[test]
+fn explicit_euler_is_unstable_at_every_step_on_the_undamped_oscillator() {
+    for r in [1e-4, 1e-3, 1e-2, 0.1, 0.3] {
+        let (ee, exact) = oscillator_energy_ratio(Integrator::ExplicitEuler, r, 2.0).expect("runs");
+        let (vv, _) = oscillator_energy_ratio(Integrator::VelocityVerlet, r, 2.0).expect("runs");
+        eprintln!(
+            "dt = {r} × 2/ω: explicit Euler E/E0 = {ee:.9} (theory (1+(ωΔt)²)^n = {exact:.9}), velocity Verlet {vv:.9}"
+        );
+        // explicit Euler multiplies the energy by exactly 1 + (ωΔt)² per step: growth at every
+        // step size, matching the theory to 1e-6 (round-off of n ≈ 1e5 steps)
+        assert!(
+            ee > 1.0 && ((ee - 1.0) / (exact - 1.0) - 1.0).abs() < 1e-6,
+            "{ee} vs {exact}"
+        );
+        // velocity Verlet stays bounded: its energy error is O((ωΔt)²) and does not grow
+        assert!((vv - 1.0).abs() < 4.0 * (2.0 * r).powi(2), "VV {vv}");
+    }
+    assert_eq!(
+        stability_limit(StabilityCase::TwoDiscs, Integrator::ExplicitEuler).expect("runs"),
+        None
+    );
+}
+
+#[test]
+fn measured_convergence_order_matches_theory_on_the_smooth_oscillator() {
+    for (integ, theory) in [
+        (Integrator::CentralDifference, 2.0),
+        (Integrator::VelocityVerlet, 2.0),
+        (Integrator::SymplecticEuler, 1.0),
+        (Integrator::ExplicitEuler, 1.0),
+    ] {
+        let order = smooth_order(integ).expect("runs");
+        eprintln!(
+            "{}: measured order {order:.3} (theory {theory})",
+            integ.name()
+        );
+        assert!((order - theory).abs() < 0.2, "{}: {order}", integ.name());
+    }
+}
+
+#[test]
+fn hertz_impact_reports_the_order_left_after_contact_onset() {
+    let (f, t) = hertz_order(Integrator::VelocityVerlet).expect("runs");
+    eprintln!("Hertz impact, velocity Verlet: peak-force order {f:.3}, contact-time order {t:.3}");
+    // the literature (Kruggel-Emden et al. 2008) says the order drops at contact onset:
+    // the contact time, decided by the δ^{3/2} onset, converges far below second order
+    assert!(t < 1.5, "contact-time order {t}");
+    assert!(f.is_finite() && t.is_finite());
+}
+
+const SMALL_SCENE: &str = r#"
+[simulation]
+duration = 0.08
+dt = "auto"
+gravity = [0.0, 0.0, -9.81]
+seed = 3
+[contact]
+normal = "hertz"
+[[materials]]
+name = "glass"
+youngs_modulus = 1.0e8
+density = 2500.0
+restitution = 0.5
+friction = 0.5
+[[particles]]
+kind = "random"
+material = "glass"
+count = 150
+radius = 0.001
+min = [0.0, 0.0, 0.0]
+max = [0.012, 0.012, 0.02]
+[[walls]]
+kind = "box"
+name = "box"
+material = "glass"
+min = [0.0, 0.0, 0.0]
+max = [0.012, 0.012, 0.03]
+"#;
+
+#[test]
+fn advise_picks_a_variant_that_is_faster_than_the_default_and_within_tolerance_when_rerun() {
+    let scene = demeter::scene::Scene::from_str(SMALL_SCENE, "small.toml").expect("parses");
+    let tol = 0.05;
+    let variants = Variant::sweep(
+        &[0.2, 0.4, 0.7, 1.0],
+        &[Integrator::VelocityVerlet, Integrator::SymplecticEuler],
+        &[Law::Hertz],
+        &[1.0, 0.1],
+    );
+    let results = scene_study::study(&scene, &variants, 0.08).expect("study runs");
+    let pick = scene_study::advise(&results, tol).expect("some variant is within 5 %");
+    eprintln!(
+        "advised {} with error {:.3e} in {:.3e} s",
+        pick.variant.label(),
+        pick.error,
+        pick.wall_seconds
+    );
+    // re-run the advised variant and the default independently against the reference
+    let again = scene_study::study(&scene, &[pick.variant, Variant::DEFAULT], 0.08).expect("runs");
+    eprintln!(
+        "re-run: advised error {:.3e} ({:.3e} particle-steps), default error {:.3e} ({:.3e} particle-steps)",
+        again[0].error,
+        again[0].particle_steps as f64,
+        again[1].error,
+        again[1].particle_steps as f64
+    );
+    // the runs are deterministic: the re-run error is the advised one, under the tolerance
+    assert!(again[0].error < tol, "re-run error {}", again[0].error);
+    // faster than the default: measured as work (particle-steps), which wall time follows on a
+    // quiet machine but which does not scatter with the machine's load
+    assert!(again[0].particle_steps < again[1].particle_steps);
+}
+
+#[test]
+fn stability_charts_are_valid_svg_and_png_with_one_series_per_integrator() {
+    let dir = std::env::temp_dir().join(format!("demeter-study-{}", std::process::id()));
+    let report =
+        demeter::study::stability_study(&dir, &[0.2, 0.9, 1.5], (480, 360)).expect("study runs");
+    assert_eq!(report.limits.len(), 8);
+    for case in ["two-discs", "dense-bed"] {
+        let svg = std::fs::read_to_string(dir.join(format!("stability_{case}.svg"))).expect("svg");
+        assert!(
+            svg.starts_with("<svg") || svg.contains("<svg"),
+            "not an SVG"
+        );
+        for integ in Integrator::ALL {
+            assert!(
+                svg.contains(integ.name()),
+                "{case}: legend lacks {}",
+                integ.name()
+            );
+        }
+        assert!(svg.contains("dt / dt_crit"));
+        let png = std::fs::read(dir.join(format!("stability_{case}.png"))).expect("png");
+        assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n", "PNG signature");
+    }
+    let csv = std::fs::read_to_string(dir.join("limits.csv")).expect("csv");
+    assert_eq!(csv.lines().count(), 9);
+    std::fs::remove_dir_all(&dir).ok();
+}
