@@ -701,39 +701,44 @@ fn positive_finite(v: f64) -> bool {
     v.is_finite() && v > 0.0
 }
 
+/// Most decades a log axis spans; points further below its top are clipped.
+const MAX_DECADES: f64 = 300.0;
+/// Largest magnitude on a linear axis; larger values are clipped, so that the axis span stays
+/// finite.
+const LINEAR_LIMIT: f64 = f64::MAX / 4.0;
+
 /// Axis range covering `values` (all finite, and positive when `log`) with a margin; a single
-/// value, or equal values, get a range around them. Falls back to 1..10 (log) or 0..1 when there
-/// are no values.
+/// value, or equal (or nearly equal: within 1e-9 relative) values, get a range around them.
+/// Falls back to 1..10 (log) or 0..1 when there are no values. Extreme data are clipped: a log
+/// axis spans at most [`MAX_DECADES`], a linear one at most ±[`LINEAR_LIMIT`] (so plotters'
+/// tick computation stays finite).
 fn axis_range(values: impl Iterator<Item = f64>, log: bool) -> Range<f64> {
     let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
         (lo.min(v), hi.max(v))
     });
-    if !(lo.is_finite() && hi.is_finite()) {
+    if !(lo.is_finite() && hi.is_finite()) || (log && lo <= 0.0) {
         return if log { 1.0..10.0 } else { 0.0..1.0 };
     }
     if log {
-        // margin of 5 % of the decades spanned, at least a factor 1.2 each side
-        let f = (hi / lo).powf(0.05).max(1.2);
-        let (a, b) = (lo / f, hi * f);
-        if a > 0.0 && b.is_finite() && a < b {
-            a..b
-        } else {
-            lo..hi.max(lo * 2.0)
-        }
+        let (lo, hi) = (lo.log10(), hi.log10());
+        // margin of 5 % of the decades spanned, at least a factor 1.2 (0.08 decades) each side
+        let pad = (0.05 * (hi - lo)).max(0.08);
+        let b = (hi + pad).min(308.0);
+        let a = (lo - pad).max(b - MAX_DECADES).max(-307.0).min(b - 0.16);
+        10f64.powf(a)..10f64.powf(b)
     } else {
+        let (lo, hi) = (
+            lo.clamp(-LINEAR_LIMIT, LINEAR_LIMIT),
+            hi.clamp(-LINEAR_LIMIT, LINEAR_LIMIT),
+        );
+        let scale = lo.abs().max(hi.abs());
         let span = hi - lo;
-        let pad = if span > 0.0 && span.is_finite() {
-            0.05 * span
+        if span > 1e-9 * scale {
+            lo - 0.05 * span..hi + 0.05 * span
         } else {
-            (0.1 * lo.abs().max(hi.abs()))
-                .max(1e-12)
-                .max(if lo == 0.0 { 1.0 } else { 0.0 })
-        };
-        let (a, b) = (lo - pad, hi + pad);
-        if a.is_finite() && b.is_finite() && a < b {
-            a..b
-        } else {
-            lo..lo + 1.0
+            let mid = 0.5 * (lo + hi);
+            let half = if scale > 1e-290 { 0.1 * scale } else { 1.0 };
+            mid - half..mid + half
         }
     }
 }
@@ -996,5 +1001,11 @@ mod tests {
         assert!(r.start < 0.0 && r.end > 0.0);
         let r = axis_range(std::iter::empty(), true);
         assert!(r.start > 0.0 && r.end > r.start);
+        let r = axis_range([f64::MIN_POSITIVE, 1e300, f64::MAX].into_iter(), true);
+        assert!(r.start > 0.0 && r.end.is_finite() && (r.end / r.start).log10() <= 300.5);
+        let r = axis_range([-f64::MAX, f64::MAX].into_iter(), false);
+        assert!((r.end - r.start).is_finite() && r.start < 0.0 && r.end > 0.0);
+        let r = axis_range([1.0, 1.0 + 1e-15].into_iter(), false);
+        assert!(r.start < 0.95 && r.end > 1.05);
     }
 }

@@ -434,6 +434,11 @@ fn degenerate_inputs_give_errors_or_widened_charts_not_panics() {
     }];
     line_chart(&flat, &opts, &png, &svg).expect("flat series");
     check_png(&png, size, &[PALETTE[0]]);
+    let extreme = [
+        point("tiny", "a", f64::MIN_POSITIVE, 1e-300),
+        point("huge", "b", f64::MAX, 1e300),
+    ];
+    chart(&extreme).expect("extreme scatter");
     // extreme magnitudes on linear and log axes draw without overflow trouble
     let extreme = [Series {
         name: "extreme".into(),
