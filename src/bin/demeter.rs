@@ -91,6 +91,10 @@ enum StudyCommand {
         /// Simulated time of each scene run [s] (scene targets; default: the scene's duration).
         #[arg(long)]
         duration: Option<f64>,
+        /// Observables the error is taken over (scene targets), by name prefix, comma
+        /// separated: "kinetic", "front", "<wall name> force" [default: all].
+        #[arg(long, value_delimiter = ',')]
+        observables: Vec<String>,
     },
     /// Largest stable step of each integrator (two-disc example, dense bed); energy-growth charts.
     Stability {
@@ -113,6 +117,9 @@ enum StudyCommand {
         /// Simulated time of each run [s] (default: the scene's duration).
         #[arg(long)]
         duration: Option<f64>,
+        /// Observables the error is taken over, by name prefix, comma separated [default: all].
+        #[arg(long, value_delimiter = ',')]
+        observables: Vec<String>,
     },
 }
 
@@ -650,6 +657,7 @@ fn study(what: StudyCommand) -> Result<(), CliError> {
             out,
             quick,
             duration,
+            observables,
         } => {
             let (fractions, softenings): (&[f64], &[f64]) = if quick {
                 (&[0.1, 0.4, 1.0], &[1.0, 0.01])
@@ -748,6 +756,7 @@ fn study(what: StudyCommand) -> Result<(), CliError> {
             scene,
             tol,
             duration,
+            observables,
         } => {
             if !(tol.is_finite() && tol > 0.0) {
                 return Err(CliError::Usage(format!("--tol must be > 0 (got {tol})")));
@@ -757,10 +766,10 @@ fn study(what: StudyCommand) -> Result<(), CliError> {
             let variants = Variant::sweep(
                 &[0.1, 0.2, 0.4, 0.7, 1.0],
                 &[Integrator::VelocityVerlet, Integrator::SymplecticEuler],
-                &[Law::Hertz],
+                &[Law::Hertz, Law::Linear],
                 &[1.0, 0.1, 0.01],
             );
-            let results = scene_study::study(&sc, &variants, d)?;
+            let results = scene_study::study_observables(&sc, &variants, d, &observables)?;
             match scene_study::advise(&results, tol) {
                 Some(r) => {
                     println!(
@@ -771,7 +780,7 @@ fn study(what: StudyCommand) -> Result<(), CliError> {
                     );
                     println!(
                         "paste into the scene:\n{}",
-                        scene_study::fragment(&r.variant)
+                        scene_study::fragment(&sc, &r.variant)
                     );
                     Ok(())
                 }

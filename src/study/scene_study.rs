@@ -23,9 +23,22 @@ pub const REFERENCE: Variant = Variant {
     softening: 1.0,
 };
 
-/// The scene with a variant applied (the contact law stays the scene's own).
+/// The scene with a variant applied.
+///
+/// [`Law::Linear`] on a Hertz scene replaces Hertz–Mindlin by linear springs with
+/// `K_n = m* (π / t_c)²`, the stiffness whose undamped half period is the Hertz contact time of
+/// the lightest particles at the scene's characteristic impact speed (what `check` prints),
+/// and `K_s = K_n · 2(1−ν)/(2−ν)` (Mindlin's ratio). A linear scene keeps its law for
+/// [`Law::Hertz`] (it has no moduli to derive Hertz from).
 pub fn apply(scene: &Scene, v: &Variant) -> Scene {
     let mut s = scene.clone();
+    if v.law == Law::Linear && s.file.contact.normal == "hertz" {
+        if let Some((kn, ks)) = linear_equivalent(scene) {
+            s.file.contact.normal = "linear".into();
+            s.file.contact.kn = Some(kn);
+            s.file.contact.ks = Some(ks);
+        }
+    }
     let sim = &mut s.file.simulation;
     sim.integrator = Some(v.integrator);
     sim.dt = DtSpec::Auto;
@@ -48,6 +61,27 @@ pub fn apply(scene: &Scene, v: &Variant) -> Scene {
 /// What one scene run measured: observables (name, value), wall time [s], particle-steps,
 /// and the guard's report if the run diverged.
 pub type SceneRun = (Vec<(String, f64)>, f64, u64, Option<String>);
+
+/// Linear stiffnesses (K_n, K_s) [N/m] equivalent to the scene's Hertz contacts (see [`apply`]).
+pub fn linear_equivalent(scene: &Scene) -> Option<(f64, f64)> {
+    let (sim, info) = scene.build_with_info().ok()?;
+    let tc = info.critical.hertz_contact_time?;
+    let f = sim.frame();
+    let (i, _) = f
+        .radius
+        .iter()
+        .enumerate()
+        .min_by(|a, b| a.1.total_cmp(b.1))?;
+    let mat = sim
+        .materials()
+        .get(crate::material::MaterialId(f.material[i]))?;
+    let r = f.radius[i];
+    let m = 4.0 / 3.0 * std::f64::consts::PI * r * r * r * mat.density;
+    let m_eff = 0.5 * m;
+    let kn = m_eff * (std::f64::consts::PI / tc).powi(2);
+    let nu = mat.poisson_ratio;
+    Some((kn, kn * 2.0 * (1.0 - nu) / (2.0 - nu)))
+}
 
 /// Runs a scene variant for `duration` [s] and returns its observables and cost.
 pub fn run_variant(scene: &Scene, v: &Variant, duration: f64) -> Result<SceneRun, StudyError> {
@@ -104,6 +138,17 @@ pub fn study(
     variants: &[Variant],
     duration: f64,
 ) -> Result<Vec<VariantResult>, StudyError> {
+    study_observables(scene, variants, duration, &[])
+}
+
+/// [`study`] with the error taken only over the observables whose names start with one of
+/// `chosen` (e.g. `["front", "box force"]`); all are kept in the results. Empty: all.
+pub fn study_observables(
+    scene: &Scene,
+    variants: &[Variant],
+    duration: f64,
+    chosen: &[String],
+) -> Result<Vec<VariantResult>, StudyError> {
     let (reference, _, _, fail) = run_variant(scene, &REFERENCE, duration)?;
     if let Some(f) = fail {
         return Err(StudyError::Reference(f));
@@ -119,6 +164,9 @@ pub fn study(
         let counted: Vec<(String, f64, f64)> = observables
             .iter()
             .filter(|(n, _, r)| !(n.starts_with("kinetic") && r.abs() < 1e-12))
+            .filter(|(n, _, _)| {
+                chosen.is_empty() || chosen.iter().any(|c| n.starts_with(c.as_str()))
+            })
             .cloned()
             .collect();
         let error = if failure.is_some() {
@@ -148,12 +196,22 @@ pub fn advise(results: &[VariantResult], tol: f64) -> Option<&VariantResult> {
 }
 
 /// The scene fragment that selects a variant, to paste into the scene file.
-pub fn fragment(v: &Variant) -> String {
+pub fn fragment(scene: &Scene, v: &Variant) -> String {
     let mut s = format!(
         "[simulation]\nintegrator = \"{}\"\ndt = \"auto\"\ndt_fraction = {}\n",
         v.integrator.name(),
         v.dt_fraction
     );
+    if v.law == Law::Linear && scene.file.contact.normal == "hertz" {
+        if let Some((kn, ks)) = linear_equivalent(scene) {
+            s.push_str(&format!(
+                "[contact]\nnormal = \"linear\"\nkn = {:e}\nks = {:e}\n",
+                kn * v.softening,
+                ks * v.softening
+            ));
+            return s;
+        }
+    }
     if v.softening != 1.0 {
         s.push_str(&format!(
             "# and multiply youngs_modulus of every [[materials]] entry (or kn/ks) by {}\n",

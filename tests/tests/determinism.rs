@@ -79,7 +79,7 @@ max = [0.04, 0.06]
 "#;
 
 /// Steps per leg of the 2-D runs; the 3-D pour needs more before particles touch each other.
-const N: u64 = 400;
+const N: u64 = 1500;
 const N_3D: u64 = 3000;
 
 /// Every f64 of the frame as bits, in stable-id order.
