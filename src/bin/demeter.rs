@@ -693,11 +693,11 @@ fn study(what: StudyCommand) -> Result<(), CliError> {
                 let variants = Variant::sweep(
                     fractions,
                     &[Integrator::VelocityVerlet, Integrator::SymplecticEuler],
-                    &[Law::Hertz],
+                    &[Law::Hertz, Law::Linear],
                     softenings,
                 );
                 (
-                    scene_study::study(&scene, &variants, d)?,
+                    scene_study::study_observables(&scene, &variants, d, &observables)?,
                     format!("{}: error against cost", scene.name()),
                 )
             };
