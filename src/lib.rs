@@ -20,6 +20,7 @@
 pub mod bench;
 pub mod contact;
 pub mod forces;
+pub mod geometry;
 pub mod integrator;
 pub mod material;
 pub mod neighbor;

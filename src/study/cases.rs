@@ -11,7 +11,7 @@
 //! * [`Case::TwoDiscs`] — the seed's numerical model (Cundall & Strack 1979): two discs between
 //!   walls closing at v. With symmetry `u₂ = −u₁` and `m ü₁ = K v t − 3K u₁`, the exact
 //!   displacement of the left disc is `u₁(t) = v t/3 − v/(3ω) sin ωt`, ω = √(3K/m); all three
-//!   springs stay compressed. Observable: u₁ at t = 4 s.
+//!   springs stay compressed. Observables: u₁ at t = 1, 2, 3, 4 s.
 //!
 //! A [`Law::Linear`] variant of a Hertz case uses `K = m* (π / t_c)²`, the stiffness whose
 //! undamped half period equals the Hertz contact time at the case's impact speed.
@@ -231,10 +231,15 @@ normal = [0.0, 0.0, 1.0]
             Case::TwoDiscs => {
                 let (k, m, v, t): (f64, f64, f64, f64) = (0.002, 1.5e-5, 1e-5, 4.0);
                 let w = (3.0 * k / m).sqrt();
-                vec![(
-                    "u1(4 s) [m]".into(),
-                    v * t / 3.0 - v / (3.0 * w) * (w * t).sin(),
-                )]
+                (1..=4)
+                    .map(|i| {
+                        let t = i as f64 * t / 4.0;
+                        (
+                            format!("u1({t} s) [m]"),
+                            v * t / 3.0 - v / (3.0 * w) * (w * t).sin(),
+                        )
+                    })
+                    .collect()
             }
             Case::HertzImpact => {
                 let p = self.impact();
@@ -310,15 +315,29 @@ normal = [0.0, 0.0, 1.0]
         })
     }
 
+    /// Runs the two discs to t = 4 s and samples u₁ at t = 1, 2, 3, 4 s, interpolated linearly
+    /// between the bracketing steps (an O(Δt²) interpolation, no worse than the schemes).
     fn run_discs(self, sim: &mut Simulation) -> (Vec<f64>, Option<String>) {
-        let steps = (4.0 / sim.dt()).round() as u64;
-        match sim.run_steps(steps) {
-            Ok(()) => {
-                let f = sim.frame();
-                (vec![f.position[0][0] - 0.001], None)
+        let mut out = Vec::new();
+        let mut prev = (sim.time(), sim.frame().position[0][0] - 0.001);
+        for i in 1..=4 {
+            let target = i as f64;
+            while sim.time() < target - 1e-12 {
+                if let Err(e) = sim.step() {
+                    return (vec![f64::NAN; 4], Some(e.to_string()));
+                }
+                let now = (sim.time(), sim.frame().position[0][0] - 0.001);
+                if now.0 >= target - 1e-12 {
+                    let a = (target - prev.0) / (now.0 - prev.0);
+                    out.push(prev.1 + a * (now.1 - prev.1));
+                }
+                prev = now;
             }
-            Err(e) => (vec![f64::NAN], Some(e.to_string())),
+            if out.len() < i {
+                out.push(prev.1);
+            }
         }
+        (out, None)
     }
 
     /// Runs an impact to its end. The contact time is taken from the overlap trajectory, with

@@ -160,3 +160,41 @@ fn stability_charts_are_valid_svg_and_png_with_one_series_per_integrator() {
     assert_eq!(csv.lines().count(), 9);
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn accuracy_study_of_a_reference_case_writes_a_chart_with_every_group_and_the_front() {
+    use demeter::study::cases::Case;
+    let variants = Variant::sweep(
+        &[0.1, 0.4, 0.9],
+        &[Integrator::CentralDifference, Integrator::SymplecticEuler],
+        Case::TwoDiscs.laws(),
+        &[1.0],
+    );
+    let results: Vec<_> = variants
+        .iter()
+        .map(|v| Case::TwoDiscs.run(v, 1).expect("runs"))
+        .collect();
+    for r in &results {
+        eprintln!("{}: error {:.3e}", r.variant.label(), r.error);
+    }
+    // the errors fall with the step (second order for central difference)
+    assert!(results[0].error < results[2].error);
+    let dir = std::env::temp_dir().join(format!("demeter-accuracy-{}", std::process::id()));
+    demeter::study::write_accuracy_outputs(&results, "two discs", &dir, (480, 360))
+        .expect("outputs");
+    let svg = std::fs::read_to_string(dir.join("accuracy.svg")).expect("svg");
+    for g in [
+        "central_difference linear",
+        "symplectic_euler linear",
+        "Pareto front",
+        "wall time [s]",
+    ] {
+        assert!(svg.contains(g), "SVG lacks {g}");
+    }
+    let png = std::fs::read(dir.join("accuracy.png")).expect("png");
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    let csv = std::fs::read_to_string(dir.join("results.csv")).expect("csv");
+    // header + one row per variant and observable (u1 at four times)
+    assert_eq!(csv.lines().count(), 1 + 4 * results.len());
+    std::fs::remove_dir_all(&dir).ok();
+}
