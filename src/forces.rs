@@ -82,7 +82,9 @@ pub fn contact_forces<S: Space, N: NormalLaw, T: TangentialLaw, const PERIODIC: 
             let rsum = ri + rj;
             let dist2 = d.norm2();
             if dist2 >= rsum * rsum {
-                if T::ACTIVE {
+                // a separated pair forgets its shear spring (written only when set, so the
+                // cache lines of the many non-touching candidates stay clean)
+                if T::ACTIVE && list.history[k] != S::V::zero() {
                     list.history[k] = S::V::zero();
                 }
                 continue;

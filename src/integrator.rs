@@ -83,15 +83,15 @@ impl Integrator {
     /// force and torque accumulators to gravity `m g` [N] and zero. One pass over the columns
     /// instead of four keeps the step memory-light at large N.
     ///
-    /// Returns the largest squared displacement [m²] and the sum of squared displacements
-    /// (non-finite when the state is).
+    /// Returns the largest squared displacement [m²], the sum of squared displacements
+    /// (non-finite when the state is) and the work gravity did over the drift, `Σ m g·Δx` [J].
     pub fn pre_force<S: Space>(
         self,
         p: &mut ParticleSet<S>,
         dt: f64,
         gravity: S::V,
         vpred: &mut Vec<S::V>,
-    ) -> (f64, f64) {
+    ) -> (f64, f64, f64) {
         let n = p.len();
         if self.predicts_velocity() {
             vpred.resize(n, S::V::zero());
@@ -101,6 +101,7 @@ impl Integrator {
         let h = 0.5 * dt;
         let mut max2 = 0.0f64;
         let mut sum2 = 0.0f64;
+        let mut work = 0.0f64;
         macro_rules! pass {
             (|$f:ident, $t:ident, $im:ident, $ii:ident, $v:ident, $w:ident, $i:ident| $body:block) => {
                 for $i in 0..n {
@@ -116,7 +117,9 @@ impl Integrator {
                     p.position[$i] += dx;
                     p.velocity[$i] = $v;
                     p.angular_velocity[$i] = $w;
-                    p.force[$i] = gravity * p.mass[$i];
+                    let fg = gravity * p.mass[$i];
+                    work += fg.inner(dx);
+                    p.force[$i] = fg;
                     p.torque[$i] = S::A::zero();
                     let d2 = dx.norm2();
                     sum2 += d2;
@@ -149,7 +152,7 @@ impl Integrator {
                 dx
             }),
         }
-        (max2, sum2)
+        (max2, sum2, work)
     }
 
     /// Kick after the force evaluation; `alpha` is the global damping [1/s] (used only by
@@ -170,7 +173,7 @@ fn kick<S: Space>(p: &mut ParticleSet<S>, h: f64, alpha: f64) {
     let (f, t) = (&p.force, &p.torque);
     let (im, ii) = (&p.inv_mass, &p.inv_inertia);
     if alpha > 0.0 {
-        // h is Δt here (only the full kick carries damping)
+        // Cundall's centred form over the kick length h (Δt, or Δt/2 for the first half kick)
         let a = 1.0 - 0.5 * alpha * h;
         let b = 1.0 / (1.0 + 0.5 * alpha * h);
         for i in 0..n {

@@ -359,6 +359,11 @@ pub fn rebuild<S: Space>(
                 let row = &list.partner[list.offsets[a] as usize..list.offsets[a + 1] as usize];
                 if let Ok(p) = row.binary_search(&(b as u32)) {
                     h = list.history[list.offsets[a] as usize + p];
+                    // the history is body a's displacement relative to b; when the sort put the
+                    // pair the other way round, it belongs to the other body: flip its sign
+                    if oi > oj {
+                        h = -h;
+                    }
                 }
             }
             new_hist.push(h);
@@ -498,7 +503,10 @@ mod tests {
             false,
         );
         // tag each pair's history with its ids
-        let tag = |a: u64, b: u64| Vector3::new(a.min(b) as f64, a.max(b) as f64, 1.0);
+        // antisymmetric tag: the history of (i, j) seen from row i is −(that seen from j)
+        let tag = |a: u64, b: u64| {
+            Vector3::new(a as f64 - b as f64, (a * a) as f64 - (b * b) as f64, 0.0)
+        };
         for i in 0..p.len() {
             for k in l.offsets[i] as usize..l.offsets[i + 1] as usize {
                 let j = l.partner[k] as usize;

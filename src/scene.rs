@@ -22,6 +22,10 @@ use std::path::{Path, PathBuf};
 /// The scene `demeter run` uses when no file is given: spheres poured into a box.
 pub const DEFAULT_SCENE: &str = include_str!("../scenes/default.toml");
 
+/// Largest number of particles one `[[particles]]` group may create (the neighbour list uses
+/// 32-bit slots, and a typo such as an extra zero should not exhaust the memory).
+pub const MAX_GROUP_PARTICLES: u64 = 100_000_000;
+
 /// Error loading or building a scene.
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
@@ -653,6 +657,9 @@ impl Scene {
                 ),
             ));
         }
+        if let Some(x) = v.iter().find(|x| !x.is_finite()) {
+            return Err(self.err(key, format!("must be finite (got {x})")));
+        }
         let v3 = if want == 1 {
             nalgebra::Vector3::new(0.0, 0.0, v[0])
         } else {
@@ -874,8 +881,10 @@ impl Scene {
         };
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(sim.seed);
         let mut particles = ParticleSet::<S>::default();
+        let mut group_end = Vec::with_capacity(f.particles.len());
         for (gi, group) in f.particles.iter().enumerate() {
             self.add_group(gi, group, &mats, thickness, &mut rng, &mut particles)?;
+            group_end.push(particles.len());
         }
         // walls
         let mut walls = WallSet::<S>::default();
@@ -925,6 +934,28 @@ impl Scene {
                     let v = self.opt_vector::<S>(&k("velocity"), velocity)?;
                     let nm = name.clone().unwrap_or(format!("wall{i}"));
                     walls.insert(&nm, m.0, WallShape::Box { min: lo, max: hi }, v);
+                }
+            }
+        }
+        // every particle starts on the particle side of every wall plane (a box's planes are
+        // infinite: a particle outside the box would meet a huge overlap at the first step)
+        for plane in &walls.planes {
+            for i in 0..particles.len() {
+                let dist = (particles.position[i] - plane.point).inner(plane.normal);
+                if dist < 0.0 {
+                    let g = group_end.iter().position(|&e| i < e).unwrap_or(0);
+                    let x = S::to_3(particles.position[i]);
+                    return Err(self.err(
+                        format!("particles[{g}]"),
+                        format!(
+                            "a particle at ({:.6}, {:.6}, {:.6}) m starts outside wall \"{}\" (walls[{}])",
+                            x.x,
+                            x.y,
+                            x.z,
+                            walls.walls[plane.wall as usize].name,
+                            plane.wall
+                        ),
+                    ));
                 }
             }
         }
@@ -1048,7 +1079,7 @@ impl Scene {
                 if !crit.dt.is_finite() {
                     return Err(self.err(
                         "simulation.dt",
-                        "\"auto\" needs particles with contacts to estimate a critical step; give dt in seconds",
+                        "\"auto\" needs at least one particle to estimate a critical step; give dt in seconds",
                     ));
                 }
                 (frac * crit.dt, false)
@@ -1146,26 +1177,30 @@ impl Scene {
                 let mat = self.material_id(mats, &k("material"), material)?;
                 let base = self.path.parent().unwrap_or(Path::new("."));
                 let path = base.join(file);
-                let mut rdr = csv::ReaderBuilder::new()
-                    .has_headers(false)
-                    .comment(Some(b'#'))
-                    .flexible(true)
-                    .trim(csv::Trim::All)
-                    .from_path(&path)
+                let text = std::fs::read_to_string(&path)
                     .map_err(|e| self.err(k("file"), format!("{}: {e}", path.display())))?;
                 let d = S::DIM;
-                for (row, rec) in rdr.records().enumerate() {
-                    let rec =
-                        rec.map_err(|e| self.err(k("file"), format!("{}: {e}", path.display())))?;
-                    let vals: Result<Vec<f64>, _> = rec.iter().map(|s| s.parse::<f64>()).collect();
+                let before = out.len();
+                let mut row = 0usize;
+                // numeric columns separated by commas; `#` starts a comment line
+                for (index, raw) in text.lines().enumerate() {
+                    let line = index + 1;
+                    let raw = raw.trim();
+                    if raw.is_empty() || raw.starts_with('#') {
+                        continue;
+                    }
+                    let fields: Vec<&str> = raw.split(',').map(str::trim).collect();
+                    let vals: Result<Vec<f64>, _> =
+                        fields.iter().map(|s| s.parse::<f64>()).collect();
+                    // a first row without any number is a header
+                    let header = row == 0 && fields.iter().all(|s| s.parse::<f64>().is_err());
+                    row += 1;
                     let vals = match vals {
                         Ok(v) => v,
-                        Err(_) if row == 0 => continue, // header line
+                        Err(_) if header => continue,
                         Err(e) => {
-                            return Err(self.err(
-                                k("file"),
-                                format!("{} line {}: {e}", path.display(), row + 1),
-                            ));
+                            return Err(self
+                                .err(k("file"), format!("{} line {}: {e}", path.display(), line)));
                         }
                     };
                     let na = if d == 2 { 1 } else { 3 };
@@ -1175,7 +1210,7 @@ impl Scene {
                             format!(
                                 "{} line {}: expected {} (position, radius), {} (+ velocity) or {} (+ spin) columns, got {}",
                                 path.display(),
-                                row + 1,
+                                line,
                                 d + 1,
                                 2 * d + 1,
                                 2 * d + 1 + na,
@@ -1183,7 +1218,7 @@ impl Scene {
                             ),
                         ));
                     }
-                    let key = format!("{}[line {}]", k("file"), row + 1);
+                    let key = format!("{}[line {}]", k("file"), line);
                     let pos = self.vector::<S>(&key, &vals[..d])?;
                     let vel = if vals.len() > d + 1 {
                         self.vector::<S>(&key, &vals[d + 1..2 * d + 1])?
@@ -1198,6 +1233,12 @@ impl Scene {
                     self.push_particle(
                         &key, mats, mat, thickness, pos, vals[d], vel, om, None, out,
                     )?;
+                }
+                if out.len() == before {
+                    return Err(self.err(
+                        k("file"),
+                        format!("{}: no particles in the file", path.display()),
+                    ));
                 }
             }
             ParticleSection::Lattice(LatticeParticles {
@@ -1228,6 +1269,13 @@ impl Scene {
                     None => 0.0,
                 };
                 let nz = if S::DIM == 3 { count[2] } else { 1 };
+                let total = count[0] as u64 * count[1] as u64 * nz as u64;
+                if total > MAX_GROUP_PARTICLES {
+                    return Err(self.err(
+                        k("count"),
+                        format!("{total} particles in one lattice exceed the limit of {MAX_GROUP_PARTICLES}"),
+                    ));
+                }
                 for iz in 0..nz {
                     for iy in 0..count[1] {
                         for ix in 0..count[0] {
@@ -1290,6 +1338,31 @@ impl Scene {
                 let lo = self.vector::<S>(&k("min"), min)?;
                 let hi = self.vector::<S>(&k("max"), max)?;
                 let v = self.opt_vector::<S>(&k("velocity"), velocity)?;
+                if *count as u64 > MAX_GROUP_PARTICLES {
+                    return Err(self.err(
+                        k("count"),
+                        format!("{count} particles in one group exceed the limit of {MAX_GROUP_PARTICLES}"),
+                    ));
+                }
+                // more than a dense packing holds cannot be placed: refuse before trying
+                let mut volume = 1.0;
+                for d in 0..S::DIM {
+                    volume *= (S::get(&hi, d) - S::get(&lo, d)).max(0.0);
+                }
+                let (unit, fill) = if S::DIM == 3 {
+                    (4.0 / 3.0 * std::f64::consts::PI * r0.powi(3), 0.74)
+                } else {
+                    (std::f64::consts::PI * r0 * r0, 0.907)
+                };
+                if *count as f64 > fill * volume / unit {
+                    return Err(self.err(
+                        k("count"),
+                        format!(
+                            "{count} particles of radius ≥ {r0} m cannot fit in the region (a dense packing holds at most {:.0})",
+                            fill * volume / unit
+                        ),
+                    ));
+                }
                 let placed = crate::scene::random_packing::<S>(lo, hi, *count as usize, r0, r1, rng)
                     .map_err(|placed| {
                         self.err(
@@ -1344,7 +1417,7 @@ pub fn random_packing<S: Space>(
         return Err(0);
     }
     let mut grid: Vec<Vec<u32>> = vec![Vec::new(); total];
-    let mut out: Vec<(S::V, f64)> = Vec::with_capacity(count);
+    let mut out: Vec<(S::V, f64)> = Vec::new();
     let cell_of = |p: &S::V| -> [usize; 3] {
         let mut c = [0usize; 3];
         for k in 0..S::DIM {
@@ -1378,24 +1451,17 @@ pub fn random_packing<S: Space>(
             for dy in -1i64..=1 {
                 for dx in -1i64..=1 {
                     let d = [dx, dy, dz];
-                    let mut idx = 0usize;
-                    for k in (0..3).rev() {
+                    // neighbour cells outside the region hold nothing
+                    let inside = (0..3).all(|k| {
                         let q = c[k] as i64 + d[k];
-                        if q < 0 || q >= nc[k] as i64 {
-                            continue;
-                        }
-                        idx = idx * nc[k] + q as usize;
-                    }
-                    // recompute safely (skip out-of-range neighbours)
-                    let mut inside = true;
-                    for k in 0..3 {
-                        let q = c[k] as i64 + d[k];
-                        if q < 0 || q >= nc[k] as i64 {
-                            inside = false;
-                        }
-                    }
+                        q >= 0 && q < nc[k] as i64
+                    });
                     if !inside {
                         continue;
+                    }
+                    let mut idx = 0usize;
+                    for k in (0..3).rev() {
+                        idx = idx * nc[k] + (c[k] as i64 + d[k]) as usize;
                     }
                     for &o in &grid[idx] {
                         let (q, rq) = out[o as usize];

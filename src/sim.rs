@@ -40,6 +40,8 @@ pub struct ParticleFrame {
     pub force: Vec<[f64; 3]>,
     /// radii [m]
     pub radius: Vec<f64>,
+    /// masses [kg]
+    pub mass: Vec<f64>,
     /// material indices
     pub material: Vec<u16>,
 }
@@ -222,6 +224,7 @@ impl Simulation {
                     .push(to3(S::ang_to_3(p.angular_velocity[i])));
                 f.force.push(to3(S::to_3(p.force[i])));
                 f.radius.push(p.radius[i]);
+                f.mass.push(p.mass[i]);
                 f.material.push(p.material[i]);
             }
             f
@@ -272,6 +275,14 @@ impl Simulation {
         fn load<S: Space>(w: &mut World<S>, b: &[u8]) -> Result<(), CheckpointError> {
             let c: Checkpoint<S> =
                 postcard::from_bytes(b).map_err(|e| CheckpointError::Format(e.to_string()))?;
+            c.state
+                .validate(w.materials.len())
+                .map_err(CheckpointError::Format)?;
+            if c.state.walls.walls.len() != w.state.walls.walls.len() {
+                return Err(CheckpointError::Format(
+                    "the checkpoint has another number of walls than the scene".into(),
+                ));
+            }
             w.set_state(c.state);
             Ok(())
         }

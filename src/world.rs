@@ -135,24 +135,93 @@ pub struct WorldState<S: Space> {
     pub ledger: EnergyLedger,
 }
 
+impl<S: Space> WorldState<S> {
+    /// Checks that the columns and lists are consistent (same lengths, indices in range), so
+    /// that a state read from a file cannot make the step index out of bounds.
+    pub fn validate(&self, materials: usize) -> Result<(), String> {
+        let p = &self.particles;
+        let n = p.len();
+        let lens = [
+            p.id.len(),
+            p.velocity.len(),
+            p.angular_velocity.len(),
+            p.force.len(),
+            p.torque.len(),
+            p.radius.len(),
+            p.mass.len(),
+            p.inv_mass.len(),
+            p.inv_inertia.len(),
+            p.material.len(),
+        ];
+        if lens.iter().any(|&l| l != n) {
+            return Err(format!(
+                "particle columns of unequal length ({n} positions, {lens:?})"
+            ));
+        }
+        if let Some(m) = p.material.iter().find(|&&m| m as usize >= materials) {
+            return Err(format!(
+                "material index {m} out of range ({materials} materials)"
+            ));
+        }
+        let l = &self.neighbors;
+        if l.valid {
+            if l.offsets.len() != n + 1 || l.offsets.windows(2).any(|w| w[0] > w[1]) {
+                return Err("neighbour list offsets do not match the particles".into());
+            }
+            if l.offsets.last().copied().unwrap_or(0) as usize != l.partner.len()
+                || l.history.len() != l.partner.len()
+                || l.partner.iter().any(|&j| j as usize >= n)
+            {
+                return Err("neighbour list partners out of range".into());
+            }
+            let planes = self.walls.planes.len();
+            if l.wall_history.len() != l.wall_pairs.len()
+                || l.wall_pairs
+                    .iter()
+                    .any(|&(pi, i)| pi as usize >= planes || i as usize >= n)
+            {
+                return Err("wall candidate list out of range".into());
+            }
+        }
+        if let Some(w) = self
+            .walls
+            .planes
+            .iter()
+            .find(|pl| pl.wall as usize >= self.walls.walls.len())
+        {
+            return Err(format!("wall plane of unknown wall {}", w.wall));
+        }
+        if let Some(w) = self
+            .walls
+            .walls
+            .iter()
+            .find(|w| w.material as usize >= materials)
+        {
+            return Err(format!("wall \"{}\" has an unknown material", w.name));
+        }
+        Ok(())
+    }
+}
+
 /// Energy bookkeeping of the guard.
 ///
-/// Without numerical error the mechanical energy `E = KE + elastic + potential` can only grow by
-/// the work the moving walls do on the particles: `E(t) ≤ E(0) + W_walls(t)`. The guard trips
-/// when `E − E(0) − W_walls` exceeds `max_energy_growth` times the run's energy scale (the
-/// largest of the initial kinetic + elastic energy, the potential energy released so far and
-/// |W_walls|). The factor is generous (10 by default) because a stable central-difference run
-/// near its limit shows apparent energy errors of a few times (its velocities are half a step
-/// off); a diverging run grows exponentially and passes any factor within a few periods.
+/// Without numerical error the kinetic + elastic energy can only grow by the work gravity and
+/// the moving walls do on the particles: `KE + E_el ≤ E_0 + W_gravity + W_walls`. Gravity's work
+/// is summed from the actual displacements (`Σ m g·Δx` each step), so it stays right when
+/// particles wrap across a periodic axis along which gravity acts (a periodic chute), where
+/// `−Σ m g·x` of the wrapped positions would jump. The guard trips when the excess exceeds
+/// `max_energy_growth` times the run's energy scale (the largest of E_0, the largest gravity
+/// work so far and |W_walls|). The factor is generous (10 by default) because a stable
+/// central-difference run near its limit shows apparent energy errors of a few times (its
+/// velocities are half a step off); a diverging run grows exponentially and passes any factor
+/// within a few periods.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct EnergyLedger {
-    /// E(0) = KE + elastic + potential at the first force evaluation [J]
-    pub start: f64,
-    /// initial kinetic + elastic energy [J]
+    /// E_0: kinetic + elastic energy at the first force evaluation [J]
     pub start_free: f64,
-    /// potential energy at the first force evaluation [J]
-    pub start_potential: f64,
-    /// largest potential energy released so far [J]
+    /// work done by gravity on the particles so far [J]
+    pub gravity_work: f64,
+    /// largest gravity work so far [J]
     pub released: f64,
     /// work done by walls on the particles so far [J]
     pub wall_work: f64,
@@ -269,6 +338,8 @@ pub struct DemPipeline<S: Space> {
     pub last_stats: ContactStats,
     /// total particle–particle contact evaluations so far
     pub contact_evaluations: u64,
+    /// smallest radius [m], cached (radii do not change during a run)
+    min_radius: Option<f64>,
 }
 
 impl<S: Space> Default for DemPipeline<S> {
@@ -279,6 +350,7 @@ impl<S: Space> Default for DemPipeline<S> {
             stage_seconds: [0.0; 7],
             last_stats: ContactStats::default(),
             contact_evaluations: 0,
+            min_radius: None,
         }
     }
 }
@@ -349,6 +421,7 @@ impl<S: Space> World<S> {
     /// Replaces the state (resume from a checkpoint); it becomes the last good state.
     pub fn set_state(&mut self, state: WorldState<S>) {
         self.state = state;
+        self.pipeline.min_radius = None;
         self.snapshot = Some(self.state.clone());
     }
 
@@ -461,17 +534,9 @@ impl<S: Space> World<S> {
             self.config.global_damping,
         );
         self.state.initialised = true;
-        let (ke, el, pe) = (
-            self.kinetic_energy(),
-            self.elastic_energy(),
-            self.potential_energy(),
-        );
         self.state.ledger = EnergyLedger {
-            start: ke + el + pe,
-            start_free: ke + el,
-            start_potential: pe,
-            released: 0.0,
-            wall_work: 0.0,
+            start_free: self.kinetic_energy() + self.elastic_energy(),
+            ..EnergyLedger::default()
         };
         self.snapshot = Some(self.state.clone());
     }
@@ -492,13 +557,16 @@ impl<S: Space> World<S> {
         let wall_dx = self.state.walls.advance(dt);
         lap(&mut self.pipeline, Stage::WallKinematics);
         // 2
-        let (max_dx2, sum_dx2) = self.config.integrator.pre_force(
+        let (max_dx2, sum_dx2, gravity_work) = self.config.integrator.pre_force(
             &mut self.state.particles,
             dt,
             self.config.gravity,
             &mut self.pipeline.vel_eval,
         );
         lap(&mut self.pipeline, Stage::KickDrift);
+        let l = &mut self.state.ledger;
+        l.gravity_work += gravity_work;
+        l.released = l.released.max(l.gravity_work);
         // 3
         self.state.neighbors.travelled += max_dx2.sqrt() + wall_dx;
         if !sum_dx2.is_finite() {
@@ -533,7 +601,10 @@ impl<S: Space> World<S> {
         lap(&mut self.pipeline, Stage::FinalKick);
         // 7
         let g = self.config.guard;
-        let rmin = self.state.particles.min_radius().unwrap_or(1.0);
+        if self.pipeline.min_radius.is_none() {
+            self.pipeline.min_radius = self.state.particles.min_radius();
+        }
+        let rmin = self.pipeline.min_radius.unwrap_or(1.0);
         let result = if st.max_overlap_ratio > g.max_overlap_ratio {
             let (a, b) = st.max_overlap_pair;
             let ids = &self.state.particles.id;
@@ -571,21 +642,16 @@ impl<S: Space> World<S> {
     }
 
     /// Energy the numerics created so far and the run's energy scale [J] (see
-    /// [`EnergyLedger`]); also updates the released potential energy.
+    /// [`EnergyLedger`]).
     pub fn energy_excess(&mut self) -> (f64, f64) {
-        let (ke, el, pe) = (
-            self.kinetic_energy(),
-            self.elastic_energy(),
-            self.potential_energy(),
-        );
-        let l = &mut self.state.ledger;
-        l.released = l.released.max(l.start_potential - pe);
+        let (ke, el) = (self.kinetic_energy(), self.elastic_energy());
+        let l = &self.state.ledger;
         let scale = l
             .start_free
             .max(l.released)
             .max(l.wall_work.abs())
             .max(f64::MIN_POSITIVE);
-        (ke + el + pe - l.start - l.wall_work, scale)
+        (ke + el - l.start_free - l.gravity_work - l.wall_work, scale)
     }
 
     fn energy_check(&mut self) -> Result<(), InstabilityCause> {

@@ -36,9 +36,15 @@ pub struct Time {
 }
 
 impl Time {
-    /// Converts seconds [s] to a ROS time, rounding to the nearest nanosecond.
+    /// Converts seconds [s] to a ROS time, rounding to the nearest nanosecond; saturates at
+    /// the limits of `i32` seconds (±68 years) and maps NaN to zero.
     pub fn from_seconds(t: f64) -> Time {
-        let total = (t * 1e9).round() as i64;
+        let limit = i32::MAX as f64 * 1e9;
+        let total = if t.is_nan() {
+            0
+        } else {
+            (t * 1e9).round().clamp(-limit - 1e9, limit) as i64
+        };
         Time {
             sec: total.div_euclid(1_000_000_000) as i32,
             nanosec: total.rem_euclid(1_000_000_000) as u32,

@@ -67,17 +67,16 @@ pub fn linear_equivalent(scene: &Scene) -> Option<(f64, f64)> {
     let (sim, info) = scene.build_with_info().ok()?;
     let tc = info.critical.hertz_contact_time?;
     let f = sim.frame();
+    // the lightest particle (its mass as built: discs in 2-D, mass overrides included)
     let (i, _) = f
-        .radius
+        .mass
         .iter()
         .enumerate()
         .min_by(|a, b| a.1.total_cmp(b.1))?;
     let mat = sim
         .materials()
         .get(crate::material::MaterialId(f.material[i]))?;
-    let r = f.radius[i];
-    let m = 4.0 / 3.0 * std::f64::consts::PI * r * r * r * mat.density;
-    let m_eff = 0.5 * m;
+    let m_eff = 0.5 * f.mass[i];
     let kn = m_eff * (std::f64::consts::PI / tc).powi(2);
     let nu = mat.poisson_ratio;
     Some((kn, kn * 2.0 * (1.0 - nu) / (2.0 - nu)))
@@ -130,9 +129,8 @@ pub fn run_variant(scene: &Scene, v: &Variant, duration: f64) -> Result<SceneRun
 
 /// Runs every variant of `variants` and the reference on the scene for `duration` [s].
 ///
-/// The kinetic energy of a settling scene tends to zero, where a relative error means
-/// little; observables whose reference is below 1e-9 of the largest reference value of the
-/// same unit are left out of the error.
+/// The error is taken over every observable but the kinetic energy (see
+/// [`study_observables`]).
 pub fn study(
     scene: &Scene,
     variants: &[Variant],
@@ -142,7 +140,10 @@ pub fn study(
 }
 
 /// [`study`] with the error taken only over the observables whose names start with one of
-/// `chosen` (e.g. `["front", "box force"]`); all are kept in the results. Empty: all.
+/// `chosen` (e.g. `["front", "box force"]`); all are kept in the results. Empty: every
+/// observable but the kinetic energy, whose end value in a settling or chaotic flow differs
+/// between any two runs (measured: ±20–80 % between variants whose wall forces agree to 0.5 %),
+/// so it measures chaos rather than accuracy; ask for it by name when the flow is steady.
 pub fn study_observables(
     scene: &Scene,
     variants: &[Variant],
@@ -163,9 +164,12 @@ pub fn study_observables(
             .collect();
         let counted: Vec<(String, f64, f64)> = observables
             .iter()
-            .filter(|(n, _, r)| !(n.starts_with("kinetic") && r.abs() < 1e-12))
             .filter(|(n, _, _)| {
-                chosen.is_empty() || chosen.iter().any(|c| n.starts_with(c.as_str()))
+                if chosen.is_empty() {
+                    !n.starts_with("kinetic")
+                } else {
+                    chosen.iter().any(|c| n.starts_with(c.as_str()))
+                }
             })
             .cloned()
             .collect();

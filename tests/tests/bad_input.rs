@@ -163,3 +163,63 @@ fn assorted_bad_input_gives_one_line_errors_and_no_panic() {
         expect_err(&text);
     }
 }
+
+#[test]
+fn non_finite_angular_velocity_is_refused_naming_the_key() {
+    let text = GOOD.replace(
+        "radius = 0.001 }",
+        "radius = 0.001, angular_velocity = [nan, 0.0, 0.0] }",
+    );
+    let e = expect_err(&text);
+    let msg = e.to_string();
+    assert!(
+        msg.contains("angular_velocity") && msg.contains("finite"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn particle_outside_a_box_wall_is_refused_naming_the_group_and_wall() {
+    let text = format!(
+        "{GOOD}\n[[walls]]\nkind = \"box\"\nname = \"bin\"\nmaterial = \"glass\"\nmin = [0.005, -0.01, 0.0]\nmax = [0.02, 0.01, 0.02]\n"
+    );
+    let msg = expect_err(&text).to_string();
+    assert!(msg.contains("particles[0]") && msg.contains("bin"), "{msg}");
+    assert_eq!(msg.lines().count(), 1);
+}
+
+#[test]
+fn impossible_particle_counts_are_refused_before_allocating() {
+    let random = GOOD.replace(
+        "kind = \"list\"\nmaterial = \"glass\"\nentries = [ { position = [0.0, 0.0, 0.01], radius = 0.001 } ]",
+        "kind = \"random\"\nmaterial = \"glass\"\ncount = 4000000000\nradius = 0.001\nmin = [0.0, 0.0, 0.0]\nmax = [0.01, 0.01, 0.01]",
+    );
+    let msg = expect_err(&random).to_string();
+    assert!(msg.contains("count"), "{msg}");
+    let lattice = GOOD.replace(
+        "kind = \"list\"\nmaterial = \"glass\"\nentries = [ { position = [0.0, 0.0, 0.01], radius = 0.001 } ]",
+        "kind = \"lattice\"\nmaterial = \"glass\"\nradius = 0.001\norigin = [0.0, 0.0, 0.0]\ncount = [100000, 100000, 100000]",
+    );
+    let msg = expect_err(&lattice).to_string();
+    assert!(msg.contains("count") && msg.contains("limit"), "{msg}");
+}
+
+#[test]
+fn corrupted_checkpoint_is_an_error_not_a_panic() {
+    let scene = Scene::from_str(GOOD, FILE).expect("good scene parses");
+    let mut sim = scene.build().expect("builds");
+    sim.run_steps(5).expect("runs");
+    let mut bytes = Vec::new();
+    sim.save_checkpoint(&mut bytes, scene.fingerprint)
+        .expect("saves");
+    for cut in [9, bytes.len() / 2, bytes.len() - 1] {
+        let mut fresh = scene.build().expect("builds");
+        let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            fresh.load_checkpoint(&mut &bytes[..cut], scene.fingerprint)
+        }));
+        assert!(
+            matches!(r, Ok(Err(_))),
+            "truncated at {cut}: not a clean error"
+        );
+    }
+}

@@ -188,3 +188,50 @@ fn energies_of_a_freshly_built_simulation_are_available_before_the_first_step() 
         ),
     }
 }
+
+/// Gravity along a periodic axis (a periodic chute): each wrap moves a particle by the period
+/// against `−m g·x`, which must not count as energy created by the numerics.
+#[test]
+fn periodic_chute_with_gravity_along_the_periodic_axis_runs_without_tripping_the_guard() {
+    let text = r#"
+[simulation]
+duration = 0.4
+dt = "auto"
+gravity = [4.0, 0.0, -9.0]
+[domain]
+min = [0.0, 0.0, -0.01]
+max = [0.02, 0.02, 0.02]
+periodic = ["x", "y"]
+[contact]
+normal = "hertz"
+[[materials]]
+name = "g"
+youngs_modulus = 1e7
+density = 2500.0
+restitution = 0.5
+friction = 0.5
+[[particles]]
+kind = "list"
+material = "g"
+entries = [ { position = [0.01, 0.01, 0.001], radius = 0.001 } ]
+[[walls]]
+kind = "plane"
+material = "g"
+point = [0.0, 0.0, 0.0]
+normal = [0.0, 0.0, 1.0]
+"#;
+    let (mut sim, info) = demeter_tests::build(text, "chute.toml");
+    let steps = (0.4 / info.dt).round() as u64;
+    sim.run_steps(steps).unwrap_or_else(|e| panic!("{e}"));
+    let v = sim.frame().velocity[0][0];
+    let (excess, scale) = sim.energy_excess();
+    eprintln!(
+        "periodic chute: v_x {v:.4} m/s after 0.4 s, energy excess {excess:.3e} J of scale {scale:.3e} J"
+    );
+    // several periods travelled: ∫ v dt ≈ ½ a t² with a ≈ (5/7)·4 m/s² → 0.23 m ≫ 0.02 m
+    assert!(
+        v * 0.4 / 2.0 > 5.0 * 0.02,
+        "the sphere should have wrapped several times"
+    );
+    assert!(excess.abs() < 0.05 * scale, "excess {excess} of {scale}");
+}

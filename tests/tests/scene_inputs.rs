@@ -131,3 +131,19 @@ max = [0.03, 0.03, 0.03]
         .frame();
     assert_ne!(other.position, fa.position, "another seed, another packing");
 }
+
+#[test]
+fn empty_csv_and_a_malformed_first_row_are_errors_with_file_lines() {
+    let dir = temp_dir("edge");
+    std::fs::write(dir.join("scene.toml"), CSV_SCENE).expect("write scene");
+    let scene = Scene::load(&dir.join("scene.toml")).unwrap_or_else(|e| panic!("{e}"));
+    std::fs::write(dir.join("beads.csv"), "x,y,z,radius\n").expect("write csv");
+    let msg = scene.build().expect_err("no particles").to_string();
+    assert!(msg.contains("no particles"), "{msg}");
+    // a first row with numbers is data, not a header: its bad field is reported, on the
+    // file's own line number (the comment line counts)
+    std::fs::write(dir.join("beads.csv"), "# beads\n0.0,0.0,x,0.001\n").expect("write csv");
+    let msg = scene.build().expect_err("bad number").to_string();
+    assert!(msg.contains("line 2"), "{msg}");
+    std::fs::remove_dir_all(&dir).ok();
+}
