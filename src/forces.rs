@@ -23,6 +23,8 @@ pub struct ContactStats {
     pub max_overlap_ratio: f64,
     /// the pair (slots; j = u32::MAX for a wall) with the largest overlap ratio
     pub max_overlap_pair: (u32, u32),
+    /// power the walls deliver to the particles, Σ F·(v_wall + v_surface) [W]
+    pub wall_power: f64,
 }
 
 /// Evaluates all contact forces and torques into `p.force` / `p.torque` (which the caller has
@@ -139,6 +141,7 @@ pub fn contact_forces<S: Space, N: NormalLaw, T: TangentialLaw, const PERIODIC: 
         w.force = S::V::zero();
     }
     let mut wall_contacts = 0u32;
+    let mut wall_power = 0.0f64;
     for (k, &(pi, i)) in list.wall_pairs.iter().enumerate() {
         let plane = walls.planes[pi as usize];
         let i = i as usize;
@@ -160,7 +163,9 @@ pub fn contact_forces<S: Space, N: NormalLaw, T: TangentialLaw, const PERIODIC: 
         }
         let pp = table.get(mat[i], wall.material);
         let ai = ri - delta;
-        let vrel = vel[i] - wall.velocity + S::cross_av(omg[i] * ai, nrm);
+        // the wall's material at the contact moves with the wall and its surface (a belt)
+        let v_wall = wall.velocity + plane.surface_velocity;
+        let vrel = vel[i] - v_wall + S::cross_av(omg[i] * ai, nrm);
         let vn = vrel.inner(nrm);
         let vn_damp = (vpred[i] - wall.velocity).inner(nrm);
         let (fel, kn, sqrt_rd) = normal.elastic(pp, delta, ri);
@@ -179,8 +184,10 @@ pub fn contact_forces<S: Space, N: NormalLaw, T: TangentialLaw, const PERIODIC: 
         }
         force[i] += f;
         wall.force -= f;
+        wall_power += f.inner(v_wall);
     }
     st.wall_contacts = wall_contacts;
+    st.wall_power = wall_power;
     st.max_overlap_ratio = max_ratio;
     st.max_overlap_pair = max_pair;
     st

@@ -315,6 +315,8 @@ pub struct PlaneWall {
     pub normal: Vec<f64>,
     /// translation velocity [m/s]
     pub velocity: Option<Vec<f64>>,
+    /// surface velocity [m/s]: the surface moves in its plane while the wall stays (a belt)
+    pub surface_velocity: Option<Vec<f64>>,
 }
 /// `kind = "box"`: box with particles inside
 #[derive(Clone, Debug, Deserialize)]
@@ -330,6 +332,8 @@ pub struct BoxWall {
     pub max: Vec<f64>,
     /// translation velocity [m/s]
     pub velocity: Option<Vec<f64>>,
+    /// surface velocity [m/s]: the surface moves in its plane while the wall stays (a belt)
+    pub surface_velocity: Option<Vec<f64>>,
 }
 
 /// `[[walls]]`
@@ -897,6 +901,7 @@ impl Scene {
                     point,
                     normal,
                     velocity,
+                    surface_velocity,
                 }) => {
                     let m = self.material_id(&mats, &k("material"), material)?;
                     let p = self.vector::<S>(&k("point"), point)?;
@@ -905,6 +910,14 @@ impl Scene {
                         return Err(self.err(k("normal"), "must not be the zero vector"));
                     }
                     let v = self.opt_vector::<S>(&k("velocity"), velocity)?;
+                    let sv = self.opt_vector::<S>(&k("surface_velocity"), surface_velocity)?;
+                    let n_unit = n * (1.0 / n.norm2().sqrt());
+                    if sv.inner(n_unit).abs() > 1e-9 * sv.norm2().sqrt() {
+                        return Err(self.err(
+                            k("surface_velocity"),
+                            "must lie in the plane (perpendicular to the normal)",
+                        ));
+                    }
                     let nm = name.clone().unwrap_or(format!("wall{i}"));
                     walls.insert(
                         &nm,
@@ -914,6 +927,7 @@ impl Scene {
                             normal: n,
                         },
                         v,
+                        sv,
                     );
                 }
                 WallSection::Box(BoxWall {
@@ -922,6 +936,7 @@ impl Scene {
                     min,
                     max,
                     velocity,
+                    surface_velocity,
                 }) => {
                     let m = self.material_id(&mats, &k("material"), material)?;
                     let lo = self.vector::<S>(&k("min"), min)?;
@@ -932,8 +947,10 @@ impl Scene {
                         }
                     }
                     let v = self.opt_vector::<S>(&k("velocity"), velocity)?;
+                    // each face of the box moves with the in-plane part of the surface velocity
+                    let sv = self.opt_vector::<S>(&k("surface_velocity"), surface_velocity)?;
                     let nm = name.clone().unwrap_or(format!("wall{i}"));
-                    walls.insert(&nm, m.0, WallShape::Box { min: lo, max: hi }, v);
+                    walls.insert(&nm, m.0, WallShape::Box { min: lo, max: hi }, v, sv);
                 }
             }
         }

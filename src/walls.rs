@@ -43,6 +43,8 @@ pub struct Wall<S: Space> {
     pub shape: WallShape<S>,
     /// prescribed translation velocity [m/s]
     pub velocity: S::V,
+    /// surface velocity [m/s]: the surface moves tangentially without moving the wall (a belt)
+    pub surface_velocity: S::V,
     /// displacement since t = 0 [m]
     pub displacement: S::V,
     /// force the particles exerted on the wall in the last force evaluation [N]
@@ -59,6 +61,9 @@ pub struct PlanePrim<S: Space> {
     pub point: S::V,
     /// unit normal into the particle side
     pub normal: S::V,
+    /// velocity of the surface material in the plane [m/s] (a conveyor belt's surface moves
+    /// while the wall stays put); the wall's surface velocity with its normal part removed
+    pub surface_velocity: S::V,
 }
 
 /// The walls of a scene.
@@ -81,14 +86,17 @@ impl<S: Space> Default for WallSet<S> {
 }
 
 impl<S: Space> WallSet<S> {
-    /// Adds a wall; `normal` of a plane is normalised here.
+    /// Adds a wall; `normal` of a plane is normalised here. `surface_velocity` [m/s] is the
+    /// tangential velocity of its surface (each plane keeps its in-plane part).
     pub fn insert(
         &mut self,
         name: &str,
         material: u16,
         shape: WallShape<S>,
         velocity: S::V,
+        surface_velocity: S::V,
     ) -> WallHandle {
+        let tangential = |n: S::V| surface_velocity - n * surface_velocity.inner(n);
         let h = self.walls.len() as u16;
         match &shape {
             WallShape::Plane { point, normal } => {
@@ -97,6 +105,7 @@ impl<S: Space> WallSet<S> {
                     wall: h,
                     point: *point,
                     normal: n,
+                    surface_velocity: tangential(n),
                 });
             }
             WallShape::Box { min, max } => {
@@ -107,11 +116,13 @@ impl<S: Space> WallSet<S> {
                         wall: h,
                         point: *min,
                         normal: n,
+                        surface_velocity: tangential(n),
                     });
                     self.planes.push(PlanePrim {
                         wall: h,
                         point: *max,
                         normal: -n,
+                        surface_velocity: tangential(-n),
                     });
                 }
             }
@@ -121,6 +132,7 @@ impl<S: Space> WallSet<S> {
             material,
             shape,
             velocity,
+            surface_velocity,
             displacement: S::V::zero(),
             force: S::V::zero(),
         });

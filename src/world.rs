@@ -580,10 +580,8 @@ impl<S: Space> World<S> {
         let predicted = self.config.integrator.predicts_velocity();
         let st = self.evaluate_forces(predicted);
         self.pipeline.contact_evaluations += st.particle_contacts as u64;
-        for w in &self.state.walls.walls {
-            // the particles push the wall with `force`; the wall does work −force·v on them
-            self.state.ledger.wall_work -= w.force.inner(w.velocity) * dt;
-        }
+        // walls (and belt surfaces) do work on the particles
+        self.state.ledger.wall_work += st.wall_power * dt;
         lap(&mut self.pipeline, Stage::ContactForces);
         // 5
         self.body_forces(predicted);

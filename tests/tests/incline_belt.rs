@@ -1,0 +1,94 @@
+//! A sphere on an incline (sliding and rolling limits) and on a belt (surface velocity),
+//! against the rigid-body results.
+
+use demeter_tests::{build, rel_err};
+
+/// One Hertz sphere (R = 5 mm) resting on a floor, with gravity tilted by `theta` so that the
+/// floor is an incline of that angle; `surface` is the floor's surface velocity along x [m/s].
+fn scene(theta_deg: f64, mu: f64, surface: f64) -> String {
+    let t = theta_deg.to_radians();
+    let (gx, gz) = (9.81 * t.sin(), -9.81 * t.cos());
+    format!(
+        r#"
+[simulation]
+duration = 1.0
+dt = "auto"
+gravity = [{gx:e}, 0.0, {gz:e}]
+[contact]
+normal = "hertz"
+[[materials]]
+name = "m"
+youngs_modulus = 1e8
+density = 2500.0
+restitution = 0.5
+friction = {mu:?}
+[[particles]]
+kind = "list"
+material = "m"
+entries = [ {{ position = [0.0, 0.0, 0.004995], radius = 0.005 }} ]
+[[walls]]
+kind = "plane"
+name = "floor"
+material = "m"
+point = [0.0, 0.0, 0.0]
+normal = [0.0, 0.0, 1.0]
+surface_velocity = [{surface:?}, 0.0, 0.0]
+"#
+    )
+}
+
+/// Acceleration along x [m/s²] between t = 0.1 s and t = 0.3 s (after the contact transient).
+fn acceleration(text: &str) -> f64 {
+    let (mut sim, info) = build(text, "incline.toml");
+    let n1 = (0.1 / info.dt).round() as u64;
+    let n2 = (0.3 / info.dt).round() as u64;
+    sim.run_steps(n1).unwrap_or_else(|e| panic!("{e}"));
+    let (t1, v1) = (sim.time(), sim.frame().velocity[0][0]);
+    sim.run_steps(n2 - n1).unwrap_or_else(|e| panic!("{e}"));
+    let (t2, v2) = (sim.time(), sim.frame().velocity[0][0]);
+    (v2 - v1) / (t2 - t1)
+}
+
+#[test]
+fn sphere_slides_down_a_steep_low_friction_incline_at_g_sin_minus_mu_cos() {
+    // 30°, μ = 0.1: rolling would need μ ≥ (2/7) tan θ = 0.165, so it slides
+    let (theta, mu) = (30f64.to_radians(), 0.1);
+    let a = acceleration(&scene(30.0, mu, 0.0));
+    let want = 9.81 * (theta.sin() - mu * theta.cos());
+    eprintln!("sliding: a = {a:.5} m/s², g(sinθ − μ cosθ) = {want:.5}");
+    // 1 %: the transient is over and Coulomb sliding is exact in the model
+    assert!(rel_err(a, want) < 0.01, "{a} vs {want}");
+}
+
+#[test]
+fn sphere_rolls_without_slip_down_a_gentle_incline_at_five_sevenths_g_sin() {
+    // 20°, μ = 0.5 > (2/7) tan 20° = 0.104: rolling without slip
+    let a = acceleration(&scene(20.0, 0.5, 0.0));
+    let want = 5.0 / 7.0 * 9.81 * 20f64.to_radians().sin();
+    eprintln!("rolling: a = {a:.5} m/s², (5/7) g sinθ = {want:.5}");
+    assert!(rel_err(a, want) < 0.01, "{a} vs {want}");
+}
+
+#[test]
+fn sphere_on_a_belt_stops_slipping_with_its_contact_point_at_the_belt_speed() {
+    // level belt at u = 0.5 m/s under a sphere at rest: friction accelerates the centre
+    // (J/m) and spins it back (5J/2m); slip ends when v + ωR = u, so v = 2u/7 and the contact
+    // point moves with the belt (a free sphere is not carried at u: that needs rolling
+    // resistance or neighbours)
+    let u = 0.5;
+    let (mut sim, info) = build(&scene(0.0, 0.5, u), "belt.toml");
+    sim.run_steps((0.3 / info.dt).round() as u64)
+        .unwrap_or_else(|e| panic!("{e}"));
+    let f = sim.frame();
+    let (v, wy) = (f.velocity[0][0], f.angular_velocity[0][1]);
+    let contact_point = v - wy * 0.005;
+    eprintln!(
+        "belt: centre {v:.5} m/s (2u/7 = {:.5}), contact point {contact_point:.5} m/s (u = {u})",
+        2.0 * u / 7.0
+    );
+    assert!(rel_err(v, 2.0 * u / 7.0) < 0.01, "centre {v}");
+    assert!(
+        rel_err(contact_point, u) < 0.01,
+        "contact point {contact_point}"
+    );
+}
