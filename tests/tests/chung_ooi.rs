@@ -264,40 +264,35 @@ fn restitution_of(normal: &str, e_in: f64, kn: Option<f64>, steps_per_contact: f
     got.v_out / v
 }
 
-/// Test 3: the measured restitution equals the input for e = 0.1 … 1.0 (Hertz, calibrated
-/// viscous damping).
-#[test]
-fn chung_ooi_3_hertz_restitution_sweep_returns_the_input_restitution() {
+/// Worst relative restitution error over e = 0.1 … 1.0 at 1000 steps per contact.
+fn worst_restitution_error(law: &str, kn: Option<f64>) -> f64 {
     let mut worst: f64 = 0.0;
     for k in 1..=10 {
         let e_in = k as f64 / 10.0;
-        let e = restitution_of(r#"normal = "hertz""#, e_in, None, 1000.0);
+        let e = restitution_of(law, e_in, kn, 1000.0);
         eprintln!(
-            "C&O 3 Hertz: input e {e_in:.1} → measured {e:.6} ({:+.3e} rel)",
+            "C&O 3 {law}: input e {e_in:.1} → measured {e:.6} ({:+.3e} rel)",
             e / e_in - 1.0
         );
         worst = worst.max(rel_err(e, e_in));
     }
-    // 1 %: the damping is calibrated (RK4 + bisection to 1e-10) for exactly this dimensionless
-    // collision, so only the time discretisation at 1000 steps per contact remains
-    // (≈ (π/1000)² ~ 1e-5); the brief's requirement is 1 %.
+    worst
+}
+
+// 1 % in both laws: the damping is calibrated (RK4 + bisection to 1e-10) for exactly this
+// dimensionless collision, so only the time discretisation at 1000 steps per contact remains
+// (≈ (π/1000)² ~ 1e-5 for Hertz, O(1/1000) for the linear dashpot's jump at touch); the brief's
+// requirement is 1 %.
+#[test]
+fn chung_ooi_3_hertz_restitution_sweep_returns_the_input_restitution() {
+    let worst = worst_restitution_error(r#"normal = "hertz""#, None);
     assert!(worst < 0.01, "worst relative error {worst:e}");
 }
 
 /// Test 3 with the linear spring–dashpot law (kn given): same sweep.
 #[test]
 fn chung_ooi_3_linear_restitution_sweep_returns_the_input_restitution() {
-    let mut worst: f64 = 0.0;
-    for k in 1..=10 {
-        let e_in = k as f64 / 10.0;
-        let e = restitution_of(r#"normal = "linear""#, e_in, Some(1e7), 1000.0);
-        eprintln!(
-            "C&O 3 linear: input e {e_in:.1} → measured {e:.6} ({:+.3e} rel)",
-            e / e_in - 1.0
-        );
-        worst = worst.max(rel_err(e, e_in));
-    }
-    // 1 %, as for Hertz
+    let worst = worst_restitution_error(r#"normal = "linear""#, Some(1e7));
     assert!(worst < 0.01, "worst relative error {worst:e}");
 }
 
