@@ -23,6 +23,8 @@ pub struct BenchOptions {
     pub steps: u64,
     /// where the settled 10⁴ bed is cached between runs
     pub cache: Option<PathBuf>,
+    /// threads of the contact loop during the measured steps (the reference figure is 1)
+    pub threads: usize,
 }
 
 /// Figures of one benchmark run.
@@ -52,6 +54,8 @@ pub struct BenchReport {
     pub bytes_per_particle: f64,
     /// seconds spent settling the bed (0 when loaded from the cache)
     pub settle_seconds: f64,
+    /// threads of the contact loop
+    pub threads: usize,
 }
 
 impl std::fmt::Display for BenchReport {
@@ -65,8 +69,8 @@ impl std::fmt::Display for BenchReport {
         )?;
         writeln!(
             f,
-            "{} steps in {:.3} s, {} neighbour rebuilds (single thread)",
-            self.steps, self.seconds, self.rebuilds
+            "{} steps in {:.3} s, {} neighbour rebuilds, {} thread(s)",
+            self.steps, self.seconds, self.rebuilds, self.threads
         )?;
         writeln!(
             f,
@@ -232,6 +236,10 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport, BenchError> {
         }
         tile(&mut sim, tx, tiles / tx);
     }
+    match &mut sim {
+        Simulation::Spatial(w) => w.config.threads = opts.threads.max(1),
+        Simulation::Planar(w) => w.config.threads = opts.threads.max(1),
+    }
     // warm-up: histories of tiled copies rebuild, caches fill
     sim.run_steps(200)
         .map_err(|e| BenchError::Unstable(e.to_string()))?;
@@ -282,5 +290,6 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport, BenchError> {
         peak_rss: peak_rss(),
         bytes_per_particle: bytes,
         settle_seconds,
+        threads: opts.threads.max(1),
     })
 }

@@ -27,41 +27,46 @@ pub struct ContactStats {
     pub wall_power: f64,
 }
 
-/// Evaluates all contact forces and torques into `p.force` / `p.torque` (which the caller has
-/// zeroed) and the wall reaction sums into `walls` [N].
-///
-/// `vn_eval` are the velocities [m/s] the normal dashpot uses (predicted to the force time by the
-/// half-step integrators); `None` uses the particles' velocity column. Shear increments and the
-/// shear dashpot always use the stored velocities, whose `v Δt` is exactly the displacement of
-/// the drift, so a sticking contact's spring stays consistent with the motion.
+/// Read-only particle columns of the pair loop.
+struct Cols<'a, S: Space> {
+    pos: &'a [S::V],
+    vel: &'a [S::V],
+    vpred: &'a [S::V],
+    omg: &'a [S::A],
+    rad: &'a [f64],
+    mass: &'a [f64],
+    mat: &'a [u16],
+}
+
+/// What one block of rows saw: contacts, largest overlap ratio and its pair.
+type RowStats = (u32, f64, (u32, u32));
+
+/// Pair forces of the neighbour-list rows `rows` into `force`/`torque` (indexed by slot);
+/// `hist` is the history of those rows (starting at `offsets[rows.start]`).
 #[allow(clippy::too_many_arguments)]
-pub fn contact_forces<S: Space, N: NormalLaw, T: TangentialLaw, const PERIODIC: bool>(
+#[inline(always)]
+fn pair_rows<S: Space, N: NormalLaw, T: TangentialLaw, const PERIODIC: bool>(
     normal: N,
     tangential: T,
-    p: &mut ParticleSet<S>,
-    vn_eval: Option<&[S::V]>,
-    list: &mut NeighborList<S>,
-    walls: &mut WallSet<S>,
+    c: &Cols<'_, S>,
+    offsets: &[u32],
+    partner: &[u32],
+    hist: &mut [S::V],
+    rows: std::ops::Range<usize>,
+    force: &mut [S::V],
+    torque: &mut [S::A],
     table: &MaterialPairTable,
     periods: &[f64; 3],
     dt: f64,
-) -> ContactStats {
-    let mut st = ContactStats::default();
-    let n = p.len();
-    let pos = &p.position;
-    let vel = &p.velocity;
-    let omg = &p.angular_velocity;
-    let vpred = vn_eval.unwrap_or(&p.velocity[..]);
-    let rad = &p.radius;
-    let mass = &p.mass;
-    let mat = &p.material;
-    let force = &mut p.force;
-    let torque = &mut p.torque;
+) -> RowStats {
+    let (pos, vel, vpred, omg, rad, mass, mat) =
+        (c.pos, c.vel, c.vpred, c.omg, c.rad, c.mass, c.mat);
+    let k0 = offsets[rows.start] as usize;
     let mut max_ratio = 0.0f64;
     let mut max_pair = (0u32, 0u32);
     let mut contacts = 0u32;
-    for i in 0..n {
-        let (a, b) = (list.offsets[i] as usize, list.offsets[i + 1] as usize);
+    for i in rows {
+        let (a, b) = (offsets[i] as usize, offsets[i + 1] as usize);
         if a == b {
             continue;
         }
@@ -75,7 +80,7 @@ pub fn contact_forces<S: Space, N: NormalLaw, T: TangentialLaw, const PERIODIC: 
         let mut fi = S::V::zero();
         let mut ti = S::A::zero();
         for k in a..b {
-            let j = list.partner[k] as usize;
+            let j = partner[k] as usize;
             let mut d = pos[j] - xi;
             if PERIODIC {
                 min_image::<S>(&mut d, periods);
@@ -86,8 +91,8 @@ pub fn contact_forces<S: Space, N: NormalLaw, T: TangentialLaw, const PERIODIC: 
             if dist2 >= rsum * rsum {
                 // a separated pair forgets its shear spring (written only when set, so the
                 // cache lines of the many non-touching candidates stay clean)
-                if T::ACTIVE && list.history[k] != S::V::zero() {
-                    list.history[k] = S::V::zero();
+                if T::ACTIVE && hist[k - k0] != S::V::zero() {
+                    hist[k - k0] = S::V::zero();
                 }
                 continue;
             }
@@ -122,7 +127,7 @@ pub fn contact_forces<S: Space, N: NormalLaw, T: TangentialLaw, const PERIODIC: 
                 let kt = normal.shear_stiffness(pp, sqrt_rd);
                 // η √(m* k_t) = η √(m* k_n) √(k_t/k_n), the ratio being a pair constant
                 let ct = visc * pp.sqrt_kt_kn + pp.beta * kt;
-                let ft = tangential.force(pp, kt, ct, fnm, vt, nrm, &mut list.history[k], dt);
+                let ft = tangential.force(pp, kt, ct, fnm, vt, nrm, &mut hist[k - k0], dt);
                 f += ft;
                 let tq = S::cross_vv(nrm, ft);
                 ti += tq * ai;
@@ -134,6 +139,153 @@ pub fn contact_forces<S: Space, N: NormalLaw, T: TangentialLaw, const PERIODIC: 
         force[i] += fi;
         torque[i] += ti;
     }
+    (contacts, max_ratio, max_pair)
+}
+
+/// Per-thread accumulators of the parallel pair loop (pipeline scratch).
+#[derive(Clone, Debug)]
+pub struct ThreadBuffers<S: Space> {
+    force: Vec<Vec<S::V>>,
+    torque: Vec<Vec<S::A>>,
+}
+
+impl<S: Space> Default for ThreadBuffers<S> {
+    fn default() -> Self {
+        Self {
+            force: Vec::new(),
+            torque: Vec::new(),
+        }
+    }
+}
+
+/// Evaluates all contact forces and torques into `p.force` / `p.torque` (which the caller has
+/// set to the body forces) and the wall reaction sums into `walls` [N].
+///
+/// `vn_eval` are the velocities [m/s] the normal dashpot uses (predicted to the force time by the
+/// half-step integrators); `None` uses the particles' velocity column. Shear increments and the
+/// shear dashpot always use the stored velocities, whose `v Δt` is exactly the displacement of
+/// the drift, so a sticking contact's spring stays consistent with the motion.
+///
+/// With `threads` > 1 the rows are cut into that many blocks of equal pair counts; each block
+/// accumulates into its own force buffers, which are then added in block order. The blocks and
+/// the order do not depend on scheduling, so a run is bit-identical for a given thread count
+/// (not across thread counts: the sums are grouped differently).
+#[allow(clippy::too_many_arguments)]
+pub fn contact_forces<S: Space, N: NormalLaw, T: TangentialLaw, const PERIODIC: bool>(
+    normal: N,
+    tangential: T,
+    p: &mut ParticleSet<S>,
+    vn_eval: Option<&[S::V]>,
+    list: &mut NeighborList<S>,
+    walls: &mut WallSet<S>,
+    table: &MaterialPairTable,
+    periods: &[f64; 3],
+    dt: f64,
+    threads: usize,
+    buffers: &mut ThreadBuffers<S>,
+) -> ContactStats {
+    let mut st = ContactStats::default();
+    let n = p.len();
+    let cols = Cols::<S> {
+        pos: &p.position,
+        vel: &p.velocity,
+        vpred: vn_eval.unwrap_or(&p.velocity[..]),
+        omg: &p.angular_velocity,
+        rad: &p.radius,
+        mass: &p.mass,
+        mat: &p.material,
+    };
+    let (offsets, partner) = (&list.offsets, &list.partner);
+    let threads = threads.clamp(1, 64).min(n.max(1));
+    let (contacts, mut max_ratio, mut max_pair) = if threads == 1 {
+        pair_rows::<S, N, T, PERIODIC>(
+            normal,
+            tangential,
+            &cols,
+            offsets,
+            partner,
+            &mut list.history,
+            0..n,
+            &mut p.force,
+            &mut p.torque,
+            table,
+            periods,
+            dt,
+        )
+    } else {
+        // row blocks of equal pair counts
+        let total = partner.len();
+        let mut bounds = vec![0usize];
+        let mut row = 0usize;
+        for t in 1..threads {
+            let target = (total * t / threads) as u32;
+            while row < n && offsets[row] < target {
+                row += 1;
+            }
+            bounds.push(row.max(*bounds.last().unwrap_or(&0)));
+        }
+        bounds.push(n);
+        buffers.force.resize_with(threads, Vec::new);
+        buffers.torque.resize_with(threads, Vec::new);
+        // split the history into the blocks' contiguous ranges
+        let mut hist_blocks: Vec<&mut [S::V]> = Vec::with_capacity(threads);
+        let mut rest: &mut [S::V] = &mut list.history;
+        for t in 0..threads {
+            let len = (offsets[bounds[t + 1]] - offsets[bounds[t]]) as usize;
+            let (head, tail) = std::mem::take(&mut rest).split_at_mut(len);
+            hist_blocks.push(head);
+            rest = tail;
+        }
+        let mut results: Vec<RowStats> = vec![(0, 0.0, (0, 0)); threads];
+        let cols_ref = &cols;
+        rayon::scope(|s| {
+            for ((((hist, fbuf), tbuf), res), t) in hist_blocks
+                .into_iter()
+                .zip(buffers.force.iter_mut())
+                .zip(buffers.torque.iter_mut())
+                .zip(results.iter_mut())
+                .zip(0..threads)
+            {
+                let rows = bounds[t]..bounds[t + 1];
+                s.spawn(move |_| {
+                    fbuf.clear();
+                    fbuf.resize(n, S::V::zero());
+                    tbuf.clear();
+                    tbuf.resize(n, S::A::zero());
+                    *res = pair_rows::<S, N, T, PERIODIC>(
+                        normal, tangential, cols_ref, offsets, partner, hist, rows, fbuf, tbuf,
+                        table, periods, dt,
+                    );
+                });
+            }
+        });
+        for t in 0..threads {
+            for (f, b) in p.force.iter_mut().zip(&buffers.force[t]) {
+                *f += *b;
+            }
+            for (q, b) in p.torque.iter_mut().zip(&buffers.torque[t]) {
+                *q += *b;
+            }
+        }
+        let mut agg = (0u32, 0.0f64, (0u32, 0u32));
+        for r in results {
+            agg.0 += r.0;
+            if r.1 > agg.1 {
+                agg.1 = r.1;
+                agg.2 = r.2;
+            }
+        }
+        agg
+    };
+    let pos = &p.position;
+    let vel = &p.velocity;
+    let omg = &p.angular_velocity;
+    let vpred = vn_eval.unwrap_or(&p.velocity[..]);
+    let rad = &p.radius;
+    let mass = &p.mass;
+    let mat = &p.material;
+    let force = &mut p.force;
+    let torque = &mut p.torque;
     st.particle_contacts = contacts;
     st.pairs_tested = list.partner.len() as u32;
     // walls

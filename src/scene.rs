@@ -147,6 +147,8 @@ pub struct SimulationSection {
     /// reorder particles by cell at rebuilds
     #[serde(default = "default_true")]
     pub sort_particles: bool,
+    /// threads of the contact loop (default 1); a run is bit-identical for a given count
+    pub threads: Option<u32>,
 }
 
 /// `[domain]`
@@ -1078,6 +1080,13 @@ impl Scene {
             domain,
             sort_particles: sim.sort_particles,
             guard,
+            threads: match sim.threads {
+                Some(0) => {
+                    return Err(self.err("simulation.threads", "must be ≥ 1"));
+                }
+                Some(t) => t as usize,
+                None => 1,
+            },
         };
         let mut world = World::new(mats, &overrides, model, config, particles, walls, skin);
         // time step

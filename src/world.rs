@@ -111,6 +111,8 @@ pub struct SimConfig<S: Space> {
     pub sort_particles: bool,
     /// stability guard limits
     pub guard: GuardConfig,
+    /// threads of the contact loop (1: serial); results are bit-identical for a given count
+    pub threads: usize,
 }
 
 /// Everything that evolves in time; what a checkpoint stores.
@@ -340,6 +342,8 @@ pub struct DemPipeline<S: Space> {
     pub contact_evaluations: u64,
     /// smallest radius [m], cached (radii do not change during a run)
     min_radius: Option<f64>,
+    /// per-thread force accumulators of the parallel contact loop
+    thread_buffers: crate::forces::ThreadBuffers<S>,
 }
 
 impl<S: Space> Default for DemPipeline<S> {
@@ -351,6 +355,7 @@ impl<S: Space> Default for DemPipeline<S> {
             last_stats: ContactStats::default(),
             contact_evaluations: 0,
             min_radius: None,
+            thread_buffers: Default::default(),
         }
     }
 }
@@ -442,12 +447,18 @@ impl<S: Space> World<S> {
             &self.pairs,
         );
         let ev = predicted.then_some(&self.pipeline.vel_eval[..]);
+        let threads = self.config.threads;
+        let bufs = &mut self.pipeline.thread_buffers;
         macro_rules! go {
             ($n:expr, $t:expr) => {
                 if periodic {
-                    contact_forces::<S, _, _, true>($n, $t, p, ev, l, w, tb, &periods, dt)
+                    contact_forces::<S, _, _, true>(
+                        $n, $t, p, ev, l, w, tb, &periods, dt, threads, bufs,
+                    )
                 } else {
-                    contact_forces::<S, _, _, false>($n, $t, p, ev, l, w, tb, &periods, dt)
+                    contact_forces::<S, _, _, false>(
+                        $n, $t, p, ev, l, w, tb, &periods, dt, threads, bufs,
+                    )
                 }
             };
         }

@@ -66,6 +66,9 @@ enum Command {
             default_value = "target/demeter-bench-bed.ckpt"
         )]
         cache: PathBuf,
+        /// Threads of the contact loop (the reference figure is single-threaded).
+        #[arg(long, default_value_t = 1)]
+        threads: usize,
     },
     /// Speed against accuracy, and where the integrators fail.
     Study {
@@ -172,7 +175,12 @@ fn main() -> ExitCode {
             quiet,
         } => run(scene.as_deref(), out, resume, quiet),
         Command::Check { scene } => check(&scene).map_err(Failure::Error),
-        Command::Bench { n, steps, cache } => bench(n, steps, cache).map_err(Failure::Error),
+        Command::Bench {
+            n,
+            steps,
+            cache,
+            threads,
+        } => bench(n, steps, cache, threads).map_err(Failure::Error),
         Command::Study { what } => study(what).map_err(Failure::Error),
     };
     match result {
@@ -635,7 +643,7 @@ fn scene_dt(scene: &Scene) -> f64 {
     scene.build().map_or(f64::NAN, |s| s.dt())
 }
 
-fn bench(n: usize, steps: u64, cache: PathBuf) -> Result<(), CliError> {
+fn bench(n: usize, steps: u64, cache: PathBuf, threads: usize) -> Result<(), CliError> {
     if let Some(dir) = cache.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(io_err(dir))?;
     }
@@ -643,6 +651,7 @@ fn bench(n: usize, steps: u64, cache: PathBuf) -> Result<(), CliError> {
         n,
         steps,
         cache: Some(cache),
+        threads,
     })?;
     println!("{report}");
     Ok(())

@@ -240,3 +240,68 @@ fn disc_scene_runs_and_stays_in_the_plane() {
     );
     assert!(spinning > 0);
 }
+
+/// The contact loop on two threads: bit-identical between runs (fixed row blocks, fixed
+/// summation order), and equal to the serial run up to the regrouping of the force sums.
+#[test]
+fn two_thread_runs_are_bit_identical_and_match_the_serial_run() {
+    let threaded = POUR_3D.replacen("[simulation]", "[simulation]\nthreads = 2", 1);
+    two_builds_run_bit_identically(&threaded, "pour_3d_threads.toml", N_3D);
+    // against the serial run on a compressed bed (every contact active from step 0) over a few
+    // steps, before granular chaos amplifies the regrouped round-off
+    let bed = r#"
+[simulation]
+duration = 1.0
+dt = "auto"
+gravity = [0.0, 0.0, -9.81]
+[domain]
+min = [0.0, 0.0, -0.01]
+max = [0.012, 0.012, 0.1]
+periodic = ["x", "y"]
+[contact]
+normal = "hertz"
+[[materials]]
+name = "bead"
+youngs_modulus = 1.0e7
+density = 2500.0
+restitution = 0.5
+friction = 0.5
+[[particles]]
+kind = "lattice"
+material = "bead"
+radius = 0.001
+origin = [0.001, 0.001, 0.00098]
+spacing = 0.00198
+count = [6, 6, 6]
+[[walls]]
+kind = "plane"
+material = "bead"
+point = [0.0, 0.0, 0.0]
+normal = [0.0, 0.0, 1.0]
+"#;
+    let (mut a, _) = build(
+        &bed.replacen("[simulation]", "[simulation]\nthreads = 2", 1),
+        "bed2.toml",
+    );
+    let (mut b, _) = build(bed, "bed1.toml");
+    a.run_steps(50).unwrap();
+    b.run_steps(50).unwrap();
+    let (fa, fb) = (a.frame(), b.frame());
+    let (mut dx, mut df, mut fmax): (f64, f64, f64) = (0.0, 0.0, 0.0);
+    for i in 0..fa.id.len() {
+        for k in 0..3 {
+            dx = dx.max((fa.position[i][k] - fb.position[i][k]).abs());
+            df = df.max((fa.force[i][k] - fb.force[i][k]).abs());
+            fmax = fmax.max(fb.force[i][k].abs());
+        }
+    }
+    eprintln!(
+        "2 threads vs serial after 50 steps: position difference {dx:.3e} m, force difference {:.3e} of the largest force, contacts {:?}",
+        df / fmax,
+        a.contact_count()
+    );
+    assert!(a.contact_count().0 > 300, "the comparison needs contacts");
+    // only the grouping of the force sums differs: round-off, ~1e-16 of the forces
+    assert!(df / fmax < 1e-12, "threads changed the forces: {df} N");
+    assert!(dx < 1e-13, "threads changed the motion: {dx} m");
+}
