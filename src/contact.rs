@@ -60,6 +60,15 @@ pub enum TangentialKind {
     Spring,
 }
 
+/// Which rolling-resistance law a scene uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum RollingKind {
+    /// none: spheres roll freely
+    None,
+    /// constant directional torque (see [`ConstantTorque`])
+    ConstantTorque,
+}
+
 /// How contacts dissipate energy.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub enum Damping {
@@ -81,6 +90,8 @@ pub struct ContactModel {
     pub normal: NormalKind,
     /// tangential law
     pub tangential: TangentialKind,
+    /// rolling resistance
+    pub rolling: RollingKind,
     /// contact damping
     pub damping: Damping,
 }
@@ -221,6 +232,66 @@ impl TangentialLaw for ShearSpring {
         }
         *hist = h;
         ft
+    }
+}
+
+/// The rolling-resistance part of a contact law.
+pub trait RollingLaw: Copy + Send + Sync + 'static {
+    /// Whether the law acts at all.
+    const ACTIVE: bool;
+    /// Rolling-resistance torque [N·m] on the first body for the rolling part `w_roll` [rad/s]
+    /// of the relative spin, normal force `fn_` [N], effective radius `r_eff` [m] and effective
+    /// moment of inertia `i_eff` [kg·m²] over the step `dt` [s].
+    fn torque<A: Linear>(
+        &self,
+        mu_r: f64,
+        fn_: f64,
+        r_eff: f64,
+        w_roll: A,
+        i_eff: f64,
+        dt: f64,
+    ) -> A;
+}
+
+/// No rolling resistance.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct NoRolling;
+
+impl RollingLaw for NoRolling {
+    const ACTIVE: bool = false;
+    #[inline(always)]
+    fn torque<A: Linear>(&self, _: f64, _: f64, _: f64, _: A, _: f64, _: f64) -> A {
+        A::zero()
+    }
+}
+
+/// Constant directional torque (model A of Ai, Chen, Rotter & Ooi 2011; as in LIGGGHTS' `cdt`):
+/// `M_r = −μ_r R* F_n ŵ_r`, opposing the relative rolling spin. So that it cannot reverse the
+/// spin within one step (the chatter of the plain model at rest), its magnitude is limited to
+/// `I* |w_r| / Δt`, the torque that stops the relative rolling in one step. A sphere then rests
+/// on an incline for tan θ ≤ μ_r (and μ ≥ tan θ) and rolls above.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct ConstantTorque;
+
+impl RollingLaw for ConstantTorque {
+    const ACTIVE: bool = true;
+    #[inline(always)]
+    fn torque<A: Linear>(
+        &self,
+        mu_r: f64,
+        fn_: f64,
+        r_eff: f64,
+        w_roll: A,
+        i_eff: f64,
+        dt: f64,
+    ) -> A {
+        let w2 = w_roll.norm2();
+        if w2 == 0.0 || mu_r == 0.0 {
+            return A::zero();
+        }
+        let w = w2.sqrt();
+        let m = (mu_r * r_eff * fn_).min(i_eff * w / dt);
+        w_roll * (-m / w)
     }
 }
 

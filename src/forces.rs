@@ -3,7 +3,7 @@
 //! Generic over the normal and tangential parts of the contact law and over periodicity, so the
 //! compiler emits one specialised loop per combination a scene uses.
 
-use crate::contact::{NormalLaw, TangentialLaw};
+use crate::contact::{NormalLaw, RollingLaw, TangentialLaw};
 use crate::material::MaterialPairTable;
 use crate::neighbor::{NeighborList, min_image};
 use crate::particles::ParticleSet;
@@ -35,6 +35,7 @@ struct Cols<'a, S: Space> {
     omg: &'a [S::A],
     rad: &'a [f64],
     mass: &'a [f64],
+    iinv: &'a [f64],
     mat: &'a [u16],
 }
 
@@ -45,9 +46,10 @@ type RowStats = (u32, f64, (u32, u32));
 /// `hist` is the history of those rows (starting at `offsets[rows.start]`).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn pair_rows<S: Space, N: NormalLaw, T: TangentialLaw, const PERIODIC: bool>(
+fn pair_rows<S: Space, N: NormalLaw, T: TangentialLaw, R: RollingLaw, const PERIODIC: bool>(
     normal: N,
     tangential: T,
+    rolling: R,
     c: &Cols<'_, S>,
     offsets: &[u32],
     partner: &[u32],
@@ -133,6 +135,13 @@ fn pair_rows<S: Space, N: NormalLaw, T: TangentialLaw, const PERIODIC: bool>(
                 ti += tq * ai;
                 torque[j] += tq * aj;
             }
+            if R::ACTIVE {
+                let w_roll = S::roll_part(wi - omg[j], nrm);
+                let i_eff = 1.0 / (c.iinv[i] + c.iinv[j]);
+                let mr = rolling.torque(pp.rolling_friction, fnm, r_eff, w_roll, i_eff, dt);
+                ti += mr;
+                torque[j] -= mr;
+            }
             fi += f;
             force[j] -= f;
         }
@@ -171,9 +180,16 @@ impl<S: Space> Default for ThreadBuffers<S> {
 /// the order do not depend on scheduling, so a run is bit-identical for a given thread count
 /// (not across thread counts: the sums are grouped differently).
 #[allow(clippy::too_many_arguments)]
-pub fn contact_forces<S: Space, N: NormalLaw, T: TangentialLaw, const PERIODIC: bool>(
+pub fn contact_forces<
+    S: Space,
+    N: NormalLaw,
+    T: TangentialLaw,
+    R: RollingLaw,
+    const PERIODIC: bool,
+>(
     normal: N,
     tangential: T,
+    rolling: R,
     p: &mut ParticleSet<S>,
     vn_eval: Option<&[S::V]>,
     list: &mut NeighborList<S>,
@@ -193,14 +209,16 @@ pub fn contact_forces<S: Space, N: NormalLaw, T: TangentialLaw, const PERIODIC: 
         omg: &p.angular_velocity,
         rad: &p.radius,
         mass: &p.mass,
+        iinv: &p.inv_inertia,
         mat: &p.material,
     };
     let (offsets, partner) = (&list.offsets, &list.partner);
     let threads = threads.clamp(1, 64).min(n.max(1));
     let (contacts, mut max_ratio, mut max_pair) = if threads == 1 {
-        pair_rows::<S, N, T, PERIODIC>(
+        pair_rows::<S, N, T, R, PERIODIC>(
             normal,
             tangential,
+            rolling,
             &cols,
             offsets,
             partner,
@@ -252,9 +270,9 @@ pub fn contact_forces<S: Space, N: NormalLaw, T: TangentialLaw, const PERIODIC: 
                     fbuf.resize(n, S::V::zero());
                     tbuf.clear();
                     tbuf.resize(n, S::A::zero());
-                    *res = pair_rows::<S, N, T, PERIODIC>(
-                        normal, tangential, cols_ref, offsets, partner, hist, rows, fbuf, tbuf,
-                        table, periods, dt,
+                    *res = pair_rows::<S, N, T, R, PERIODIC>(
+                        normal, tangential, rolling, cols_ref, offsets, partner, hist, rows, fbuf,
+                        tbuf, table, periods, dt,
                     );
                 });
             }
@@ -284,6 +302,7 @@ pub fn contact_forces<S: Space, N: NormalLaw, T: TangentialLaw, const PERIODIC: 
     let rad = &p.radius;
     let mass = &p.mass;
     let mat = &p.material;
+    let p_iinv = &p.inv_inertia;
     let force = &mut p.force;
     let torque = &mut p.torque;
     st.particle_contacts = contacts;
@@ -333,6 +352,11 @@ pub fn contact_forces<S: Space, N: NormalLaw, T: TangentialLaw, const PERIODIC: 
             let ft = tangential.force(pp, kt, ct, fnm, vt, nrm, &mut list.wall_history[k], dt);
             f += ft;
             torque[i] += S::cross_vv(nrm, ft) * ai;
+        }
+        if R::ACTIVE {
+            let w_roll = S::roll_part(omg[i], nrm);
+            let i_eff = 1.0 / p_iinv[i];
+            torque[i] += rolling.torque(pp.rolling_friction, fnm, ri, w_roll, i_eff, dt);
         }
         force[i] += f;
         wall.force -= f;

@@ -28,6 +28,8 @@ pub struct Material {
     pub friction: f64,
     /// contact cohesion c [N] in the shear cap `Fs_max = Fn tanφ + c` (Cundall & Strack 1979)
     pub cohesion: f64,
+    /// rolling friction coefficient μ_r [-] of the rolling-resistance torque `μ_r R* F_n`
+    pub rolling_friction: f64,
 }
 
 impl Material {
@@ -87,6 +89,8 @@ pub struct PairOverride {
     pub friction: Option<f64>,
     /// cohesion [N]
     pub cohesion: Option<f64>,
+    /// rolling friction [-]
+    pub rolling_friction: Option<f64>,
 }
 
 /// Everything a contact law needs for one material pair.
@@ -100,6 +104,8 @@ pub struct PairParams {
     pub friction: f64,
     /// cohesion c [N]
     pub cohesion: f64,
+    /// rolling friction μ_r [-]
+    pub rolling_friction: f64,
     /// restitution e [-]
     pub restitution: f64,
     /// dimensionless viscous damping η: c = η √(m* k) with k the tangent stiffness [-]
@@ -147,6 +153,7 @@ impl MaterialPairTable {
                     g_star,
                     friction: (a.friction * b.friction).sqrt(),
                     cohesion: (a.cohesion * b.cohesion).sqrt(),
+                    rolling_friction: (a.rolling_friction * b.rolling_friction).sqrt(),
                     restitution: (a.restitution * b.restitution).sqrt(),
                     ..PairParams::default()
                 });
@@ -166,6 +173,9 @@ impl MaterialPairTable {
                 }
                 if let Some(v) = o.cohesion {
                     p.cohesion = v;
+                }
+                if let Some(v) = o.rolling_friction {
+                    p.rolling_friction = v;
                 }
             }
         }

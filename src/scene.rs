@@ -5,7 +5,7 @@
 //! `scenes/x.toml:12:1: particles[0].radius: must be > 0 (got -0.001 m)`.
 //! See `scenes/*.toml` for documented examples of every section.
 
-use crate::contact::{ContactModel, Damping, NormalKind, TangentialKind};
+use crate::contact::{ContactModel, Damping, NormalKind, RollingKind, TangentialKind};
 use crate::integrator::Integrator;
 use crate::material::{Material, MaterialId, MaterialSet, PairOverride};
 use crate::neighbor::Domain;
@@ -180,6 +180,8 @@ pub struct ContactSection {
     pub damping: Option<String>,
     /// β of C = βK [s]
     pub beta: Option<f64>,
+    /// rolling resistance: "none" (default) or "constant_torque"
+    pub rolling: Option<String>,
 }
 
 /// `[[materials]]`
@@ -201,6 +203,9 @@ pub struct MaterialSection {
     /// cohesion [N]
     #[serde(default)]
     pub cohesion: f64,
+    /// rolling friction coefficient [-]
+    #[serde(default)]
+    pub rolling_friction: f64,
 }
 
 /// `[[pairs]]`: values for one material pair
@@ -215,6 +220,8 @@ pub struct PairSection {
     pub friction: Option<f64>,
     /// cohesion [N]
     pub cohesion: Option<f64>,
+    /// rolling friction [-]
+    pub rolling_friction: Option<f64>,
 }
 
 /// One particle of an explicit list.
@@ -786,9 +793,20 @@ impl Scene {
         if c.beta.is_some() && !matches!(damping, Damping::StiffnessProportional { .. }) {
             return Err(self.err("contact.beta", "only used with damping = \"stiffness\""));
         }
+        let rolling = match c.rolling.as_deref().unwrap_or("none") {
+            "none" => RollingKind::None,
+            "constant_torque" => RollingKind::ConstantTorque,
+            o => {
+                return Err(self.err(
+                    "contact.rolling",
+                    format!("must be \"none\" or \"constant_torque\" (got \"{o}\")"),
+                ));
+            }
+        };
         let model = ContactModel {
             normal,
             tangential,
+            rolling,
             damping,
         };
         // materials
@@ -841,6 +859,13 @@ impl Scene {
                 (None, _) => 0.0,
             };
             let coh = self.range(&k("cohesion"), m.cohesion, 0.0, f64::MAX, "[0, ∞) N")?;
+            let mu_r = self.range(
+                &k("rolling_friction"),
+                m.rolling_friction,
+                0.0,
+                f64::MAX,
+                "[0, ∞)",
+            )?;
             mats.insert(Material {
                 name: m.name.clone(),
                 youngs_modulus: e,
@@ -849,6 +874,7 @@ impl Scene {
                 restitution: e_rest,
                 friction: mu,
                 cohesion: coh,
+                rolling_friction: mu_r,
             });
         }
         let mut overrides = Vec::new();
@@ -867,12 +893,16 @@ impl Scene {
             if let Some(c) = p.cohesion {
                 self.range(&k("cohesion"), c, 0.0, f64::MAX, "[0, ∞) N")?;
             }
+            if let Some(c) = p.rolling_friction {
+                self.range(&k("rolling_friction"), c, 0.0, f64::MAX, "[0, ∞)")?;
+            }
             overrides.push(PairOverride {
                 a,
                 b,
                 restitution: p.restitution,
                 friction: p.friction,
                 cohesion: p.cohesion,
+                rolling_friction: p.rolling_friction,
             });
         }
         // particles

@@ -109,6 +109,9 @@ pub trait Space: Copy + Clone + Debug + Default + Send + Sync + 'static {
     fn cross_av(w: Self::A, r: Self::V) -> Self::V;
     /// `r × f`: the torque [N·m] of force `f` [N] at arm `r` [m].
     fn cross_vv(r: Self::V, f: Self::V) -> Self::A;
+    /// The rolling part of a relative spin `w` [rad/s] at a contact of normal `n`: the part
+    /// perpendicular to `n` in 3-D (the twist about `n` is left out), all of it in 2-D.
+    fn roll_part(w: Self::A, n: Self::V) -> Self::A;
     /// Projects a 3-D vector into this space (drops z in 2-D).
     fn from_3(v: Vector3<f64>) -> Self::V;
     /// Embeds a vector of this space in 3-D (z = 0 in 2-D).
@@ -142,6 +145,10 @@ impl Space for Spatial {
     #[inline]
     fn cross_vv(r: Self::V, f: Self::V) -> Self::A {
         r.cross(&f)
+    }
+    #[inline]
+    fn roll_part(w: Self::A, n: Self::V) -> Self::A {
+        w - n * w.dot(&n)
     }
     #[inline]
     fn from_3(v: Vector3<f64>) -> Self::V {
@@ -180,6 +187,10 @@ impl Space for Planar {
     #[inline]
     fn cross_vv(r: Self::V, f: Self::V) -> Self::A {
         r.x * f.y - r.y * f.x
+    }
+    #[inline]
+    fn roll_part(w: Self::A, _n: Self::V) -> Self::A {
+        w
     }
     #[inline]
     fn from_3(v: Vector3<f64>) -> Self::V {

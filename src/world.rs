@@ -6,7 +6,8 @@
 //! step through the stages of [`Stage`], in that order.
 
 use crate::contact::{
-    ContactModel, HertzNormal, LinearNormal, NoFriction, NormalKind, ShearSpring, TangentialKind,
+    ConstantTorque, ContactModel, HertzNormal, LinearNormal, NoFriction, NoRolling, NormalKind,
+    RollingKind, ShearSpring, TangentialKind,
 };
 use crate::forces::{ContactStats, contact_forces, elastic_energy};
 use crate::integrator::Integrator;
@@ -450,23 +451,37 @@ impl<S: Space> World<S> {
         let threads = self.config.threads;
         let bufs = &mut self.pipeline.thread_buffers;
         macro_rules! go {
-            ($n:expr, $t:expr) => {
+            ($n:expr, $t:expr, $r:expr) => {
                 if periodic {
-                    contact_forces::<S, _, _, true>(
-                        $n, $t, p, ev, l, w, tb, &periods, dt, threads, bufs,
+                    contact_forces::<S, _, _, _, true>(
+                        $n, $t, $r, p, ev, l, w, tb, &periods, dt, threads, bufs,
                     )
                 } else {
-                    contact_forces::<S, _, _, false>(
-                        $n, $t, p, ev, l, w, tb, &periods, dt, threads, bufs,
+                    contact_forces::<S, _, _, _, false>(
+                        $n, $t, $r, p, ev, l, w, tb, &periods, dt, threads, bufs,
                     )
                 }
             };
         }
+        macro_rules! with_rolling {
+            ($n:expr, $t:expr) => {
+                match self.contact.rolling {
+                    RollingKind::None => go!($n, $t, NoRolling),
+                    RollingKind::ConstantTorque => go!($n, $t, ConstantTorque),
+                }
+            };
+        }
         match (self.contact.normal, self.contact.tangential) {
-            (NormalKind::Linear { .. }, TangentialKind::None) => go!(LinearNormal, NoFriction),
-            (NormalKind::Linear { .. }, TangentialKind::Spring) => go!(LinearNormal, ShearSpring),
-            (NormalKind::Hertz, TangentialKind::None) => go!(HertzNormal, NoFriction),
-            (NormalKind::Hertz, TangentialKind::Spring) => go!(HertzNormal, ShearSpring),
+            (NormalKind::Linear { .. }, TangentialKind::None) => {
+                with_rolling!(LinearNormal, NoFriction)
+            }
+            (NormalKind::Linear { .. }, TangentialKind::Spring) => {
+                with_rolling!(LinearNormal, ShearSpring)
+            }
+            (NormalKind::Hertz, TangentialKind::None) => with_rolling!(HertzNormal, NoFriction),
+            (NormalKind::Hertz, TangentialKind::Spring) => {
+                with_rolling!(HertzNormal, ShearSpring)
+            }
         }
     }
 

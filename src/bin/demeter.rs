@@ -604,6 +604,11 @@ fn model_costs(scene: &Scene, steps: u64) {
         s.file.contact.ks = None;
         parts.push(("tangential spring with history (friction)", s));
     }
+    if f.contact.rolling.as_deref().unwrap_or("none") != "none" {
+        let mut s = scene.clone();
+        s.file.contact.rolling = None;
+        parts.push(("rolling resistance", s));
+    }
     if f.contact.damping.as_deref().unwrap_or("restitution") != "none" {
         let mut s = scene.clone();
         s.file.contact.damping = Some("none".into());

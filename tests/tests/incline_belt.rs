@@ -6,6 +6,16 @@ use demeter_tests::{build, rel_err};
 /// One Hertz sphere (R = 5 mm) resting on a floor, with gravity tilted by `theta` so that the
 /// floor is an incline of that angle; `surface` is the floor's surface velocity along x [m/s].
 fn scene(theta_deg: f64, mu: f64, surface: f64) -> String {
+    scene_rolling(theta_deg, mu, surface, 0.0)
+}
+
+/// [`scene`] with constant-torque rolling resistance of coefficient `mu_r` (0: none).
+fn scene_rolling(theta_deg: f64, mu: f64, surface: f64, mu_r: f64) -> String {
+    let rolling = if mu_r > 0.0 {
+        "rolling = \"constant_torque\""
+    } else {
+        ""
+    };
     let t = theta_deg.to_radians();
     let (gx, gz) = (9.81 * t.sin(), -9.81 * t.cos());
     format!(
@@ -16,12 +26,14 @@ dt = "auto"
 gravity = [{gx:e}, 0.0, {gz:e}]
 [contact]
 normal = "hertz"
+{rolling}
 [[materials]]
 name = "m"
 youngs_modulus = 1e8
 density = 2500.0
 restitution = 0.5
 friction = {mu:?}
+rolling_friction = {mu_r:?}
 [[particles]]
 kind = "list"
 material = "m"
@@ -91,4 +103,45 @@ fn sphere_on_a_belt_stops_slipping_with_its_contact_point_at_the_belt_speed() {
         rel_err(contact_point, u) < 0.01,
         "contact point {contact_point}"
     );
+}
+
+#[test]
+fn rolling_resistance_holds_a_sphere_at_rest_below_its_angle_and_lets_it_roll_above() {
+    // 10°: tan θ = 0.176 < μ_r = 0.3 (and < μ = 0.5): the sphere stays put
+    let (mut sim, info) = build(&scene_rolling(10.0, 0.5, 0.0, 0.3), "rest.toml");
+    sim.run_steps((0.5 / info.dt).round() as u64)
+        .unwrap_or_else(|e| panic!("{e}"));
+    let f = sim.frame();
+    let (x, v) = (f.position[0][0], f.velocity[0][0]);
+    eprintln!("rolling resistance at 10°: x = {x:.3e} m, v = {v:.3e} m/s after 0.5 s");
+    // free rolling would have gone ½·(5/7)g sin10°·t² = 0.15 m at 0.61 m/s. The constant torque,
+    // limited to what stops the relative spin in one step, lags the friction torque by a step
+    // and lets the sphere creep (measured 6e-5 m, 1.2e-4 m/s): held to 1e-3 of free rolling.
+    // An elastic-plastic rolling spring (EPSD) would hold it exactly.
+    let free_x = 0.5 * 5.0 / 7.0 * 9.81 * 10f64.to_radians().sin() * 0.25;
+    let free_v = 5.0 / 7.0 * 9.81 * 10f64.to_radians().sin() * 0.5;
+    assert!(
+        x.abs() < 1e-3 * free_x && v.abs() < 1e-3 * free_v,
+        "x {x}, v {v}"
+    );
+    // 20°, μ_r = 0.1 < tan θ: it rolls, at a = (5/7) g (sin θ − μ_r cos θ)
+    let t = 20f64.to_radians();
+    let a = acceleration(&scene_rolling(20.0, 0.5, 0.0, 0.1));
+    let want = 5.0 / 7.0 * 9.81 * (t.sin() - 0.1 * t.cos());
+    eprintln!("rolling against resistance: a = {a:.5} m/s², (5/7) g (sinθ − μ_r cosθ) = {want:.5}");
+    assert!(rel_err(a, want) < 0.01, "{a} vs {want}");
+}
+
+#[test]
+fn sphere_with_rolling_resistance_on_a_belt_is_carried_at_the_belt_speed() {
+    // rolling resistance stops the back-spin the belt's friction gave the sphere, so its
+    // centre ends at the belt speed (a free sphere stays at 2u/7)
+    let u = 0.5;
+    let (mut sim, info) = build(&scene_rolling(0.0, 0.5, u, 0.3), "belt_rolling.toml");
+    sim.run_steps((1.0 / info.dt).round() as u64)
+        .unwrap_or_else(|e| panic!("{e}"));
+    let f = sim.frame();
+    let (v, wy) = (f.velocity[0][0], f.angular_velocity[0][1]);
+    eprintln!("belt with rolling resistance: centre {v:.5} m/s, spin {wy:.3e} rad/s (u = {u})");
+    assert!(rel_err(v, u) < 0.01, "centre {v}");
 }
