@@ -515,6 +515,26 @@ fn fnv1a(s: &str) -> u64 {
     h
 }
 
+/// Offset of the first appearance of `name` as a whole key (followed by `=` or `.`) at or after
+/// `from` in `text`.
+fn find_key(text: &str, from: usize, name: &str) -> Option<usize> {
+    if name.is_empty() {
+        return None;
+    }
+    let is_word = |c: char| c.is_alphanumeric() || c == '_' || c == '-';
+    let mut pos = from.min(text.len());
+    while let Some(rel) = text.get(pos..)?.find(name) {
+        let at = pos + rel;
+        let before_ok = text[..at].chars().next_back().is_none_or(|c| !is_word(c));
+        let after = text[at + name.len()..].trim_start();
+        if before_ok && (after.starts_with('=') || after.starts_with('.')) {
+            return Some(at);
+        }
+        pos = at + name.len();
+    }
+    None
+}
+
 fn line_col(src: &str, offset: usize) -> (usize, usize) {
     let before = &src[..offset.min(src.len())];
     let line = before.matches('\n').count() + 1;
@@ -553,13 +573,20 @@ impl Scene {
         let file: SceneFile = serde_path_to_error::deserialize(de).map_err(|e| {
             let mut key = e.path().to_string();
             let inner = e.into_inner();
-            let (line, col) = inner.span().map_or((1, 1), |s| line_col(text, s.start));
+            let start = inner.span().map_or(0, |s| s.start);
+            let (mut line, mut col) = line_col(text, start);
             let mut reason = inner.message().trim().replace('\n', " ");
-            // an error inside a kind-tagged table carries its inner key path
+            // an error inside a kind-tagged table carries its inner key path; its position is
+            // that of the table, so point at the inner key's first appearance after it instead
             if let Some((path, msg)) = reason.clone().split_once(PATH_MARK) {
                 let path = path.trim_start_matches(PATH_START);
                 if path != "." && !path.is_empty() {
                     key = format!("{key}.{path}");
+                    let last = path.rsplit('.').next().unwrap_or(path);
+                    let name = last.split('[').next().unwrap_or(last);
+                    if let Some(at) = find_key(text, start, name) {
+                        (line, col) = line_col(text, at);
+                    }
                 }
                 reason = msg.to_string();
             }

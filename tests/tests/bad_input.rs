@@ -223,3 +223,23 @@ fn corrupted_checkpoint_is_an_error_not_a_panic() {
         );
     }
 }
+
+#[test]
+fn unknown_key_inside_a_particle_list_points_at_its_own_line() {
+    let text = GOOD.replace("radius = 0.001 }", "raduis = 0.001 }");
+    let line = text
+        .lines()
+        .position(|l| l.contains("raduis"))
+        .expect("the typo is in the text")
+        + 1;
+    match expect_err(&text) {
+        SceneError::Parse { line: got, key, .. } => {
+            assert_eq!(key, "particles[0].entries[0].raduis");
+            assert_eq!(
+                got, line,
+                "the error should point at the misspelt key's line"
+            );
+        }
+        e => panic!("expected a parse error, got {e}"),
+    }
+}
