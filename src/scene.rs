@@ -327,6 +327,28 @@ pub struct PlaneWall {
     /// surface velocity [m/s]: the surface moves in its plane while the wall stays (a belt)
     pub surface_velocity: Option<Vec<f64>>,
 }
+/// `kind = "incline"`: an infinite plane through `point` inclined by `angle` degrees from the
+/// horizontal, descending along `downhill` ("+x" by default; "-x", "+y", "-y"); "up" is +z in
+/// 3-D and +y in 2-D (where only "±x" apply). A decline of a chute.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InclineWall {
+    /// name for outputs
+    pub name: Option<String>,
+    /// material name
+    pub material: String,
+    /// a point of the plane [m]
+    pub point: Vec<f64>,
+    /// inclination from the horizontal [deg], 0 ≤ angle < 90
+    pub angle: f64,
+    /// direction in which the surface descends
+    pub downhill: Option<String>,
+    /// translation velocity [m/s]
+    pub velocity: Option<Vec<f64>>,
+    /// surface velocity [m/s] (in the plane)
+    pub surface_velocity: Option<Vec<f64>>,
+}
+
 /// `kind = "box"`: box with particles inside
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -352,6 +374,8 @@ pub enum WallSection {
     Plane(PlaneWall),
     /// box with particles inside
     Box(BoxWall),
+    /// inclined plane (a decline)
+    Incline(InclineWall),
 }
 
 /// Marks a nested key path inside an error message, so [`Scene::from_str`] can report the full
@@ -417,10 +441,11 @@ impl<'de> Deserialize<'de> for ParticleSection {
 
 impl<'de> Deserialize<'de> for WallSection {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        tagged(d, &["plane", "box"], |k, v| {
+        tagged(d, &["plane", "box", "incline"], |k, v| {
             Some(match k {
                 "plane" => serde_path_to_error::deserialize(v).map(WallSection::Plane),
                 "box" => serde_path_to_error::deserialize(v).map(WallSection::Box),
+                "incline" => serde_path_to_error::deserialize(v).map(WallSection::Incline),
                 _ => return None,
             })
         })
@@ -1010,6 +1035,62 @@ impl Scene {
                     let sv = self.opt_vector::<S>(&k("surface_velocity"), surface_velocity)?;
                     let nm = name.clone().unwrap_or(format!("wall{i}"));
                     walls.insert(&nm, m.0, WallShape::Box { min: lo, max: hi }, v, sv);
+                }
+                WallSection::Incline(InclineWall {
+                    name,
+                    material,
+                    point,
+                    angle,
+                    downhill,
+                    velocity,
+                    surface_velocity,
+                }) => {
+                    let m = self.material_id(&mats, &k("material"), material)?;
+                    let p = self.vector::<S>(&k("point"), point)?;
+                    let a = self.range(&k("angle"), *angle, 0.0, 89.999, "[0°, 90°)")?;
+                    let (sn, cs) = a.to_radians().sin_cos();
+                    // descending along +axis d: normal = sinθ·e_d + cosθ·e_up
+                    let (axis, sign) = match downhill.as_deref().unwrap_or("+x") {
+                        "+x" | "x" => (0, 1.0),
+                        "-x" => (0, -1.0),
+                        "+y" | "y" if S::DIM == 3 => (1, 1.0),
+                        "-y" if S::DIM == 3 => (1, -1.0),
+                        o => {
+                            return Err(self.err(
+                                k("downhill"),
+                                format!(
+                                    "must be one of {} (got \"{o}\")",
+                                    if S::DIM == 3 {
+                                        "+x, -x, +y, -y"
+                                    } else {
+                                        "+x, -x"
+                                    }
+                                ),
+                            ));
+                        }
+                    };
+                    let mut n = S::V::zero();
+                    *S::get_mut(&mut n, axis) = sign * sn;
+                    *S::get_mut(&mut n, S::DIM - 1) = cs;
+                    let v = self.opt_vector::<S>(&k("velocity"), velocity)?;
+                    let sv = self.opt_vector::<S>(&k("surface_velocity"), surface_velocity)?;
+                    if sv.inner(n).abs() > 1e-9 * sv.norm2().sqrt() {
+                        return Err(self.err(
+                            k("surface_velocity"),
+                            "must lie in the plane (perpendicular to its normal)",
+                        ));
+                    }
+                    let nm = name.clone().unwrap_or(format!("wall{i}"));
+                    walls.insert(
+                        &nm,
+                        m.0,
+                        WallShape::Plane {
+                            point: p,
+                            normal: n,
+                        },
+                        v,
+                        sv,
+                    );
                 }
             }
         }

@@ -539,6 +539,10 @@ fn check(path: &Path) -> Result<(), CliError> {
             let kind = match f.walls.get(i) {
                 Some(demeter::scene::WallSection::Plane { .. }) => "plane",
                 Some(demeter::scene::WallSection::Box { .. }) => "box",
+                Some(demeter::scene::WallSection::Incline(w)) => {
+                    println!("  {name} (incline, {}°)", w.angle);
+                    continue;
+                }
                 None => "wall",
             };
             println!("  {name} ({kind})");

@@ -145,3 +145,48 @@ fn sphere_with_rolling_resistance_on_a_belt_is_carried_at_the_belt_speed() {
     eprintln!("belt with rolling resistance: centre {v:.5} m/s, spin {wy:.3e} rad/s (u = {u})");
     assert!(rel_err(v, u) < 0.01, "centre {v}");
 }
+
+#[test]
+fn incline_wall_at_twenty_degrees_lets_a_sphere_roll_at_five_sevenths_g_sin() {
+    // the same physics as the tilted-gravity incline, with the plane tilted instead
+    let text = r#"
+[simulation]
+duration = 1.0
+dt = "auto"
+gravity = [0.0, 0.0, -9.81]
+[contact]
+normal = "hertz"
+[[materials]]
+name = "m"
+youngs_modulus = 1e8
+density = 2500.0
+restitution = 0.5
+friction = 0.5
+[[particles]]
+kind = "list"
+material = "m"
+entries = [ { position = [0.0, 0.0, 0.00532], radius = 0.005 } ]
+[[walls]]
+kind = "incline"
+name = "decline"
+material = "m"
+point = [0.0, 0.0, 0.0]
+angle = 20.0
+downhill = "+x"
+"#;
+    let (mut sim, info) = build(text, "decline.toml");
+    let n1 = (0.1 / info.dt).round() as u64;
+    let n2 = (0.3 / info.dt).round() as u64;
+    sim.run_steps(n1).unwrap_or_else(|e| panic!("{e}"));
+    let f1 = sim.frame();
+    let t1 = sim.time();
+    sim.run_steps(n2 - n1).unwrap_or_else(|e| panic!("{e}"));
+    let f2 = sim.frame();
+    let t = 20f64.to_radians();
+    // speed along the slope, downhill direction (cos θ, 0, −sin θ)
+    let along = |v: [f64; 3]| v[0] * t.cos() - v[2] * t.sin();
+    let a = (along(f2.velocity[0]) - along(f1.velocity[0])) / (sim.time() - t1);
+    let want = 5.0 / 7.0 * 9.81 * t.sin();
+    eprintln!("incline wall 20°: a = {a:.5} m/s² along the slope, (5/7) g sinθ = {want:.5}");
+    assert!(rel_err(a, want) < 0.01, "{a} vs {want}");
+}
