@@ -67,6 +67,8 @@ pub enum RollingKind {
     None,
     /// constant directional torque (see [`ConstantTorque`])
     ConstantTorque,
+    /// elastic–plastic spring (see [`ElasticPlasticSpring`])
+    ElasticPlasticSpring,
 }
 
 /// How contacts dissipate energy.
@@ -239,16 +241,22 @@ impl TangentialLaw for ShearSpring {
 pub trait RollingLaw: Copy + Send + Sync + 'static {
     /// Whether the law acts at all.
     const ACTIVE: bool;
+    /// Whether the law keeps a rolling moment per contact (history column).
+    const HISTORY: bool;
     /// Rolling-resistance torque [N·m] on the first body for the rolling part `w_roll` [rad/s]
-    /// of the relative spin, normal force `fn_` [N], effective radius `r_eff` [m] and effective
-    /// moment of inertia `i_eff` [kg·m²] over the step `dt` [s].
+    /// of the relative spin, normal force `fn_` [N] and normal stiffness `kn` [N/m], effective
+    /// radius `r_eff` [m] and moment of inertia `i_eff` [kg·m²] over the step `dt` [s]; `hist`
+    /// is the contact's stored rolling moment [N·m] (already in the current tangent plane).
+    #[allow(clippy::too_many_arguments)]
     fn torque<A: Linear>(
         &self,
         mu_r: f64,
         fn_: f64,
+        kn: f64,
         r_eff: f64,
         w_roll: A,
         i_eff: f64,
+        hist: &mut A,
         dt: f64,
     ) -> A;
 }
@@ -259,8 +267,19 @@ pub struct NoRolling;
 
 impl RollingLaw for NoRolling {
     const ACTIVE: bool = false;
+    const HISTORY: bool = false;
     #[inline(always)]
-    fn torque<A: Linear>(&self, _: f64, _: f64, _: f64, _: A, _: f64, _: f64) -> A {
+    fn torque<A: Linear>(
+        &self,
+        _: f64,
+        _: f64,
+        _: f64,
+        _: f64,
+        _: A,
+        _: f64,
+        _: &mut A,
+        _: f64,
+    ) -> A {
         A::zero()
     }
 }
@@ -275,14 +294,17 @@ pub struct ConstantTorque;
 
 impl RollingLaw for ConstantTorque {
     const ACTIVE: bool = true;
+    const HISTORY: bool = false;
     #[inline(always)]
     fn torque<A: Linear>(
         &self,
         mu_r: f64,
         fn_: f64,
+        _kn: f64,
         r_eff: f64,
         w_roll: A,
         i_eff: f64,
+        _hist: &mut A,
         dt: f64,
     ) -> A {
         let w2 = w_roll.norm2();
@@ -292,6 +314,54 @@ impl RollingLaw for ConstantTorque {
         let w = w2.sqrt();
         let m = (mu_r * r_eff * fn_).min(i_eff * w / dt);
         w_roll * (-m / w)
+    }
+}
+
+/// Damping ratio η_r of the rolling dashpot of [`ElasticPlasticSpring`] [-] (Ai et al. 2011
+/// recommend 0.3).
+pub const ROLLING_DAMPING_RATIO: f64 = 0.3;
+
+/// Elastic–plastic spring–dashpot rolling resistance (model C of Ai, Chen, Rotter & Ooi 2011,
+/// after Iwashita & Oda 1998): the rolling moment grows with the relative rolling rotation,
+/// `M ← M − k_r w_r Δt`, with `k_r = 2.25 k_n μ_r² R*²`, and is capped at `μ_r R* F_n` (full
+/// mobilisation, then it acts as the constant torque); below the cap a dashpot
+/// `−2 η_r √(I* k_r) w_r` damps the spring. It holds a sphere at rest elastically, without the
+/// creep of [`ConstantTorque`].
+#[derive(Clone, Copy, Debug, Default)]
+pub struct ElasticPlasticSpring;
+
+impl RollingLaw for ElasticPlasticSpring {
+    const ACTIVE: bool = true;
+    const HISTORY: bool = true;
+    #[inline(always)]
+    fn torque<A: Linear>(
+        &self,
+        mu_r: f64,
+        fn_: f64,
+        kn: f64,
+        r_eff: f64,
+        w_roll: A,
+        i_eff: f64,
+        hist: &mut A,
+        dt: f64,
+    ) -> A {
+        if mu_r == 0.0 {
+            *hist = A::zero();
+            return A::zero();
+        }
+        let kr = 2.25 * kn * mu_r * mu_r * r_eff * r_eff;
+        let mut m = *hist - w_roll * (kr * dt);
+        let cap = mu_r * r_eff * fn_;
+        let m2 = m.norm2();
+        if m2 > cap * cap {
+            // fully mobilised: the spring slips at the cap, no damping (model C, f = 0)
+            m *= cap / m2.sqrt();
+            *hist = m;
+            return m;
+        }
+        *hist = m;
+        // elastic phase: viscous damping C_r = 2 η_r √(I* k_r), η_r = 0.3 (Ai et al. 2011)
+        m - w_roll * (2.0 * ROLLING_DAMPING_RATIO * (i_eff * kr).sqrt())
     }
 }
 

@@ -54,6 +54,7 @@ fn pair_rows<S: Space, N: NormalLaw, T: TangentialLaw, R: RollingLaw, const PERI
     offsets: &[u32],
     partner: &[u32],
     hist: &mut [S::V],
+    roll: &mut [S::A],
     rows: std::ops::Range<usize>,
     force: &mut [S::V],
     torque: &mut [S::A],
@@ -95,6 +96,9 @@ fn pair_rows<S: Space, N: NormalLaw, T: TangentialLaw, R: RollingLaw, const PERI
                 // cache lines of the many non-touching candidates stay clean)
                 if T::ACTIVE && hist[k - k0] != S::V::zero() {
                     hist[k - k0] = S::V::zero();
+                }
+                if R::HISTORY {
+                    roll[k - k0] = S::A::zero();
                 }
                 continue;
             }
@@ -138,7 +142,15 @@ fn pair_rows<S: Space, N: NormalLaw, T: TangentialLaw, R: RollingLaw, const PERI
             if R::ACTIVE {
                 let w_roll = S::roll_part(wi - omg[j], nrm);
                 let i_eff = 1.0 / (c.iinv[i] + c.iinv[j]);
-                let mr = rolling.torque(pp.rolling_friction, fnm, r_eff, w_roll, i_eff, dt);
+                let mut spare = S::A::zero();
+                let h = if R::HISTORY {
+                    let h = &mut roll[k - k0];
+                    *h = S::roll_part(*h, nrm);
+                    h
+                } else {
+                    &mut spare
+                };
+                let mr = rolling.torque(pp.rolling_friction, fnm, kn, r_eff, w_roll, i_eff, h, dt);
                 ti += mr;
                 torque[j] -= mr;
             }
@@ -223,6 +235,7 @@ pub fn contact_forces<
             offsets,
             partner,
             &mut list.history,
+            &mut list.roll_history,
             0..n,
             &mut p.force,
             &mut p.torque,
@@ -254,11 +267,24 @@ pub fn contact_forces<
             hist_blocks.push(head);
             rest = tail;
         }
+        let mut roll_blocks: Vec<&mut [S::A]> = Vec::with_capacity(threads);
+        let mut rest_r: &mut [S::A] = &mut list.roll_history;
+        for t in 0..threads {
+            let len = if R::HISTORY {
+                (offsets[bounds[t + 1]] - offsets[bounds[t]]) as usize
+            } else {
+                0
+            };
+            let (head, tail) = std::mem::take(&mut rest_r).split_at_mut(len);
+            roll_blocks.push(head);
+            rest_r = tail;
+        }
         let mut results: Vec<RowStats> = vec![(0, 0.0, (0, 0)); threads];
         let cols_ref = &cols;
         rayon::scope(|s| {
-            for ((((hist, fbuf), tbuf), res), t) in hist_blocks
+            for (((((hist, roll), fbuf), tbuf), res), t) in hist_blocks
                 .into_iter()
+                .zip(roll_blocks)
                 .zip(buffers.force.iter_mut())
                 .zip(buffers.torque.iter_mut())
                 .zip(results.iter_mut())
@@ -271,8 +297,8 @@ pub fn contact_forces<
                     tbuf.clear();
                     tbuf.resize(n, S::A::zero());
                     *res = pair_rows::<S, N, T, R, PERIODIC>(
-                        normal, tangential, rolling, cols_ref, offsets, partner, hist, rows, fbuf,
-                        tbuf, table, periods, dt,
+                        normal, tangential, rolling, cols_ref, offsets, partner, hist, roll, rows,
+                        fbuf, tbuf, table, periods, dt,
                     );
                 });
             }
@@ -356,7 +382,15 @@ pub fn contact_forces<
         if R::ACTIVE {
             let w_roll = S::roll_part(omg[i], nrm);
             let i_eff = 1.0 / p_iinv[i];
-            torque[i] += rolling.torque(pp.rolling_friction, fnm, ri, w_roll, i_eff, dt);
+            let mut spare = S::A::zero();
+            let h = if R::HISTORY {
+                let h = &mut list.wall_roll_history[k];
+                *h = S::roll_part(*h, nrm);
+                h
+            } else {
+                &mut spare
+            };
+            torque[i] += rolling.torque(pp.rolling_friction, fnm, kn, ri, w_roll, i_eff, h, dt);
         }
         force[i] += f;
         wall.force -= f;

@@ -70,6 +70,12 @@ pub struct NeighborList<S: Space> {
     pub wall_pairs: Vec<(u32, u32)>,
     /// shear spring displacement of each particle–wall pair [m]
     pub wall_history: Vec<S::V>,
+    /// rolling-spring moment of each pair [N·m], kept only when the rolling law needs it
+    pub roll_history: Vec<S::A>,
+    /// rolling-spring moment of each particle–wall pair [N·m], likewise
+    pub wall_roll_history: Vec<S::A>,
+    /// true when the rolling-history columns are kept (a scene pays for them only then)
+    pub keeps_roll_history: bool,
     /// skin [m]
     pub skin: f64,
     /// conservative displacement bound since the last build [m]
@@ -89,6 +95,9 @@ impl<S: Space> NeighborList<S> {
             history: Vec::new(),
             wall_pairs: Vec::new(),
             wall_history: Vec::new(),
+            roll_history: Vec::new(),
+            wall_roll_history: Vec::new(),
+            keeps_roll_history: false,
             skin,
             travelled: 0.0,
             builds: 0,
@@ -346,55 +355,82 @@ pub fn rebuild<S: Space>(
         scratch.new_partner.extend_from_slice(&scratch.row);
         scratch.new_offsets.push(scratch.new_partner.len() as u32);
     }
-    // 6. carry histories over by pair identity
-    let mut new_hist: Vec<S::V> = Vec::with_capacity(scratch.new_partner.len());
+    // 6. carry histories over by pair identity: the old index of each new pair, and whether the
+    //    sort put the pair the other way round (a history is body a's displacement or rotation
+    //    relative to b, so it then belongs to the other body and flips its sign)
+    let mut source: Vec<Option<(usize, bool)>> = Vec::with_capacity(scratch.new_partner.len());
     for i in 0..n {
         let oi = scratch.old_slot[i] as usize;
         for k in scratch.new_offsets[i] as usize..scratch.new_offsets[i + 1] as usize {
             let j = scratch.new_partner[k] as usize;
             let oj = scratch.old_slot[j] as usize;
             let (a, b) = if oi < oj { (oi, oj) } else { (oj, oi) };
-            let mut h = S::V::zero();
+            let mut found = None;
             if list.valid && a + 1 < list.offsets.len() {
-                let row = &list.partner[list.offsets[a] as usize..list.offsets[a + 1] as usize];
+                let start = list.offsets[a] as usize;
+                let row = &list.partner[start..list.offsets[a + 1] as usize];
                 if let Ok(p) = row.binary_search(&(b as u32)) {
-                    h = list.history[list.offsets[a] as usize + p];
-                    // the history is body a's displacement relative to b; when the sort put the
-                    // pair the other way round, it belongs to the other body: flip its sign
-                    if oi > oj {
-                        h = -h;
-                    }
+                    found = Some((start + p, oi > oj));
                 }
             }
-            new_hist.push(h);
+            source.push(found);
         }
     }
-    list.history = new_hist;
+    list.history = source
+        .iter()
+        .map(|s| match *s {
+            Some((k, flip)) => {
+                let h = list.history[k];
+                if flip { -h } else { h }
+            }
+            None => S::V::zero(),
+        })
+        .collect();
+    if list.keeps_roll_history {
+        let carried = list.roll_history.len() == list.partner.len();
+        list.roll_history = source
+            .iter()
+            .map(|s| match *s {
+                Some((k, flip)) if carried => {
+                    let h = list.roll_history[k];
+                    if flip { -h } else { h }
+                }
+                _ => S::A::zero(),
+            })
+            .collect();
+    }
     std::mem::swap(&mut list.offsets, &mut scratch.new_offsets);
     std::mem::swap(&mut list.partner, &mut scratch.new_partner);
     // 7. wall candidates
     let mut wall_pairs = Vec::with_capacity(list.wall_pairs.len());
     let mut wall_hist = Vec::with_capacity(list.wall_pairs.len());
+    let mut wall_roll = Vec::new();
+    let roll_carried =
+        list.keeps_roll_history && list.wall_roll_history.len() == list.wall_pairs.len();
     for (pi, plane) in walls.planes.iter().enumerate() {
         for i in 0..n {
             let dist = (pos[i] - plane.point).inner(plane.normal);
             if dist < rad[i] + skin {
                 let old = scratch.old_slot[i];
-                let h = if list.valid {
-                    match list.wall_pairs.binary_search(&(pi as u32, old)) {
-                        Ok(p) => list.wall_history[p],
-                        Err(_) => S::V::zero(),
-                    }
+                let found = if list.valid {
+                    list.wall_pairs.binary_search(&(pi as u32, old)).ok()
                 } else {
-                    S::V::zero()
+                    None
                 };
                 wall_pairs.push((pi as u32, i as u32));
-                wall_hist.push(h);
+                wall_hist.push(found.map_or(S::V::zero(), |p| list.wall_history[p]));
+                if list.keeps_roll_history {
+                    wall_roll.push(match found {
+                        Some(p) if roll_carried => list.wall_roll_history[p],
+                        _ => S::A::zero(),
+                    });
+                }
             }
         }
     }
     list.wall_pairs = wall_pairs;
     list.wall_history = wall_hist;
+    list.wall_roll_history = wall_roll;
     list.travelled = 0.0;
     list.builds += 1;
     list.valid = true;

@@ -180,7 +180,7 @@ pub struct ContactSection {
     pub damping: Option<String>,
     /// β of C = βK [s]
     pub beta: Option<f64>,
-    /// rolling resistance: "none" (default) or "constant_torque"
+    /// rolling resistance: "none" (default), "constant_torque" or "elastic_plastic_spring"
     pub rolling: Option<String>,
 }
 
@@ -848,10 +848,13 @@ impl Scene {
         let rolling = match c.rolling.as_deref().unwrap_or("none") {
             "none" => RollingKind::None,
             "constant_torque" => RollingKind::ConstantTorque,
+            "elastic_plastic_spring" => RollingKind::ElasticPlasticSpring,
             o => {
                 return Err(self.err(
                     "contact.rolling",
-                    format!("must be \"none\" or \"constant_torque\" (got \"{o}\")"),
+                    format!(
+                        "must be \"none\", \"constant_torque\" or \"elastic_plastic_spring\" (got \"{o}\")"
+                    ),
                 ));
             }
         };

@@ -6,8 +6,8 @@
 //! step through the stages of [`Stage`], in that order.
 
 use crate::contact::{
-    ConstantTorque, ContactModel, HertzNormal, LinearNormal, NoFriction, NoRolling, NormalKind,
-    RollingKind, ShearSpring, TangentialKind,
+    ConstantTorque, ContactModel, ElasticPlasticSpring, HertzNormal, LinearNormal, NoFriction,
+    NoRolling, NormalKind, RollingKind, ShearSpring, TangentialKind,
 };
 use crate::forces::{ContactStats, contact_forces, elastic_energy};
 use crate::integrator::Integrator;
@@ -176,6 +176,12 @@ impl<S: Space> WorldState<S> {
                 || l.partner.iter().any(|&j| j as usize >= n)
             {
                 return Err("neighbour list partners out of range".into());
+            }
+            if l.keeps_roll_history
+                && (l.roll_history.len() != l.partner.len()
+                    || l.wall_roll_history.len() != l.wall_pairs.len())
+            {
+                return Err("rolling history does not match the neighbour list".into());
             }
             let planes = self.walls.planes.len();
             if l.wall_history.len() != l.wall_pairs.len()
@@ -401,7 +407,11 @@ impl<S: Space> World<S> {
             state: WorldState {
                 particles,
                 walls,
-                neighbors: NeighborList::new(skin),
+                neighbors: {
+                    let mut l = NeighborList::new(skin);
+                    l.keeps_roll_history = contact.rolling == RollingKind::ElasticPlasticSpring;
+                    l
+                },
                 time: 0.0,
                 step: 0,
                 initialised: false,
@@ -468,6 +478,7 @@ impl<S: Space> World<S> {
                 match self.contact.rolling {
                     RollingKind::None => go!($n, $t, NoRolling),
                     RollingKind::ConstantTorque => go!($n, $t, ConstantTorque),
+                    RollingKind::ElasticPlasticSpring => go!($n, $t, ElasticPlasticSpring),
                 }
             };
         }

@@ -11,10 +11,15 @@ fn scene(theta_deg: f64, mu: f64, surface: f64) -> String {
 
 /// [`scene`] with constant-torque rolling resistance of coefficient `mu_r` (0: none).
 fn scene_rolling(theta_deg: f64, mu: f64, surface: f64, mu_r: f64) -> String {
+    scene_law(theta_deg, mu, surface, mu_r, "constant_torque")
+}
+
+/// [`scene_rolling`] with the rolling law named `law`.
+fn scene_law(theta_deg: f64, mu: f64, surface: f64, mu_r: f64, law: &str) -> String {
     let rolling = if mu_r > 0.0 {
-        "rolling = \"constant_torque\""
+        format!("rolling = \"{law}\"")
     } else {
-        ""
+        String::new()
     };
     let t = theta_deg.to_radians();
     let (gx, gz) = (9.81 * t.sin(), -9.81 * t.cos());
@@ -188,5 +193,34 @@ downhill = "+x"
     let a = (along(f2.velocity[0]) - along(f1.velocity[0])) / (sim.time() - t1);
     let want = 5.0 / 7.0 * 9.81 * t.sin();
     eprintln!("incline wall 20°: a = {a:.5} m/s² along the slope, (5/7) g sinθ = {want:.5}");
+    assert!(rel_err(a, want) < 0.01, "{a} vs {want}");
+}
+
+#[test]
+fn elastic_plastic_rolling_spring_holds_a_sphere_without_creep_and_yields_above_its_angle() {
+    let (mut sim, info) = build(
+        &scene_law(10.0, 0.5, 0.0, 0.3, "elastic_plastic_spring"),
+        "epsd_rest.toml",
+    );
+    sim.run_steps((0.5 / info.dt).round() as u64)
+        .unwrap_or_else(|e| panic!("{e}"));
+    let f = sim.frame();
+    let (x, v) = (f.position[0][0], f.velocity[0][0]);
+    eprintln!("EPSD at 10°: x = {x:.3e} m, v = {v:.3e} m/s after 0.5 s");
+    // the rolling and shear springs take up the load elastically (a few micrometres of
+    // settling: k_r θ = m g R sinθ gives θR ≈ 1 µm), the dashpot stops the motion, and the
+    // sphere then stays: no creep over another 0.5 s (the constant torque crept 6e-5 m)
+    assert!(x.abs() < 1e-5 && v.abs() < 1e-9, "x {x}, v {v}");
+    sim.run_steps((0.5 / info.dt).round() as u64)
+        .unwrap_or_else(|e| panic!("{e}"));
+    let x2 = sim.frame().position[0][0];
+    eprintln!("EPSD at 10°, 0.5 s later: x moved {:.3e} m", x2 - x);
+    assert!((x2 - x).abs() < 1e-9, "crept {} m", x2 - x);
+    // 20°, μ_r = 0.1: the spring yields at μ_r R F_n and the sphere rolls as with the constant
+    // torque, a = (5/7) g (sin θ − μ_r cos θ)
+    let t = 20f64.to_radians();
+    let a = acceleration(&scene_law(20.0, 0.5, 0.0, 0.1, "elastic_plastic_spring"));
+    let want = 5.0 / 7.0 * 9.81 * (t.sin() - 0.1 * t.cos());
+    eprintln!("EPSD rolling at full mobilisation: a = {a:.5} m/s², theory {want:.5}");
     assert!(rel_err(a, want) < 0.01, "{a} vs {want}");
 }
