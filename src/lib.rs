@@ -19,6 +19,7 @@
 
 pub mod bench;
 pub mod contact;
+pub mod distribution;
 pub mod forces;
 pub mod geometry;
 pub mod integrator;

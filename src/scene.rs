@@ -289,6 +289,8 @@ pub struct RandomParticles {
     pub radius: Option<f64>,
     /// uniform radius range [min, max] [m]
     pub radius_range: Option<[f64; 2]>,
+    /// size distribution (uniform, normal, lognormal, sieve)
+    pub distribution: Option<crate::distribution::DistributionSection>,
     /// lower corner of the region [m]
     pub min: Vec<f64>,
     /// upper corner of the region [m]
@@ -1477,31 +1479,38 @@ impl Scene {
                 count,
                 radius,
                 radius_range,
+                distribution,
                 min,
                 max,
                 velocity,
             }) => {
+                use crate::distribution::SizeDistribution;
                 let mat = self.material_id(mats, &k("material"), material)?;
-                let (r0, r1) =
-                    match (radius, radius_range) {
-                        (Some(r), None) => {
-                            let r = self.positive(&k("radius"), *r, "m")?;
-                            (r, r)
+                let dist = match (radius, radius_range, distribution) {
+                    (Some(r), None, None) => {
+                        SizeDistribution::Mono(self.positive(&k("radius"), *r, "m")?)
+                    }
+                    (None, Some([a, b]), None) => {
+                        let a = self.positive(&k("radius_range"), *a, "m")?;
+                        let b = self.positive(&k("radius_range"), *b, "m")?;
+                        if b < a {
+                            return Err(
+                                self.err(k("radius_range"), "must be [min, max] with min ≤ max")
+                            );
                         }
-                        (None, Some([a, b])) => {
-                            let a = self.positive(&k("radius_range"), *a, "m")?;
-                            let b = self.positive(&k("radius_range"), *b, "m")?;
-                            if b < a {
-                                return Err(self
-                                    .err(k("radius_range"), "must be [min, max] with min ≤ max"));
-                            }
-                            (a, b)
-                        }
-                        _ => {
-                            return Err(self
-                                .err(k("radius"), "give exactly one of radius and radius_range"));
-                        }
-                    };
+                        SizeDistribution::Uniform { min: a, max: b }
+                    }
+                    (None, None, Some(d)) => d
+                        .build(S::DIM)
+                        .map_err(|(key, why)| self.err(k(&format!("distribution.{key}")), why))?,
+                    _ => {
+                        return Err(self.err(
+                            k("radius"),
+                            "give exactly one of radius, radius_range and distribution",
+                        ));
+                    }
+                };
+                let (r0, _) = dist.bounds();
                 let lo = self.vector::<S>(&k("min"), min)?;
                 let hi = self.vector::<S>(&k("max"), max)?;
                 let v = self.opt_vector::<S>(&k("velocity"), velocity)?;
@@ -1530,7 +1539,7 @@ impl Scene {
                         ),
                     ));
                 }
-                let placed = crate::scene::random_packing::<S>(lo, hi, *count as usize, r0, r1, rng)
+                let placed = crate::scene::random_packing::<S>(lo, hi, *count as usize, &dist, rng)
                     .map_err(|placed| {
                         self.err(
                             k("count"),
@@ -1559,17 +1568,19 @@ impl Scene {
     }
 }
 
-/// Random sequential addition of non-overlapping spheres (discs) with radii uniform in
-/// [`r0`, `r1`] inside the box [`lo`, `hi`] (centres kept one radius inside). A cell grid keeps
-/// the overlap test O(1), so the packing is O(N). Returns the placed count on failure.
+/// Random sequential addition of non-overlapping spheres (discs) with radii drawn from `dist`
+/// inside the box [`lo`, `hi`] (centres kept one radius inside). A cell grid keeps the overlap
+/// test O(1), so the packing is O(N). Returns the placed count on failure. (Large grains are
+/// placed as they come, so a wide distribution in a tight region may fail where a
+/// largest-first order would not.)
 pub fn random_packing<S: Space>(
     lo: S::V,
     hi: S::V,
     count: usize,
-    r0: f64,
-    r1: f64,
+    dist: &crate::distribution::SizeDistribution,
     rng: &mut rand_chacha::ChaCha8Rng,
 ) -> Result<Vec<(S::V, f64)>, usize> {
+    let (_, r1) = dist.bounds();
     let cell = 2.0 * r1;
     let mut nc = [1usize; 3];
     for (k, n) in nc.iter_mut().enumerate().take(S::DIM) {
@@ -1599,11 +1610,7 @@ pub fn random_packing<S: Space>(
         if attempts > max_attempts {
             return Err(out.len());
         }
-        let r = if r1 > r0 {
-            rng.random_range(r0..=r1)
-        } else {
-            r0
-        };
+        let r = dist.sample(rng);
         let mut p = S::V::zero();
         for k in 0..S::DIM {
             let (a, b) = (S::get(&lo, k) + r, S::get(&hi, k) - r);

@@ -147,3 +147,114 @@ fn empty_csv_and_a_malformed_first_row_are_errors_with_file_lines() {
     assert!(msg.contains("line 2"), "{msg}");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// Radii of a loose random packing of `count` grains drawn from `dist` (TOML inline table).
+fn packed_radii(dist: &str, count: u32) -> Vec<f64> {
+    let text = format!(
+        r#"
+[simulation]
+duration = 0.01
+seed = 9
+[contact]
+normal = "hertz"
+[[materials]]
+name = "g"
+youngs_modulus = 1e7
+density = 2500.0
+restitution = 0.5
+friction = 0.5
+[[particles]]
+kind = "random"
+material = "g"
+count = {count}
+distribution = {dist}
+min = [0.0, 0.0, 0.0]
+max = [0.3, 0.3, 0.3]
+"#
+    );
+    build(&text, "dist.toml").0.frame().radius
+}
+
+fn mean_std(x: &[f64]) -> (f64, f64) {
+    let n = x.len() as f64;
+    let m = x.iter().sum::<f64>() / n;
+    (
+        m,
+        (x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt(),
+    )
+}
+
+#[test]
+fn size_distributions_give_their_statistics() {
+    // 4000 grains: the standard error of a mean is std/√4000 ≈ 1.6 % of std, so 2 % of the
+    // mean and 5 % of the std are safe bounds
+    let r = packed_radii(r#"{ kind = "normal", mean = 0.001, std = 0.0001 }"#, 4000);
+    let (m, s) = mean_std(&r);
+    eprintln!("normal: mean {m:.4e} m, std {s:.4e} m");
+    assert!((m - 0.001).abs() < 0.02 * 0.001 && (s - 1e-4).abs() < 0.05 * 1e-4);
+    assert!(
+        r.iter().all(|&x| (0.0007..=0.0013).contains(&x)),
+        "truncated at ±3 std"
+    );
+
+    let r = packed_radii(
+        r#"{ kind = "lognormal", median = 0.001, sigma = 0.2 }"#,
+        4000,
+    );
+    let mut sorted = r.clone();
+    sorted.sort_by(f64::total_cmp);
+    let median = sorted[sorted.len() / 2];
+    let (ml, sl) = mean_std(&r.iter().map(|x| x.ln()).collect::<Vec<_>>());
+    eprintln!("lognormal: median {median:.4e} m, σ(ln r) {sl:.4}");
+    assert!((median - 0.001).abs() < 0.02 * 0.001 && (sl - 0.2).abs() < 0.05 * 0.2);
+    assert!((ml - 0.001f64.ln()).abs() < 0.01);
+
+    // sieve: mass fractions 0.5 / 0.5 of radii 1 mm and 2 mm → number ratio 8 : 1
+    let r = packed_radii(
+        r#"{ kind = "sieve", radii = [0.001, 0.002], mass_fractions = [0.5, 0.5] }"#,
+        4000,
+    );
+    let big: f64 = r.iter().filter(|&&x| x > 0.0015).map(|x| x.powi(3)).sum();
+    let all: f64 = r.iter().map(|x| x.powi(3)).sum();
+    eprintln!("sieve: mass fraction of the 2 mm class {:.4}", big / all);
+    // the class count is binomial with p = 1/9: its relative standard error ≈ 4.7 %, and the
+    // mass fraction of the class moves by about half of that
+    assert!(
+        (big / all - 0.5).abs() < 0.05,
+        "mass fraction {}",
+        big / all
+    );
+}
+
+#[test]
+fn bad_distributions_are_refused_naming_the_key() {
+    let text = |dist: &str| {
+        format!(
+            "[simulation]\nduration = 0.01\n[contact]\nnormal = \"hertz\"\n[[materials]]\nname = \"g\"\nyoungs_modulus = 1e7\ndensity = 2500.0\nrestitution = 0.5\nfriction = 0.5\n[[particles]]\nkind = \"random\"\nmaterial = \"g\"\ncount = 10\ndistribution = {dist}\nmin = [0.0, 0.0, 0.0]\nmax = [0.1, 0.1, 0.1]\n"
+        )
+    };
+    for (dist, key) in [
+        (
+            r#"{ kind = "normal", mean = 0.001, std = -1.0 }"#,
+            "distribution.std",
+        ),
+        (
+            r#"{ kind = "sieve", radii = [0.001], mass_fractions = [0.5, 0.5] }"#,
+            "mass_fractions",
+        ),
+        (
+            r#"{ kind = "uniform", min = 0.002, max = 0.001 }"#,
+            "distribution.max",
+        ),
+        (r#"{ kind = "gamma", shape = 2.0 }"#, "distribution"),
+    ] {
+        let msg = demeter_tests::try_build(&text(dist), "bad_dist.toml")
+            .err()
+            .unwrap_or_else(|| panic!("{dist} was accepted"))
+            .to_string();
+        assert!(
+            msg.contains(key) && msg.lines().count() == 1,
+            "{dist}: {msg}"
+        );
+    }
+}
