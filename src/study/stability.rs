@@ -44,7 +44,8 @@ impl StabilityCase {
         }
     }
 
-    fn text(self, integ: Integrator, dt: Option<f64>) -> String {
+    /// Scene text of the case with the given scheme and `dt` [s] (`None`: "auto").
+    pub fn scene_text(self, integ: Integrator, dt: Option<f64>) -> String {
         let dt_line = match dt {
             Some(dt) => format!("dt = {dt:e}\nallow_unstable_dt = true"),
             None => "dt = \"auto\"".to_string(),
@@ -138,14 +139,17 @@ normal = [0.0, 0.0, 1.0]
 
     /// The engine's critical step for the case [s].
     pub fn critical_step(self) -> Result<f64, StudyError> {
-        let scene = Scene::from_str(&self.text(Integrator::VelocityVerlet, None), self.name())?;
+        let scene = Scene::from_str(
+            &self.scene_text(Integrator::VelocityVerlet, None),
+            self.name(),
+        )?;
         Ok(scene.build_with_info()?.1.critical.dt)
     }
 
     /// Builds the case with `dt = ratio × critical step`.
     pub fn build(self, integ: Integrator, ratio: f64) -> Result<(Simulation, f64), StudyError> {
         let crit = self.critical_step()?;
-        let scene = Scene::from_str(&self.text(integ, Some(ratio * crit)), self.name())?;
+        let scene = Scene::from_str(&self.scene_text(integ, Some(ratio * crit)), self.name())?;
         Ok((scene.build()?, crit))
     }
 

@@ -249,36 +249,9 @@ fn two_thread_runs_are_bit_identical_and_match_the_serial_run() {
     two_builds_run_bit_identically(&threaded, "pour_3d_threads.toml", N_3D);
     // against the serial run on a compressed bed (every contact active from step 0) over a few
     // steps, before granular chaos amplifies the regrouped round-off
-    let bed = r#"
-[simulation]
-duration = 1.0
-dt = "auto"
-gravity = [0.0, 0.0, -9.81]
-[domain]
-min = [0.0, 0.0, -0.01]
-max = [0.012, 0.012, 0.1]
-periodic = ["x", "y"]
-[contact]
-normal = "hertz"
-[[materials]]
-name = "bead"
-youngs_modulus = 1.0e7
-density = 2500.0
-restitution = 0.5
-friction = 0.5
-[[particles]]
-kind = "lattice"
-material = "bead"
-radius = 0.001
-origin = [0.001, 0.001, 0.00098]
-spacing = 0.00198
-count = [6, 6, 6]
-[[walls]]
-kind = "plane"
-material = "bead"
-point = [0.0, 0.0, 0.0]
-normal = [0.0, 0.0, 1.0]
-"#;
+    // the stability study's compressed bed: 8 × 8 × 8 Hertz spheres, all in contact at t = 0
+    let bed = &demeter::study::stability::StabilityCase::DenseBed
+        .scene_text(demeter::integrator::Integrator::VelocityVerlet, None);
     let (mut a, _) = build(
         &bed.replacen("[simulation]", "[simulation]\nthreads = 2", 1),
         "bed2.toml",
