@@ -8,7 +8,7 @@ use crate::material::MaterialPairTable;
 use crate::neighbor::{NeighborList, min_image};
 use crate::particles::ParticleSet;
 use crate::space::{Linear, Space};
-use crate::walls::WallSet;
+use crate::walls::{Claim, WallHit, WallSet};
 
 /// What the kernel saw in one evaluation.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -168,6 +168,8 @@ fn pair_rows<S: Space, N: NormalLaw, T: TangentialLaw, R: RollingLaw, const PERI
 pub struct ThreadBuffers<S: Space> {
     force: Vec<Vec<S::V>>,
     torque: Vec<Vec<S::A>>,
+    hits: Vec<WallHit>,
+    claims: Vec<Claim>,
 }
 
 impl<S: Space> Default for ThreadBuffers<S> {
@@ -175,6 +177,8 @@ impl<S: Space> Default for ThreadBuffers<S> {
         Self {
             force: Vec::new(),
             torque: Vec::new(),
+            hits: Vec::new(),
+            claims: Vec::new(),
         }
     }
 }
@@ -205,7 +209,7 @@ pub fn contact_forces<
     p: &mut ParticleSet<S>,
     vn_eval: Option<&[S::V]>,
     list: &mut NeighborList<S>,
-    walls: &mut WallSet<S>,
+    walls: &mut WallSet,
     table: &MaterialPairTable,
     periods: &[f64; 3],
     dt: f64,
@@ -335,25 +339,61 @@ pub fn contact_forces<
     st.pairs_tested = list.partner.len() as u32;
     // walls
     for w in walls.walls.iter_mut() {
-        w.force = S::V::zero();
+        w.force = nalgebra::Vector3::zeros();
+        w.torque = nalgebra::Vector3::zeros();
+    }
+    {
+        let wh = &list.wall_history;
+        let touching = |e: usize| T::ACTIVE && wh[e] != S::V::zero();
+        walls.resolve::<S>(
+            &list.wall_pairs,
+            pos,
+            rad,
+            &touching,
+            &mut buffers.hits,
+            &mut buffers.claims,
+        );
     }
     let mut wall_contacts = 0u32;
     let mut wall_power = 0.0f64;
-    for (k, &(pi, i)) in list.wall_pairs.iter().enumerate() {
-        let plane = walls.planes[pi as usize];
-        let i = i as usize;
-        let ri = rad[i];
-        let dist = (pos[i] - plane.point).inner(plane.normal);
-        if dist >= ri {
+    // history hand-over first (a released mesh entry's spring moves to the new contact)
+    for h in &buffers.hits {
+        if h.inherit != u32::MAX {
+            let (e, j) = (h.entry as usize, h.inherit as usize);
             if T::ACTIVE {
-                list.wall_history[k] = S::V::zero();
+                list.wall_history[e] = list.wall_history[j];
+                list.wall_history[j] = S::V::zero();
             }
-            continue;
+            if R::HISTORY {
+                list.wall_roll_history[e] = list.wall_roll_history[j];
+                list.wall_roll_history[j] = S::A::zero();
+            }
         }
+    }
+    // entries without a contact lose their history
+    if T::ACTIVE || R::HISTORY {
+        let mut next = buffers.hits.iter().map(|h| h.entry as usize).peekable();
+        for e in 0..list.wall_pairs.len() {
+            if next.peek() == Some(&e) {
+                next.next();
+                continue;
+            }
+            if T::ACTIVE {
+                list.wall_history[e] = S::V::zero();
+            }
+            if R::HISTORY {
+                list.wall_roll_history[e] = S::A::zero();
+            }
+        }
+    }
+    for h in &buffers.hits {
+        let k = h.entry as usize;
+        let i = h.particle as usize;
+        let ri = rad[i];
         wall_contacts += 1;
-        let wall = &mut walls.walls[plane.wall as usize];
-        let nrm = -plane.normal; // from particle to wall
-        let delta = ri - dist;
+        let wall = &mut walls.walls[h.wall as usize];
+        let nrm = S::from_3(h.normal); // from particle to wall
+        let delta = h.delta;
         if delta > max_ratio * ri {
             max_ratio = delta / ri;
             max_pair = (i as u32, u32::MAX);
@@ -361,16 +401,17 @@ pub fn contact_forces<
         let pp = table.get(mat[i], wall.material);
         let ai = ri - delta;
         // the wall's material at the contact moves with the wall and its surface (a belt)
-        let v_wall = wall.velocity + plane.surface_velocity;
+        let v_wall = S::from_3(h.surface_velocity);
         let vrel = vel[i] - v_wall + S::cross_av(omg[i] * ai, nrm);
         let vn = vrel.inner(nrm);
-        let vn_damp = (vpred[i] - wall.velocity).inner(nrm);
+        let vn_damp = (vpred[i] - S::from_3(h.body_velocity)).inner(nrm);
         let (fel, kn, sqrt_rd) = normal.elastic(pp, delta, ri);
         let m_eff = mass[i];
         let visc = pp.eta * (m_eff * kn).sqrt();
         let cn = visc + pp.beta * kn;
         let fnm = (fel + cn * vn_damp).max(0.0);
         let mut f = nrm * (-fnm);
+        let mut couple = S::A::zero();
         if T::ACTIVE {
             let vt = vrel - nrm * vn;
             let kt = normal.shear_stiffness(pp, sqrt_rd);
@@ -383,17 +424,20 @@ pub fn contact_forces<
             let w_roll = S::roll_part(omg[i], nrm);
             let i_eff = 1.0 / p_iinv[i];
             let mut spare = S::A::zero();
-            let h = if R::HISTORY {
-                let h = &mut list.wall_roll_history[k];
-                *h = S::roll_part(*h, nrm);
-                h
+            let hr = if R::HISTORY {
+                let hr = &mut list.wall_roll_history[k];
+                *hr = S::roll_part(*hr, nrm);
+                hr
             } else {
                 &mut spare
             };
-            torque[i] += rolling.torque(pp.rolling_friction, fnm, kn, ri, w_roll, i_eff, h, dt);
+            couple = rolling.torque(pp.rolling_friction, fnm, kn, ri, w_roll, i_eff, hr, dt);
+            torque[i] += couple;
         }
         force[i] += f;
-        wall.force -= f;
+        let f3 = S::to_3(f);
+        wall.force -= f3;
+        wall.torque -= (h.point - wall.pose.center()).cross(&f3) + S::ang_to_3(couple);
         wall_power += f.inner(v_wall);
     }
     st.wall_contacts = wall_contacts;
@@ -408,7 +452,7 @@ pub fn elastic_energy<S: Space, N: NormalLaw>(
     normal: N,
     p: &ParticleSet<S>,
     list: &NeighborList<S>,
-    walls: &WallSet<S>,
+    walls: &WallSet,
     table: &MaterialPairTable,
     periods: &[f64; 3],
     periodic: bool,
@@ -433,18 +477,23 @@ pub fn elastic_energy<S: Space, N: NormalLaw>(
             }
         }
     }
-    for (k, &(pi, i)) in list.wall_pairs.iter().enumerate() {
-        let plane = walls.planes[pi as usize];
-        let i = i as usize;
-        let dist = (p.position[i] - plane.point).inner(plane.normal);
+    let mut hits = Vec::new();
+    let mut claims = Vec::new();
+    walls.resolve::<S>(
+        &list.wall_pairs,
+        &p.position,
+        &p.radius,
+        &|_| false,
+        &mut hits,
+        &mut claims,
+    );
+    for h in &hits {
+        let i = h.particle as usize;
         let r = p.radius[i];
-        if dist < r {
-            let pp = table.get(p.material[i], walls.walls[plane.wall as usize].material);
-            let delta = r - dist;
-            e += normal.energy(pp, delta, r);
-            let (_, _, s) = normal.elastic(pp, delta, r);
-            e += 0.5 * normal.shear_stiffness(pp, s) * list.wall_history[k].norm2();
-        }
+        let pp = table.get(p.material[i], walls.walls[h.wall as usize].material);
+        e += normal.energy(pp, h.delta, r);
+        let (_, _, s) = normal.elastic(pp, h.delta, r);
+        e += 0.5 * normal.shear_stiffness(pp, s) * list.wall_history[h.entry as usize].norm2();
     }
     e
 }

@@ -1,8 +1,8 @@
 //! Contact search: a cell grid and a Verlet neighbour list with a skin.
 //!
 //! The list holds every particle pair closer than `r_i + r_j + skin` (half list, `i < j`, rows
-//! sorted by partner) and every particle within `r + skin` of a wall plane. It is rebuilt when
-//! the summed largest displacement of any particle or wall since the last build exceeds half the
+//! sorted by partner) and every particle within `r + skin` of a wall primitive. It is rebuilt when
+//! the summed largest displacement of any particle or wall surface point since the last build exceeds half the
 //! skin, so no contact can be missed in between. At each rebuild particles are reordered by cell
 //! (cache-friendly traversal), periodic positions are wrapped, and each pair's contact history
 //! (shear spring) is carried over to the new list by pair identity. Building is O(N).
@@ -66,7 +66,7 @@ pub struct NeighborList<S: Space> {
     pub partner: Vec<u32>,
     /// shear spring displacement of each pair [m] (zero when not touching)
     pub history: Vec<S::V>,
-    /// particle–wall candidates: (plane primitive, particle slot), sorted
+    /// particle–wall candidates: (particle slot, wall primitive), sorted
     pub wall_pairs: Vec<(u32, u32)>,
     /// shear spring displacement of each particle–wall pair [m]
     pub wall_history: Vec<S::V>,
@@ -129,6 +129,8 @@ pub struct GridScratch {
     row: Vec<u32>,
     old_slot: Vec<u32>,
     neigh_cells: Vec<usize>,
+    pos3: Vec<nalgebra::Vector3<f64>>,
+    wall_found: Vec<(u32, u32)>,
 }
 
 impl GridScratch {
@@ -167,7 +169,7 @@ fn morton(q: [u64; 3], dim: usize) -> u64 {
 /// contact histories over. Returns nothing; `list.travelled` is reset.
 pub fn rebuild<S: Space>(
     particles: &mut ParticleSet<S>,
-    walls: &WallSet<S>,
+    walls: &WallSet,
     domain: &Domain<S>,
     list: &mut NeighborList<S>,
     scratch: &mut GridScratch,
@@ -407,25 +409,23 @@ pub fn rebuild<S: Space>(
     let mut wall_roll = Vec::new();
     let roll_carried =
         list.keeps_roll_history && list.wall_roll_history.len() == list.wall_pairs.len();
-    for (pi, plane) in walls.planes.iter().enumerate() {
-        for i in 0..n {
-            let dist = (pos[i] - plane.point).inner(plane.normal);
-            if dist < rad[i] + skin {
-                let old = scratch.old_slot[i];
-                let found = if list.valid {
-                    list.wall_pairs.binary_search(&(pi as u32, old)).ok()
-                } else {
-                    None
-                };
-                wall_pairs.push((pi as u32, i as u32));
-                wall_hist.push(found.map_or(S::V::zero(), |p| list.wall_history[p]));
-                if list.keeps_roll_history {
-                    wall_roll.push(match found {
-                        Some(p) if roll_carried => list.wall_roll_history[p],
-                        _ => S::A::zero(),
-                    });
-                }
-            }
+    scratch.pos3.clear();
+    scratch.pos3.extend(pos.iter().map(|&x| S::to_3(x)));
+    walls.candidates(&scratch.pos3, rad, skin, &mut scratch.wall_found);
+    for &(i, pi) in &scratch.wall_found {
+        let old = scratch.old_slot[i as usize];
+        let found = if list.valid {
+            list.wall_pairs.binary_search(&(old, pi)).ok()
+        } else {
+            None
+        };
+        wall_pairs.push((i, pi));
+        wall_hist.push(found.map_or(S::V::zero(), |p| list.wall_history[p]));
+        if list.keeps_roll_history {
+            wall_roll.push(match found {
+                Some(p) if roll_carried => list.wall_roll_history[p],
+                _ => S::A::zero(),
+            });
         }
     }
     list.wall_pairs = wall_pairs;

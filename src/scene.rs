@@ -13,11 +13,16 @@ use crate::particles::{ParticleDesc, ParticleSet, mass_and_inertia};
 use crate::sim::Simulation;
 use crate::space::{Linear, Planar, Space, Spatial};
 use crate::timestep::{CriticalStep, DEFAULT_SAFETY_FRACTION, critical_step};
-use crate::walls::{WallSet, WallShape};
+#[path = "scene_walls.rs"]
+mod walls_section;
 use crate::world::{GuardConfig, SimConfig, World};
 use rand::{RngExt, SeedableRng};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
+pub use walls_section::{
+    BoxWall, ConeWall, CylinderWall, DiscWall, InclineWall, MeshWall, MotionSection, PlaneWall,
+    RectWall, RotationSection, SegmentWall, WallCommon, WallKind, WallSection,
+};
 
 /// The scene `demeter run` uses when no file is given: spheres poured into a box.
 pub const DEFAULT_SCENE: &str = include_str!("../scenes/default.toml");
@@ -312,74 +317,6 @@ pub enum ParticleSection {
     Random(RandomParticles),
 }
 
-/// `kind = "plane"`: infinite plane
-#[derive(Clone, Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct PlaneWall {
-    /// name for outputs
-    pub name: Option<String>,
-    /// material name
-    pub material: String,
-    /// a point of the plane [m]
-    pub point: Vec<f64>,
-    /// normal into the particle side
-    pub normal: Vec<f64>,
-    /// translation velocity [m/s]
-    pub velocity: Option<Vec<f64>>,
-    /// surface velocity [m/s]: the surface moves in its plane while the wall stays (a belt)
-    pub surface_velocity: Option<Vec<f64>>,
-}
-/// `kind = "incline"`: an infinite plane through `point` inclined by `angle` degrees from the
-/// horizontal, descending along `downhill` ("+x" by default; "-x", "+y", "-y"); "up" is +z in
-/// 3-D and +y in 2-D (where only "±x" apply). A decline of a chute.
-#[derive(Clone, Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct InclineWall {
-    /// name for outputs
-    pub name: Option<String>,
-    /// material name
-    pub material: String,
-    /// a point of the plane [m]
-    pub point: Vec<f64>,
-    /// inclination from the horizontal [deg], 0 ≤ angle < 90
-    pub angle: f64,
-    /// direction in which the surface descends
-    pub downhill: Option<String>,
-    /// translation velocity [m/s]
-    pub velocity: Option<Vec<f64>>,
-    /// surface velocity [m/s] (in the plane)
-    pub surface_velocity: Option<Vec<f64>>,
-}
-
-/// `kind = "box"`: box with particles inside
-#[derive(Clone, Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct BoxWall {
-    /// name for outputs
-    pub name: Option<String>,
-    /// material name
-    pub material: String,
-    /// lower corner [m]
-    pub min: Vec<f64>,
-    /// upper corner [m]
-    pub max: Vec<f64>,
-    /// translation velocity [m/s]
-    pub velocity: Option<Vec<f64>>,
-    /// surface velocity [m/s]: the surface moves in its plane while the wall stays (a belt)
-    pub surface_velocity: Option<Vec<f64>>,
-}
-
-/// `[[walls]]`
-#[derive(Clone, Debug)]
-pub enum WallSection {
-    /// infinite plane
-    Plane(PlaneWall),
-    /// box with particles inside
-    Box(BoxWall),
-    /// inclined plane (a decline)
-    Incline(InclineWall),
-}
-
 /// Marks a nested key path inside an error message, so [`Scene::from_str`] can report the full
 /// key of an error inside a `kind`-tagged table.
 const PATH_START: char = '\u{1}';
@@ -435,19 +372,6 @@ impl<'de> Deserialize<'de> for ParticleSection {
                 "csv" => serde_path_to_error::deserialize(v).map(ParticleSection::Csv),
                 "lattice" => serde_path_to_error::deserialize(v).map(ParticleSection::Lattice),
                 "random" => serde_path_to_error::deserialize(v).map(ParticleSection::Random),
-                _ => return None,
-            })
-        })
-    }
-}
-
-impl<'de> Deserialize<'de> for WallSection {
-    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        tagged(d, &["plane", "box", "incline"], |k, v| {
-            Some(match k {
-                "plane" => serde_path_to_error::deserialize(v).map(WallSection::Plane),
-                "box" => serde_path_to_error::deserialize(v).map(WallSection::Box),
-                "incline" => serde_path_to_error::deserialize(v).map(WallSection::Incline),
                 _ => return None,
             })
         })
@@ -531,6 +455,8 @@ pub struct BuildInfo {
     pub dt: f64,
     /// true when dt exceeds the critical step under the explicit override
     pub overridden: bool,
+    /// things the user should know that do not stop the run (skipped degenerate triangles)
+    pub warnings: Vec<String>,
 }
 
 fn fnv1a(s: &str) -> u64 {
@@ -980,130 +906,16 @@ impl Scene {
             group_end.push(particles.len());
         }
         // walls
-        let mut walls = WallSet::<S>::default();
-        for (i, w) in f.walls.iter().enumerate() {
-            let k = |s: &str| format!("walls[{i}].{s}");
-            match w {
-                WallSection::Plane(PlaneWall {
-                    name,
-                    material,
-                    point,
-                    normal,
-                    velocity,
-                    surface_velocity,
-                }) => {
-                    let m = self.material_id(&mats, &k("material"), material)?;
-                    let p = self.vector::<S>(&k("point"), point)?;
-                    let n = self.vector::<S>(&k("normal"), normal)?;
-                    if n.norm2() == 0.0 {
-                        return Err(self.err(k("normal"), "must not be the zero vector"));
-                    }
-                    let v = self.opt_vector::<S>(&k("velocity"), velocity)?;
-                    let sv = self.opt_vector::<S>(&k("surface_velocity"), surface_velocity)?;
-                    let n_unit = n * (1.0 / n.norm2().sqrt());
-                    if sv.inner(n_unit).abs() > 1e-9 * sv.norm2().sqrt() {
-                        return Err(self.err(
-                            k("surface_velocity"),
-                            "must lie in the plane (perpendicular to the normal)",
-                        ));
-                    }
-                    let nm = name.clone().unwrap_or(format!("wall{i}"));
-                    walls.insert(
-                        &nm,
-                        m.0,
-                        WallShape::Plane {
-                            point: p,
-                            normal: n,
-                        },
-                        v,
-                        sv,
-                    );
-                }
-                WallSection::Box(BoxWall {
-                    name,
-                    material,
-                    min,
-                    max,
-                    velocity,
-                    surface_velocity,
-                }) => {
-                    let m = self.material_id(&mats, &k("material"), material)?;
-                    let lo = self.vector::<S>(&k("min"), min)?;
-                    let hi = self.vector::<S>(&k("max"), max)?;
-                    for d in 0..S::DIM {
-                        if S::get(&hi, d) <= S::get(&lo, d) {
-                            return Err(self.err(k("max"), "must exceed min on every axis"));
-                        }
-                    }
-                    let v = self.opt_vector::<S>(&k("velocity"), velocity)?;
-                    // each face of the box moves with the in-plane part of the surface velocity
-                    let sv = self.opt_vector::<S>(&k("surface_velocity"), surface_velocity)?;
-                    let nm = name.clone().unwrap_or(format!("wall{i}"));
-                    walls.insert(&nm, m.0, WallShape::Box { min: lo, max: hi }, v, sv);
-                }
-                WallSection::Incline(InclineWall {
-                    name,
-                    material,
-                    point,
-                    angle,
-                    downhill,
-                    velocity,
-                    surface_velocity,
-                }) => {
-                    let m = self.material_id(&mats, &k("material"), material)?;
-                    let p = self.vector::<S>(&k("point"), point)?;
-                    let a = self.range(&k("angle"), *angle, 0.0, 89.999, "[0°, 90°)")?;
-                    let (sn, cs) = a.to_radians().sin_cos();
-                    // descending along +axis d: normal = sinθ·e_d + cosθ·e_up
-                    let (axis, sign) = match downhill.as_deref().unwrap_or("+x") {
-                        "+x" | "x" => (0, 1.0),
-                        "-x" => (0, -1.0),
-                        "+y" | "y" if S::DIM == 3 => (1, 1.0),
-                        "-y" if S::DIM == 3 => (1, -1.0),
-                        o => {
-                            return Err(self.err(
-                                k("downhill"),
-                                format!(
-                                    "must be one of {} (got \"{o}\")",
-                                    if S::DIM == 3 {
-                                        "+x, -x, +y, -y"
-                                    } else {
-                                        "+x, -x"
-                                    }
-                                ),
-                            ));
-                        }
-                    };
-                    let mut n = S::V::zero();
-                    *S::get_mut(&mut n, axis) = sign * sn;
-                    *S::get_mut(&mut n, S::DIM - 1) = cs;
-                    let v = self.opt_vector::<S>(&k("velocity"), velocity)?;
-                    let sv = self.opt_vector::<S>(&k("surface_velocity"), surface_velocity)?;
-                    if sv.inner(n).abs() > 1e-9 * sv.norm2().sqrt() {
-                        return Err(self.err(
-                            k("surface_velocity"),
-                            "must lie in the plane (perpendicular to its normal)",
-                        ));
-                    }
-                    let nm = name.clone().unwrap_or(format!("wall{i}"));
-                    walls.insert(
-                        &nm,
-                        m.0,
-                        WallShape::Plane {
-                            point: p,
-                            normal: n,
-                        },
-                        v,
-                        sv,
-                    );
-                }
-            }
-        }
+        let mut warnings = Vec::new();
+        let walls = self.build_walls::<S>(&mats, &mut warnings)?;
         // every particle starts on the particle side of every wall plane (a box's planes are
         // infinite: a particle outside the box would meet a huge overlap at the first step)
-        for plane in &walls.planes {
+        for pe in &walls.prims {
             for i in 0..particles.len() {
-                let dist = (particles.position[i] - plane.point).inner(plane.normal);
+                let x = walls.walls[pe.wall as usize]
+                    .pose
+                    .to_body(S::to_3(particles.position[i]));
+                let dist = walls.closest(&pe.prim, x).distance;
                 if dist < 0.0 {
                     let g = group_end.iter().position(|&e| i < e).unwrap_or(0);
                     let x = S::to_3(particles.position[i]);
@@ -1114,8 +926,8 @@ impl Scene {
                             x.x,
                             x.y,
                             x.z,
-                            walls.walls[plane.wall as usize].name,
-                            plane.wall
+                            walls.walls[pe.wall as usize].name,
+                            pe.wall
                         ),
                     ));
                 }
@@ -1278,6 +1090,7 @@ impl Scene {
                 critical: crit,
                 dt,
                 overridden,
+                warnings,
             },
         ))
     }

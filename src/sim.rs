@@ -175,7 +175,7 @@ impl Simulation {
                 .walls
                 .walls
                 .iter()
-                .map(|x| (x.name.clone(), to3(S::to_3(x.force))))
+                .map(|x| (x.name.clone(), [x.force.x, x.force.y, x.force.z]))
                 .collect()
         }
         dispatch!(self, w => get(w))

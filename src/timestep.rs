@@ -138,23 +138,32 @@ fn assembly_bound<S: Space>(
             }
         }
     }
-    for &(pi, i) in &list.wall_pairs {
-        let plane = w.state.walls.planes[pi as usize];
-        let i = i as usize;
-        let dist = (parts.position[i] - plane.point).inner(plane.normal);
+    // wall contacts, resolved as the force kernel resolves them, with radii grown by the
+    // same tolerance
+    let grown: Vec<f64> = parts.radius.iter().map(|r| r * (1.0 + tol)).collect();
+    let mut hits = Vec::new();
+    let mut claims = Vec::new();
+    w.state.walls.resolve::<S>(
+        &list.wall_pairs,
+        &parts.position,
+        &grown,
+        &|_| false,
+        &mut hits,
+        &mut claims,
+    );
+    for h in &hits {
+        let i = h.particle as usize;
         let r = parts.radius[i];
-        if dist <= r * (1.0 + tol) {
-            contacts += 1;
-            let pp = w.pairs.get(
-                parts.material[i],
-                w.state.walls.walls[plane.wall as usize].material,
-            );
-            let (kn, ks) = stiff(pp, (r - dist).max(0.0), r);
-            let bi = body(i);
-            let (a, b) = rows(kn, ks, bi.0, bi.1, bi.2, None);
-            tr[i] += a;
-            rot[i] += b;
-        }
+        contacts += 1;
+        let pp = w.pairs.get(
+            parts.material[i],
+            w.state.walls.walls[h.wall as usize].material,
+        );
+        let (kn, ks) = stiff(pp, (h.delta - r * tol).max(0.0), r);
+        let bi = body(i);
+        let (a, b) = rows(kn, ks, bi.0, bi.1, bi.2, None);
+        tr[i] += a;
+        rot[i] += b;
     }
     let w2 = tr.iter().chain(rot.iter()).copied().fold(0.0f64, f64::max);
     (w2, contacts)
@@ -311,10 +320,14 @@ pub fn impact_speed<S: Space>(w: &World<S>) -> f64 {
             lo = lo.min(h);
             hi = hi.max(h);
         }
-        for pl in &w.state.walls.planes {
-            let h = pl.point.inner(dir);
-            if pl.normal.inner(dir) < -0.5 {
-                hi = hi.max(h);
+        let dir3 = S::to_3(dir);
+        for pe in &w.state.walls.prims {
+            if let crate::walls::Prim::Plane { point, normal } = pe.prim {
+                let pose = &w.state.walls.walls[pe.wall as usize].pose;
+                let h = pose.to_world(point).dot(&dir3);
+                if (pose.rotation * normal).dot(&dir3) < -0.5 {
+                    hi = hi.max(h);
+                }
             }
         }
         if hi > lo {

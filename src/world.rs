@@ -22,7 +22,7 @@ use std::time::Instant;
 /// The stages of one time step, in execution order.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Stage {
-    /// 1. walls move by their prescribed velocity
+    /// 1. walls move to their prescribed pose at the step's end
     WallKinematics = 0,
     /// 2. the integrator's kick/drift before the force evaluation, fused with the velocity
     ///    prediction and the reset of the accumulators to gravity
@@ -123,7 +123,7 @@ pub struct WorldState<S: Space> {
     /// particle columns
     pub particles: ParticleSet<S>,
     /// walls
-    pub walls: WallSet<S>,
+    pub walls: WallSet,
     /// neighbour list with contact history
     pub neighbors: NeighborList<S>,
     /// simulated time [s]
@@ -183,22 +183,44 @@ impl<S: Space> WorldState<S> {
             {
                 return Err("rolling history does not match the neighbour list".into());
             }
-            let planes = self.walls.planes.len();
+            let prims = self.walls.prims.len();
             if l.wall_history.len() != l.wall_pairs.len()
                 || l.wall_pairs
                     .iter()
-                    .any(|&(pi, i)| pi as usize >= planes || i as usize >= n)
+                    .any(|&(i, pi)| pi as usize >= prims || i as usize >= n)
+                || l.wall_pairs.windows(2).any(|w| w[0] >= w[1])
             {
                 return Err("wall candidate list out of range".into());
             }
         }
         if let Some(w) = self
             .walls
-            .planes
+            .prims
             .iter()
             .find(|pl| pl.wall as usize >= self.walls.walls.len())
         {
-            return Err(format!("wall plane of unknown wall {}", w.wall));
+            return Err(format!("wall primitive of unknown wall {}", w.wall));
+        }
+        for (pe, k) in self.walls.prims.iter().zip(0u32..) {
+            if let crate::walls::Prim::Triangle { mesh, tri } = pe.prim {
+                let ok = self.walls.meshes.get(mesh as usize).is_some_and(|m| {
+                    (tri as usize) < m.triangles.len()
+                        && m.first_prim + tri == k
+                        && m.triangles
+                            .iter()
+                            .flatten()
+                            .all(|&v| (v as usize) < m.vertices.len())
+                        && m.tri_edges
+                            .iter()
+                            .flatten()
+                            .all(|&e| (e as usize) < m.edge_uses.len())
+                });
+                if !ok {
+                    return Err(format!(
+                        "wall primitive {k} refers to a mesh triangle that does not exist"
+                    ));
+                }
+            }
         }
         if let Some(w) = self
             .walls
@@ -395,7 +417,7 @@ impl<S: Space> World<S> {
         contact: ContactModel,
         config: SimConfig<S>,
         particles: ParticleSet<S>,
-        walls: WallSet<S>,
+        walls: WallSet,
         skin: f64,
     ) -> Self {
         let pairs = MaterialPairTable::build(&materials, overrides, &contact);
@@ -591,7 +613,10 @@ impl<S: Space> World<S> {
             t0 = t1;
         };
         // 1
-        let wall_dx = self.state.walls.advance(dt);
+        let wall_dx = self
+            .state
+            .walls
+            .advance((self.state.step + 1) as f64 * dt, dt);
         lap(&mut self.pipeline, Stage::WallKinematics);
         // 2
         let (max_dx2, sum_dx2, gravity_work) = self.config.integrator.pre_force(

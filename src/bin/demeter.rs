@@ -274,6 +274,9 @@ fn run(
 ) -> Result<(), Failure> {
     let scene = load_scene(scene_path)?;
     let (mut sim, info) = scene.build_with_info()?;
+    for w in &info.warnings {
+        eprintln!("warning: {w}");
+    }
     let say = |s: &str| {
         if !quiet {
             println!("{s}");
@@ -485,6 +488,9 @@ fn summary(sim: &Simulation, start: u64, secs: f64, rows: usize, frames: usize, 
 fn check(path: &Path) -> Result<(), CliError> {
     let scene = Scene::load(path)?;
     let (sim, info) = scene.build_with_info()?;
+    for w in &info.warnings {
+        eprintln!("warning: {w}");
+    }
     let f = &scene.file;
     println!(
         "scene {} (fingerprint {:016x})",
@@ -536,16 +542,36 @@ fn check(path: &Path) -> Result<(), CliError> {
     } else {
         println!("walls:");
         for (i, (name, _)) in walls.iter().enumerate() {
-            let kind = match f.walls.get(i) {
-                Some(demeter::scene::WallSection::Plane { .. }) => "plane",
-                Some(demeter::scene::WallSection::Box { .. }) => "box",
-                Some(demeter::scene::WallSection::Incline(w)) => {
-                    println!("  {name} (incline, {}°)", w.angle);
-                    continue;
-                }
-                None => "wall",
+            use demeter::scene::WallKind;
+            let Some(w) = f.walls.get(i) else {
+                continue;
             };
-            println!("  {name} ({kind})");
+            let kind = match &w.kind {
+                WallKind::Plane(_) => "plane".to_string(),
+                WallKind::Box(_) => "box".to_string(),
+                WallKind::Incline(w) => format!("incline, {}°", w.angle),
+                WallKind::Rect(_) => "rectangle".to_string(),
+                WallKind::Segment(_) => "segment".to_string(),
+                WallKind::Cylinder(_) => "cylinder".to_string(),
+                WallKind::Cone(_) => "cone".to_string(),
+                WallKind::Disc(_) => "disc".to_string(),
+                WallKind::Mesh(m) => format!("mesh {}", m.file),
+            };
+            let motion = if w.common.rotation.is_some() {
+                ", rotating"
+            } else if w.common.motion.is_some() {
+                ", motion table"
+            } else if w.common.velocity.is_some() {
+                ", translating"
+            } else {
+                ""
+            };
+            let belt = if w.common.surface_velocity.is_some() {
+                ", belt"
+            } else {
+                ""
+            };
+            println!("  {name} ({kind}{motion}{belt})");
         }
     }
     let periodic = f

@@ -38,10 +38,19 @@ fn state(sim: &Simulation) -> [f64; 6] {
     let p = &w.state.particles;
     let a = w.slot_of(0).expect("disc 0");
     let b = w.slot_of(1).expect("disc 1");
-    let planes = &w.state.walls.planes;
+    let walls = &w.state.walls;
+    let plane_x = |k: usize| match walls.prims[k].prim {
+        demeter::walls::Prim::Plane { point, .. } => {
+            walls.walls[walls.prims[k].wall as usize]
+                .pose
+                .to_world(point)
+                .x
+        }
+        _ => panic!("the seed's walls are planes"),
+    };
     [
-        planes[0].point.x,
-        planes[1].point.x,
+        plane_x(0),
+        plane_x(1),
         p.position[a].x,
         p.position[b].x,
         p.velocity[a].x,
