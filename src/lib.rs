@@ -21,6 +21,7 @@ pub mod bench;
 pub mod clump;
 pub mod contact;
 pub mod distribution;
+pub mod flow;
 pub mod forces;
 pub mod geometry;
 pub mod integrator;

@@ -110,6 +110,77 @@ impl<S: Space> NeighborList<S> {
         !self.valid || self.travelled > 0.5 * self.skin
     }
 
+    /// Drops the rows, partners and wall candidates of the particles whose `keep` entry is false
+    /// and renumbers the rest, keeping every remaining pair's history (after
+    /// [`crate::particles::ParticleSet::retain`] with the same mask).
+    pub fn compact(&mut self, keep: &[bool]) {
+        let n = self.offsets.len().saturating_sub(1);
+        if !self.valid || keep.len() != n {
+            self.valid = false;
+            return;
+        }
+        let mut new_slot = vec![u32::MAX; n];
+        let mut next = 0u32;
+        for (i, &k) in keep.iter().enumerate() {
+            if k {
+                new_slot[i] = next;
+                next += 1;
+            }
+        }
+        let roll = self.keeps_roll_history && self.roll_history.len() == self.partner.len();
+        let mut offsets = Vec::with_capacity(next as usize + 1);
+        offsets.push(0u32);
+        let (mut partner, mut history, mut roll_history) = (Vec::new(), Vec::new(), Vec::new());
+        for i in 0..n {
+            if !keep[i] {
+                continue;
+            }
+            for k in self.offsets[i] as usize..self.offsets[i + 1] as usize {
+                let j = self.partner[k] as usize;
+                if keep[j] {
+                    partner.push(new_slot[j]);
+                    history.push(self.history[k]);
+                    if roll {
+                        roll_history.push(self.roll_history[k]);
+                    }
+                }
+            }
+            offsets.push(partner.len() as u32);
+        }
+        self.offsets = offsets;
+        self.partner = partner;
+        self.history = history;
+        if roll {
+            self.roll_history = roll_history;
+        }
+        let wroll =
+            self.keeps_roll_history && self.wall_roll_history.len() == self.wall_pairs.len();
+        let mut pairs = Vec::new();
+        let (mut wh, mut wr) = (Vec::new(), Vec::new());
+        for (k, &(i, pi)) in self.wall_pairs.iter().enumerate() {
+            if keep[i as usize] {
+                pairs.push((new_slot[i as usize], pi));
+                wh.push(self.wall_history[k]);
+                if wroll {
+                    wr.push(self.wall_roll_history[k]);
+                }
+            }
+        }
+        self.wall_pairs = pairs;
+        self.wall_history = wh;
+        if wroll {
+            self.wall_roll_history = wr;
+        }
+    }
+
+    /// Gives `count` particles appended to the set empty rows, and asks for a rebuild (which
+    /// finds their contacts and keeps every existing pair's history).
+    pub fn append_rows(&mut self, count: usize) {
+        let last = self.offsets.last().copied().unwrap_or(0);
+        self.offsets.extend(std::iter::repeat_n(last, count));
+        self.travelled = f64::INFINITY;
+    }
+
     /// Number of candidate particle pairs.
     pub fn pairs(&self) -> usize {
         self.partner.len()

@@ -254,8 +254,9 @@ fn num(x: f64) -> String {
     }
 }
 
-/// The CSV header for a simulation: fixed columns, then `<wall>_fx_N,<wall>_fy_N,<wall>_fz_N`
-/// for each wall in handle order.
+/// The CSV header for a simulation: fixed columns (energies, contacts, the runout front and
+/// mean x of the particles), then `<wall>_fx_N,<wall>_fy_N,<wall>_fz_N` for each wall in handle
+/// order, then the flow columns of [`Simulation::flow_columns`].
 pub fn csv_header(sim: &Simulation) -> Vec<String> {
     let mut h: Vec<String> = [
         "time_s",
@@ -265,6 +266,8 @@ pub fn csv_header(sim: &Simulation) -> Vec<String> {
         "total_energy_J",
         "particle_contacts",
         "wall_contacts",
+        "front_x_m",
+        "mean_x_m",
     ]
     .iter()
     .map(|s| s.to_string())
@@ -273,6 +276,9 @@ pub fn csv_header(sim: &Simulation) -> Vec<String> {
         for c in ["x", "y", "z"] {
             h.push(format!("{name}_f{c}_N"));
         }
+    }
+    for (name, _) in sim.flow_columns() {
+        h.push(name);
     }
     h
 }
@@ -386,8 +392,14 @@ impl EnergyCsv {
             pc.to_string(),
             wc.to_string(),
         ];
+        let (front, mean) = sim.front_x();
+        row.push(num(front));
+        row.push(num(mean));
         for (_, f) in sim.wall_forces() {
             row.extend(f.iter().map(|&x| num(x)));
+        }
+        for (_, v) in sim.flow_columns() {
+            row.push(num(v));
         }
         self.record(row)
     }

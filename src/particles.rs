@@ -66,6 +66,10 @@ pub struct ParticleSet<S: Space> {
     pub inv_inertia: Vec<f64>,
     /// material index into the material set
     pub material: Vec<u16>,
+    /// side bits of the measurement planes (bit k: on the normal side of plane k); empty when
+    /// the scene has no measurement plane, so a scene without one pays nothing for it
+    #[serde(default)]
+    pub side: Vec<u32>,
     next_id: u64,
 }
 
@@ -83,6 +87,7 @@ impl<S: Space> Default for ParticleSet<S> {
             inv_mass: Vec::new(),
             inv_inertia: Vec::new(),
             material: Vec::new(),
+            side: Vec::new(),
             next_id: 0,
         }
     }
@@ -163,5 +168,31 @@ impl<S: Space> ParticleSet<S> {
         apply(&mut self.inv_mass, order);
         apply(&mut self.inv_inertia, order);
         apply(&mut self.material, order);
+        if self.side.len() == order.len() {
+            apply(&mut self.side, order);
+        }
+    }
+
+    /// Keeps the particles whose `keep` entry is true, in their order.
+    pub fn retain(&mut self, keep: &[bool]) {
+        fn apply<T: Copy>(col: &mut Vec<T>, keep: &[bool]) {
+            let mut k = keep.iter();
+            col.retain(|_| k.next().copied().unwrap_or(true));
+        }
+        let n = self.len();
+        apply(&mut self.id, keep);
+        apply(&mut self.position, keep);
+        apply(&mut self.velocity, keep);
+        apply(&mut self.angular_velocity, keep);
+        apply(&mut self.force, keep);
+        apply(&mut self.torque, keep);
+        apply(&mut self.radius, keep);
+        apply(&mut self.mass, keep);
+        apply(&mut self.inv_mass, keep);
+        apply(&mut self.inv_inertia, keep);
+        apply(&mut self.material, keep);
+        if self.side.len() == n {
+            apply(&mut self.side, keep);
+        }
     }
 }

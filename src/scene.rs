@@ -13,9 +13,12 @@ use crate::particles::{ParticleDesc, ParticleSet, mass_and_inertia};
 use crate::sim::Simulation;
 use crate::space::{Linear, Planar, Space, Spatial};
 use crate::timestep::{CriticalStep, DEFAULT_SAFETY_FRACTION, critical_step};
+#[path = "scene_flow.rs"]
+mod flow_section;
 #[path = "scene_walls.rs"]
 mod walls_section;
 use crate::world::{GuardConfig, SimConfig, World};
+pub use flow_section::{DeleteSection, InsertSection, MeasureSection};
 use rand::{RngExt, SeedableRng};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -433,6 +436,15 @@ pub struct SceneFile {
     /// `[guard]`
     #[serde(default)]
     pub guard: GuardSection,
+    /// `[[inserts]]`: pouring sources
+    #[serde(default)]
+    pub inserts: Vec<InsertSection>,
+    /// `[[deletes]]`: deletion regions
+    #[serde(default)]
+    pub deletes: Vec<DeleteSection>,
+    /// `[[measure]]`: measurement planes
+    #[serde(default)]
+    pub measure: Vec<MeasureSection>,
 }
 
 /// A parsed scene, ready to build.
@@ -675,6 +687,39 @@ impl Scene {
         } else {
             Err(self.err(key, format!("must be in {what} (got {x})")))
         }
+    }
+
+    /// A size distribution from `radius`, `radius_range` or `distribution` (exactly one);
+    /// `prefix` ends with a dot (`particles[0].`).
+    fn sizes<S: Space>(
+        &self,
+        prefix: &str,
+        radius: Option<f64>,
+        radius_range: Option<[f64; 2]>,
+        distribution: &Option<crate::distribution::DistributionSection>,
+    ) -> Result<crate::distribution::SizeDistribution, SceneError> {
+        use crate::distribution::SizeDistribution;
+        let k = |x: &str| format!("{prefix}{x}");
+        Ok(match (radius, radius_range, distribution) {
+            (Some(r), None, None) => SizeDistribution::Mono(self.positive(&k("radius"), r, "m")?),
+            (None, Some([a, b]), None) => {
+                let a = self.positive(&k("radius_range"), a, "m")?;
+                let b = self.positive(&k("radius_range"), b, "m")?;
+                if b < a {
+                    return Err(self.err(k("radius_range"), "must be [min, max] with min ≤ max"));
+                }
+                SizeDistribution::Uniform { min: a, max: b }
+            }
+            (None, None, Some(d)) => d
+                .build(S::DIM)
+                .map_err(|(key, why)| self.err(k(&format!("distribution.{key}")), why))?,
+            _ => {
+                return Err(self.err(
+                    k("radius"),
+                    "give exactly one of radius, radius_range and distribution",
+                ));
+            }
+        })
     }
 
     fn material_id(
@@ -1044,8 +1089,28 @@ impl Scene {
             },
         };
         let mut world = World::new(mats, &overrides, model, config, particles, walls, skin);
-        // time step
-        let crit = critical_step(&world);
+        world.flow = self.build_flow::<S>(&world.materials, thickness, 0.0)?;
+        // time step: poured particles count as if present (the smallest size of each source,
+        // at the top of its region, with its initial velocity)
+        let crit = if world.flow.inserts.is_empty() {
+            critical_step(&world)
+        } else {
+            let mut probe = world.clone();
+            for spec in &world.flow.inserts {
+                let (r0, _) = spec.sizes.bounds();
+                let (m, inertia) = mass_and_inertia(S::DIM, r0, spec.density, spec.thickness);
+                probe.state.particles.push(ParticleDesc {
+                    position: spec.max,
+                    velocity: spec.velocity,
+                    angular_velocity: S::A::zero(),
+                    radius: r0,
+                    mass: m,
+                    inertia,
+                    material: MaterialId(spec.material),
+                });
+            }
+            critical_step(&probe)
+        };
         let frac = match sim.dt_fraction {
             Some(fr) => {
                 if matches!(sim.dt, DtSpec::Fixed(_)) {
@@ -1084,6 +1149,11 @@ impl Scene {
         };
         world.config.dt = dt;
         world.dt_critical = crit.dt;
+        for (spec, sec) in world.flow.inserts.iter_mut().zip(&f.inserts) {
+            if sec.interval.is_none() {
+                spec.interval = 100.0 * dt;
+            }
+        }
         Ok((
             world,
             BuildInfo {
@@ -1297,32 +1367,8 @@ impl Scene {
                 max,
                 velocity,
             }) => {
-                use crate::distribution::SizeDistribution;
                 let mat = self.material_id(mats, &k("material"), material)?;
-                let dist = match (radius, radius_range, distribution) {
-                    (Some(r), None, None) => {
-                        SizeDistribution::Mono(self.positive(&k("radius"), *r, "m")?)
-                    }
-                    (None, Some([a, b]), None) => {
-                        let a = self.positive(&k("radius_range"), *a, "m")?;
-                        let b = self.positive(&k("radius_range"), *b, "m")?;
-                        if b < a {
-                            return Err(
-                                self.err(k("radius_range"), "must be [min, max] with min ≤ max")
-                            );
-                        }
-                        SizeDistribution::Uniform { min: a, max: b }
-                    }
-                    (None, None, Some(d)) => d
-                        .build(S::DIM)
-                        .map_err(|(key, why)| self.err(k(&format!("distribution.{key}")), why))?,
-                    _ => {
-                        return Err(self.err(
-                            k("radius"),
-                            "give exactly one of radius, radius_range and distribution",
-                        ));
-                    }
-                };
+                let dist = self.sizes::<S>(&k(""), *radius, *radius_range, distribution)?;
                 let (r0, _) = dist.bounds();
                 let lo = self.vector::<S>(&k("min"), min)?;
                 let hi = self.vector::<S>(&k("max"), max)?;

@@ -168,6 +168,71 @@ impl Simulation {
         dispatch!(self, w => w.energy_excess())
     }
 
+    /// The flow ledger (inserted, deleted, through measurement planes).
+    pub fn flow_state(&self) -> crate::flow::FlowState {
+        dispatch!(self, w => w.state.flow.clone())
+    }
+
+    /// Named flow figures for outputs: particles in the model, and per source, deletion region
+    /// and measurement plane its running count and mass [kg] (`<name>_count`, `<name>_mass_kg`;
+    /// a plane's count is its net crossings along its normal).
+    pub fn flow_columns(&self) -> Vec<(String, f64)> {
+        fn get<S: Space>(w: &World<S>) -> Vec<(String, f64)> {
+            let cfg = &w.flow;
+            if cfg.is_empty() {
+                return Vec::new();
+            }
+            let fs = &w.state.flow;
+            let mut out = vec![
+                (
+                    "particles_in_model".to_string(),
+                    w.state.particles.len() as f64,
+                ),
+                (
+                    "mass_in_model_kg".to_string(),
+                    w.state.particles.mass.iter().sum(),
+                ),
+            ];
+            let tally = |v: &[crate::flow::Tally], k: usize| v.get(k).copied().unwrap_or_default();
+            for (k, s) in cfg.inserts.iter().enumerate() {
+                let t = tally(&fs.inserted, k);
+                out.push((format!("{}_inserted_count", s.name), t.count as f64));
+                out.push((format!("{}_inserted_mass_kg", s.name), t.mass));
+            }
+            for (k, s) in cfg.deletes.iter().enumerate() {
+                let t = tally(&fs.deleted, k);
+                out.push((format!("{}_deleted_count", s.name), t.count as f64));
+                out.push((format!("{}_deleted_mass_kg", s.name), t.mass));
+            }
+            for (k, s) in cfg.planes.iter().enumerate() {
+                let t = tally(&fs.crossed, k);
+                out.push((format!("{}_crossed_count", s.name), t.count as f64));
+                out.push((format!("{}_crossed_mass_kg", s.name), t.mass));
+            }
+            out
+        }
+        dispatch!(self, w => get(w))
+    }
+
+    /// Largest and mean x of the particle centres [m] (the runout front on a decline that
+    /// descends along +x), or NaN without particles.
+    pub fn front_x(&self) -> (f64, f64) {
+        fn get<S: Space>(w: &World<S>) -> (f64, f64) {
+            let p = &w.state.particles;
+            if p.is_empty() {
+                return (f64::NAN, f64::NAN);
+            }
+            let xs = p.position.iter().map(|&x| S::get(&x, 0));
+            let (mut mx, mut sum) = (f64::NEG_INFINITY, 0.0);
+            for x in xs {
+                mx = mx.max(x);
+                sum += x;
+            }
+            (mx, sum / p.len() as f64)
+        }
+        dispatch!(self, w => get(w))
+    }
+
     /// Name and force [N] of each wall (from the last force evaluation).
     pub fn wall_forces(&self) -> Vec<(String, [f64; 3])> {
         fn get<S: Space>(w: &World<S>) -> Vec<(String, [f64; 3])> {

@@ -808,6 +808,29 @@ impl WallSet {
         }
     }
 
+    /// True when a sphere of radius `r` [m] centred at world point `x` [m] touches no wall
+    /// (where a pouring source may place a particle).
+    pub fn clear_of(&self, x: V3, r: f64) -> bool {
+        let mut found = Vec::new();
+        for pe in &self.prims {
+            if matches!(pe.prim, Prim::Triangle { .. }) {
+                continue;
+            }
+            let xb = self.walls[pe.wall as usize].pose.to_body(x);
+            if self.closest(&pe.prim, xb).distance < r {
+                return false;
+            }
+        }
+        for m in &self.meshes {
+            let xb = self.walls[m.wall as usize].pose.to_body(x);
+            m.near(xb, r, &mut found);
+            if found.iter().any(|&t| (xb - m.closest(t, xb).0).norm() < r) {
+                return false;
+            }
+        }
+        true
+    }
+
     /// Wall candidates of particles at world positions `pos` [m] with radii `rad` [m]: every
     /// (particle slot, primitive) whose distance is below `r + skin`, sorted.
     pub fn candidates(&self, pos: &[V3], rad: &[f64], skin: f64, out: &mut Vec<(u32, u32)>) {

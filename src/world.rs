@@ -9,6 +9,7 @@ use crate::contact::{
     ConstantTorque, ContactModel, ElasticPlasticSpring, HertzNormal, LinearNormal, NoFriction,
     NoRolling, NormalKind, RollingKind, ShearSpring, TangentialKind,
 };
+use crate::flow::{FlowConfig, FlowState, Tally};
 use crate::forces::{ContactStats, contact_forces, elastic_energy};
 use crate::integrator::Integrator;
 use crate::material::{MaterialPairTable, MaterialSet};
@@ -37,17 +38,20 @@ pub enum Stage {
     FinalKick = 5,
     /// 7. stability guard: non-finite state, overlaps, displacement per step
     Guard = 6,
+    /// 6b. material flow: measurement planes, deletion, insertion (only when the scene has them)
+    Flow = 7,
 }
 
 impl Stage {
     /// All stages in order.
-    pub const ALL: [Stage; 7] = [
+    pub const ALL: [Stage; 8] = [
         Stage::WallKinematics,
         Stage::KickDrift,
         Stage::NeighborCheck,
         Stage::ContactForces,
         Stage::BodyForces,
         Stage::FinalKick,
+        Stage::Flow,
         Stage::Guard,
     ];
     /// Display name.
@@ -60,6 +64,7 @@ impl Stage {
             Stage::BodyForces => "body forces",
             Stage::FinalKick => "final kick",
             Stage::Guard => "guard",
+            Stage::Flow => "flow (insert, delete, measure)",
         }
     }
 }
@@ -136,6 +141,9 @@ pub struct WorldState<S: Space> {
     pub last_contacts: (u32, u32),
     /// energy bookkeeping of the guard
     pub ledger: EnergyLedger,
+    /// material-flow ledger (inserted, deleted, through measurement planes)
+    #[serde(default)]
+    pub flow: FlowState,
 }
 
 impl<S: Space> WorldState<S> {
@@ -192,6 +200,9 @@ impl<S: Space> WorldState<S> {
             {
                 return Err("wall candidate list out of range".into());
             }
+        }
+        if !p.side.is_empty() && p.side.len() != n {
+            return Err("measurement-plane side column does not match the particles".into());
         }
         if let Some(w) = self
             .walls
@@ -364,7 +375,7 @@ pub struct DemPipeline<S: Space> {
     /// [`Integrator::predicts_velocity`])
     vel_eval: Vec<S::V>,
     /// accumulated wall-clock time per stage [s]
-    pub stage_seconds: [f64; 7],
+    pub stage_seconds: [f64; 8],
     /// contact statistics of the last evaluation
     pub last_stats: ContactStats,
     /// total particle–particle contact evaluations so far
@@ -380,7 +391,7 @@ impl<S: Space> Default for DemPipeline<S> {
         Self {
             grid: GridScratch::default(),
             vel_eval: Vec::new(),
-            stage_seconds: [0.0; 7],
+            stage_seconds: [0.0; 8],
             last_stats: ContactStats::default(),
             contact_evaluations: 0,
             min_radius: None,
@@ -406,6 +417,8 @@ pub struct World<S: Space> {
     pub dt_critical: f64,
     /// pipeline scratch and timings
     pub pipeline: DemPipeline<S>,
+    /// pouring sources, deletion regions and measurement planes of the scene
+    pub flow: FlowConfig<S>,
     snapshot: Option<WorldState<S>>,
 }
 
@@ -439,9 +452,11 @@ impl<S: Space> World<S> {
                 initialised: false,
                 last_contacts: (0, 0),
                 ledger: EnergyLedger::default(),
+                flow: FlowState::default(),
             },
             dt_critical: f64::INFINITY,
             pipeline: DemPipeline::default(),
+            flow: FlowConfig::default(),
             snapshot: None,
         }
     }
@@ -571,6 +586,223 @@ impl<S: Space> World<S> {
         }
     }
 
+    /// Sets up the flow ledger: the initial tally and the measurement planes' side bits.
+    fn start_flow(&mut self) {
+        if self.flow.is_empty() || self.state.flow.started {
+            return;
+        }
+        let cfg = &self.flow;
+        let p = &mut self.state.particles;
+        let fs = &mut self.state.flow;
+        fs.initial = Tally {
+            count: p.len() as i64,
+            mass: p.mass.iter().sum(),
+        };
+        fs.inserted = vec![Tally::default(); cfg.inserts.len()];
+        fs.events = vec![0; cfg.inserts.len()];
+        fs.shortfall = vec![0; cfg.inserts.len()];
+        fs.deleted = vec![Tally::default(); cfg.deletes.len()];
+        fs.crossed = vec![Tally::default(); cfg.planes.len()];
+        fs.removed = vec![Tally::default(); cfg.planes.len()];
+        if !cfg.planes.is_empty() {
+            p.side = p
+                .position
+                .iter()
+                .map(|&x| crate::flow::sides(&cfg.planes, x))
+                .collect();
+        }
+        fs.started = true;
+    }
+
+    /// The flow stage: counts plane crossings, removes what left the model through an outlet
+    /// or into a deletion region, and pours in what the sources owe by now.
+    #[allow(clippy::needless_range_loop)] // several columns indexed by the same slot
+    fn flow_stage(&mut self) {
+        use crate::flow::{Rate, in_box, sides, target};
+        self.start_flow();
+        let cfg = &self.flow;
+        let n = self.state.particles.len();
+        let mut keep = vec![true; n];
+        let mut removed_any = false;
+        {
+            let p = &mut self.state.particles;
+            let fs = &mut self.state.flow;
+            if !cfg.planes.is_empty() && p.side.len() == n {
+                for i in 0..n {
+                    let x = p.position[i];
+                    let now = sides(&cfg.planes, x);
+                    let old = p.side[i];
+                    if now == old {
+                        continue;
+                    }
+                    p.side[i] = now;
+                    let mut diff = now ^ old;
+                    while diff != 0 {
+                        let k = diff.trailing_zeros() as usize;
+                        diff &= diff - 1;
+                        let pl = &cfg.planes[k];
+                        let d = x - pl.point;
+                        let dn = d.inner(pl.normal);
+                        if d.norm2() - dn * dn > pl.radius * pl.radius {
+                            continue;
+                        }
+                        let forward = now & (1 << k) != 0;
+                        fs.crossed[k].add(if forward { 1 } else { -1 }, p.mass[i]);
+                        if pl.remove && forward && keep[i] {
+                            fs.removed[k].add(1, p.mass[i]);
+                            keep[i] = false;
+                            removed_any = true;
+                        }
+                    }
+                }
+            }
+            for i in 0..n {
+                if !keep[i] {
+                    continue;
+                }
+                if let Some(k) = cfg
+                    .deletes
+                    .iter()
+                    .position(|d| in_box::<S>(p.position[i], d.min, d.max))
+                {
+                    fs.deleted[k].add(1, p.mass[i]);
+                    keep[i] = false;
+                    removed_any = true;
+                }
+            }
+        }
+        if removed_any {
+            let p = &self.state.particles;
+            let mut ke = 0.0;
+            for i in (0..n).filter(|&i| !keep[i]) {
+                ke += 0.5 * p.mass[i] * p.velocity[i].norm2()
+                    + 0.5 * p.angular_velocity[i].norm2() / p.inv_inertia[i];
+            }
+            self.state.ledger.start_free -= ke;
+            self.state.particles.retain(&keep);
+            self.state.neighbors.compact(&keep);
+            if self.pipeline.vel_eval.len() == n {
+                let mut k = keep.iter();
+                self.pipeline
+                    .vel_eval
+                    .retain(|_| k.next().copied().unwrap_or(true));
+            }
+            self.pipeline.min_radius = None;
+        }
+        // pouring
+        let t = self.state.time;
+        let g = self.config.gravity;
+        let mut added = 0usize;
+        for (k, spec) in cfg.inserts.iter().enumerate() {
+            let next = spec.start + self.state.flow.events[k] as f64 * spec.interval;
+            if t + 1e-12 * spec.interval < next || next > spec.stop + spec.interval {
+                continue;
+            }
+            self.state.flow.events[k] += 1;
+            let goal = target(spec, t);
+            let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(
+                spec.seed ^ self.state.flow.events[k].wrapping_mul(0x9E37_79B9_7F4A_7C15),
+            );
+            let (_, rmax) = spec.sizes.bounds();
+            // particles near the region (they may block a placement)
+            let p = &self.state.particles;
+            let mut blockers: Vec<(S::V, f64)> = Vec::new();
+            for i in 0..p.len() {
+                let x = p.position[i];
+                let reach = p.radius[i] + rmax;
+                let near = (0..S::DIM).all(|d| {
+                    let c = S::get(&x, d);
+                    c >= S::get(&spec.min, d) - reach && c <= S::get(&spec.max, d) + reach
+                });
+                if near {
+                    blockers.push((x, p.radius[i]));
+                }
+            }
+            let mut placed: Vec<(S::V, f64, f64, f64)> = Vec::new();
+            let (mut count, mut mass) = (
+                self.state.flow.inserted[k].count,
+                self.state.flow.inserted[k].mass,
+            );
+            let mut short = 0u64;
+            loop {
+                if count as u64 >= spec.limit {
+                    break;
+                }
+                let r = spec.sizes.sample(&mut rng);
+                let (m, inertia) =
+                    crate::particles::mass_and_inertia(S::DIM, r, spec.density, spec.thickness);
+                let more = match spec.rate {
+                    Rate::Particles(_) => (count as f64) < goal,
+                    Rate::Mass(_) => mass + m <= goal,
+                };
+                if !more {
+                    break;
+                }
+                let mut spot = None;
+                for _ in 0..50 {
+                    let mut x = S::V::zero();
+                    for d in 0..S::DIM {
+                        let (a, b) = (S::get(&spec.min, d) + r, S::get(&spec.max, d) - r);
+                        *S::get_mut(&mut x, d) = if b > a {
+                            rand::RngExt::random_range(&mut rng, a..=b)
+                        } else {
+                            0.5 * (a + b)
+                        };
+                    }
+                    let free = blockers.iter().all(|&(q, rq)| {
+                        let s = r + rq;
+                        (q - x).norm2() >= s * s
+                    }) && self.state.walls.clear_of(S::to_3(x), r);
+                    if free {
+                        spot = Some(x);
+                        break;
+                    }
+                }
+                let Some(x) = spot else {
+                    // the region is full for now: what is owed waits for the next event
+                    short = match spec.rate {
+                        Rate::Particles(_) => (goal - count as f64).max(1.0) as u64,
+                        Rate::Mass(_) => ((goal - mass) / m).ceil().max(1.0) as u64,
+                    };
+                    break;
+                };
+                blockers.push((x, r));
+                placed.push((x, r, m, inertia));
+                count += 1;
+                mass += m;
+            }
+            self.state.flow.shortfall[k] = short;
+            let mut ke = 0.0;
+            for &(x, r, m, inertia) in &placed {
+                let p = &mut self.state.particles;
+                let slot = p.push(crate::particles::ParticleDesc {
+                    position: x,
+                    velocity: spec.velocity,
+                    angular_velocity: S::A::zero(),
+                    radius: r,
+                    mass: m,
+                    inertia,
+                    material: crate::material::MaterialId(spec.material),
+                });
+                p.force[slot] = g * m;
+                if !cfg.planes.is_empty() {
+                    p.side.push(sides(&cfg.planes, x));
+                }
+                if self.pipeline.vel_eval.len() + 1 == p.len() {
+                    self.pipeline.vel_eval.push(spec.velocity);
+                }
+                ke += 0.5 * m * spec.velocity.norm2();
+                self.state.flow.inserted[k].add(1, m);
+            }
+            self.state.ledger.start_free += ke;
+            added += placed.len();
+        }
+        if added > 0 {
+            self.state.neighbors.append_rows(added);
+            self.pipeline.min_radius = None;
+        }
+    }
+
     /// First force evaluation at t = 0 (called by the first [`World::step`]).
     pub fn initialise(&mut self) {
         if self.state.initialised {
@@ -597,6 +829,7 @@ impl<S: Space> World<S> {
             start_free: self.kinetic_energy() + self.elastic_energy(),
             ..EnergyLedger::default()
         };
+        self.start_flow();
         self.snapshot = Some(self.state.clone());
     }
 
@@ -659,6 +892,11 @@ impl<S: Space> World<S> {
         self.state.last_contacts = (st.particle_contacts, st.wall_contacts);
         self.pipeline.last_stats = st;
         lap(&mut self.pipeline, Stage::FinalKick);
+        // 6b
+        if !self.flow.is_empty() {
+            self.flow_stage();
+            lap(&mut self.pipeline, Stage::Flow);
+        }
         // 7
         let g = self.config.guard;
         if self.pipeline.min_radius.is_none() {

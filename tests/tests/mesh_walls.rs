@@ -198,8 +198,8 @@ fn mesh_scene(file: &str) -> String {
 #[test]
 fn missing_mesh_file_is_an_error_naming_the_file_and_the_key() {
     let e = try_build(&mesh_scene("/nonexistent/floor.stl"), "s.toml")
-        .err()
-        .expect("must fail")
+        .map(|_| ())
+        .expect_err("must fail")
         .to_string();
     eprintln!("{e}");
     assert!(
@@ -218,8 +218,8 @@ fn file_that_is_not_a_mesh_or_is_empty_is_an_error_naming_it() {
     std::fs::write(&empty, "# nothing here\n").unwrap();
     for f in [&junk, &empty] {
         let e = try_build(&mesh_scene(&f.display().to_string()), "s.toml")
-            .err()
-            .expect("must fail")
+            .map(|_| ())
+            .expect_err("must fail")
             .to_string();
         eprintln!("{e}");
         assert!(
@@ -251,8 +251,8 @@ fn degenerate_triangles_are_skipped_with_a_warning_that_counts_them() {
     let bad = dir.join("all_bad.obj");
     std::fs::write(&bad, "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n").unwrap();
     let e = try_build(&mesh_scene(&bad.display().to_string()), "s.toml")
-        .err()
-        .expect("must fail")
+        .map(|_| ())
+        .expect_err("must fail")
         .to_string();
     eprintln!("{e}");
     assert!(
@@ -282,8 +282,8 @@ material = "m"
 file = "x.stl"
 "#;
     let e = try_build(text, "s.toml")
-        .err()
-        .expect("must fail")
+        .map(|_| ())
+        .expect_err("must fail")
         .to_string();
     assert!(e.contains("walls[0].kind") && e.contains("3-D"), "{e}");
 }

@@ -1,0 +1,204 @@
+//! Material flow: particles poured into the model, particles leaving it, and measurement
+//! planes that count the mass passing through them.
+//!
+//! - An [`InsertSpec`] pours particles into a box region at a rate in particles/s or kg/s,
+//!   with radii from a size distribution and an initial velocity. At each insertion event (every
+//!   `interval` seconds) it tops the inserted amount up to `rate × elapsed time`, placing each
+//!   particle at a random position where it overlaps no particle and no wall; what does not fit
+//!   waits for the next event and is reported as a shortfall.
+//! - A [`DeleteSpec`] removes every particle whose centre enters its box.
+//! - A [`PlaneSpec`] counts the particles whose centres cross it, as a net count and mass in the
+//!   direction of its normal; with `remove` it is an outlet that takes out what crosses it.
+//!
+//! The ledger is exact by construction: every particle is counted once when it enters (at the
+//! start or by insertion) and once when it leaves (deleted or through an outlet), so
+//! `initial + inserted = in model + deleted + removed` holds as integers at every step (and for
+//! the masses up to the round-off of summing them in another order).
+
+use crate::distribution::SizeDistribution;
+use crate::space::{Linear, Space};
+use serde::{Deserialize, Serialize};
+
+/// Pouring rate.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Rate {
+    /// particles per second [1/s]
+    Particles(f64),
+    /// mass per second [kg/s]
+    Mass(f64),
+}
+
+/// A pouring source.
+#[derive(Clone, Debug)]
+pub struct InsertSpec<S: Space> {
+    /// name for outputs
+    pub name: String,
+    /// lower corner of the region [m]
+    pub min: S::V,
+    /// upper corner of the region [m]
+    pub max: S::V,
+    /// material index
+    pub material: u16,
+    /// density of the material [kg/m³]
+    pub density: f64,
+    /// disc thickness in 2-D [m]
+    pub thickness: f64,
+    /// radii
+    pub sizes: SizeDistribution,
+    /// initial velocity [m/s]
+    pub velocity: S::V,
+    /// rate
+    pub rate: Rate,
+    /// time the pouring starts [s]
+    pub start: f64,
+    /// time it stops [s]
+    pub stop: f64,
+    /// largest number of particles it inserts in all
+    pub limit: u64,
+    /// time between insertion events [s]
+    pub interval: f64,
+    /// random seed of this source
+    pub seed: u64,
+}
+
+/// A box region that deletes particles.
+#[derive(Clone, Debug)]
+pub struct DeleteSpec<S: Space> {
+    /// name for outputs
+    pub name: String,
+    /// lower corner [m]
+    pub min: S::V,
+    /// upper corner [m]
+    pub max: S::V,
+}
+
+/// A measurement plane.
+#[derive(Clone, Debug)]
+pub struct PlaneSpec<S: Space> {
+    /// name for outputs
+    pub name: String,
+    /// a point of the plane [m]
+    pub point: S::V,
+    /// unit normal: crossings along it count positive
+    pub normal: S::V,
+    /// only crossings within this distance of `point` count [m] (infinite: the whole plane)
+    pub radius: f64,
+    /// an outlet: particles that cross it along the normal leave the model
+    pub remove: bool,
+}
+
+/// What the model's flow features are (from the scene; not part of a checkpoint).
+#[derive(Clone, Debug)]
+pub struct FlowConfig<S: Space> {
+    /// pouring sources
+    pub inserts: Vec<InsertSpec<S>>,
+    /// deletion regions
+    pub deletes: Vec<DeleteSpec<S>>,
+    /// measurement planes (at most 32)
+    pub planes: Vec<PlaneSpec<S>>,
+}
+
+impl<S: Space> Default for FlowConfig<S> {
+    fn default() -> Self {
+        Self {
+            inserts: Vec::new(),
+            deletes: Vec::new(),
+            planes: Vec::new(),
+        }
+    }
+}
+
+impl<S: Space> FlowConfig<S> {
+    /// True when the scene has no flow feature (the step then skips the flow stage).
+    pub fn is_empty(&self) -> bool {
+        self.inserts.is_empty() && self.deletes.is_empty() && self.planes.is_empty()
+    }
+}
+
+/// A count and its mass.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Tally {
+    /// particles
+    pub count: i64,
+    /// mass [kg]
+    pub mass: f64,
+}
+
+impl Tally {
+    /// Adds `sign` particles of mass `m` [kg] (`sign` −1 takes one away).
+    pub fn add(&mut self, sign: i64, m: f64) {
+        self.count += sign;
+        self.mass += sign as f64 * m;
+    }
+}
+
+/// The flow ledger (part of the world state and of checkpoints).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct FlowState {
+    /// particles in the model at the start
+    pub initial: Tally,
+    /// inserted by each source
+    pub inserted: Vec<Tally>,
+    /// insertion events held by each source so far
+    pub events: Vec<u64>,
+    /// particles each source could not place at its last event (they wait for the next)
+    pub shortfall: Vec<u64>,
+    /// deleted by each region
+    pub deleted: Vec<Tally>,
+    /// net crossings of each plane along its normal
+    pub crossed: Vec<Tally>,
+    /// taken out by each outlet plane
+    pub removed: Vec<Tally>,
+    /// true once the initial tally and sides are set
+    pub started: bool,
+}
+
+impl FlowState {
+    /// Particles and mass that entered: initial plus inserted.
+    pub fn entered(&self) -> Tally {
+        let mut t = self.initial;
+        for x in &self.inserted {
+            t.count += x.count;
+            t.mass += x.mass;
+        }
+        t
+    }
+
+    /// Particles and mass that left: deleted plus removed at outlets.
+    pub fn left(&self) -> Tally {
+        let mut t = Tally::default();
+        for x in self.deleted.iter().chain(&self.removed) {
+            t.count += x.count;
+            t.mass += x.mass;
+        }
+        t
+    }
+}
+
+/// Side bits of a position: bit k set when the centre is on the normal side of plane k.
+pub fn sides<S: Space>(planes: &[PlaneSpec<S>], x: S::V) -> u32 {
+    let mut b = 0u32;
+    for (k, p) in planes.iter().enumerate().take(32) {
+        if (x - p.point).inner(p.normal) > 0.0 {
+            b |= 1 << k;
+        }
+    }
+    b
+}
+
+/// True when `x` lies in the box [`lo`, `hi`].
+pub fn in_box<S: Space>(x: S::V, lo: S::V, hi: S::V) -> bool {
+    (0..S::DIM).all(|k| {
+        let c = S::get(&x, k);
+        c >= S::get(&lo, k) && c <= S::get(&hi, k)
+    })
+}
+
+/// How many particles, or how much mass, a source should have inserted by time `t` [s].
+pub fn target(spec: &InsertSpec<impl Space>, t: f64) -> f64 {
+    let active = (t.min(spec.stop) - spec.start).max(0.0);
+    match spec.rate {
+        Rate::Particles(r) => (r * active + 1e-9).floor().min(spec.limit as f64),
+        Rate::Mass(r) => r * active,
+    }
+}

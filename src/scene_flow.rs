@@ -1,0 +1,205 @@
+//! `[[inserts]]`, `[[deletes]]` and `[[measure]]` sections of a scene file: pouring sources,
+//! deletion regions and measurement planes (see [`crate::flow`]).
+//!
+//! ```toml
+//! [[inserts]]
+//! name = "feed"
+//! material = "grain"
+//! min = [0.0, 0.0, 0.3]          # region the particles appear in [m]
+//! max = [0.1, 0.1, 0.4]
+//! radius = 0.002                 # or radius_range = [a, b], or distribution = { ... }
+//! rate = 2000.0                  # particles/s (or mass_rate [kg/s])
+//! velocity = [0.0, 0.0, -0.5]    # [m/s]
+//! start = 0.0                    # [s]
+//! stop = 1.0                     # [s] (default: the end of the run)
+//! count = 5000                   # at most this many in all (optional)
+//! interval = 0.01                # time between insertion events [s]
+//!
+//! [[deletes]]
+//! name = "bin"
+//! min = [-1.0, -1.0, -1.0]
+//! max = [1.0, 1.0, -0.1]
+//!
+//! [[measure]]
+//! name = "orifice"
+//! point = [0.0, 0.0, 0.0]
+//! normal = [0.0, 0.0, -1.0]     # crossings along the normal count positive
+//! radius = 0.05                  # only within this distance of the point (optional)
+//! remove = true                  # an outlet: what crosses leaves the model
+//! ```
+
+use super::Scene;
+use super::SceneError;
+use crate::flow::{DeleteSpec, FlowConfig, InsertSpec, PlaneSpec, Rate};
+use crate::material::MaterialSet;
+use crate::space::{Linear, Space};
+use serde::Deserialize;
+
+/// `[[inserts]]`: a pouring source.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InsertSection {
+    /// name for outputs
+    pub name: Option<String>,
+    /// material name
+    pub material: String,
+    /// lower corner of the region [m]
+    pub min: Vec<f64>,
+    /// upper corner of the region [m]
+    pub max: Vec<f64>,
+    /// radius [m]
+    pub radius: Option<f64>,
+    /// uniform radius range [min, max] [m]
+    pub radius_range: Option<[f64; 2]>,
+    /// size distribution
+    pub distribution: Option<crate::distribution::DistributionSection>,
+    /// particles per second [1/s]
+    pub rate: Option<f64>,
+    /// kilograms per second [kg/s]
+    pub mass_rate: Option<f64>,
+    /// initial velocity [m/s]
+    pub velocity: Option<Vec<f64>>,
+    /// start time [s]
+    pub start: Option<f64>,
+    /// stop time [s]
+    pub stop: Option<f64>,
+    /// largest number of particles in all
+    pub count: Option<u64>,
+    /// time between insertion events [s] (default 100 steps)
+    pub interval: Option<f64>,
+}
+
+/// `[[deletes]]`: a box region whose particles leave the model.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DeleteSection {
+    /// name for outputs
+    pub name: Option<String>,
+    /// lower corner [m]
+    pub min: Vec<f64>,
+    /// upper corner [m]
+    pub max: Vec<f64>,
+}
+
+/// `[[measure]]`: a measurement plane.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MeasureSection {
+    /// name for outputs
+    pub name: Option<String>,
+    /// a point of the plane [m]
+    pub point: Vec<f64>,
+    /// normal: crossings along it count positive
+    pub normal: Vec<f64>,
+    /// only crossings within this distance of `point` count [m]
+    pub radius: Option<f64>,
+    /// an outlet: what crosses along the normal leaves the model
+    pub remove: Option<bool>,
+}
+
+impl Scene {
+    /// The flow features of the scene (`dt` [s] sets the default insertion interval).
+    pub(super) fn build_flow<S: Space>(
+        &self,
+        mats: &MaterialSet,
+        thickness: f64,
+        dt: f64,
+    ) -> Result<FlowConfig<S>, SceneError> {
+        let f = &self.file;
+        let mut cfg = FlowConfig::<S>::default();
+        let duration = f.simulation.duration;
+        for (i, s) in f.inserts.iter().enumerate() {
+            let k = |x: &str| format!("inserts[{i}].{x}");
+            let m = self.material_id(mats, &k("material"), &s.material)?;
+            let density = mats.get(m).map_or(1.0, |x| x.density);
+            let sizes = self.sizes::<S>(&k(""), s.radius, s.radius_range, &s.distribution)?;
+            let lo = self.vector::<S>(&k("min"), &s.min)?;
+            let hi = self.vector::<S>(&k("max"), &s.max)?;
+            let (_, rmax) = sizes.bounds();
+            for d in 0..S::DIM {
+                if S::get(&hi, d) - S::get(&lo, d) < 2.0 * rmax {
+                    return Err(self.err(
+                        k("max"),
+                        format!(
+                            "the region must be at least one diameter ({:e} m) wide on every axis",
+                            2.0 * rmax
+                        ),
+                    ));
+                }
+            }
+            let rate = match (s.rate, s.mass_rate) {
+                (Some(r), None) => Rate::Particles(self.positive(&k("rate"), r, "1/s")?),
+                (None, Some(r)) => Rate::Mass(self.positive(&k("mass_rate"), r, "kg/s")?),
+                _ => {
+                    return Err(self.err(
+                        k("rate"),
+                        "give exactly one of rate [particles/s] and mass_rate [kg/s]",
+                    ));
+                }
+            };
+            let start = match s.start {
+                Some(t) => self.range(&k("start"), t, 0.0, f64::MAX, "[0, ∞) s")?,
+                None => 0.0,
+            };
+            let stop = match s.stop {
+                Some(t) => self.range(&k("stop"), t, start, f64::MAX, "[start, ∞) s")?,
+                None => duration,
+            };
+            let interval = match s.interval {
+                Some(t) => self.positive(&k("interval"), t, "s")?,
+                None => 100.0 * dt,
+            };
+            cfg.inserts.push(InsertSpec {
+                name: s.name.clone().unwrap_or(format!("insert{i}")),
+                min: lo,
+                max: hi,
+                material: m.0,
+                density,
+                thickness,
+                sizes,
+                velocity: self.opt_vector::<S>(&k("velocity"), &s.velocity)?,
+                rate,
+                start,
+                stop,
+                limit: s.count.unwrap_or(u64::MAX),
+                interval,
+                seed: f.simulation.seed ^ (0xA5A5_0000_0000_0000u64.wrapping_add(i as u64)),
+            });
+        }
+        for (i, s) in f.deletes.iter().enumerate() {
+            let k = |x: &str| format!("deletes[{i}].{x}");
+            let lo = self.vector::<S>(&k("min"), &s.min)?;
+            let hi = self.vector::<S>(&k("max"), &s.max)?;
+            if (0..S::DIM).any(|d| S::get(&hi, d) <= S::get(&lo, d)) {
+                return Err(self.err(k("max"), "must exceed min on every axis"));
+            }
+            cfg.deletes.push(DeleteSpec {
+                name: s.name.clone().unwrap_or(format!("delete{i}")),
+                min: lo,
+                max: hi,
+            });
+        }
+        if f.measure.len() > 32 {
+            return Err(self.err("measure", "at most 32 measurement planes"));
+        }
+        for (i, s) in f.measure.iter().enumerate() {
+            let k = |x: &str| format!("measure[{i}].{x}");
+            let n = self.vector::<S>(&k("normal"), &s.normal)?;
+            if n.norm2() == 0.0 {
+                return Err(self.err(k("normal"), "must not be the zero vector"));
+            }
+            let radius = match s.radius {
+                Some(r) => self.positive(&k("radius"), r, "m")?,
+                None => f64::INFINITY,
+            };
+            cfg.planes.push(PlaneSpec {
+                name: s.name.clone().unwrap_or(format!("plane{i}")),
+                point: self.vector::<S>(&k("point"), &s.point)?,
+                normal: n * (1.0 / n.norm2().sqrt()),
+                radius,
+                remove: s.remove.unwrap_or(false),
+            });
+        }
+        Ok(cfg)
+    }
+}
