@@ -321,7 +321,7 @@ fn identical_runs_write_byte_identical_energy_csv() {
     assert_eq!(
         lines.next(),
         Some(
-            "time_s,kinetic_energy_J,elastic_energy_J,potential_energy_J,total_energy_J,particle_contacts,wall_contacts,floor_fx_N,floor_fy_N,floor_fz_N"
+            "time_s,kinetic_energy_J,elastic_energy_J,potential_energy_J,total_energy_J,particle_contacts,wall_contacts,front_x_m,mean_x_m,floor_fx_N,floor_fy_N,floor_fz_N"
         )
     );
     // t = 0 plus one row per 100 steps
