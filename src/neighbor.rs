@@ -368,6 +368,8 @@ pub fn rebuild<S: Space>(
     let pos = &particles.position;
     let rad = &particles.radius;
     let skin = list.skin;
+    let body = &particles.body;
+    let clumped = body.len() == n;
     for i in 0..n {
         let c = scratch.cell_of[i] as usize;
         // neighbour cells of c
@@ -414,6 +416,10 @@ pub fn rebuild<S: Space>(
             for &j in &scratch.order[a..b] {
                 let j = j as usize;
                 if j <= i {
+                    continue;
+                }
+                // members of one clump never touch each other
+                if clumped && body[i] != u32::MAX && body[i] >> 8 == body[j] >> 8 {
                     continue;
                 }
                 let mut d = pos[j] - xi;

@@ -70,6 +70,10 @@ pub struct ParticleSet<S: Space> {
     /// the scene has no measurement plane, so a scene without one pays nothing for it
     #[serde(default)]
     pub side: Vec<u32>,
+    /// clump membership (`clump << 8 | member`, `u32::MAX` for a free particle); empty when the
+    /// scene has no clump
+    #[serde(default)]
+    pub body: Vec<u32>,
     next_id: u64,
 }
 
@@ -88,6 +92,7 @@ impl<S: Space> Default for ParticleSet<S> {
             inv_inertia: Vec::new(),
             material: Vec::new(),
             side: Vec::new(),
+            body: Vec::new(),
             next_id: 0,
         }
     }
@@ -171,6 +176,9 @@ impl<S: Space> ParticleSet<S> {
         if self.side.len() == order.len() {
             apply(&mut self.side, order);
         }
+        if self.body.len() == order.len() {
+            apply(&mut self.body, order);
+        }
     }
 
     /// Keeps the particles whose `keep` entry is true, in their order.
@@ -193,6 +201,9 @@ impl<S: Space> ParticleSet<S> {
         apply(&mut self.material, keep);
         if self.side.len() == n {
             apply(&mut self.side, keep);
+        }
+        if self.body.len() == n {
+            apply(&mut self.body, keep);
         }
     }
 }

@@ -13,6 +13,9 @@ use crate::particles::{ParticleDesc, ParticleSet, mass_and_inertia};
 use crate::sim::Simulation;
 use crate::space::{Linear, Planar, Space, Spatial};
 use crate::timestep::{CriticalStep, DEFAULT_SAFETY_FRACTION, critical_step};
+#[path = "scene_clumps.rs"]
+mod clumps_section;
+pub use clumps_section::ClumpSection;
 #[path = "scene_flow.rs"]
 mod flow_section;
 #[path = "scene_walls.rs"]
@@ -445,6 +448,9 @@ pub struct SceneFile {
     /// `[[measure]]`: measurement planes
     #[serde(default)]
     pub measure: Vec<MeasureSection>,
+    /// `[[clumps]]`: rigid multi-sphere bodies
+    #[serde(default)]
+    pub clumps: Vec<ClumpSection>,
 }
 
 /// A parsed scene, ready to build.
@@ -950,6 +956,10 @@ impl Scene {
             self.add_group(gi, group, &mats, thickness, &mut rng, &mut particles)?;
             group_end.push(particles.len());
         }
+        let clumps = self.build_clumps::<S>(&mats, &mut particles)?;
+        if !clumps.is_empty() {
+            group_end.push(particles.len());
+        }
         // walls
         let mut warnings = Vec::new();
         let walls = self.build_walls::<S>(&mats, &mut warnings)?;
@@ -1090,6 +1100,8 @@ impl Scene {
         };
         let mut world = World::new(mats, &overrides, model, config, particles, walls, skin);
         world.flow = self.build_flow::<S>(&world.materials, thickness, 0.0)?;
+        world.state.clump_loads = vec![[nalgebra::Vector3::zeros(); 2]; clumps.len()];
+        world.state.clumps = clumps;
         // time step: poured particles count as if present (the smallest size of each source,
         // at the top of its region, with its initial velocity)
         let crit = if world.flow.inserts.is_empty() {

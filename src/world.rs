@@ -144,6 +144,13 @@ pub struct WorldState<S: Space> {
     /// material-flow ledger (inserted, deleted, through measurement planes)
     #[serde(default)]
     pub flow: FlowState,
+    /// rigid multi-sphere bodies (3-D); their members are particles tagged in `particles.body`
+    #[serde(default)]
+    pub clumps: Vec<crate::clump::ClumpBody>,
+    /// force [N] and torque about the centre of mass [N·m] on each clump at the last force
+    /// evaluation
+    #[serde(default)]
+    pub clump_loads: Vec<[nalgebra::Vector3<f64>; 2]>,
 }
 
 impl<S: Space> WorldState<S> {
@@ -453,6 +460,8 @@ impl<S: Space> World<S> {
                 last_contacts: (0, 0),
                 ledger: EnergyLedger::default(),
                 flow: FlowState::default(),
+                clumps: Vec::new(),
+                clump_loads: Vec::new(),
             },
             dt_critical: f64::INFINITY,
             pipeline: DemPipeline::default(),
@@ -648,7 +657,9 @@ impl<S: Space> World<S> {
                         }
                         let forward = now & (1 << k) != 0;
                         fs.crossed[k].add(if forward { 1 } else { -1 }, p.mass[i]);
-                        if pl.remove && forward && keep[i] {
+                        // clump members stay (a clump leaves as a whole or not at all)
+                        let member = p.body.len() == n && p.body[i] != u32::MAX;
+                        if pl.remove && forward && keep[i] && !member {
                             fs.removed[k].add(1, p.mass[i]);
                             keep[i] = false;
                             removed_any = true;
@@ -657,7 +668,7 @@ impl<S: Space> World<S> {
                 }
             }
             for i in 0..n {
-                if !keep[i] {
+                if !keep[i] || (p.body.len() == n && p.body[i] != u32::MAX) {
                     continue;
                 }
                 if let Some(k) = cfg
@@ -788,6 +799,9 @@ impl<S: Space> World<S> {
                 if !cfg.planes.is_empty() {
                     p.side.push(sides(&cfg.planes, x));
                 }
+                if !p.body.is_empty() {
+                    p.body.push(u32::MAX);
+                }
                 if self.pipeline.vel_eval.len() + 1 == p.len() {
                     self.pipeline.vel_eval.push(spec.velocity);
                 }
@@ -824,6 +838,18 @@ impl<S: Space> World<S> {
             self.config.dt,
             self.config.global_damping,
         );
+        if !self.state.clumps.is_empty() {
+            self.clump_loads();
+            if self.config.integrator == Integrator::CentralDifference {
+                // leapfrog: from the velocity at t = 0 to the one at the half step, as the
+                // integrator does for free particles
+                let dt = self.config.dt;
+                for (cl, [f, t]) in self.state.clumps.iter_mut().zip(&self.state.clump_loads) {
+                    cl.kick(*f, *t, 0.5 * dt);
+                }
+            }
+            self.write_members(false);
+        }
         self.state.initialised = true;
         self.state.ledger = EnergyLedger {
             start_free: self.kinetic_energy() + self.elastic_energy(),
@@ -858,6 +884,12 @@ impl<S: Space> World<S> {
             self.config.gravity,
             &mut self.pipeline.vel_eval,
         );
+        let max_dx2 = if self.state.clumps.is_empty() {
+            max_dx2
+        } else {
+            let d = self.clumps_pre_force(dt);
+            max_dx2.max(d * d)
+        };
         lap(&mut self.pipeline, Stage::KickDrift);
         let l = &mut self.state.ledger;
         l.gravity_work += gravity_work;
@@ -887,6 +919,9 @@ impl<S: Space> World<S> {
             dt,
             self.config.global_damping,
         );
+        if !self.state.clumps.is_empty() {
+            self.clumps_post_force(dt);
+        }
         self.state.time = (self.state.step + 1) as f64 * dt;
         self.state.step += 1;
         self.state.last_contacts = (st.particle_contacts, st.wall_contacts);
@@ -995,7 +1030,123 @@ impl<S: Space> World<S> {
     ///
     /// With central difference the velocities are half a step old (Cundall's scheme).
     pub fn kinetic_energy(&self) -> f64 {
-        self.state.particles.kinetic_energy()
+        let p = &self.state.particles;
+        if self.state.clumps.is_empty() || p.body.len() != p.len() {
+            return p.kinetic_energy();
+        }
+        let mut e: f64 = self.state.clumps.iter().map(|c| c.kinetic_energy()).sum();
+        for i in (0..p.len()).filter(|&i| p.body[i] == u32::MAX) {
+            e += 0.5 * p.mass[i] * p.velocity[i].norm2()
+                + 0.5 * p.angular_velocity[i].norm2() / p.inv_inertia[i];
+        }
+        e
+    }
+
+    /// Sums the member forces and torques of every clump into `state.clump_loads`.
+    fn clump_loads(&mut self) {
+        let st = &mut self.state;
+        let p = &st.particles;
+        st.clump_loads.clear();
+        st.clump_loads
+            .resize(st.clumps.len(), [nalgebra::Vector3::zeros(); 2]);
+        if p.body.len() != p.len() {
+            return;
+        }
+        for i in 0..p.len() {
+            let b = p.body[i];
+            if b == u32::MAX {
+                continue;
+            }
+            let c = (b >> 8) as usize;
+            let Some(cl) = st.clumps.get(c) else {
+                continue;
+            };
+            let f = S::to_3(p.force[i]);
+            let arm = S::to_3(p.position[i]) - cl.position;
+            st.clump_loads[c][0] += f;
+            st.clump_loads[c][1] += arm.cross(&f) + S::ang_to_3(p.torque[i]);
+        }
+    }
+
+    /// Writes the clumps' rigid motion onto their member particles (positions too when
+    /// `positions`); returns the largest member displacement [m].
+    fn write_members(&mut self, positions: bool) -> f64 {
+        let st = &mut self.state;
+        let p = &mut st.particles;
+        let mut max_d: f64 = 0.0;
+        if p.body.len() != p.len() {
+            return 0.0;
+        }
+        for i in 0..p.len() {
+            let b = p.body[i];
+            if b == u32::MAX {
+                continue;
+            }
+            let (c, k) = ((b >> 8) as usize, (b & 0xff) as usize);
+            let Some(cl) = st.clumps.get(c) else {
+                continue;
+            };
+            if positions && let Some(x) = cl.member_position(k) {
+                let x = S::from_3(x);
+                max_d = max_d.max((x - p.position[i]).norm2().sqrt());
+                p.position[i] = x;
+            }
+            if let Some(v) = cl.member_velocity(k) {
+                p.velocity[i] = S::from_3(v);
+            }
+            p.angular_velocity[i] = S::ang_from_3(cl.angular_velocity());
+        }
+        max_d
+    }
+
+    /// The clumps' part of the integrator before the force evaluation: kick (velocity Verlet:
+    /// half, symplectic Euler: whole) and drift, then the members follow. Returns the largest
+    /// member displacement [m].
+    fn clumps_pre_force(&mut self, dt: f64) -> f64 {
+        let h = match self.config.integrator {
+            Integrator::VelocityVerlet => 0.5 * dt,
+            Integrator::SymplecticEuler => dt,
+            _ => 0.0,
+        };
+        let loads = std::mem::take(&mut self.state.clump_loads);
+        for (c, cl) in self.state.clumps.iter_mut().enumerate() {
+            if h > 0.0
+                && let Some([f, t]) = loads.get(c)
+            {
+                cl.kick(*f, *t, h);
+            }
+            cl.drift(dt);
+        }
+        self.state.clump_loads = loads;
+        self.write_members(true)
+    }
+
+    /// The clumps' part of the integrator after the force evaluation: the loads, and the kick
+    /// (central difference: whole, velocity Verlet: half), global damping `−α m v`, `−α L`.
+    fn clumps_post_force(&mut self, dt: f64) {
+        self.clump_loads();
+        let h = match self.config.integrator {
+            Integrator::CentralDifference => dt,
+            Integrator::VelocityVerlet => 0.5 * dt,
+            _ => 0.0,
+        };
+        // the other schemes damp in the body-force stage, which acts on the members already
+        let alpha = if self.config.integrator.damps_in_kick() {
+            self.config.global_damping
+        } else {
+            0.0
+        };
+        let st = &mut self.state;
+        for (cl, [f, t]) in st.clumps.iter_mut().zip(st.clump_loads.iter_mut()) {
+            if alpha > 0.0 {
+                *f -= cl.velocity * (alpha * cl.mass);
+                *t -= cl.angular_momentum * alpha;
+            }
+            if h > 0.0 {
+                cl.kick(*f, *t, h);
+            }
+        }
+        self.write_members(false);
     }
 
     /// Elastic energy stored in contacts [J]. Before the first step (no neighbour list yet) a
