@@ -458,3 +458,135 @@ fn checkpoint_of_another_scene_is_refused() {
     let o = run(&spheres, "spheres2", Some(&ckpt));
     assert_one_line_error(&o, &["final.ckpt"]);
 }
+
+/// Runs a shipped scene from the CLI into `dir` and returns its energy.csv as (header, rows).
+fn run_shipped(dir: &TempDir, scene: &str) -> (Vec<String>, Vec<Vec<f64>>) {
+    let out = dir.path().join(scene);
+    let o = demeter(&[
+        "run".as_ref(),
+        repo(&format!("scenes/{scene}.toml")).as_os_str(),
+        "--out".as_ref(),
+        out.as_os_str(),
+        "--quiet".as_ref(),
+    ]);
+    assert!(o.status.success(), "{scene}: {}", stderr(&o));
+    let text = std::fs::read_to_string(out.join("energy.csv")).expect("energy.csv");
+    let mut lines = text.lines();
+    let header: Vec<String> = lines
+        .next()
+        .expect("header")
+        .split(',')
+        .map(String::from)
+        .collect();
+    let rows = lines
+        .map(|l| {
+            l.split(',')
+                .map(|x| x.parse::<f64>().unwrap_or(f64::NAN))
+                .collect()
+        })
+        .collect();
+    (header, rows)
+}
+
+/// The column `name` of a CSV from [`run_shipped`].
+fn column(h: &[String], rows: &[Vec<f64>], name: &str) -> Vec<f64> {
+    let k = h
+        .iter()
+        .position(|c| c == name)
+        .unwrap_or_else(|| panic!("no column {name} in {h:?}"));
+    rows.iter().map(|r| r[k]).collect()
+}
+
+#[test]
+fn dry_declines_run_out_and_the_steeper_one_runs_farther() {
+    let dir = TempDir::new("declines");
+    let mut mean_at = Vec::new();
+    for scene in ["dry_decline_20", "dry_decline_30"] {
+        let (h, rows) = run_shipped(&dir, scene);
+        let mean = column(&h, &rows, "mean_x_m");
+        let front = column(&h, &rows, "front_x_m");
+        // at 0.3 s (row 30 of a 0.01 s series), before grains reach the chute's end
+        let (m0, m1, f1) = (mean[0], mean[30], front[30]);
+        eprintln!("{scene}: mean x {m0:.4} → {m1:.4} m, front {f1:.4} m at 0.3 s");
+        assert!(
+            m1 > m0 + 0.02,
+            "{scene}: the block must run out ({m0} → {m1})"
+        );
+        assert!(
+            front.windows(2).take(30).all(|w| w[1] >= w[0] - 1e-3),
+            "{scene}: the front retreats"
+        );
+        mean_at.push(m1 - m0);
+    }
+    // steeper: faster (sliding acceleration g(sinθ − μ cosθ) is 1.5 vs 3.2 m/s²)
+    assert!(mean_at[1] > 1.3 * mean_at[0], "{mean_at:?}");
+}
+
+#[test]
+fn hopper_discharges_through_its_orifice_at_a_steady_rate() {
+    let dir = TempDir::new("hopper");
+    let (h, rows) = run_shipped(&dir, "hopper");
+    let out = column(&h, &rows, "orifice_crossed_mass_kg");
+    let n = column(&h, &rows, "particles_in_model");
+    let count = column(&h, &rows, "orifice_crossed_count");
+    eprintln!(
+        "hopper: {} of {} grains out after 0.8 s; mass out at 0.3/0.4/0.5 s: {:.3e} {:.3e} {:.3e} kg",
+        count.last().unwrap(),
+        n[0],
+        out[30],
+        out[40],
+        out[50]
+    );
+    // the ledger: in the model + out = initial, at every row
+    for (a, b) in n.iter().zip(&count) {
+        assert_eq!(a + b, n[0]);
+    }
+    // steady (Beverloo) regime between 0.3 s and 0.5 s: equal mass in equal times within 25 %
+    let (r1, r2) = (out[40] - out[30], out[50] - out[40]);
+    assert!(
+        r1 > 0.0 && r2 > 0.0 && (r1 - r2).abs() < 0.25 * r1.max(r2),
+        "{r1} {r2}"
+    );
+}
+
+#[test]
+fn l_box_and_funnel_scene_carries_the_grains_through_the_funnel() {
+    let dir = TempDir::new("lbox");
+    let (h, rows) = run_shipped(&dir, "l_box_funnel");
+    let through = column(&h, &rows, "funnel_out_crossed_count");
+    let deleted = column(&h, &rows, "floor_below_deleted_count");
+    let front = column(&h, &rows, "front_x_m");
+    eprintln!(
+        "l-box: {} through the funnel, {} missed it; front reached {:.3} m",
+        through.last().unwrap(),
+        deleted.last().unwrap(),
+        front.iter().cloned().fold(0.0, f64::max)
+    );
+    assert!(
+        front.iter().cloned().fold(0.0, f64::max) > 0.12,
+        "the grains must leave the leg"
+    );
+    assert!(
+        *through.last().unwrap() > 400.0,
+        "most grains drain through the funnel"
+    );
+}
+
+#[test]
+fn fault_motion_scene_moves_the_hanging_wall_under_the_layer() {
+    let dir = TempDir::new("fault");
+    let (h, rows) = run_shipped(&dir, "fault_motion");
+    let fy = column(&h, &rows, "hanging_wall_fy_N");
+    let contacts = column(&h, &rows, "particle_contacts");
+    // the layer rests on the block: its weight share pushes down on it throughout the motion
+    let mid = fy[60];
+    eprintln!(
+        "fault: hanging-wall force {mid:.4} N at 0.6 s, {} contacts",
+        contacts[60]
+    );
+    assert!(
+        mid < 0.0,
+        "the layer must press on the hanging wall ({mid})"
+    );
+    assert!(contacts[60] > 500.0);
+}
