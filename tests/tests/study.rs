@@ -198,3 +198,27 @@ fn accuracy_study_of_a_reference_case_writes_a_chart_with_every_group_and_the_fr
     assert_eq!(csv.lines().count(), 1 + 4 * results.len());
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn scene_study_reports_the_mass_flow_through_each_measurement_plane() {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../scenes/hopper.toml"
+    ))
+    .expect("hopper scene");
+    let scene = demeter::scene::Scene::from_str(&text, "hopper.toml").expect("parses");
+    let (obs, _, _, failure) =
+        scene_study::run_variant(&scene, &scene_study::REFERENCE, 0.6).expect("runs");
+    assert!(failure.is_none(), "{failure:?}");
+    let flow = obs
+        .iter()
+        .find(|(n, _)| n == "orifice mass flow [kg/s]")
+        .unwrap_or_else(|| panic!("no mass-flow observable in {obs:?}"));
+    eprintln!(
+        "hopper mass flow over the last quarter of 0.6 s: {:.4e} kg/s",
+        flow.1
+    );
+    // the discharge is under way by then: the whole 600-grain charge (5.2e-2 kg) leaves in
+    // under a second, so the rate is of order 5e-2 kg/s
+    assert!(flow.1 > 1e-2 && flow.1 < 0.5, "{}", flow.1);
+}
