@@ -112,12 +112,14 @@ pub struct MeshGeom {
     pub vertices: Vec<V3>,
     /// triangles (vertex indices, counter-clockwise seen from the normal side)
     pub triangles: Vec<[u32; 3]>,
+    /// unit normal of each triangle (right-hand rule)
+    pub normals: Vec<V3>,
     /// edge ids of each triangle's edges (v0v1, v1v2, v2v0)
     pub tri_edges: Vec<[u32; 3]>,
     /// number of triangles using each edge
-    pub edge_uses: Vec<u16>,
+    pub edge_uses: Vec<u32>,
     /// number of triangles using each vertex
-    pub vertex_uses: Vec<u16>,
+    pub vertex_uses: Vec<u32>,
     /// first primitive index of this mesh's triangles in [`WallSet::prims`]
     pub first_prim: u32,
     /// bucket size of the triangle grid [m]
@@ -289,8 +291,6 @@ impl Pose {
 pub struct Wall {
     /// name for outputs
     pub name: String,
-    /// kind as declared ("plane", "box", "mesh", ...)
-    pub kind: String,
     /// material index
     pub material: u16,
     /// prescribed motion
@@ -522,13 +522,11 @@ impl WallSet {
         };
         let mut extent: f64 = 0.0;
         let mut symmetric = false;
-        let kind;
         match shape {
             Shape::Plane { point, normal } => {
                 if rotates {
                     return Err(WallError::InfiniteRotation);
                 }
-                kind = "plane";
                 extent = f64::INFINITY;
                 self.prims.push(PrimEntry {
                     wall: h,
@@ -542,7 +540,6 @@ impl WallSet {
                 if rotates {
                     return Err(WallError::InfiniteRotation);
                 }
-                kind = "box";
                 extent = f64::INFINITY;
                 for k in 0..dim {
                     let mut n = V3::zeros();
@@ -568,7 +565,6 @@ impl WallSet {
                 edge_u,
                 edge_v,
             } => {
-                kind = if edge_v.is_some() { "rect" } else { "segment" };
                 let (u, lu) = unit_or(edge_u, V3::x());
                 let (v, lv, center) = match edge_v {
                     Some(ev) => {
@@ -599,13 +595,6 @@ impl WallSet {
                 b,
                 side,
             } => {
-                kind = if a[0] == b[0] {
-                    "cylinder"
-                } else if a[1] == b[1] {
-                    "disc"
-                } else {
-                    "cone"
-                };
                 let ax = axis.normalize();
                 // a unit vector perpendicular to the axis
                 let trial = if ax.x.abs() < 0.9 { V3::x() } else { V3::y() };
@@ -637,7 +626,6 @@ impl WallSet {
                 });
             }
             Shape::Mesh(mesh) => {
-                kind = "mesh";
                 if mesh.triangles.is_empty() {
                     return Err(WallError::EmptyMesh);
                 }
@@ -663,7 +651,6 @@ impl WallSet {
         pose.pivot = pivot;
         self.walls.push(Wall {
             name: name.to_string(),
-            kind: kind.to_string(),
             material,
             motion,
             surface_velocity,
@@ -687,12 +674,13 @@ impl WallSet {
             let old = w.pose;
             w.pose = w.motion.pose(t, dt);
             let shift = (w.pose.displacement - old.displacement).norm();
-            let turn = if w.symmetric_rotation {
+            // (a translating wall has no turn; a rotating one is finite, see `insert`)
+            let turn = if w.symmetric_rotation || w.motion.is_translation_only() {
                 0.0
             } else {
                 (w.pose.rotation * old.rotation.inverse()).angle() * w.extent
             };
-            max_move = max_move.max(shift + if turn.is_nan() { 0.0 } else { turn });
+            max_move = max_move.max(shift + turn);
         }
         max_move
     }
@@ -707,15 +695,17 @@ impl WallSet {
         self.walls.is_empty()
     }
 
-    /// Largest speed of any wall surface point [m/s] (infinite for a rotating infinite wall,
-    /// which [`WallSet::insert`] refuses).
+    /// Largest speed of any wall surface point [m/s].
     pub fn max_speed(&self) -> f64 {
         self.walls
             .iter()
             .map(|w| {
-                let p = w.pose;
-                let rot = p.omega.norm() * w.extent;
-                p.velocity.norm() + if rot.is_nan() { 0.0 } else { rot }
+                let rot = if w.motion.is_translation_only() {
+                    0.0
+                } else {
+                    w.pose.omega.norm() * w.extent
+                };
+                w.pose.velocity.norm() + rot
             })
             .fold(0.0, f64::max)
     }
@@ -783,12 +773,15 @@ impl WallSet {
                         distance: d,
                     };
                 }
-                let fallback = {
+                let (n, d) = unit_or(x - cp, V3::zeros());
+                // a centre exactly on the surface: the meridian normal
+                let n = if d > 0.0 {
+                    n
+                } else {
                     let t = [b[0] - a[0], b[1] - a[1]];
                     let l = (t[0] * t[0] + t[1] * t[1]).sqrt().max(f64::MIN_POSITIVE);
                     er * (t[1] / l) - axis * (t[0] / l)
                 };
-                let (n, d) = unit_or(x - cp, fallback);
                 Closest {
                     point: cp,
                     normal: n,
@@ -808,60 +801,44 @@ impl WallSet {
         }
     }
 
-    /// True when a sphere of radius `r` [m] centred at world point `x` [m] touches no wall
-    /// (where a pouring source may place a particle).
-    pub fn clear_of(&self, x: V3, r: f64) -> bool {
-        let mut found = Vec::new();
-        for pe in &self.prims {
+    /// Calls `found` with every primitive closer than `reach` [m] to world point `x` [m]
+    /// (signed distance for one-sided primitives); `scratch` is reused between calls.
+    pub fn within(&self, x: V3, reach: f64, scratch: &mut Vec<u32>, mut found: impl FnMut(u32)) {
+        for (pi, pe) in (0u32..).zip(&self.prims) {
             if matches!(pe.prim, Prim::Triangle { .. }) {
                 continue;
             }
             let xb = self.walls[pe.wall as usize].pose.to_body(x);
-            if self.closest(&pe.prim, xb).distance < r {
-                return false;
+            if self.closest(&pe.prim, xb).distance < reach {
+                found(pi);
             }
         }
         for m in &self.meshes {
             let xb = self.walls[m.wall as usize].pose.to_body(x);
-            m.near(xb, r, &mut found);
-            if found.iter().any(|&t| (xb - m.closest(t, xb).0).norm() < r) {
-                return false;
+            m.near(xb, reach, scratch);
+            for &t in scratch.iter() {
+                if (xb - m.closest(t, xb).0).norm() < reach {
+                    found(m.first_prim + t);
+                }
             }
         }
-        true
+    }
+
+    /// True when a sphere of radius `r` [m] centred at world point `x` [m] touches no wall
+    /// (where a pouring source may place a particle).
+    pub fn clear_of(&self, x: V3, r: f64) -> bool {
+        let mut touches = false;
+        self.within(x, r, &mut Vec::new(), |_| touches = true);
+        !touches
     }
 
     /// Wall candidates of particles at world positions `pos` [m] with radii `rad` [m]: every
     /// (particle slot, primitive) whose distance is below `r + skin`, sorted.
     pub fn candidates(&self, pos: &[V3], rad: &[f64], skin: f64, out: &mut Vec<(u32, u32)>) {
         out.clear();
-        let rmax = rad.iter().copied().fold(0.0, f64::max);
-        for (pi, pe) in self.prims.iter().enumerate() {
-            if matches!(pe.prim, Prim::Triangle { .. }) {
-                continue;
-            }
-            let pose = &self.walls[pe.wall as usize].pose;
-            for (i, (&x, &r)) in pos.iter().zip(rad).enumerate() {
-                let c = self.closest(&pe.prim, pose.to_body(x));
-                if c.distance < r + skin {
-                    out.push((i as u32, pi as u32));
-                }
-            }
-        }
-        let mut found = Vec::new();
-        for m in &self.meshes {
-            let pose = &self.walls[m.wall as usize].pose;
-            for (i, (&x, &r)) in pos.iter().zip(rad).enumerate() {
-                let xb = pose.to_body(x);
-                let reach = r + skin;
-                m.near(xb, reach.max(0.0).min(rmax + skin), &mut found);
-                for &t in &found {
-                    let (cp, _) = m.closest(t, xb);
-                    if (xb - cp).norm() < reach {
-                        out.push((i as u32, m.first_prim + t));
-                    }
-                }
-            }
+        let mut scratch = Vec::new();
+        for (i, (&x, &r)) in (0u32..).zip(pos.iter().zip(rad)) {
+            self.within(x, r + skin, &mut scratch, |pi| out.push((i, pi)));
         }
         out.sort_unstable();
     }
@@ -1134,27 +1111,17 @@ impl MeshGeom {
             .map(|v| V3::new(v[0], v[1], v[2]))
             .collect();
         let triangles = mesh.triangles.clone();
-        let mut edge_ids: HashMap<(u32, u32), u32> = HashMap::new();
-        let mut edge_uses: Vec<u16> = Vec::new();
-        let mut vertex_uses = vec![0u16; vertices.len()];
-        let mut tri_edges = Vec::with_capacity(triangles.len());
-        for t in &triangles {
-            let mut ids = [0u32; 3];
-            for (k, id) in ids.iter_mut().enumerate() {
-                let (a, b) = (t[k], t[(k + 1) % 3]);
-                let key = (a.min(b), a.max(b));
-                let next = edge_uses.len() as u32;
-                let e = *edge_ids.entry(key).or_insert(next);
-                if e == next {
-                    edge_uses.push(0);
-                }
-                edge_uses[e as usize] = edge_uses[e as usize].saturating_add(1);
-                *id = e;
+        let normals = mesh
+            .normals()
+            .iter()
+            .map(|n| V3::new(n[0], n[1], n[2]))
+            .collect();
+        let (tri_edges, edge_uses) = mesh.edge_ids();
+        let mut vertex_uses = vec![0u32; vertices.len()];
+        for &v in triangles.iter().flatten() {
+            if let Some(u) = vertex_uses.get_mut(v as usize) {
+                *u += 1;
             }
-            for &v in t {
-                vertex_uses[v as usize] = vertex_uses[v as usize].saturating_add(1);
-            }
-            tri_edges.push(ids);
         }
         // bucket grid: cell about the mean edge length, at most ~128 cells along the box
         let mut lo = V3::repeat(f64::INFINITY);
@@ -1175,6 +1142,7 @@ impl MeshGeom {
             wall,
             vertices,
             triangles,
+            normals,
             tri_edges,
             edge_uses,
             vertex_uses,
@@ -1253,10 +1221,9 @@ impl MeshGeom {
     }
 
     /// Unit normal of triangle `tri` (right-hand rule).
+    #[inline]
     pub fn normal(&self, tri: u32) -> V3 {
-        let t = self.triangles[tri as usize];
-        let p = t.map(|v| self.vertices[v as usize]);
-        unit_or((p[1] - p[0]).cross(&(p[2] - p[0])), V3::z()).0
+        self.normals[tri as usize]
     }
 
     /// True when triangles `a` and `b` share a vertex.

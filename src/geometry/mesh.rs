@@ -318,6 +318,27 @@ impl TriMesh {
         out
     }
 
+    /// Edge numbering: for each triangle the ids of its edges `k` (from vertex `k` to vertex
+    /// `(k + 1) % 3`), and for each edge id the number of triangles using it. Ids follow the
+    /// sorted order of the edges' vertex pairs, so they are deterministic.
+    pub fn edge_ids(&self) -> (Vec<[u32; 3]>, Vec<u32>) {
+        let mut ids = vec![[0u32; 3]; self.triangles.len()];
+        let mut uses = Vec::new();
+        for group in self.edge_groups().chunk_by(|x, y| x.0 == y.0) {
+            let id = uses.len() as u32;
+            uses.push(group.len() as u32);
+            for &(_, t, k) in group {
+                if let Some(e) = ids
+                    .get_mut(t as usize)
+                    .and_then(|row| row.get_mut(k as usize))
+                {
+                    *e = id;
+                }
+            }
+        }
+        (ids, uses)
+    }
+
     /// The number of edges shared by more than two triangles.
     pub fn non_manifold_edges(&self) -> usize {
         self.edge_groups()
