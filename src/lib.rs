@@ -28,6 +28,7 @@ pub mod integrator;
 pub mod material;
 pub mod neighbor;
 pub mod output;
+pub mod packing;
 pub mod particles;
 pub mod scene;
 pub mod sim;

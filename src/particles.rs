@@ -129,12 +129,14 @@ impl<S: Space> ParticleSet<S> {
 
     /// Translational plus rotational kinetic energy [J].
     pub fn kinetic_energy(&self) -> f64 {
-        let mut e = 0.0;
-        for i in 0..self.len() {
-            e += 0.5 * self.mass[i] * self.velocity[i].norm2()
-                + 0.5 * self.angular_velocity[i].norm2() / self.inv_inertia[i];
-        }
-        e
+        (0..self.len()).map(|i| self.kinetic_energy_of(i)).sum()
+    }
+
+    /// Kinetic energy of the particle in slot `i` [J]: `½ m v² + ½ I ω²`.
+    #[inline]
+    pub fn kinetic_energy_of(&self, i: usize) -> f64 {
+        0.5 * self.mass[i] * self.velocity[i].norm2()
+            + 0.5 * self.angular_velocity[i].norm2() / self.inv_inertia[i]
     }
 
     /// Total linear momentum [kg·m/s].

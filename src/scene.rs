@@ -728,6 +728,42 @@ impl Scene {
         })
     }
 
+    /// Reads a CSV file of numbers named in the scene (relative to the scene file) under key
+    /// `key`: comma-separated columns, `#` comment lines and blank lines skipped, a first row
+    /// without any number taken as a header. Returns the path and each row with its 1-based
+    /// line number.
+    #[allow(clippy::type_complexity)]
+    fn numeric_csv(
+        &self,
+        key: &str,
+        file: &str,
+    ) -> Result<(PathBuf, Vec<(usize, Vec<f64>)>), SceneError> {
+        let path = self.relative(file);
+        let text = std::fs::read_to_string(&path)
+            .map_err(|e| self.err(key, format!("{}: {e}", path.display())))?;
+        let mut rows = Vec::new();
+        let mut seen = 0usize;
+        for (index, raw) in text.lines().enumerate() {
+            let line = index + 1;
+            let raw = raw.trim();
+            if raw.is_empty() || raw.starts_with('#') {
+                continue;
+            }
+            let fields: Vec<&str> = raw.split(',').map(str::trim).collect();
+            let vals: Result<Vec<f64>, _> = fields.iter().map(|s| s.parse::<f64>()).collect();
+            let header = seen == 0 && fields.iter().all(|s| s.parse::<f64>().is_err());
+            seen += 1;
+            match vals {
+                Ok(v) => rows.push((line, v)),
+                Err(_) if header => continue,
+                Err(e) => {
+                    return Err(self.err(key, format!("{} line {}: {e}", path.display(), line)));
+                }
+            }
+        }
+        Ok((path, rows))
+    }
+
     fn material_id(
         &self,
         set: &MaterialSet,
@@ -1239,34 +1275,10 @@ impl Scene {
             }
             ParticleSection::Csv(CsvParticles { material, file }) => {
                 let mat = self.material_id(mats, &k("material"), material)?;
-                let base = self.path.parent().unwrap_or(Path::new("."));
-                let path = base.join(file);
-                let text = std::fs::read_to_string(&path)
-                    .map_err(|e| self.err(k("file"), format!("{}: {e}", path.display())))?;
+                let (path, rows) = self.numeric_csv(&k("file"), file)?;
                 let d = S::DIM;
                 let before = out.len();
-                let mut row = 0usize;
-                // numeric columns separated by commas; `#` starts a comment line
-                for (index, raw) in text.lines().enumerate() {
-                    let line = index + 1;
-                    let raw = raw.trim();
-                    if raw.is_empty() || raw.starts_with('#') {
-                        continue;
-                    }
-                    let fields: Vec<&str> = raw.split(',').map(str::trim).collect();
-                    let vals: Result<Vec<f64>, _> =
-                        fields.iter().map(|s| s.parse::<f64>()).collect();
-                    // a first row without any number is a header
-                    let header = row == 0 && fields.iter().all(|s| s.parse::<f64>().is_err());
-                    row += 1;
-                    let vals = match vals {
-                        Ok(v) => v,
-                        Err(_) if header => continue,
-                        Err(e) => {
-                            return Err(self
-                                .err(k("file"), format!("{} line {}: {e}", path.display(), line)));
-                        }
-                    };
+                for (line, vals) in rows {
                     let na = if d == 2 { 1 } else { 3 };
                     if ![d + 1, 2 * d + 1, 2 * d + 1 + na].contains(&vals.len()) {
                         return Err(self.err(
@@ -1410,7 +1422,7 @@ impl Scene {
                         ),
                     ));
                 }
-                let placed = crate::scene::random_packing::<S>(lo, hi, *count as usize, &dist, rng)
+                let placed = crate::packing::random_packing::<S>(lo, hi, *count as usize, &dist, rng)
                     .map_err(|placed| {
                         self.err(
                             k("count"),
@@ -1439,94 +1451,4 @@ impl Scene {
     }
 }
 
-/// Random sequential addition of non-overlapping spheres (discs) with radii drawn from `dist`
-/// inside the box [`lo`, `hi`] (centres kept one radius inside). A cell grid keeps the overlap
-/// test O(1), so the packing is O(N). Returns the placed count on failure. (Large grains are
-/// placed as they come, so a wide distribution in a tight region may fail where a
-/// largest-first order would not.)
-pub fn random_packing<S: Space>(
-    lo: S::V,
-    hi: S::V,
-    count: usize,
-    dist: &crate::distribution::SizeDistribution,
-    rng: &mut rand_chacha::ChaCha8Rng,
-) -> Result<Vec<(S::V, f64)>, usize> {
-    let (_, r1) = dist.bounds();
-    let cell = 2.0 * r1;
-    let mut nc = [1usize; 3];
-    for (k, n) in nc.iter_mut().enumerate().take(S::DIM) {
-        let l = S::get(&hi, k) - S::get(&lo, k);
-        if l < 2.0 * r1 {
-            return Err(0);
-        }
-        *n = ((l / cell).ceil() as usize).max(1);
-    }
-    let total: usize = nc.iter().product();
-    if total > 50_000_000 {
-        return Err(0);
-    }
-    let mut grid: Vec<Vec<u32>> = vec![Vec::new(); total];
-    let mut out: Vec<(S::V, f64)> = Vec::new();
-    let cell_of = |p: &S::V| -> [usize; 3] {
-        let mut c = [0usize; 3];
-        for k in 0..S::DIM {
-            c[k] = (((S::get(p, k) - S::get(&lo, k)) / cell) as usize).min(nc[k] - 1);
-        }
-        c
-    };
-    let max_attempts = 200 * count + 10_000;
-    let mut attempts = 0;
-    while out.len() < count {
-        attempts += 1;
-        if attempts > max_attempts {
-            return Err(out.len());
-        }
-        let r = dist.sample(rng);
-        let mut p = S::V::zero();
-        for k in 0..S::DIM {
-            let (a, b) = (S::get(&lo, k) + r, S::get(&hi, k) - r);
-            *S::get_mut(&mut p, k) = if b > a { rng.random_range(a..=b) } else { a };
-        }
-        let c = cell_of(&p);
-        let mut ok = true;
-        'search: for dz in -1i64..=1 {
-            if S::DIM == 2 && dz != 0 {
-                continue;
-            }
-            for dy in -1i64..=1 {
-                for dx in -1i64..=1 {
-                    let d = [dx, dy, dz];
-                    // neighbour cells outside the region hold nothing
-                    let inside = (0..3).all(|k| {
-                        let q = c[k] as i64 + d[k];
-                        q >= 0 && q < nc[k] as i64
-                    });
-                    if !inside {
-                        continue;
-                    }
-                    let mut idx = 0usize;
-                    for k in (0..3).rev() {
-                        idx = idx * nc[k] + (c[k] as i64 + d[k]) as usize;
-                    }
-                    for &o in &grid[idx] {
-                        let (q, rq) = out[o as usize];
-                        let s = r + rq;
-                        if (q - p).norm2() < s * s {
-                            ok = false;
-                            break 'search;
-                        }
-                    }
-                }
-            }
-        }
-        if ok {
-            let mut idx = 0usize;
-            for k in (0..3).rev() {
-                idx = idx * nc[k] + c[k];
-            }
-            grid[idx].push(out.len() as u32);
-            out.push((p, r));
-        }
-    }
-    Ok(out)
-}
+pub use crate::packing::random_packing;

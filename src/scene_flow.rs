@@ -145,6 +145,26 @@ impl Scene {
                 Some(t) => self.range(&k("stop"), t, start, f64::MAX, "[start, ∞) s")?,
                 None => duration,
             };
+            // a typo such as an extra zero in the rate should not exhaust the memory
+            let most = match rate {
+                Rate::Particles(r) => r * (stop - start),
+                Rate::Mass(r) => {
+                    let (r0, _) = sizes.bounds();
+                    let (m0, _) =
+                        crate::particles::mass_and_inertia(S::DIM, r0, density, thickness);
+                    r * (stop - start) / m0
+                }
+            };
+            let limit = s.count.unwrap_or(u64::MAX);
+            if most.min(limit as f64) > super::MAX_GROUP_PARTICLES as f64 {
+                return Err(self.err(
+                    k("rate"),
+                    format!(
+                        "would pour up to {most:.3e} particles, more than {} (lower the rate, shorten start–stop or set count)",
+                        super::MAX_GROUP_PARTICLES
+                    ),
+                ));
+            }
             let interval = match s.interval {
                 Some(t) => self.positive(&k("interval"), t, "s")?,
                 None => 100.0 * dt,
@@ -161,7 +181,7 @@ impl Scene {
                 rate,
                 start,
                 stop,
-                limit: s.count.unwrap_or(u64::MAX),
+                limit,
                 interval,
                 seed: f.simulation.seed ^ (0xA5A5_0000_0000_0000u64.wrapping_add(i as u64)),
             });

@@ -473,35 +473,16 @@ impl Scene {
         key: &str,
         file: &str,
     ) -> Result<(Vec<f64>, Vec<V3>, Vec<f64>), SceneError> {
-        let path = self.relative(file);
-        let text = std::fs::read_to_string(&path)
-            .map_err(|e| self.err(key, format!("{}: cannot read: {e}", path.display())))?;
+        let (path, rows) = self.numeric_csv(key, file)?;
         let (mut t, mut d, mut a) = (Vec::new(), Vec::new(), Vec::new());
-        for (ln, line) in text.lines().enumerate() {
-            let line = line.trim();
-            if line.is_empty() || line.starts_with('#') {
-                continue;
-            }
-            let vals: Result<Vec<f64>, _> =
-                line.split(',').map(|x| x.trim().parse::<f64>()).collect();
-            let Ok(vals) = vals else {
-                if t.is_empty() {
-                    continue; // header
-                }
-                return Err(self.err(
-                    key,
-                    format!("{}:{}: not a row of numbers", path.display(), ln + 1),
-                ));
-            };
-            let dim = S::DIM;
+        let dim = S::DIM;
+        for (line, vals) in rows {
             if vals.len() != 1 + dim && vals.len() != 2 + dim {
                 return Err(self.err(
                     key,
                     format!(
-                        "{}:{}: expected t, {} displacement components and an optional angle (got {} values)",
+                        "{} line {line}: expected t, {dim} displacement components and an optional angle (got {} values)",
                         path.display(),
-                        ln + 1,
-                        dim,
                         vals.len()
                     ),
                 ));
@@ -518,13 +499,12 @@ impl Scene {
     }
 
     /// A path given in the scene, relative to the scene file's folder.
+    /// (An absolute path stays as it is.)
     pub(super) fn relative(&self, file: &str) -> PathBuf {
-        let p = PathBuf::from(file);
-        if p.is_absolute() {
-            p
-        } else {
-            self.path.parent().map_or(p.clone(), |d| d.join(&p))
-        }
+        self.path
+            .parent()
+            .unwrap_or(std::path::Path::new("."))
+            .join(file)
     }
 
     /// Builds the walls; warnings (skipped degenerate triangles) go to `warnings`.
@@ -715,8 +695,14 @@ impl Scene {
                     self.only_3d::<S>(&k("kind"), "mesh")?;
                     let scale = me.scale.unwrap_or(1.0);
                     let path = self.relative(&me.file);
-                    let (mut mesh, report) = geometry::load(&path, scale)
-                        .map_err(|e| self.err(k("file"), e.to_string()))?;
+                    let (mut mesh, report) = geometry::load(&path, scale).map_err(|e| {
+                        let key = if matches!(e, geometry::MeshError::InvalidScale { .. }) {
+                            k("scale")
+                        } else {
+                            k("file")
+                        };
+                        self.err(key, e.to_string())
+                    })?;
                     if let Some(o) = &me.offset {
                         let o = self.v3::<S>(&k("offset"), o)?;
                         for v in &mut mesh.vertices {

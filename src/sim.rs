@@ -173,6 +173,30 @@ impl Simulation {
         dispatch!(self, w => w.state.flow.clone())
     }
 
+    /// Name of each pouring source and the particles it could not place at its last event
+    /// (its region was full).
+    pub fn insert_shortfalls(&self) -> Vec<(String, u64)> {
+        fn get<S: Space>(w: &World<S>) -> Vec<(String, u64)> {
+            let short = &w.state.flow.shortfall;
+            (w.flow.inserts.iter().enumerate())
+                .map(|(k, s)| (s.name.clone(), short.get(k).copied().unwrap_or(0)))
+                .collect()
+        }
+        dispatch!(self, w => get(w))
+    }
+
+    /// Name of each measurement plane and the mass that crossed it along its normal so far
+    /// (net) [kg].
+    pub fn plane_crossings(&self) -> Vec<(String, f64)> {
+        fn get<S: Space>(w: &World<S>) -> Vec<(String, f64)> {
+            let crossed = &w.state.flow.crossed;
+            (w.flow.planes.iter().enumerate())
+                .map(|(k, s)| (s.name.clone(), crossed.get(k).map_or(0.0, |t| t.mass)))
+                .collect()
+        }
+        dispatch!(self, w => get(w))
+    }
+
     /// Named flow figures for outputs: particles in the model, and per source, deletion region
     /// and measurement plane its running count and mass [kg] (`<name>_count`, `<name>_mass_kg`;
     /// a plane's count is its net crossings along its normal).
@@ -343,6 +367,21 @@ impl Simulation {
             c.state
                 .validate(w.materials.len())
                 .map_err(CheckpointError::Format)?;
+            let (f, cfg) = (&c.state.flow, &w.flow);
+            let (ni, nd, np) = (cfg.inserts.len(), cfg.deletes.len(), cfg.planes.len());
+            let flow_ok = !f.started
+                || (f.inserted.len() == ni
+                    && f.events.len() == ni
+                    && f.shortfall.len() == ni
+                    && f.deleted.len() == nd
+                    && f.crossed.len() == np
+                    && f.removed.len() == np
+                    && (np == 0 || c.state.particles.side.len() == c.state.particles.len()));
+            if !flow_ok {
+                return Err(CheckpointError::Format(
+                    "the checkpoint's flow ledger does not match the scene's inserts, deletes and measurement planes".into(),
+                ));
+            }
             if c.state.walls.walls.len() != w.state.walls.walls.len() {
                 return Err(CheckpointError::Format(
                     "the checkpoint has another number of walls than the scene".into(),

@@ -211,6 +211,12 @@ impl<S: Space> WorldState<S> {
         if !p.side.is_empty() && p.side.len() != n {
             return Err("measurement-plane side column does not match the particles".into());
         }
+        if !p.body.is_empty() && p.body.len() != n {
+            return Err("clump membership column does not match the particles".into());
+        }
+        if self.clump_loads.len() != self.clumps.len() {
+            return Err("clump loads do not match the clumps".into());
+        }
         if let Some(w) = self
             .walls
             .prims
@@ -628,7 +634,6 @@ impl<S: Space> World<S> {
     #[allow(clippy::needless_range_loop)] // several columns indexed by the same slot
     fn flow_stage(&mut self) {
         use crate::flow::{Rate, in_box, sides, target};
-        self.start_flow();
         let cfg = &self.flow;
         let n = self.state.particles.len();
         let mut keep = vec![true; n];
@@ -684,11 +689,10 @@ impl<S: Space> World<S> {
         }
         if removed_any {
             let p = &self.state.particles;
-            let mut ke = 0.0;
-            for i in (0..n).filter(|&i| !keep[i]) {
-                ke += 0.5 * p.mass[i] * p.velocity[i].norm2()
-                    + 0.5 * p.angular_velocity[i].norm2() / p.inv_inertia[i];
-            }
+            let ke: f64 = (0..n)
+                .filter(|&i| !keep[i])
+                .map(|i| p.kinetic_energy_of(i))
+                .sum();
             self.state.ledger.start_free -= ke;
             self.state.particles.retain(&keep);
             self.state.neighbors.compact(&keep);
@@ -735,10 +739,9 @@ impl<S: Space> World<S> {
                 self.state.flow.inserted[k].mass,
             );
             let mut short = 0u64;
-            loop {
-                if count as u64 >= spec.limit {
-                    break;
-                }
+            let walls = &self.state.walls;
+            let mut packer = crate::packing::Packer::<S>::new(spec.min, spec.max, rmax, &blockers);
+            while (count as u64) < spec.limit {
                 let r = spec.sizes.sample(&mut rng);
                 let (m, inertia) =
                     crate::particles::mass_and_inertia(S::DIM, r, spec.density, spec.thickness);
@@ -749,26 +752,9 @@ impl<S: Space> World<S> {
                 if !more {
                     break;
                 }
-                let mut spot = None;
-                for _ in 0..50 {
-                    let mut x = S::V::zero();
-                    for d in 0..S::DIM {
-                        let (a, b) = (S::get(&spec.min, d) + r, S::get(&spec.max, d) - r);
-                        *S::get_mut(&mut x, d) = if b > a {
-                            rand::RngExt::random_range(&mut rng, a..=b)
-                        } else {
-                            0.5 * (a + b)
-                        };
-                    }
-                    let free = blockers.iter().all(|&(q, rq)| {
-                        let s = r + rq;
-                        (q - x).norm2() >= s * s
-                    }) && self.state.walls.clear_of(S::to_3(x), r);
-                    if free {
-                        spot = Some(x);
-                        break;
-                    }
-                }
+                let spot = packer.as_mut().and_then(|pk| {
+                    pk.try_place(r, &mut rng, 50, |x| walls.clear_of(S::to_3(x), r))
+                });
                 let Some(x) = spot else {
                     // the region is full for now: what is owed waits for the next event
                     short = match spec.rate {
@@ -777,7 +763,6 @@ impl<S: Space> World<S> {
                     };
                     break;
                 };
-                blockers.push((x, r));
                 placed.push((x, r, m, inertia));
                 count += 1;
                 mass += m;
@@ -1036,8 +1021,7 @@ impl<S: Space> World<S> {
         }
         let mut e: f64 = self.state.clumps.iter().map(|c| c.kinetic_energy()).sum();
         for i in (0..p.len()).filter(|&i| p.body[i] == u32::MAX) {
-            e += 0.5 * p.mass[i] * p.velocity[i].norm2()
-                + 0.5 * p.angular_velocity[i].norm2() / p.inv_inertia[i];
+            e += p.kinetic_energy_of(i);
         }
         e
     }
@@ -1108,16 +1092,15 @@ impl<S: Space> World<S> {
             Integrator::SymplecticEuler => dt,
             _ => 0.0,
         };
-        let loads = std::mem::take(&mut self.state.clump_loads);
-        for (c, cl) in self.state.clumps.iter_mut().enumerate() {
+        let st = &mut self.state;
+        for (c, cl) in st.clumps.iter_mut().enumerate() {
             if h > 0.0
-                && let Some([f, t]) = loads.get(c)
+                && let Some([f, t]) = st.clump_loads.get(c)
             {
                 cl.kick(*f, *t, h);
             }
             cl.drift(dt);
         }
-        self.state.clump_loads = loads;
         self.write_members(true)
     }
 

@@ -425,6 +425,13 @@ fn run(
     csv.flush()?;
     let final_path = dir.join("final.ckpt");
     write_checkpoint(&sim, scene.fingerprint, &final_path)?;
+    for (name, short) in sim.insert_shortfalls() {
+        if short > 0 {
+            eprintln!(
+                "warning: insert \"{name}\" could not place {short} particle(s) it owed at its last event: its region is full (enlarge it, lower the rate or start later)"
+            );
+        }
+    }
 
     if !quiet {
         summary(&sim, start, secs, rows, frames, &final_path);

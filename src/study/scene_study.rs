@@ -94,19 +94,10 @@ pub fn run_variant(scene: &Scene, v: &Variant, duration: f64) -> Result<SceneRun
     let t0 = Instant::now();
     let mut failure = None;
     // mass through each measurement plane over the averaging window
-    let crossed = |sim: &crate::sim::Simulation| -> Vec<(String, f64)> {
-        sim.flow_columns()
-            .into_iter()
-            .filter_map(|(n, v)| {
-                n.strip_suffix("_crossed_mass_kg")
-                    .map(|p| (p.to_string(), v))
-            })
-            .collect()
-    };
-    let mut flow_start = (crossed(&sim), 0.0);
+    let mut flow_start = (sim.plane_crossings(), 0.0);
     for k in 0..steps {
         if k == avg_from {
-            flow_start = (crossed(&sim), sim.time());
+            flow_start = (sim.plane_crossings(), sim.time());
         }
         if let Err(e) = sim.step() {
             failure = Some(e.to_string());
@@ -134,7 +125,7 @@ pub fn run_variant(scene: &Scene, v: &Variant, duration: f64) -> Result<SceneRun
             .fold(f64::NEG_INFINITY, f64::max),
     ));
     let span = (sim.time() - flow_start.1).max(1e-300);
-    for ((name, end), (_, start)) in crossed(&sim).into_iter().zip(&flow_start.0) {
+    for ((name, end), (_, start)) in sim.plane_crossings().into_iter().zip(&flow_start.0) {
         obs.push((format!("{name} mass flow [kg/s]"), (end - start) / span));
     }
     Ok((

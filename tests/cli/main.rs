@@ -577,16 +577,28 @@ fn fault_motion_scene_moves_the_hanging_wall_under_the_layer() {
     let dir = TempDir::new("fault");
     let (h, rows) = run_shipped(&dir, "fault_motion");
     let fy = column(&h, &rows, "hanging_wall_fy_N");
-    let contacts = column(&h, &rows, "particle_contacts");
-    // the layer rests on the block: its weight share pushes down on it throughout the motion
-    let mid = fy[60];
-    eprintln!(
-        "fault: hanging-wall force {mid:.4} N at 0.6 s, {} contacts",
-        contacts[60]
-    );
+    let pe = column(&h, &rows, "potential_energy_J");
+    // the layer presses on the block while it moves (rows every 0.01 s; motion 0.2–1.2 s)
     assert!(
-        mid < 0.0,
-        "the layer must press on the hanging wall ({mid})"
+        fy[60] < 0.0,
+        "the layer must press on the hanging wall ({})",
+        fy[60]
     );
-    assert!(contacts[60] > 500.0);
+    // the discs above the block (half of the 640, 0.51 g each) go down with it by up to
+    // 17.3 mm: the layer loses potential energy of the order of m g Δy ≈ 2.8e-2 J (less for
+    // the wedge the footwall holds back, more where the square lattice collapses into the
+    // opening gap); a block that did not move would leave it unchanged
+    let drop = pe[20] - pe[120];
+    let full = 320.0 * std::f64::consts::PI * 0.0025f64.powi(2) * 0.01 * 2600.0 * 9.81 * 0.01732;
+    eprintln!(
+        "fault: layer's potential energy fell by {drop:.4e} J while the block moved (all discs above it moving with it: {full:.4e} J)"
+    );
+    assert!(drop > 0.3 * full && drop < 3.0 * full, "{drop} vs {full}");
+    // nothing happens before the block moves (settled at 0.1–0.2 s)
+    assert!(
+        (pe[10] - pe[20]).abs() < 0.05 * full,
+        "{} {}",
+        pe[10],
+        pe[20]
+    );
 }

@@ -177,3 +177,59 @@ fn bad_flow_input_names_the_key() {
         assert!(e.contains(key), "{e}");
     }
 }
+
+#[test]
+fn a_full_region_leaves_a_shortfall_and_never_overlaps() {
+    // 5000 /s into a region that holds a few dozen grains at a time: most events find it full
+    let text = chute("rate = 5000.0").replace(
+        "min = [0.0, -0.03, 0.15]\nmax = [0.06, 0.03, 0.2]",
+        "min = [0.0, -0.01, 0.15]\nmax = [0.02, 0.01, 0.17]",
+    );
+    let (mut sim, info) = build(&text, "chute.toml");
+    sim.run_steps((0.2 / info.dt).round() as u64)
+        .unwrap_or_else(|e| panic!("{e}"));
+    let fs = sim.flow_state();
+    let owed = 5000.0 * sim.time();
+    eprintln!(
+        "owed {owed:.0} grains by {:.3} s, placed {}, shortfall at the last event {}",
+        sim.time(),
+        fs.inserted[0].count,
+        fs.shortfall[0]
+    );
+    assert!((fs.inserted[0].count as f64) < 0.5 * owed);
+    assert!(fs.shortfall[0] > 0);
+    assert_eq!(
+        sim.insert_shortfalls(),
+        vec![("feed".to_string(), fs.shortfall[0])]
+    );
+    // placed grains never overlap what is there (the guard would have stopped the run, and
+    // the largest overlap stays that of settled contacts)
+    let f = sim.frame();
+    for i in 0..f.id.len() {
+        for j in i + 1..f.id.len() {
+            let d: f64 = (0..3)
+                .map(|k| (f.position[i][k] - f.position[j][k]).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            assert!(
+                d > 0.9 * (f.radius[i] + f.radius[j]),
+                "grains {i} and {j} overlap by {}",
+                f.radius[i] + f.radius[j] - d
+            );
+        }
+    }
+}
+
+#[test]
+fn a_rate_that_would_exhaust_the_memory_is_refused() {
+    let text = chute("rate = 5e12");
+    let e = try_build(&text, "chute.toml")
+        .map(|_| ())
+        .expect_err("must fail")
+        .to_string();
+    eprintln!("{e}");
+    assert!(
+        e.contains("inserts[0].rate") && e.contains("would pour"),
+        "{e}"
+    );
+}

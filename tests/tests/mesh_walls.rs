@@ -46,8 +46,14 @@ fn floor_stl(path: &Path, x0: f64, x1: f64, y0: f64, y1: f64, h: f64) -> usize {
 }
 
 /// One Hertz sphere (R = 5 mm) with friction on a floor, gravity tilted by 20° about y so it
-/// rolls along +x; launched at `y0` with speed `v0` and spin; the floor is `floor`.
+/// rolls along +x; launched at `y0` with speed `v0`, sideways speed 0.05 m/s and a spin with
+/// components about all three axes; the floor is `floor`.
 fn rolling_scene(floor: &str, y0: f64, v0: f64) -> String {
+    launched(floor, y0, [v0, 0.05, -0.3], [3.0, -20.0, 1.0])
+}
+
+/// [`rolling_scene`] with the launch velocity `v` [m/s] and spin `w` [rad/s] given.
+fn launched(floor: &str, y0: f64, v: [f64; 3], w: [f64; 3]) -> String {
     let t = 20f64.to_radians();
     let (gx, gz) = (9.81 * t.sin(), -9.81 * t.cos());
     format!(
@@ -67,9 +73,10 @@ friction = 0.4
 [[particles]]
 kind = "list"
 material = "m"
-entries = [ {{ position = [0.0, {y0:e}, 0.0052], radius = 0.005, velocity = [{v0:e}, 0.05, -0.3], angular_velocity = [3.0, -20.0, 1.0] }} ]
+entries = [ {{ position = [0.0, {y0:e}, 0.0052], radius = 0.005, velocity = [{:e}, {:e}, {:e}], angular_velocity = [{:e}, {:e}, {:e}] }} ]
 {floor}
-"#
+"#,
+        v[0], v[1], v[2], w[0], w[1], w[2]
     )
 }
 
@@ -162,33 +169,54 @@ fn mesh_floor_gives_the_analytic_plane_force_history_for_an_oblique_impact_and_r
 
 #[test]
 fn sphere_rolling_along_a_line_of_shared_edges_and_vertices_feels_no_bump() {
-    // y = 0 is a grid line: the contact point runs along shared edges and through vertices
-    // used by 4 or 8 triangles the whole way
+    // y = 0 is a grid line, and the sphere is set down on it rolling straight along +x, so its
+    // contact point runs along shared edges and through vertices used by 4 or 8 triangles the
+    // whole way
     let dir = scratch("edge_line");
     let stl = dir.join("floor.stl");
     floor_stl(&stl, -0.02, 0.14, -0.02, 0.02, 0.004);
+    let (v, w) = ([0.2, 0.0, 0.0], [0.0, 40.0, 0.0]); // ω R = v: rolling from the start
+    let text =
+        |floor: &str| launched(floor, 0.0, v, w).replace("0.0052], radius", "0.004999], radius");
     let steps = 40_000;
-    let plane = history(&rolling_scene(PLANE, 0.0, 0.2), steps);
-    let mesh = history(&rolling_scene(&mesh_floor(&stl), 0.0, 0.2), steps);
+    let plane = history(&text(PLANE), steps);
+    let mesh = history(&text(&mesh_floor(&stl)), steps);
     let d = max_rel_diff(&plane, &mesh);
-    // the largest jump of the vertical wall force between steps, relative to the weight, in
-    // the rolling phase (after 0.05 s), in both runs
+    let weight = 4.0 / 3.0 * std::f64::consts::PI * 0.005f64.powi(3) * 2500.0 * 9.81;
+    // after the first 5 ms (the set-down transient): the contact never opens, and the normal
+    // force changes by the same amount from step to step in both runs
+    let settled = &mesh[2_500..];
+    let min_fz = settled.iter().map(|r| -r[11]).fold(f64::INFINITY, f64::min);
     let jump = |h: &[[f64; 12]]| {
-        h[25_000..]
+        h[2_500..]
             .windows(2)
             .map(|w| (w[1][11] - w[0][11]).abs())
             .fold(0.0, f64::max)
     };
-    let weight = 4.0 / 3.0 * std::f64::consts::PI * 0.005f64.powi(3) * 2500.0 * 9.81;
-    eprintln!(
-        "along the edge line: position {:.2e}, force {:.2e} relative; largest step-to-step normal force change: plane {:.2e}, mesh {:.2e} of the weight",
-        d[0],
-        d[3],
-        jump(&plane) / weight,
-        jump(&mesh) / weight
+    let (yd, travelled) = (
+        mesh.iter().map(|r| r[1].abs()).fold(0.0, f64::max),
+        mesh.last().unwrap()[0],
     );
+    eprintln!(
+        "along the edge line: rolled {travelled:.4} m, largest |y| {yd:.1e} m; smallest normal force {:.3} of the weight; largest step-to-step change plane {:.2e}, mesh {:.2e} of the weight; differences position {:.2e}, force {:.2e}",
+        min_fz / weight,
+        jump(&plane) / weight,
+        jump(&mesh) / weight,
+        d[0],
+        d[3]
+    );
+    assert!(
+        travelled > 0.02,
+        "must cross at least five vertices 4 mm apart ({travelled} m)"
+    );
+    assert!(yd < 1e-9, "must stay on the edge line ({yd} m)");
+    assert!(
+        min_fz > 0.5 * weight,
+        "the contact opened (a bump): {min_fz} N"
+    );
+    // a double-counted edge or vertex would double the force at each crossing: O(1) jumps
+    assert!(jump(&mesh) <= jump(&plane) * (1.0 + 1e-6) + 1e-9 * weight);
     assert!(d[0] < 1e-9 && d[3] < 1e-9, "{d:?}");
-    assert!(jump(&mesh) <= jump(&plane) + 1e-9 * weight);
 }
 
 fn mesh_scene(file: &str) -> String {
@@ -286,4 +314,24 @@ file = "x.stl"
         .expect_err("must fail")
         .to_string();
     assert!(e.contains("walls[0].kind") && e.contains("3-D"), "{e}");
+}
+
+#[test]
+fn non_positive_mesh_scale_is_an_error_naming_the_scale_key() {
+    let dir = scratch("scale");
+    let stl = dir.join("floor.stl");
+    floor_stl(&stl, 0.0, 0.01, 0.0, 0.01, 0.005);
+    let text = mesh_scene(&stl.display().to_string()).replace(
+        &format!("file = \"{}\"", stl.display()),
+        &format!("file = \"{}\"\nscale = -1.0", stl.display()),
+    );
+    let e = try_build(&text, "s.toml")
+        .map(|_| ())
+        .expect_err("must fail")
+        .to_string();
+    eprintln!("{e}");
+    assert!(
+        e.contains("walls[0].scale") && e.contains("positive"),
+        "{e}"
+    );
 }
