@@ -15,6 +15,11 @@
 //!
 //! 2-D scenes are written with z = 0 (and the spin on z).
 //!
+//! When the scene has walls, each frame also writes `walls_<step>.vtp` (listed in `walls.pvd`):
+//! the wall surfaces as triangles at their pose of that frame, infinite planes drawn as squares
+//! under the particles, with the cell arrays `wall` (handle, UInt16) and `wall_force` (the
+//! particles' force on that wall [N], 3 components).
+//!
 //! ```
 //! use demeter::output::{EnergyCsv, VtkSeries};
 //! use demeter::scene::Scene;
@@ -23,15 +28,15 @@
 //! let mut sim = scene.build().unwrap();
 //! sim.run_steps(2).unwrap();
 //! let mut vtk = VtkSeries::create(&dir).unwrap();
-//! vtk.write_frame(sim.steps(), sim.time(), &sim.frame()).unwrap();
+//! vtk.write_frame(sim.steps(), sim.time(), &sim.frame(), &sim.wall_frame()).unwrap();
 //! let mut csv = EnergyCsv::create(&dir.join("energy.csv"), &sim).unwrap();
 //! csv.write_row(&sim).unwrap();
 //! csv.flush().unwrap();
-//! assert!(dir.join("particles.pvd").exists());
+//! assert!(dir.join("particles.pvd").exists() && dir.join("walls.pvd").exists());
 //! std::fs::remove_dir_all(&dir).unwrap();
 //! ```
 
-use crate::sim::{ParticleFrame, Simulation};
+use crate::sim::{ParticleFrame, Simulation, WallFrame};
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
@@ -87,6 +92,74 @@ fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> OutputError + '_ {
 /// Name of the ParaView collection file in the output folder.
 pub const PVD_NAME: &str = "particles.pvd";
 
+/// Name of the ParaView collection of the wall frames.
+pub const WALLS_PVD_NAME: &str = "walls.pvd";
+
+/// File name of the wall frame that goes with particle frame `particles`.
+fn wall_file_name(particles: &str) -> String {
+    particles.replacen("particles_", "walls_", 1)
+}
+
+/// Writes the wall surfaces of `walls` to `path` as VTK XML PolyData (triangles).
+pub fn write_walls_vtp(path: &Path, walls: &WallFrame) -> Result<(), OutputError> {
+    let n = walls.triangles.len();
+    let points: Vec<f64> = walls
+        .triangles
+        .iter()
+        .flat_map(|t| t.iter().flat_map(|p| p.iter().copied()))
+        .collect();
+    let cell = vec![
+        Attribute::DataArray(DataArray {
+            name: "wall".into(),
+            elem: ElementType::Scalars {
+                num_comp: 1,
+                lookup_table: None,
+            },
+            data: IOBuffer::from(walls.wall.clone()),
+        }),
+        Attribute::DataArray(
+            DataArray::vectors("wall_force").with_data(
+                walls
+                    .force
+                    .iter()
+                    .flat_map(|f| f.iter().copied())
+                    .collect::<Vec<f64>>(),
+            ),
+        ),
+    ];
+    let piece = PolyDataPiece {
+        points: IOBuffer::from(points),
+        polys: Some(VertexNumbers::XML {
+            connectivity: (0..3 * n as u64).collect(),
+            offsets: (1..=n as u64).map(|k| 3 * k).collect(),
+        }),
+        data: Attributes {
+            point: Vec::new(),
+            cell,
+        },
+        ..Default::default()
+    };
+    write_polydata(path, "Demeter walls", piece)
+}
+
+/// Writes one PolyData piece to `path`.
+fn write_polydata(path: &Path, title: &str, piece: PolyDataPiece) -> Result<(), OutputError> {
+    let vtk = Vtk {
+        version: Version::new_xml(1, 0),
+        title: String::from(title),
+        byte_order: ByteOrder::LittleEndian,
+        file_path: None,
+        data: DataSet::inline(piece),
+    };
+    let file = File::create(path).map_err(io_err(path))?;
+    let mut w = BufWriter::new(file);
+    vtk.write_xml(&mut w).map_err(|e| OutputError::Vtk {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    })?;
+    w.flush().map_err(io_err(path))
+}
+
 /// File name of the frame written after `step` steps: `particles_<step, 10 digits>.vtp`.
 pub fn frame_file_name(step: u64) -> String {
     format!("particles_{step:010}.vtp")
@@ -129,20 +202,7 @@ pub fn write_vtp(path: &Path, frame: &ParticleFrame) -> Result<(), OutputError> 
         },
         ..Default::default()
     };
-    let vtk = Vtk {
-        version: Version::new_xml(1, 0),
-        title: String::from("Demeter particles"),
-        byte_order: ByteOrder::LittleEndian,
-        file_path: None,
-        data: DataSet::inline(piece),
-    };
-    let file = File::create(path).map_err(io_err(path))?;
-    let mut w = BufWriter::new(file);
-    vtk.write_xml(&mut w).map_err(|e| OutputError::Vtk {
-        path: path.to_path_buf(),
-        reason: e.to_string(),
-    })?;
-    w.flush().map_err(io_err(path))
+    write_polydata(path, "Demeter particles", piece)
 }
 
 /// A series of VTK frames in one folder, listed with their times \[s\] in `particles.pvd`.
@@ -152,8 +212,10 @@ pub fn write_vtp(path: &Path, frame: &ParticleFrame) -> Result<(), OutputError> 
 #[derive(Clone, Debug)]
 pub struct VtkSeries {
     dir: PathBuf,
-    /// (simulated time \[s\], file name relative to the folder)
+    /// (simulated time \[s\], particle file name relative to the folder)
     entries: Vec<(f64, String)>,
+    /// true when the frames come with wall frames (`walls.pvd`)
+    walls: bool,
 }
 
 impl VtkSeries {
@@ -163,6 +225,7 @@ impl VtkSeries {
         Ok(VtkSeries {
             dir: dir.to_path_buf(),
             entries: Vec::new(),
+            walls: false,
         })
     }
 
@@ -171,6 +234,7 @@ impl VtkSeries {
     /// frame at `t` included).
     pub fn resume(dir: &Path, t: f64) -> Result<VtkSeries, OutputError> {
         let mut s = VtkSeries::create(dir)?;
+        s.walls = dir.join(WALLS_PVD_NAME).exists();
         let pvd = dir.join(PVD_NAME);
         let text = match std::fs::read_to_string(&pvd) {
             Ok(t) => t,
@@ -202,17 +266,23 @@ impl VtkSeries {
         self.entries.is_empty()
     }
 
-    /// Writes the frame after `step` steps at simulated time `time` \[s\] and updates the
-    /// collection; returns the frame's path.
+    /// Writes the frame after `step` steps at simulated time `time` \[s\] (with its wall frame
+    /// when `walls` has triangles) and updates the collections; returns the particle frame's
+    /// path.
     pub fn write_frame(
         &mut self,
         step: u64,
         time: f64,
         frame: &ParticleFrame,
+        walls: &WallFrame,
     ) -> Result<PathBuf, OutputError> {
         let name = frame_file_name(step);
         let path = self.dir.join(&name);
         write_vtp(&path, frame)?;
+        if !walls.triangles.is_empty() {
+            write_walls_vtp(&self.dir.join(wall_file_name(&name)), walls)?;
+            self.walls = true;
+        }
         self.entries.retain(|(_, f)| *f != name);
         self.entries.push((time, name));
         self.write_pvd()?;
@@ -220,17 +290,25 @@ impl VtkSeries {
     }
 
     fn write_pvd(&self) -> Result<(), OutputError> {
-        let path = self.dir.join(PVD_NAME);
-        let mut s = String::from(
-            "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n  <Collection>\n",
-        );
-        for (t, f) in &self.entries {
-            s.push_str(&format!(
-                "    <DataSet timestep=\"{t:e}\" group=\"\" part=\"0\" file=\"{f}\"/>\n"
-            ));
+        let collection = |name: &str, file: &dyn Fn(&str) -> String| {
+            let path = self.dir.join(name);
+            let mut s = String::from(
+                "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n  <Collection>\n",
+            );
+            for (t, f) in &self.entries {
+                s.push_str(&format!(
+                    "    <DataSet timestep=\"{t:e}\" group=\"\" part=\"0\" file=\"{}\"/>\n",
+                    file(f)
+                ));
+            }
+            s.push_str("  </Collection>\n</VTKFile>\n");
+            std::fs::write(&path, s).map_err(io_err(&path))
+        };
+        collection(PVD_NAME, &|f| f.to_string())?;
+        if self.walls {
+            collection(WALLS_PVD_NAME, &wall_file_name)?;
         }
-        s.push_str("  </Collection>\n</VTKFile>\n");
-        std::fs::write(&path, s).map_err(io_err(&path))
+        Ok(())
     }
 }
 

@@ -46,6 +46,17 @@ pub struct ParticleFrame {
     pub material: Vec<u16>,
 }
 
+/// The wall surfaces of one output frame (see [`Simulation::wall_frame`]).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct WallFrame {
+    /// triangle corners [m]
+    pub triangles: Vec<[[f64; 3]; 3]>,
+    /// wall handle of each triangle
+    pub wall: Vec<u16>,
+    /// force the particles exert on the triangle's wall [N]
+    pub force: Vec<[f64; 3]>,
+}
+
 /// Error reading or writing a checkpoint.
 #[derive(Debug, thiserror::Error)]
 pub enum CheckpointError {
@@ -166,6 +177,44 @@ impl Simulation {
     /// (see [`crate::world::EnergyLedger`]).
     pub fn energy_excess(&mut self) -> (f64, f64) {
         dispatch!(self, w => w.energy_excess())
+    }
+
+    /// The wall surfaces as triangles for output (empty without walls): infinite planes are
+    /// drawn as squares twice the size of the particles' bounding box, centred under the
+    /// particles' centroid; each triangle carries its wall's handle and force [N].
+    pub fn wall_frame(&self) -> WallFrame {
+        fn get<S: Space>(w: &World<S>) -> WallFrame {
+            let walls = &w.state.walls;
+            let mut f = WallFrame::default();
+            if walls.is_empty() {
+                return f;
+            }
+            let p = &w.state.particles;
+            let (mut lo, mut hi) = (
+                nalgebra::Vector3::repeat(f64::INFINITY),
+                nalgebra::Vector3::repeat(f64::NEG_INFINITY),
+            );
+            let mut sum = nalgebra::Vector3::zeros();
+            for (&x, &r) in p.position.iter().zip(&p.radius) {
+                let x = S::to_3(x);
+                lo = lo.inf(&(x.add_scalar(-r)));
+                hi = hi.sup(&(x.add_scalar(r)));
+                sum += x;
+            }
+            let (around, size) = if p.is_empty() {
+                (nalgebra::Vector3::zeros(), 1.0)
+            } else {
+                (sum / p.len() as f64, (2.0 * (hi - lo).norm()).max(1e-9))
+            };
+            for (h, t) in walls.surface_triangles(around, size, 48) {
+                f.triangles.push(t.map(|v| [v.x, v.y, v.z]));
+                f.wall.push(h);
+                let force = walls.walls[h as usize].force;
+                f.force.push([force.x, force.y, force.z]);
+            }
+            f
+        }
+        dispatch!(self, w => get(w))
     }
 
     /// The flow ledger (inserted, deleted, through measurement planes).

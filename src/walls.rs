@@ -946,10 +946,16 @@ impl WallSet {
         }
     }
 
-    /// The wall surfaces at the current pose as triangles (world frame), for output: planes
-    /// and boxes as squares of side `plane_size` [m] about their reference point, curved
-    /// surfaces with `segments` facets around.
-    pub fn surface_triangles(&self, plane_size: f64, segments: usize) -> Vec<(u16, [V3; 3])> {
+    /// The wall surfaces at the current pose as triangles (world frame), for output: infinite
+    /// planes (and box faces) as squares of side `plane_size` [m] centred where `around` [m]
+    /// projects onto them, 2-D segments `plane_size` deep, curved surfaces with `segments`
+    /// facets around.
+    pub fn surface_triangles(
+        &self,
+        around: V3,
+        plane_size: f64,
+        segments: usize,
+    ) -> Vec<(u16, [V3; 3])> {
         let mut out = Vec::new();
         let segs = segments.max(3);
         for pe in &self.prims {
@@ -974,7 +980,9 @@ impl WallSet {
                     };
                     let u = (trial - normal * trial.dot(&normal)).normalize();
                     let v = normal.cross(&u);
-                    quad(point, u, v, 0.5 * plane_size, 0.5 * plane_size);
+                    let a = pose.to_body(around);
+                    let c = a - normal * (a - point).dot(&normal);
+                    quad(c, u, v, 0.5 * plane_size, 0.5 * plane_size);
                 }
                 Prim::Rect {
                     center,
@@ -1487,6 +1495,60 @@ mod tests {
         let p = m.pose(5.0, 0.1);
         assert!((p.displacement - V3::new(1.0, 2.0, 0.0)).norm() < 1e-15);
         assert_eq!(p.velocity, V3::zeros());
+    }
+
+    #[test]
+    fn surface_triangles_cover_each_wall_where_it_is() {
+        let mut set = WallSet::default();
+        set.insert(
+            "floor",
+            0,
+            Shape::Plane {
+                point: V3::zeros(),
+                normal: V3::z(),
+            },
+            Motion::Fixed,
+            V3::zeros(),
+        )
+        .unwrap();
+        set.insert(
+            "drum",
+            0,
+            Shape::Revolved {
+                origin: V3::zeros(),
+                axis: V3::z(),
+                a: [0.5, 0.0],
+                b: [0.5, 1.0],
+                side: Side::Inside,
+            },
+            Motion::Fixed,
+            V3::zeros(),
+        )
+        .unwrap();
+        set.insert(
+            "mesh",
+            0,
+            Shape::Mesh(flat_square()),
+            Motion::Fixed,
+            V3::zeros(),
+        )
+        .unwrap();
+        let t = set.surface_triangles(V3::new(3.0, 4.0, 7.0), 2.0, 16);
+        // 2 for the plane, 2 per facet of the drum, the mesh's own 2
+        assert_eq!(t.len(), 2 + 32 + 2);
+        // the plane's square is centred under `around`, in z = 0
+        let plane: Vec<_> = t.iter().filter(|x| x.0 == 0).flat_map(|x| x.1).collect();
+        assert!(
+            plane
+                .iter()
+                .all(|p| p.z == 0.0 && (p.x - 3.0).abs() <= 1.0 && (p.y - 4.0).abs() <= 1.0)
+        );
+        // the drum's vertices lie on its surface
+        for (_, tri) in t.iter().filter(|x| x.0 == 1) {
+            for p in tri {
+                assert!(((p.x * p.x + p.y * p.y).sqrt() - 0.5).abs() < 1e-12);
+            }
+        }
     }
 
     #[test]

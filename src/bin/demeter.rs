@@ -390,7 +390,7 @@ fn run(
         }
         if let (Some(every), Some(v)) = (vtk_every, vtk.as_mut()) {
             if s % every == 0 || s == total {
-                v.write_frame(s, sim.time(), &sim.frame())?;
+                v.write_frame(s, sim.time(), &sim.frame(), &sim.wall_frame())?;
                 *frames += 1;
             }
         }

@@ -366,6 +366,13 @@ fn run_writes_vtk_frames_listed_with_their_times_in_the_pvd() {
     ] {
         assert!(vtp.contains(&format!("Name=\"{name}\"")), "missing {name}");
     }
+    // the floor goes with every frame, as two triangles, in its own collection
+    let walls = std::fs::read_to_string(out.join("walls.pvd")).expect("walls.pvd");
+    assert_eq!(walls.matches("<DataSet").count(), 5, "{walls}");
+    assert!(walls.contains("file=\"walls_0000002000.vtp\""), "{walls}");
+    let w = std::fs::read_to_string(out.join("walls_0000002000.vtp")).expect("walls vtp");
+    assert!(w.contains("NumberOfPolys=\"2\"") && w.contains("NumberOfPoints=\"6\""));
+    assert!(w.contains("Name=\"wall\"") && w.contains("Name=\"wall_force\""));
 }
 
 #[test]
