@@ -354,7 +354,7 @@ pub fn contact_forces<
             &mut buffers.claims,
         );
     }
-    let mut wall_contacts = 0u32;
+    let wall_contacts = buffers.hits.len() as u32;
     let mut wall_power = 0.0f64;
     // history hand-over first (a released mesh entry's spring moves to the new contact)
     for h in &buffers.hits {
@@ -390,7 +390,6 @@ pub fn contact_forces<
         let k = h.entry as usize;
         let i = h.particle as usize;
         let ri = rad[i];
-        wall_contacts += 1;
         let wall = &mut walls.walls[h.wall as usize];
         let nrm = S::from_3(h.normal); // from particle to wall
         let delta = h.delta;

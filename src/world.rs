@@ -631,13 +631,12 @@ impl<S: Space> World<S> {
 
     /// The flow stage: counts plane crossings, removes what left the model through an outlet
     /// or into a deletion region, and pours in what the sources owe by now.
-    #[allow(clippy::needless_range_loop)] // several columns indexed by the same slot
     fn flow_stage(&mut self) {
         use crate::flow::{Rate, in_box, sides, target};
         let cfg = &self.flow;
         let n = self.state.particles.len();
-        let mut keep = vec![true; n];
-        let mut removed_any = false;
+        // slots leaving the model, in increasing order (no allocation while none leaves)
+        let mut gone: Vec<usize> = Vec::new();
         {
             let p = &mut self.state.particles;
             let fs = &mut self.state.flow;
@@ -664,35 +663,38 @@ impl<S: Space> World<S> {
                         fs.crossed[k].add(if forward { 1 } else { -1 }, p.mass[i]);
                         // clump members stay (a clump leaves as a whole or not at all)
                         let member = p.body.len() == n && p.body[i] != u32::MAX;
-                        if pl.remove && forward && keep[i] && !member {
+                        if pl.remove && forward && gone.last() != Some(&i) && !member {
                             fs.removed[k].add(1, p.mass[i]);
-                            keep[i] = false;
-                            removed_any = true;
+                            gone.push(i);
                         }
                     }
                 }
             }
-            for i in 0..n {
-                if !keep[i] || (p.body.len() == n && p.body[i] != u32::MAX) {
-                    continue;
-                }
-                if let Some(k) = cfg
-                    .deletes
-                    .iter()
-                    .position(|d| in_box::<S>(p.position[i], d.min, d.max))
-                {
-                    fs.deleted[k].add(1, p.mass[i]);
-                    keep[i] = false;
-                    removed_any = true;
+            if !cfg.deletes.is_empty() {
+                let through_planes = gone.len();
+                for i in 0..n {
+                    let member = p.body.len() == n && p.body[i] != u32::MAX;
+                    if member || gone[..through_planes].binary_search(&i).is_ok() {
+                        continue;
+                    }
+                    if let Some(k) = cfg
+                        .deletes
+                        .iter()
+                        .position(|d| in_box::<S>(p.position[i], d.min, d.max))
+                    {
+                        fs.deleted[k].add(1, p.mass[i]);
+                        gone.push(i);
+                    }
                 }
             }
         }
-        if removed_any {
+        if !gone.is_empty() {
             let p = &self.state.particles;
-            let ke: f64 = (0..n)
-                .filter(|&i| !keep[i])
-                .map(|i| p.kinetic_energy_of(i))
-                .sum();
+            let ke: f64 = gone.iter().map(|&i| p.kinetic_energy_of(i)).sum();
+            let mut keep = vec![true; n];
+            for &i in &gone {
+                keep[i] = false;
+            }
             self.state.ledger.start_free -= ke;
             self.state.particles.retain(&keep);
             self.state.neighbors.compact(&keep);
