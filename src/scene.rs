@@ -1010,8 +1010,14 @@ impl Scene {
                 if dist < 0.0 {
                     let g = group_end.iter().position(|&e| i < e).unwrap_or(0);
                     let x = S::to_3(particles.position[i]);
+                    // the groups' particles come first, then the clumps' members
+                    let key = if g < f.particles.len() {
+                        format!("particles[{g}]")
+                    } else {
+                        "clumps".to_string()
+                    };
                     return Err(self.err(
-                        format!("particles[{g}]"),
+                        key,
                         format!(
                             "a particle at ({:.6}, {:.6}, {:.6}) m starts outside wall \"{}\" (walls[{}])",
                             x.x,

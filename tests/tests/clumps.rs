@@ -126,3 +126,70 @@ fn pear_dropped_on_a_floor_settles_and_the_floor_carries_its_weight() {
     assert!(rel_err(-fz, weight) < 1e-3, "{fz} vs {weight}");
     assert!(c.position.z > 0.0 && c.position.z < 0.05);
 }
+
+#[test]
+fn bad_clump_input_names_the_key() {
+    let floor = "[[walls]]\nkind = \"plane\"\nname = \"floor\"\nmaterial = \"pear\"\npoint = [0.0, 0.0, 0.0]\nnormal = [0.0, 0.0, 1.0]\n";
+    let pear = "[[clumps]]\nmaterial = \"pear\"\nshape = \"pear\"\nlength = 0.09\nradius = 0.03\nposition = [0.0, 0.0, 0.06]\n";
+    let cases = [
+        (
+            scene(
+                &pear.replace("shape = \"pear\"", "shape = \"banana\""),
+                -9.81,
+                floor,
+            ),
+            "clumps[0].shape",
+        ),
+        (
+            scene(&pear.replace("length = 0.09\n", ""), -9.81, floor),
+            "clumps[0].length",
+        ),
+        (
+            scene(
+                &pear.replace("length = 0.09", "length = 0.01"),
+                -9.81,
+                floor,
+            ),
+            "clumps[0].length",
+        ),
+        (
+            scene(
+                "[[clumps]]\nmaterial = \"pear\"\nshape = \"spheres\"\nspheres = [[0.0, 0.0, 0.0, -0.01]]\nposition = [0.0, 0.0, 0.1]\n",
+                -9.81,
+                floor,
+            ),
+            "clumps[0].spheres",
+        ),
+        // below the floor
+        (
+            scene(
+                &pear.replace("[0.0, 0.0, 0.06]", "[0.0, 0.0, -0.2]"),
+                -9.81,
+                floor,
+            ),
+            "clumps",
+        ),
+        (
+            scene(pear, -9.81, floor).replace(
+                "[simulation]",
+                "[simulation]\nintegrator = \"explicit_euler\"",
+            ),
+            "simulation.integrator",
+        ),
+        // clumps are 3-D bodies
+        (
+            scene(&pear.replace("[0.0, 0.0, 0.06]", "[0.0, 0.06]"), -9.81, "")
+                .replace("[simulation]", "[simulation]\ndimension = 2")
+                .replace("gravity = [0.0, 0.0, -9.81]", "gravity = [0.0, -9.81]"),
+            "clumps need a 3-D scene",
+        ),
+    ];
+    for (text, key) in &cases {
+        let e = demeter_tests::try_build(text, "pear.toml")
+            .map(|_| ())
+            .expect_err("must fail")
+            .to_string();
+        eprintln!("{e}");
+        assert!(e.contains(key), "{key}: {e}");
+    }
+}
