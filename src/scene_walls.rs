@@ -19,7 +19,7 @@ use super::{PATH_MARK, PATH_START, Scene, SceneError, tagged};
 use crate::geometry;
 use crate::material::MaterialSet;
 use crate::space::Space;
-use crate::walls::{Motion, Shape, Side, WallSet};
+use crate::walls::{Motion, Shape, Side, WallError, WallSet};
 use nalgebra::Vector3;
 use serde::Deserialize;
 use std::path::PathBuf;
@@ -733,9 +733,14 @@ impl Scene {
                 }
             };
             let nm = c.name.clone().unwrap_or(format!("wall{i}"));
-            walls
-                .insert(&nm, m.0, shape, motion, sv)
-                .map_err(|e| self.err(k("rotation"), e.to_string()))?;
+            walls.insert(&nm, m.0, shape, motion, sv).map_err(|e| {
+                let key = match e {
+                    WallError::InfiniteRotation if c.motion.is_some() => k("motion"),
+                    WallError::InfiniteRotation => k("rotation"),
+                    _ => format!("walls[{i}]"),
+                };
+                self.err(key, e.to_string())
+            })?;
         }
         Ok(walls)
     }

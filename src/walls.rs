@@ -323,9 +323,6 @@ pub enum WallError {
     /// a mesh with no triangles
     #[error("the mesh has no triangles")]
     EmptyMesh,
-    /// meshes need three dimensions
-    #[error("meshes need a 3-D scene")]
-    MeshIn2d,
 }
 
 /// A user-level wall shape, in the reference frame.

@@ -190,5 +190,22 @@ fn bad_motion_input_names_the_key() {
         .expect_err("must fail")
         .to_string();
     eprintln!("{e}");
-    assert!(e.contains("walls[0]") && e.contains("cannot rotate"), "{e}");
+    assert!(
+        e.contains("walls[0].rotation") && e.contains("cannot rotate"),
+        "{e}"
+    );
+    // nor turn by a motion table
+    let text = text.replace(
+        "rotation = { axis = [1, 0, 0], omega = 1.0 }",
+        "motion = { times = [0.0, 1.0], angle = [0.0, 10.0], axis = [1, 0, 0] }",
+    );
+    let e = try_build(&text, "lift.toml")
+        .map(|_| ())
+        .expect_err("must fail")
+        .to_string();
+    eprintln!("{e}");
+    assert!(
+        e.contains("walls[0].motion") && e.contains("cannot rotate"),
+        "{e}"
+    );
 }
