@@ -64,6 +64,32 @@ impl Integrator {
         )
     }
 
+    /// How the scheme applies a force evaluated in one step, as fractions of `dt`: the part
+    /// applied in that step's final kick (after the evaluation), the part applied in the next
+    /// step's kick before its drift, and the part applied at start-up by
+    /// [`Integrator::initialise`] to the first evaluation. The pipeline weights the walls'
+    /// impulse sums the same way, so a coupled body receives exactly the momentum the
+    /// particles lose through it.
+    pub fn kick_weights(self) -> KickWeights {
+        match self {
+            Integrator::CentralDifference => KickWeights {
+                after: 1.0,
+                next: 0.0,
+                start: 0.5,
+            },
+            Integrator::VelocityVerlet => KickWeights {
+                after: 0.5,
+                next: 0.5,
+                start: 0.0,
+            },
+            Integrator::SymplecticEuler | Integrator::ExplicitEuler => KickWeights {
+                after: 0.0,
+                next: 1.0,
+                start: 0.0,
+            },
+        }
+    }
+
     /// True when global damping is applied inside the kick rather than as a force.
     pub fn damps_in_kick(self) -> bool {
         matches!(self, Integrator::CentralDifference)
@@ -164,6 +190,18 @@ impl Integrator {
             Integrator::SymplecticEuler | Integrator::ExplicitEuler => {}
         }
     }
+}
+
+/// Fractions of `dt` with which a force reaches the velocities (see
+/// [`Integrator::kick_weights`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct KickWeights {
+    /// in the final kick of the step that evaluated it [-]
+    pub after: f64,
+    /// in the next step's kick before the drift [-]
+    pub next: f64,
+    /// at start-up, for the first evaluation [-]
+    pub start: f64,
 }
 
 /// v += (F/m) h, ω += (T/I) h, with Cundall's centred global damping when `alpha` > 0.

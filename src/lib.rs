@@ -20,6 +20,7 @@
 pub mod bench;
 pub mod clump;
 pub mod contact;
+pub mod coupling;
 pub mod distribution;
 pub mod flow;
 pub mod forces;

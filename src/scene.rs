@@ -13,6 +13,11 @@ use crate::particles::{ParticleDesc, ParticleSet, mass_and_inertia};
 use crate::sim::Simulation;
 use crate::space::{Linear, Planar, Space, Spatial};
 use crate::timestep::{CriticalStep, DEFAULT_SAFETY_FRACTION, critical_step};
+#[path = "scene_bodies.rs"]
+mod bodies_section;
+pub use bodies_section::{
+    BodySection, ColliderSection, CouplingSection, JointSection, MotorSection,
+};
 #[path = "scene_clumps.rs"]
 mod clumps_section;
 pub use clumps_section::ClumpSection;
@@ -451,6 +456,15 @@ pub struct SceneFile {
     /// `[[clumps]]`: rigid multi-sphere bodies
     #[serde(default)]
     pub clumps: Vec<ClumpSection>,
+    /// `[coupling]`: the window of the coupling to rigid bodies
+    #[serde(default)]
+    pub coupling: CouplingSection,
+    /// `[[bodies]]`: rigid bodies of the machine (rapier3d)
+    #[serde(default)]
+    pub bodies: Vec<BodySection>,
+    /// `[[joints]]`: joints between rigid bodies
+    #[serde(default)]
+    pub joints: Vec<JointSection>,
 }
 
 /// A parsed scene, ready to build.
@@ -998,7 +1012,13 @@ impl Scene {
         }
         // walls
         let mut warnings = Vec::new();
-        let walls = self.build_walls::<S>(&mats, &mut warnings)?;
+        let mut walls = self.build_walls::<S>(&mats, &mut warnings)?;
+        let machine = self.build_machine(
+            S::DIM,
+            &mats,
+            S::to_3(self.opt_vector::<S>("simulation.gravity", &sim.gravity)?),
+            &mut walls,
+        )?;
         // every particle starts on the particle side of every wall plane (a box's planes are
         // infinite: a particle outside the box would meet a huge overlap at the first step)
         for pe in &walls.prims {
@@ -1144,6 +1164,7 @@ impl Scene {
         world.flow = self.build_flow::<S>(&world.materials, thickness, 0.0)?;
         world.state.clump_loads = vec![[nalgebra::Vector3::zeros(); 2]; clumps.len()];
         world.state.clumps = clumps;
+        world.state.machine = machine;
         // time step: poured particles count as if present (the smallest size of each source,
         // at the top of its region, with its initial velocity)
         let crit = if world.flow.inserts.is_empty() {

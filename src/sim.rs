@@ -179,6 +179,22 @@ impl Simulation {
         dispatch!(self, w => w.energy_excess())
     }
 
+    /// The rigid-body machine (rapier) of a 3-D scene with `[[bodies]]`.
+    pub fn machine(&self) -> Option<&crate::coupling::Machine> {
+        match self {
+            Simulation::Planar(_) => None,
+            Simulation::Spatial(w) => w.state.machine.as_ref(),
+        }
+    }
+
+    /// The machine, for inputs between windows (see [`crate::coupling::Machine::drive`]).
+    pub fn machine_mut(&mut self) -> Option<&mut crate::coupling::Machine> {
+        match self {
+            Simulation::Planar(_) => None,
+            Simulation::Spatial(w) => w.state.machine.as_mut(),
+        }
+    }
+
     /// The wall surfaces as triangles for output (empty without walls): infinite planes are
     /// drawn as squares twice the size of the particles' bounding box, centred under the
     /// particles' centroid; each triangle carries its wall's handle and force [N].

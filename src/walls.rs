@@ -83,6 +83,17 @@ pub enum Prim {
         /// side particles stay on
         side: Side,
     },
+    /// Capsule: the points within `radius` [m] of the segment from `a` to `b` [m] (a sphere
+    /// when `a == b`). Particles stay outside. Exact geometry for rapier's ball and capsule
+    /// colliders.
+    Capsule {
+        /// first end of the axis segment [m]
+        a: V3,
+        /// second end of the axis segment [m]
+        b: V3,
+        /// radius [m]
+        radius: f64,
+    },
     /// Triangle `tri` of mesh `mesh` of the wall set.
     Triangle {
         /// index into [`WallSet::meshes`]
@@ -159,6 +170,24 @@ pub enum Motion {
         /// centre of rotation at t = 0 [m]
         pivot: V3,
     },
+    /// Driven from outside (a rapier body, or a master that owns the body): the pose at `t0`
+    /// is given, and the wall moves on with the constant velocity and angular velocity given
+    /// with it until the next pose arrives (the start-of-window velocity of the coupled step,
+    /// `DESIGN.md` §3). Set through [`WallSet::drive`].
+    Driven {
+        /// time the pose was given [s]
+        t0: f64,
+        /// displacement of the pivot at `t0` since t = 0 [m]
+        displacement: V3,
+        /// rotation at `t0` since t = 0
+        rotation: UnitQuaternion<f64>,
+        /// translation velocity of the pivot [m/s]
+        velocity: V3,
+        /// angular velocity [rad/s]
+        omega: V3,
+        /// centre of rotation at t = 0 [m] (a body's centre of mass)
+        pivot: V3,
+    },
 }
 
 impl Motion {
@@ -221,6 +250,23 @@ impl Motion {
                     pivot: *pivot,
                 }
             }
+            Motion::Driven {
+                t0,
+                displacement,
+                rotation,
+                velocity,
+                omega,
+                pivot,
+            } => {
+                let s = t - t0;
+                Pose {
+                    displacement: displacement + velocity * s,
+                    rotation: UnitQuaternion::from_scaled_axis(omega * s) * rotation,
+                    velocity: *velocity,
+                    omega: *omega,
+                    pivot: *pivot,
+                }
+            }
         }
     }
 
@@ -230,6 +276,7 @@ impl Motion {
             Motion::Fixed => true,
             Motion::Steady { omega, .. } => omega.norm_squared() == 0.0,
             Motion::Table { angle, .. } => angle.iter().all(|&a| a == 0.0),
+            Motion::Driven { .. } => false,
         }
     }
 }
@@ -309,6 +356,14 @@ pub struct Wall {
     pub force: V3,
     /// torque the particles exerted on the wall about its current pivot [N·m]
     pub torque: V3,
+    /// impulse the particles delivered to the wall since [`WallSet::clear_impulses`] [N·s]:
+    /// the wall forces weighted as the integrator applied their reactions to the particles,
+    /// so it equals the particles' momentum change through this wall exactly
+    #[serde(default)]
+    pub impulse: V3,
+    /// angular impulse about the (moving) pivot over the same interval [N·m·s]
+    #[serde(default)]
+    pub angular_impulse: V3,
 }
 
 /// Error adding a wall.
@@ -367,6 +422,15 @@ pub enum Shape {
         b: [f64; 2],
         /// side particles stay on
         side: Side,
+    },
+    /// capsule around the segment `a`–`b` [m] of `radius` [m] (a sphere when `a == b`)
+    Capsule {
+        /// first end of the axis [m]
+        a: V3,
+        /// second end of the axis [m]
+        b: V3,
+        /// radius [m]
+        radius: f64,
     },
     /// triangle mesh
     Mesh(TriMesh),
@@ -515,7 +579,9 @@ impl WallSet {
         let rotates = !motion.is_translation_only();
         let pivot = match &motion {
             Motion::Fixed => V3::zeros(),
-            Motion::Steady { pivot, .. } | Motion::Table { pivot, .. } => *pivot,
+            Motion::Steady { pivot, .. }
+            | Motion::Table { pivot, .. }
+            | Motion::Driven { pivot, .. } => *pivot,
         };
         let mut extent: f64 = 0.0;
         let mut symmetric = false;
@@ -622,6 +688,13 @@ impl WallSet {
                     },
                 });
             }
+            Shape::Capsule { a, b, radius } => {
+                extent = (a - pivot).norm().max((b - pivot).norm()) + radius;
+                self.prims.push(PrimEntry {
+                    wall: h,
+                    prim: Prim::Capsule { a, b, radius },
+                });
+            }
             Shape::Mesh(mesh) => {
                 if mesh.triangles.is_empty() {
                     return Err(WallError::EmptyMesh);
@@ -656,8 +729,50 @@ impl WallSet {
             extent,
             force: V3::zeros(),
             torque: V3::zeros(),
+            impulse: V3::zeros(),
+            angular_impulse: V3::zeros(),
         });
         Ok(WallHandle(h))
+    }
+
+    /// Gives wall `h` the pose `pose` at time `t` [s] (its displacement, rotation and rates;
+    /// the pivot stays the wall's own); the wall then moves on with the pose's velocities
+    /// ([`Motion::Driven`]). Returns how far any surface point of the wall jumped [m] from
+    /// where its previous motion had put it (for the neighbour-list skin), or `None` for an
+    /// unknown handle.
+    pub fn drive(&mut self, h: WallHandle, t: f64, pose: Pose) -> Option<f64> {
+        let w = self.walls.get_mut(h.0 as usize)?;
+        let pivot = w.pose.pivot;
+        let old = w.pose;
+        w.motion = Motion::Driven {
+            t0: t,
+            displacement: pose.displacement,
+            rotation: pose.rotation,
+            velocity: pose.velocity,
+            omega: pose.omega,
+            pivot,
+        };
+        w.pose = Pose { pivot, ..pose };
+        let shift = (w.pose.displacement - old.displacement).norm();
+        let turn = (w.pose.rotation * old.rotation.inverse()).angle() * w.extent;
+        Some(shift + if turn.is_finite() { turn } else { 0.0 })
+    }
+
+    /// Adds `weight` [s] times each wall's current force and torque to its impulse sums
+    /// (called by the pipeline with the integrator's kick weights).
+    pub fn accumulate_impulses(&mut self, weight: f64) {
+        for w in &mut self.walls {
+            w.impulse += w.force * weight;
+            w.angular_impulse += w.torque * weight;
+        }
+    }
+
+    /// Zeroes every wall's impulse sums (start of a coupling window).
+    pub fn clear_impulses(&mut self) {
+        for w in &mut self.walls {
+            w.impulse = V3::zeros();
+            w.angular_impulse = V3::zeros();
+        }
     }
 
     /// Moves every wall to its pose at time `t` [s] (the end of a step of `dt` [s]); returns a
@@ -783,6 +898,32 @@ impl WallSet {
                     point: cp,
                     normal: n,
                     distance: d,
+                }
+            }
+            Prim::Capsule { a, b, radius } => {
+                let ab = b - a;
+                let l2 = ab.norm_squared();
+                let s = if l2 > 0.0 {
+                    ((x - a).dot(&ab) / l2).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
+                let c = a + ab * s;
+                let fallback = if l2 > 0.0 {
+                    let t = if ab.x.abs() < 0.9 * l2.sqrt() {
+                        V3::x()
+                    } else {
+                        V3::y()
+                    };
+                    (t - ab * (t.dot(&ab) / l2)).normalize()
+                } else {
+                    V3::z()
+                };
+                let (n, d) = unit_or(x - c, fallback);
+                Closest {
+                    point: c + n * radius,
+                    normal: n,
+                    distance: d - radius,
                 }
             }
             Prim::Triangle { mesh, tri } => {
@@ -1015,6 +1156,37 @@ impl WallSet {
                         let q = [at(a, p0), at(a, p1), at(b, p1), at(b, p0)];
                         out.push((pe.wall, [q[0], q[1], q[2]]));
                         out.push((pe.wall, [q[0], q[2], q[3]]));
+                    }
+                }
+                Prim::Capsule { a, b, radius } => {
+                    // a latitude–longitude sphere split at the equator and stretched along
+                    // the axis: hemispheres at the two ends joined by the cylinder
+                    let ab = b - a;
+                    let ax = if ab.norm() > 0.0 {
+                        ab.normalize()
+                    } else {
+                        V3::z()
+                    };
+                    let trial = if ax.x.abs() < 0.9 { V3::x() } else { V3::y() };
+                    let e1 = (trial - ax * trial.dot(&ax)).normalize();
+                    let e2 = ax.cross(&e1);
+                    let rings = segs / 2 + 1;
+                    let at = |ring: usize, s: usize| {
+                        // ring 0 .. rings: polar angle from the b pole to the a pole
+                        let th = std::f64::consts::PI * ring as f64 / rings as f64;
+                        let ph = std::f64::consts::TAU * s as f64 / segs as f64;
+                        let base = if 2 * ring <= rings { b } else { a };
+                        pose.to_world(
+                            base + (ax * th.cos() + (e1 * ph.cos() + e2 * ph.sin()) * th.sin())
+                                * radius,
+                        )
+                    };
+                    for r in 0..rings {
+                        for s in 0..segs {
+                            let q = [at(r, s), at(r, s + 1), at(r + 1, s + 1), at(r + 1, s)];
+                            out.push((pe.wall, [q[0], q[1], q[2]]));
+                            out.push((pe.wall, [q[0], q[2], q[3]]));
+                        }
                     }
                 }
                 Prim::Triangle { mesh, tri } => {

@@ -40,11 +40,16 @@ pub enum Stage {
     Guard = 6,
     /// 6b. material flow: measurement planes, deletion, insertion (only when the scene has them)
     Flow = 7,
+    /// 0 and 6c. coupling to the rigid-body machine (only when the scene has bodies): body
+    ///    poses into walls at a window's start; mean wrench into rapier and rapier's step at
+    ///    its end
+    Coupling = 8,
 }
 
 impl Stage {
     /// All stages in order.
-    pub const ALL: [Stage; 8] = [
+    pub const ALL: [Stage; 9] = [
+        Stage::Coupling,
         Stage::WallKinematics,
         Stage::KickDrift,
         Stage::NeighborCheck,
@@ -65,6 +70,7 @@ impl Stage {
             Stage::FinalKick => "final kick",
             Stage::Guard => "guard",
             Stage::Flow => "flow (insert, delete, measure)",
+            Stage::Coupling => "coupling + rapier",
         }
     }
 }
@@ -151,6 +157,9 @@ pub struct WorldState<S: Space> {
     /// evaluation
     #[serde(default)]
     pub clump_loads: Vec<[nalgebra::Vector3<f64>; 2]>,
+    /// the rigid-body machine beside the material (rapier bodies coupled as walls), 3-D only
+    #[serde(default)]
+    pub machine: Option<crate::coupling::Machine>,
 }
 
 impl<S: Space> WorldState<S> {
@@ -388,7 +397,7 @@ pub struct DemPipeline<S: Space> {
     /// [`Integrator::predicts_velocity`])
     vel_eval: Vec<S::V>,
     /// accumulated wall-clock time per stage [s]
-    pub stage_seconds: [f64; 8],
+    pub stage_seconds: [f64; 9],
     /// contact statistics of the last evaluation
     pub last_stats: ContactStats,
     /// total particle–particle contact evaluations so far
@@ -404,7 +413,7 @@ impl<S: Space> Default for DemPipeline<S> {
         Self {
             grid: GridScratch::default(),
             vel_eval: Vec::new(),
-            stage_seconds: [0.0; 8],
+            stage_seconds: [0.0; 9],
             last_stats: ContactStats::default(),
             contact_evaluations: 0,
             min_radius: None,
@@ -468,6 +477,7 @@ impl<S: Space> World<S> {
                 flow: FlowState::default(),
                 clumps: Vec::new(),
                 clump_loads: Vec::new(),
+                machine: None,
             },
             dt_critical: f64::INFINITY,
             pipeline: DemPipeline::default(),
@@ -818,6 +828,10 @@ impl<S: Space> World<S> {
         }
         let st = self.evaluate_forces(false);
         self.body_forces(false);
+        let w = self.config.integrator.kick_weights();
+        if w.start != 0.0 {
+            self.state.walls.accumulate_impulses(w.start * self.config.dt);
+        }
         self.state.last_contacts = (st.particle_contacts, st.wall_contacts);
         self.pipeline.last_stats = st;
         self.config.integrator.initialise(
@@ -848,9 +862,6 @@ impl<S: Space> World<S> {
 
     /// Advances one time step through the stages of [`Stage`].
     pub fn step(&mut self) -> Result<(), StepError> {
-        if !self.state.initialised {
-            self.initialise();
-        }
         let dt = self.config.dt;
         let mut t0 = Instant::now();
         let mut lap = |pipe: &mut DemPipeline<S>, s: Stage| {
@@ -858,6 +869,18 @@ impl<S: Space> World<S> {
             pipe.stage_seconds[s as usize] += (t1 - t0).as_secs_f64();
             t0 = t1;
         };
+        if let Some(m) = &mut self.state.machine
+            && self.state.step % m.substeps == 0
+        {
+            // 0: a coupling window begins: body poses and twists into their walls
+            let jump = m.begin_window(&mut self.state.walls, self.state.time, dt);
+            self.state.neighbors.travelled += jump;
+            lap(&mut self.pipeline, Stage::Coupling);
+        }
+        if !self.state.initialised {
+            self.initialise();
+        }
+        let kicks = self.config.integrator.kick_weights();
         // 1
         let wall_dx = self
             .state
@@ -877,6 +900,9 @@ impl<S: Space> World<S> {
             let d = self.clumps_pre_force(dt);
             max_dx2.max(d * d)
         };
+        if kicks.next != 0.0 {
+            self.state.walls.accumulate_impulses(kicks.next * dt);
+        }
         lap(&mut self.pipeline, Stage::KickDrift);
         let l = &mut self.state.ledger;
         l.gravity_work += gravity_work;
@@ -909,8 +935,19 @@ impl<S: Space> World<S> {
         if !self.state.clumps.is_empty() {
             self.clumps_post_force(dt);
         }
+        if kicks.after != 0.0 {
+            self.state.walls.accumulate_impulses(kicks.after * dt);
+        }
         self.state.time = (self.state.step + 1) as f64 * dt;
         self.state.step += 1;
+        if let Some(m) = &mut self.state.machine
+            && self.state.step % m.substeps == 0
+        {
+            // 6c: the window ends: mean particle wrench into rapier, rapier steps
+            lap(&mut self.pipeline, Stage::FinalKick);
+            m.end_window(&mut self.state.walls, dt);
+            lap(&mut self.pipeline, Stage::Coupling);
+        }
         self.state.last_contacts = (st.particle_contacts, st.wall_contacts);
         self.pipeline.last_stats = st;
         lap(&mut self.pipeline, Stage::FinalKick);
