@@ -172,6 +172,13 @@ pub struct ThreadBuffers<S: Space> {
     claims: Vec<Claim>,
 }
 
+impl<S: Space> ThreadBuffers<S> {
+    /// The wall contacts of the last force evaluation.
+    pub fn hits(&self) -> &[WallHit] {
+        &self.hits
+    }
+}
+
 impl<S: Space> Default for ThreadBuffers<S> {
     fn default() -> Self {
         Self {

@@ -18,6 +18,7 @@
 #![allow(rustdoc::broken_intra_doc_links)]
 
 pub mod bench;
+pub mod bruise;
 pub mod clump;
 pub mod contact;
 pub mod coupling;

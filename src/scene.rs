@@ -465,6 +465,22 @@ pub struct SceneFile {
     /// `[[joints]]`: joints between rigid bodies
     #[serde(default)]
     pub joints: Vec<JointSection>,
+    /// `[bruising]`: which materials are fruit and how they bruise
+    pub bruising: Option<BruisingSection>,
+}
+
+/// `[bruising]`: impacts and bruise volumes of fruit (see [`crate::bruise`]).
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BruisingSection {
+    /// fruit materials
+    pub materials: Vec<String>,
+    /// bruise susceptibility [m³/J] (default 3e-6: pear, Stropek & Gołacki 2020)
+    pub susceptibility: Option<f64>,
+    /// tissue failure stress [Pa] (default 2.9e5: apple flesh)
+    pub failure_stress: Option<f64>,
+    /// bruise volume above which a fruit counts as bruised [m³] (default 5e-7 = 500 mm³)
+    pub significant_volume: Option<f64>,
 }
 
 /// A parsed scene, ready to build.
@@ -1165,6 +1181,41 @@ impl Scene {
         world.state.clump_loads = vec![[nalgebra::Vector3::zeros(); 2]; clumps.len()];
         world.state.clumps = clumps;
         world.state.machine = machine;
+        if let Some(b) = &f.bruising {
+            if b.materials.is_empty() {
+                return Err(self.err("bruising.materials", "name at least one fruit material"));
+            }
+            let mut ids = Vec::new();
+            for (i, m) in b.materials.iter().enumerate() {
+                ids.push(
+                    self.material_id(&world.materials, &format!("bruising.materials[{i}]"), m)?
+                        .0,
+                );
+            }
+            world.bruising = crate::bruise::BruiseConfig {
+                materials: ids,
+                susceptibility: self.positive(
+                    "bruising.susceptibility",
+                    b.susceptibility.unwrap_or(3e-6),
+                    "m³/J",
+                )?,
+                failure_stress: self.positive(
+                    "bruising.failure_stress",
+                    b.failure_stress.unwrap_or(2.9e5),
+                    "Pa",
+                )?,
+                significant_volume: self.positive(
+                    "bruising.significant_volume",
+                    b.significant_volume.unwrap_or(5e-7),
+                    "m³",
+                )?,
+                compliance: world
+                    .materials
+                    .iter()
+                    .map(|m| (1.0 - m.poisson_ratio * m.poisson_ratio) / m.youngs_modulus)
+                    .collect(),
+            };
+        }
         // time step: poured particles count as if present (the smallest size of each source,
         // at the top of its region, with its initial velocity)
         let crit = if world.flow.inserts.is_empty() {

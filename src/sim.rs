@@ -179,6 +179,23 @@ impl Simulation {
         dispatch!(self, w => w.energy_excess())
     }
 
+    /// Per-fruit bruise figures, open impacts included (empty without `[bruising]`).
+    pub fn bruise_report(&self) -> Vec<crate::bruise::FruitReport> {
+        dispatch!(self, w => w.state.bruise.report(&w.bruising))
+    }
+
+    /// Every closed impact so far (fruit, partner, figures).
+    pub fn impacts(
+        &self,
+    ) -> &[(crate::bruise::Fruit, crate::bruise::Partner, crate::bruise::Impact)] {
+        dispatch!(self, w => &w.state.bruise.log)
+    }
+
+    /// The bruising settings (off without `[bruising]`).
+    pub fn bruising(&self) -> &crate::bruise::BruiseConfig {
+        dispatch!(self, w => &w.bruising)
+    }
+
     /// The rigid-body machine (rapier) of a 3-D scene with `[[bodies]]`.
     pub fn machine(&self) -> Option<&crate::coupling::Machine> {
         match self {

@@ -160,6 +160,9 @@ pub struct WorldState<S: Space> {
     /// the rigid-body machine beside the material (rapier bodies coupled as walls), 3-D only
     #[serde(default)]
     pub machine: Option<crate::coupling::Machine>,
+    /// impacts and bruise records of fruit (scenes with `[bruising]`)
+    #[serde(default)]
+    pub bruise: crate::bruise::BruiseState,
 }
 
 impl<S: Space> WorldState<S> {
@@ -441,6 +444,8 @@ pub struct World<S: Space> {
     pub pipeline: DemPipeline<S>,
     /// pouring sources, deletion regions and measurement planes of the scene
     pub flow: FlowConfig<S>,
+    /// which materials are fruit and how they bruise (off unless the scene has `[bruising]`)
+    pub bruising: crate::bruise::BruiseConfig,
     snapshot: Option<WorldState<S>>,
 }
 
@@ -478,10 +483,12 @@ impl<S: Space> World<S> {
                 clumps: Vec::new(),
                 clump_loads: Vec::new(),
                 machine: None,
+                bruise: crate::bruise::BruiseState::default(),
             },
             dt_critical: f64::INFINITY,
             pipeline: DemPipeline::default(),
             flow: FlowConfig::default(),
+            bruising: crate::bruise::BruiseConfig::default(),
             snapshot: None,
         }
     }
@@ -555,6 +562,37 @@ impl<S: Space> World<S> {
             (NormalKind::Hertz, TangentialKind::Spring) => {
                 with_rolling!(HertzNormal, ShearSpring)
             }
+        }
+    }
+
+    /// Impacts of fruit in the last force evaluation at time `t` [s] (see [`crate::bruise`]).
+    fn observe_impacts(&mut self, predicted: bool, t: f64) {
+        let periods = self.config.domain.periods();
+        let per = self.config.domain.any_periodic().then_some(&periods);
+        let ev = (predicted && self.pipeline.vel_eval.len() == self.state.particles.len())
+            .then_some(&self.pipeline.vel_eval[..]);
+        let st = &mut self.state;
+        macro_rules! go {
+            ($n:expr) => {
+                crate::bruise::observe::<S, _>(
+                    $n,
+                    &self.bruising,
+                    &mut st.bruise,
+                    &st.particles,
+                    ev,
+                    &st.neighbors,
+                    &self.pipeline.thread_buffers,
+                    &st.walls,
+                    &self.pairs,
+                    per,
+                    t,
+                    self.config.dt,
+                )
+            };
+        }
+        match self.contact.normal {
+            NormalKind::Linear { .. } => go!(LinearNormal),
+            NormalKind::Hertz => go!(HertzNormal),
         }
     }
 
@@ -920,6 +958,9 @@ impl<S: Space> World<S> {
         let predicted = self.config.integrator.predicts_velocity();
         let st = self.evaluate_forces(predicted);
         self.pipeline.contact_evaluations += st.particle_contacts as u64;
+        if self.bruising.is_on() {
+            self.observe_impacts(predicted, (self.state.step + 1) as f64 * dt);
+        }
         // walls (and belt surfaces) do work on the particles
         self.state.ledger.wall_work += st.wall_power * dt;
         lap(&mut self.pipeline, Stage::ContactForces);

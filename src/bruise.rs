@@ -1,0 +1,365 @@
+//! Bruising of fruit: impacts recorded per fruit and partner, and a bruise volume accumulated
+//! from the energy each impact absorbs.
+//!
+//! An **impact** is one contact episode between a fruit (a particle or a clump of a fruit
+//! material) and a partner (a wall, another fruit, any other particle): it opens when they
+//! touch and closes at the first evaluation they no longer do. Over the episode the observer
+//! records
+//! * the **peak normal force** [N] (for a clump, the sum over its members touching the same
+//!   partner);
+//! * the **Hertz peak pressure** `p0 = 3F_el/(2πa²)` with `a = √(R* δ)` and `F_el` the elastic
+//!   part of the normal force [Pa] (Hertz 1882; Johnson, *Contact Mechanics*, 1985, §4.2), the
+//!   largest over the episode;
+//! * the **absorbed energy** `W = ∫ (F_n − F_el) v_n dt` [J]: the work of the non-elastic part
+//!   of the normal force (the viscous part of the viscoelastic Hertz contact, after the
+//!   non-attractive limit). Over an episode that begins and ends at zero overlap the elastic
+//!   part does no net work, so `W` is exactly the normal kinetic energy the impact removes
+//!   (up to the time discretisation). Between two fruit it is shared in proportion to their
+//!   compliances `(1 − ν²)/E` (the softer fruit deforms, and absorbs, more).
+//!
+//! **Bruise volume** per impact: `BV = S · W` when the peak pressure exceeds the tissue failure
+//! stress `σ_f` (below it the flesh deforms without cell failure and no bruise forms), zero
+//! otherwise; `S` is the bruise susceptibility [m³/J]. Figures: pear S ≈ 3 cm³/J where it
+//! saturates (Stropek & Gołacki 2020, Postharvest Biol. Technol.); apple flesh failure stress
+//! ≈ 0.29 MPa; a bruise counts as commercially significant above 500 mm³. A fruit's bruise
+//! volume is the sum over its impacts (open impacts counted as if they closed now).
+//!
+//! The observer runs only in scenes that declare `[bruising]`, after each force evaluation,
+//! and does not change the dynamics.
+
+use crate::forces::ThreadBuffers;
+use crate::neighbor::min_image;
+use crate::contact::NormalLaw;
+use crate::material::MaterialPairTable;
+use crate::neighbor::NeighborList;
+use crate::particles::ParticleSet;
+use crate::space::{Linear, Space};
+use crate::walls::WallSet;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+/// Which particles are fruit and how they bruise.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct BruiseConfig {
+    /// fruit materials (indices); empty: the observer is off
+    pub materials: Vec<u16>,
+    /// bruise susceptibility S [m³/J]
+    pub susceptibility: f64,
+    /// tissue failure stress σ_f [Pa]: impacts with a lower Hertz peak pressure do not bruise
+    pub failure_stress: f64,
+    /// bruise volume above which a fruit counts as bruised [m³] (500 mm³ = 5e-7 m³)
+    pub significant_volume: f64,
+    /// compliance (1 − ν²)/E of each material [1/Pa], to share energy between two fruit
+    pub compliance: Vec<f64>,
+}
+
+impl BruiseConfig {
+    /// True when the observer is on.
+    pub fn is_on(&self) -> bool {
+        !self.materials.is_empty()
+    }
+}
+
+/// A fruit: a single particle (by stable id) or a clump (by index).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+pub enum Fruit {
+    /// a particle, by its stable id
+    Particle(u64),
+    /// a clump, by its index in the world's clumps
+    Clump(u32),
+}
+
+/// What a fruit hit.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+pub enum Partner {
+    /// a wall (handle)
+    Wall(u16),
+    /// another fruit
+    Fruit(Fruit),
+    /// a particle that is not fruit (stable id)
+    Particle(u64),
+}
+
+/// One impact, open or closed.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Impact {
+    /// time of first contact [s]
+    pub start: f64,
+    /// time of the last evaluation in contact [s]
+    pub end: f64,
+    /// peak normal force [N]
+    pub peak_force: f64,
+    /// Hertz peak pressure [Pa]
+    pub peak_pressure: f64,
+    /// absorbed energy [J]
+    pub absorbed: f64,
+}
+
+/// One fruit's record.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct FruitTally {
+    /// closed impacts
+    pub impacts: u32,
+    /// energy absorbed in closed impacts [J]
+    pub absorbed: f64,
+    /// bruise volume of closed impacts [m³]
+    pub bruise_volume: f64,
+    /// largest peak force of any impact [N]
+    pub peak_force: f64,
+    /// largest peak pressure of any impact [Pa]
+    pub peak_pressure: f64,
+}
+
+/// What the observer keeps between evaluations (part of the world state and checkpoints).
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct BruiseState {
+    /// impacts in progress, keyed by fruit and partner
+    pub open: BTreeMap<(Fruit, Partner), Impact>,
+    /// per-fruit records of closed impacts
+    pub fruit: BTreeMap<Fruit, FruitTally>,
+    /// every closed impact, in closing order (fruit, partner, impact)
+    pub log: Vec<(Fruit, Partner, Impact)>,
+}
+
+/// A fruit's bruise figures including its open impacts.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FruitReport {
+    /// the fruit
+    pub fruit: Fruit,
+    /// impacts (closed and open)
+    pub impacts: u32,
+    /// absorbed energy [J]
+    pub absorbed: f64,
+    /// bruise volume [m³]
+    pub bruise_volume: f64,
+    /// largest peak force [N]
+    pub peak_force: f64,
+    /// largest Hertz peak pressure [Pa]
+    pub peak_pressure: f64,
+}
+
+impl BruiseState {
+    /// Per-fruit figures, open impacts included (the order of [`Fruit`]).
+    pub fn report(&self, cfg: &BruiseConfig) -> Vec<FruitReport> {
+        let mut out: BTreeMap<Fruit, FruitReport> = BTreeMap::new();
+        let entry = |out: &mut BTreeMap<Fruit, FruitReport>, f: Fruit| {
+            *out.entry(f).or_insert(FruitReport {
+                fruit: f,
+                impacts: 0,
+                absorbed: 0.0,
+                bruise_volume: 0.0,
+                peak_force: 0.0,
+                peak_pressure: 0.0,
+            })
+        };
+        for (f, t) in &self.fruit {
+            let mut r = entry(&mut out, *f);
+            r.impacts += t.impacts;
+            r.absorbed += t.absorbed;
+            r.bruise_volume += t.bruise_volume;
+            r.peak_force = r.peak_force.max(t.peak_force);
+            r.peak_pressure = r.peak_pressure.max(t.peak_pressure);
+            out.insert(*f, r);
+        }
+        for ((f, _), imp) in &self.open {
+            let mut r = entry(&mut out, *f);
+            r.impacts += 1;
+            r.absorbed += imp.absorbed;
+            r.bruise_volume += bruise_volume(cfg, imp);
+            r.peak_force = r.peak_force.max(imp.peak_force);
+            r.peak_pressure = r.peak_pressure.max(imp.peak_pressure);
+            out.insert(*f, r);
+        }
+        out.into_values().collect()
+    }
+}
+
+/// Bruise volume of one impact [m³] (see the module docs).
+pub fn bruise_volume(cfg: &BruiseConfig, imp: &Impact) -> f64 {
+    if imp.peak_pressure > cfg.failure_stress {
+        cfg.susceptibility * imp.absorbed
+    } else {
+        0.0
+    }
+}
+
+/// One evaluation's contribution of a (fruit, partner) key.
+#[derive(Clone, Copy, Default)]
+struct Sample {
+    force: f64,
+    pressure: f64,
+    energy: f64,
+}
+
+/// Observes the contacts of one force evaluation at time `t` [s] with step `dt` [s] (the
+/// normal law `normal`, the velocities `vn_eval` the dashpot used) and updates `state`.
+#[allow(clippy::too_many_arguments)]
+pub fn observe<S: Space, N: NormalLaw>(
+    normal: N,
+    cfg: &BruiseConfig,
+    state: &mut BruiseState,
+    p: &ParticleSet<S>,
+    vn_eval: Option<&[S::V]>,
+    list: &NeighborList<S>,
+    buffers: &ThreadBuffers<S>,
+    walls: &WallSet,
+    table: &MaterialPairTable,
+    periods: Option<&[f64; 3]>,
+    t: f64,
+    dt: f64,
+) {
+    let nmat = table.materials();
+    let mut is_fruit = vec![false; nmat];
+    for &m in &cfg.materials {
+        if let Some(x) = is_fruit.get_mut(m as usize) {
+            *x = true;
+        }
+    }
+    let fruit_of = |i: usize| -> Option<Fruit> {
+        if !is_fruit[p.material[i] as usize] {
+            return None;
+        }
+        Some(match p.body.get(i) {
+            Some(&b) if b != u32::MAX => Fruit::Clump(b),
+            _ => Fruit::Particle(p.id[i]),
+        })
+    };
+    let vd = vn_eval.unwrap_or(&p.velocity[..]);
+    let mut samples: BTreeMap<(Fruit, Partner), Sample> = BTreeMap::new();
+    let mut add = |key: (Fruit, Partner), force: f64, pressure: f64, energy: f64| {
+        let s = samples.entry(key).or_default();
+        s.force += force;
+        s.pressure = s.pressure.max(pressure);
+        s.energy += energy;
+    };
+    // one contact: normal force as the kernel computes it, its non-elastic part's power
+    let contact = |pp: &crate::material::PairParams,
+                   delta: f64,
+                   r_eff: f64,
+                   m_eff: f64,
+                   vn: f64,
+                   vn_damp: f64|
+     -> (f64, f64, f64) {
+        let (fel, kn, _) = normal.elastic(pp, delta, r_eff);
+        let cn = pp.eta * (m_eff * kn).sqrt() + pp.beta * kn;
+        let fnm = (fel + cn * vn_damp).max(0.0);
+        let a2 = r_eff * delta;
+        // Hertz's pressure belongs to the elastic field: from the elastic part of the force
+        // (the dashpot's share is not a contact stress and would diverge as δ → 0)
+        let p0 = if a2 > 0.0 {
+            3.0 * fel.max(0.0) / (2.0 * std::f64::consts::PI * a2)
+        } else {
+            0.0
+        };
+        (fnm, p0, (fnm - fel) * vn * dt)
+    };
+    for i in 0..p.len() {
+        let (a, b) = (list.offsets[i] as usize, list.offsets[i + 1] as usize);
+        let fi = fruit_of(i);
+        for k in a..b {
+            let j = list.partner[k] as usize;
+            let fj = fruit_of(j);
+            if fi.is_none() && fj.is_none() {
+                continue;
+            }
+            if fi.is_some() && fi == fj {
+                continue; // members of one clump
+            }
+            let mut d = p.position[j] - p.position[i];
+            if let Some(per) = periods {
+                min_image::<S>(&mut d, per);
+            }
+            let rsum = p.radius[i] + p.radius[j];
+            let dist2 = d.norm2();
+            if dist2 >= rsum * rsum {
+                continue;
+            }
+            let dist = dist2.sqrt();
+            let nrm = d * (1.0 / dist);
+            let delta = rsum - dist;
+            let (ri, rj) = (p.radius[i], p.radius[j]);
+            let (mi, mj) = (p.mass[i], p.mass[j]);
+            let r_eff = ri * rj / rsum;
+            let m_eff = mi * mj / (mi + mj);
+            let vn = (p.velocity[i] - p.velocity[j]).inner(nrm);
+            let vn_damp = (vd[i] - vd[j]).inner(nrm);
+            let pp = table.get(p.material[i], p.material[j]);
+            let (f, p0, w) = contact(pp, delta, r_eff, m_eff, vn, vn_damp);
+            let ci = cfg.compliance.get(p.material[i] as usize).copied().unwrap_or(1.0);
+            let cj = cfg.compliance.get(p.material[j] as usize).copied().unwrap_or(1.0);
+            let share_i = if fj.is_some() { ci / (ci + cj) } else { 1.0 };
+            if let Some(x) = fi {
+                let other = fj.map_or(Partner::Particle(p.id[j]), Partner::Fruit);
+                add((x, other), f, p0, w * share_i);
+            }
+            if let Some(y) = fj {
+                let other = fi.map_or(Partner::Particle(p.id[i]), Partner::Fruit);
+                let share_j = if fi.is_some() { 1.0 - share_i } else { 1.0 };
+                add((y, other), f, p0, w * share_j);
+            }
+        }
+    }
+    for h in buffers.hits() {
+        let i = h.particle as usize;
+        let Some(x) = fruit_of(i) else {
+            continue;
+        };
+        let Some(wall) = walls.walls.get(h.wall as usize) else {
+            continue;
+        };
+        let nrm = S::from_3(h.normal);
+        let vn = (p.velocity[i] - S::from_3(h.surface_velocity)).inner(nrm);
+        let vn_damp = (vd[i] - S::from_3(h.body_velocity)).inner(nrm);
+        let pp = table.get(p.material[i], wall.material);
+        let (f, p0, w) = contact(pp, h.delta, p.radius[i], p.mass[i], vn, vn_damp);
+        add((x, Partner::Wall(h.wall)), f, p0, w);
+    }
+    // merge into the open impacts; close the ones not seen in this evaluation
+    let open = std::mem::take(&mut state.open);
+    let mut s_iter = samples.into_iter().peekable();
+    let mut o_iter = open.into_iter().peekable();
+    loop {
+        let order = match (s_iter.peek(), o_iter.peek()) {
+            (None, None) => break,
+            (Some(_), None) => std::cmp::Ordering::Less,
+            (None, Some(_)) => std::cmp::Ordering::Greater,
+            (Some((ks, _)), Some((ko, _))) => ks.cmp(ko),
+        };
+        match order {
+            std::cmp::Ordering::Less => {
+                if let Some((key, s)) = s_iter.next() {
+                    state.open.insert(
+                        key,
+                        Impact {
+                            start: t,
+                            end: t,
+                            peak_force: s.force,
+                            peak_pressure: s.pressure,
+                            absorbed: s.energy,
+                        },
+                    );
+                }
+            }
+            std::cmp::Ordering::Equal => {
+                if let (Some((key, s)), Some((_, mut imp))) = (s_iter.next(), o_iter.next()) {
+                    imp.end = t;
+                    imp.peak_force = imp.peak_force.max(s.force);
+                    imp.peak_pressure = imp.peak_pressure.max(s.pressure);
+                    imp.absorbed += s.energy;
+                    state.open.insert(key, imp);
+                }
+            }
+            std::cmp::Ordering::Greater => {
+                if let Some(((fruit, partner), imp)) = o_iter.next() {
+                    let tally = state.fruit.entry(fruit).or_default();
+                    tally.impacts += 1;
+                    tally.absorbed += imp.absorbed;
+                    tally.bruise_volume += bruise_volume(cfg, &imp);
+                    tally.peak_force = tally.peak_force.max(imp.peak_force);
+                    tally.peak_pressure = tally.peak_pressure.max(imp.peak_pressure);
+                    state.log.push((fruit, partner, imp));
+                }
+            }
+        }
+    }
+}
