@@ -334,7 +334,8 @@ fn num(x: f64) -> String {
 
 /// The CSV header for a simulation: fixed columns (energies, contacts, the runout front and
 /// mean x of the particles), then `<wall>_fx_N,<wall>_fy_N,<wall>_fz_N` for each wall in handle
-/// order, then the flow columns of [`Simulation::flow_columns`].
+/// order, then the flow columns of [`Simulation::flow_columns`], the rigid bodies' columns of
+/// [`Simulation::body_columns`] and the bruise columns of [`Simulation::bruise_columns`].
 pub fn csv_header(sim: &Simulation) -> Vec<String> {
     let mut h: Vec<String> = [
         "time_s",
@@ -356,6 +357,9 @@ pub fn csv_header(sim: &Simulation) -> Vec<String> {
         }
     }
     for (name, _) in sim.flow_columns() {
+        h.push(name);
+    }
+    for (name, _) in sim.body_columns().into_iter().chain(sim.bruise_columns()) {
         h.push(name);
     }
     h
@@ -479,6 +483,9 @@ impl EnergyCsv {
         for (_, v) in sim.flow_columns() {
             row.push(num(v));
         }
+        for (_, v) in sim.body_columns().into_iter().chain(sim.bruise_columns()) {
+            row.push(num(v));
+        }
         self.record(row)
     }
 
@@ -486,4 +493,43 @@ impl EnergyCsv {
     pub fn flush(&mut self) -> Result<(), OutputError> {
         self.writer.flush().map_err(io_err(&self.path))
     }
+}
+
+/// Writes `bruise.csv`: one row per fruit with its impacts, absorbed energy [J], bruise
+/// volume [m³], largest peak force [N] and Hertz peak pressure [Pa], and whether its bruise
+/// exceeds the scene's significant volume (see [`crate::bruise`]).
+pub fn write_bruise_csv(path: &Path, sim: &Simulation) -> Result<(), OutputError> {
+    let cfg = sim.bruising();
+    let csv_err = |source: csv::Error| OutputError::Csv {
+        path: path.to_path_buf(),
+        source,
+    };
+    let mut w = csv::Writer::from_path(path).map_err(csv_err)?;
+    w.write_record([
+        "fruit",
+        "impacts",
+        "absorbed_energy_J",
+        "bruise_volume_m3",
+        "peak_force_N",
+        "peak_pressure_Pa",
+        "significant",
+    ])
+    .map_err(csv_err)?;
+    for f in sim.bruise_report() {
+        let name = match f.fruit {
+            crate::bruise::Fruit::Particle(id) => format!("particle {id}"),
+            crate::bruise::Fruit::Clump(c) => format!("clump {c}"),
+        };
+        w.write_record([
+            name,
+            f.impacts.to_string(),
+            num(f.absorbed),
+            num(f.bruise_volume),
+            num(f.peak_force),
+            num(f.peak_pressure),
+            u8::from(f.bruise_volume > cfg.significant_volume).to_string(),
+        ])
+        .map_err(csv_err)?;
+    }
+    w.flush().map_err(io_err(path))
 }

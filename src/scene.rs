@@ -1104,6 +1104,7 @@ impl Scene {
                 self.positive(key, v, "s")?;
             }
         }
+        let particles_rmin = particles.min_radius().unwrap_or(f64::INFINITY);
         let rmin = particles.min_radius().unwrap_or(1.0);
         let rmax = particles.max_radius().unwrap_or(1.0);
         let skin = match sim.skin {
@@ -1178,6 +1179,20 @@ impl Scene {
         };
         let mut world = World::new(mats, &overrides, model, config, particles, walls, skin);
         world.flow = self.build_flow::<S>(&world.materials, thickness, 0.0)?;
+        if sim.skin.is_none() {
+            // the default skin follows the smallest particle, poured ones included (a scene
+            // that only pours would otherwise get the 1 m fallback radius)
+            let poured = world
+                .flow
+                .inserts
+                .iter()
+                .map(|s| s.sizes.bounds().0)
+                .fold(f64::INFINITY, f64::min);
+            let r = particles_rmin.min(poured);
+            if r.is_finite() {
+                world.state.neighbors.skin = 0.4 * r;
+            }
+        }
         world.state.clump_loads = vec![[nalgebra::Vector3::zeros(); 2]; clumps.len()];
         world.state.clumps = clumps;
         world.state.machine = machine;

@@ -179,6 +179,92 @@ impl Simulation {
         dispatch!(self, w => w.energy_excess())
     }
 
+    /// Named figures of the rigid bodies for outputs: per body the mean force [N] and torque
+    /// about its centre of mass [N·m] the particles exerted over the last window, and its
+    /// centre of mass [m] and velocity [m/s] (`<body>_Fx_N`, `<body>_Tx_Nm`, `<body>_x_m`,
+    /// `<body>_vx_m_s`, …).
+    pub fn body_columns(&self) -> Vec<(String, f64)> {
+        let Some(m) = self.machine() else {
+            return Vec::new();
+        };
+        let mut out = Vec::new();
+        for (i, l) in m.links.iter().enumerate() {
+            let Some(b) = m.body_state(i) else {
+                continue;
+            };
+            for (c, k) in ["x", "y", "z"].iter().enumerate() {
+                out.push((format!("{}_F{k}_N", l.name), l.force[c]));
+            }
+            for (c, k) in ["x", "y", "z"].iter().enumerate() {
+                out.push((format!("{}_T{k}_Nm", l.name), l.torque[c]));
+            }
+            for (c, k) in ["x", "y", "z"].iter().enumerate() {
+                out.push((format!("{}_{k}_m", l.name), b.center_of_mass[c]));
+            }
+            for (c, k) in ["x", "y", "z"].iter().enumerate() {
+                out.push((format!("{}_v{k}_m_s", l.name), b.velocity[c]));
+            }
+        }
+        out
+    }
+
+    /// Named bruise figures for outputs (scenes with `[bruising]`): impacts so far, total
+    /// absorbed energy [J], total and largest bruise volume [m³], and the share of fruit whose
+    /// bruise exceeds the significant volume [-].
+    pub fn bruise_columns(&self) -> Vec<(String, f64)> {
+        let cfg = self.bruising();
+        if !cfg.is_on() {
+            return Vec::new();
+        }
+        let r = self.bruise_report();
+        let fruit = self.fruit_count().max(1) as f64;
+        let bruised = r
+            .iter()
+            .filter(|f| f.bruise_volume > cfg.significant_volume)
+            .count() as f64;
+        vec![
+            (
+                "impacts".to_string(),
+                r.iter().map(|f| f.impacts as f64).sum(),
+            ),
+            (
+                "absorbed_energy_J".to_string(),
+                r.iter().map(|f| f.absorbed).sum(),
+            ),
+            (
+                "bruise_volume_m3".to_string(),
+                r.iter().map(|f| f.bruise_volume).sum(),
+            ),
+            (
+                "max_bruise_volume_m3".to_string(),
+                r.iter().map(|f| f.bruise_volume).fold(0.0, f64::max),
+            ),
+            ("bruised_share".to_string(), bruised / fruit),
+        ]
+    }
+
+    /// Number of fruit in the model (particles of a fruit material, a clump counted once).
+    pub fn fruit_count(&self) -> usize {
+        fn get<S: Space>(w: &World<S>) -> usize {
+            let p = &w.state.particles;
+            let mut clumps = std::collections::BTreeSet::new();
+            let mut n = 0;
+            for i in 0..p.len() {
+                if !w.bruising.materials.contains(&p.material[i]) {
+                    continue;
+                }
+                match p.body.get(i) {
+                    Some(&b) if b != u32::MAX => {
+                        clumps.insert(b);
+                    }
+                    _ => n += 1,
+                }
+            }
+            n + clumps.len()
+        }
+        dispatch!(self, w => get(w))
+    }
+
     /// Per-fruit bruise figures, open impacts included (empty without `[bruising]`).
     pub fn bruise_report(&self) -> Vec<crate::bruise::FruitReport> {
         dispatch!(self, w => w.state.bruise.report(&w.bruising))

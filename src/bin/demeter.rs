@@ -433,6 +433,9 @@ fn run(
         }
     }
 
+    if sim.bruising().is_on() {
+        demeter::output::write_bruise_csv(&dir.join("bruise.csv"), &sim)?;
+    }
     if !quiet {
         summary(&sim, start, secs, rows, frames, &final_path);
     }
@@ -479,6 +482,45 @@ fn summary(sim: &Simulation, start: u64, secs: f64, rows: usize, frames: usize, 
         ke + ee + pe
     );
     println!("neighbour rebuilds: {}", sim.neighbor_builds());
+    if secs > 0.0 {
+        let simulated = steps as f64 * sim.dt();
+        println!(
+            "real-time factor: {:.4} simulated s per wall-clock s",
+            simulated / secs
+        );
+    }
+    if let Some(m) = sim.machine() {
+        for (i, l) in m.links.iter().enumerate() {
+            if let Some(b) = m.body_state(i) {
+                println!(
+                    "body {}: centre of mass ({:.5}, {:.5}, {:.5}) m, particle force ({:.4e}, {:.4e}, {:.4e}) N",
+                    l.name,
+                    b.center_of_mass.x,
+                    b.center_of_mass.y,
+                    b.center_of_mass.z,
+                    l.force.x,
+                    l.force.y,
+                    l.force.z
+                );
+            }
+        }
+    }
+    let bc = sim.bruise_columns();
+    if !bc.is_empty() {
+        let cfg = sim.bruising();
+        println!(
+            "bruising: {} fruit; {}",
+            sim.fruit_count(),
+            bc.iter()
+                .map(|(k, v)| format!("{k} {v:.4e}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+        println!(
+            "  (share of fruit with a bruise > {:.0} mm³; per-fruit figures in bruise.csv)",
+            cfg.significant_volume * 1e9
+        );
+    }
     let stages = sim.stage_seconds();
     let sum: f64 = stages.iter().map(|(_, s)| s).sum();
     println!("stage timings:");
