@@ -27,11 +27,11 @@
 //! The observer runs only in scenes that declare `[bruising]`, after each force evaluation,
 //! and does not change the dynamics.
 
-use crate::forces::ThreadBuffers;
-use crate::neighbor::min_image;
 use crate::contact::NormalLaw;
+use crate::forces::ThreadBuffers;
 use crate::material::MaterialPairTable;
 use crate::neighbor::NeighborList;
+use crate::neighbor::min_image;
 use crate::particles::ParticleSet;
 use crate::space::{Linear, Space};
 use crate::walls::WallSet;
@@ -220,7 +220,8 @@ pub fn observe<S: Space, N: NormalLaw>(
             return None;
         }
         Some(match p.body.get(i) {
-            Some(&b) if b != u32::MAX => Fruit::Clump(b),
+            // the body column holds clump << 8 | member
+            Some(&b) if b != u32::MAX => Fruit::Clump(b >> 8),
             _ => Fruit::Particle(p.id[i]),
         })
     };
@@ -285,8 +286,16 @@ pub fn observe<S: Space, N: NormalLaw>(
             let vn_damp = (vd[i] - vd[j]).inner(nrm);
             let pp = table.get(p.material[i], p.material[j]);
             let (f, p0, w) = contact(pp, delta, r_eff, m_eff, vn, vn_damp);
-            let ci = cfg.compliance.get(p.material[i] as usize).copied().unwrap_or(1.0);
-            let cj = cfg.compliance.get(p.material[j] as usize).copied().unwrap_or(1.0);
+            let ci = cfg
+                .compliance
+                .get(p.material[i] as usize)
+                .copied()
+                .unwrap_or(1.0);
+            let cj = cfg
+                .compliance
+                .get(p.material[j] as usize)
+                .copied()
+                .unwrap_or(1.0);
             let share_i = if fj.is_some() { ci / (ci + cj) } else { 1.0 };
             if let Some(x) = fi {
                 let other = fj.map_or(Partner::Particle(p.id[j]), Partner::Fruit);

@@ -566,13 +566,15 @@ impl Machine {
                 return Err(MachineError::Massless(b.name.clone()));
             };
             rb.recompute_mass_properties_from_colliders(&world.colliders);
-            if b.kind == BodyKind::Dynamic && !(rb.mass() > 0.0) {
+            if b.kind == BodyKind::Dynamic && (rb.mass().is_nan() || rb.mass() <= 0.0) {
                 return Err(MachineError::Massless(b.name.clone()));
             }
             let local_com = from_rp(rb.local_center_of_mass());
             let com0 = b.pose * nalgebra::Point3::from(local_com);
             // the velocity of the centre of mass from the origin's
-            let v_com = b.velocity + b.angular_velocity.cross(&(com0.coords - b.pose.translation.vector));
+            let v_com = b.velocity
+                + b.angular_velocity
+                    .cross(&(com0.coords - b.pose.translation.vector));
             if b.kind != BodyKind::Fixed {
                 rb.set_linvel(to_rp(v_com), true);
                 rb.set_angvel(to_rp(b.angular_velocity), true);
@@ -647,7 +649,10 @@ impl Machine {
             };
             let (h2, pose2) = (links[j.body2].handle, bodies[j.body2].pose);
             let local = |pose: &Isometry3<f64>, p: V3| {
-                to_rp(pose.inverse_transform_point(&nalgebra::Point3::from(p)).coords)
+                to_rp(
+                    pose.inverse_transform_point(&nalgebra::Point3::from(p))
+                        .coords,
+                )
             };
             let local_axis =
                 |pose: &Isometry3<f64>, a: V3| to_rp(pose.rotation.inverse_transform_vector(&a));
@@ -684,7 +689,13 @@ impl Machine {
                 ax
             });
             if let (Some(ax), Some(m)) = (free, j.motor) {
-                g.set_motor(ax, m.target_position, m.target_velocity, m.stiffness, m.damping);
+                g.set_motor(
+                    ax,
+                    m.target_position,
+                    m.target_velocity,
+                    m.stiffness,
+                    m.damping,
+                );
                 g.set_motor_max_force(ax, m.max_force);
             }
             if let (Some(ax), Some(l)) = (free, j.limits) {
@@ -803,7 +814,11 @@ impl Machine {
         if !v.is_finite() {
             return Err(InputError::NonFinite(name.to_string()));
         }
-        let j = self.joints.iter().find(|j| j.name == name).ok_or_else(unknown)?;
+        let j = self
+            .joints
+            .iter()
+            .find(|j| j.name == name)
+            .ok_or_else(unknown)?;
         let ax = j.axis.ok_or_else(unknown)?;
         let joint = self
             .world

@@ -161,11 +161,14 @@ impl Scene {
     }
 
     fn opt_v3_3d(&self, key: &str, v: &Option<Vec<f64>>) -> Result<V3, SceneError> {
-        v.as_ref()
-            .map_or(Ok(V3::zeros()), |v| self.v3_3d(key, v))
+        v.as_ref().map_or(Ok(V3::zeros()), |v| self.v3_3d(key, v))
     }
 
-    fn rotation_deg(&self, key: &str, v: &Option<Vec<f64>>) -> Result<UnitQuaternion<f64>, SceneError> {
+    fn rotation_deg(
+        &self,
+        key: &str,
+        v: &Option<Vec<f64>>,
+    ) -> Result<UnitQuaternion<f64>, SceneError> {
         Ok(UnitQuaternion::from_scaled_axis(
             self.opt_v3_3d(key, v)? * (std::f64::consts::PI / 180.0),
         ))
@@ -181,7 +184,10 @@ impl Scene {
         let need = |v: Option<f64>, x: &str| -> Result<f64, SceneError> {
             match v {
                 Some(v) => self.positive(&k(x), v, "m"),
-                None => Err(self.err(k(x), format!("missing: shape \"{}\" needs {x} [m]", c.shape))),
+                None => Err(self.err(
+                    k(x),
+                    format!("missing: shape \"{}\" needs {x} [m]", c.shape),
+                )),
             }
         };
         let shape = match c.shape.as_str() {
@@ -190,7 +196,10 @@ impl Scene {
             },
             "cuboid" => {
                 let Some(h) = &c.half_extents else {
-                    return Err(self.err(k("half_extents"), "missing: a cuboid needs half_extents [m]"));
+                    return Err(self.err(
+                        k("half_extents"),
+                        "missing: a cuboid needs half_extents [m]",
+                    ));
                 };
                 let h = self.v3_3d(&k("half_extents"), h)?;
                 if h.iter().any(|x| *x <= 0.0) {
@@ -213,7 +222,8 @@ impl Scene {
                 if p.len() < 4 {
                     return Err(self.err(k("points"), "a convex hull needs at least 4 points"));
                 }
-                let pts: Result<Vec<V3>, _> = p.iter().map(|q| self.v3_3d(&k("points"), q)).collect();
+                let pts: Result<Vec<V3>, _> =
+                    p.iter().map(|q| self.v3_3d(&k("points"), q)).collect();
                 ColliderShape::ConvexHull { points: pts? }
             }
             "mesh" => {
@@ -251,7 +261,13 @@ impl Scene {
         if !(friction.is_finite() && friction >= 0.0) {
             return Err(self.err(k("friction"), format!("must be ≥ 0 (got {friction})")));
         }
-        let restitution = self.range(&k("restitution"), c.restitution.unwrap_or(0.0), 0.0, 1.0, "[0, 1]")?;
+        let restitution = self.range(
+            &k("restitution"),
+            c.restitution.unwrap_or(0.0),
+            0.0,
+            1.0,
+            "[0, 1]",
+        )?;
         let m = self.material_id(mats, &k("material"), &c.material)?;
         Ok(ColliderDef {
             shape,
@@ -392,7 +408,8 @@ impl Scene {
                         if v.is_finite() && v >= 0.0 || (x == "max_force" && v == f64::INFINITY) {
                             Ok(v)
                         } else {
-                            Err(self.err(k(&format!("motor.{x}")), format!("must be ≥ 0 (got {v})")))
+                            Err(self
+                                .err(k(&format!("motor.{x}")), format!("must be ≥ 0 (got {v})")))
                         }
                     };
                     let tv = m.target_velocity.unwrap_or(0.0);

@@ -255,7 +255,7 @@ impl Simulation {
                 }
                 match p.body.get(i) {
                     Some(&b) if b != u32::MAX => {
-                        clumps.insert(b);
+                        clumps.insert(b >> 8);
                     }
                     _ => n += 1,
                 }
@@ -273,7 +273,11 @@ impl Simulation {
     /// Every closed impact so far (fruit, partner, figures).
     pub fn impacts(
         &self,
-    ) -> &[(crate::bruise::Fruit, crate::bruise::Partner, crate::bruise::Impact)] {
+    ) -> &[(
+        crate::bruise::Fruit,
+        crate::bruise::Partner,
+        crate::bruise::Impact,
+    )] {
         dispatch!(self, w => &w.state.bruise.log)
     }
 

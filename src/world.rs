@@ -868,7 +868,9 @@ impl<S: Space> World<S> {
         self.body_forces(false);
         let w = self.config.integrator.kick_weights();
         if w.start != 0.0 {
-            self.state.walls.accumulate_impulses(w.start * self.config.dt);
+            self.state
+                .walls
+                .accumulate_impulses(w.start * self.config.dt);
         }
         self.state.last_contacts = (st.particle_contacts, st.wall_contacts);
         self.pipeline.last_stats = st;

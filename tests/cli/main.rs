@@ -609,3 +609,81 @@ fn fault_motion_scene_moves_the_hanging_wall_under_the_layer() {
         pe[20]
     );
 }
+
+#[test]
+fn pear_drop_scene_bruises_the_dropped_pear_and_not_the_resting_ones() {
+    let dir = TempDir::new("pear_drop");
+    let (h, rows) = run_shipped(&dir, "pear_drop");
+    let share = column(&h, &rows, "bruised_share");
+    let belt = column(&h, &rows, "belt_Fz_N");
+    let text = std::fs::read_to_string(dir.path().join("pear_drop").join("bruise.csv"))
+        .expect("bruise.csv");
+    eprintln!("{text}");
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(
+        lines[0],
+        "fruit,impacts,absorbed_energy_J,bruise_volume_m3,peak_force_N,peak_pressure_Pa,significant"
+    );
+    assert_eq!(lines.len(), 4, "three pears");
+    let field = |l: &str, k: usize| {
+        l.split(',')
+            .nth(k)
+            .and_then(|x| x.parse::<f64>().ok())
+            .expect("number")
+    };
+    // the dropped pear (clump 2) takes a 0.5 m fall: a bruise above 500 mm³; the two resting
+    // pears only settle and get knocked
+    assert!(
+        lines[3].starts_with("clump 2") && lines[3].ends_with(",1"),
+        "{}",
+        lines[3]
+    );
+    assert!(field(lines[3], 3) > 5e-7 && field(lines[3], 4) > 300.0);
+    for l in &lines[1..3] {
+        assert!(l.ends_with(",0"), "{l}");
+    }
+    assert!((share.last().copied().unwrap_or(0.0) - 1.0 / 3.0).abs() < 1e-12);
+    // before the drop lands (0.32 s) the belt carries the two resting pears (0.214 kg each):
+    // mean down-force on the belt body over 0.2–0.3 s (rows every 2 ms)
+    let mean = belt[100..150].iter().sum::<f64>() / 50.0;
+    eprintln!("belt carries {:.3} N before the drop", -mean);
+    assert!((-mean - 4.2).abs() < 0.3, "belt force {mean}");
+}
+
+#[test]
+fn apple_bin_scene_fills_the_bin_and_reports_the_bruised_share() {
+    let dir = TempDir::new("apple_bin");
+    let (h, rows) = run_shipped(&dir, "apple_bin");
+    let share = *column(&h, &rows, "bruised_share").last().expect("rows");
+    let bin = *column(&h, &rows, "bin_Fz_N").last().expect("rows");
+    let weight = 24.0 * 4.0 / 3.0 * std::f64::consts::PI * 0.04f64.powi(3) * 840.0 * 9.81;
+    eprintln!(
+        "apple bin: bruised share {share:.3}; bin carries {:.2} N of {weight:.2} N",
+        -bin
+    );
+    assert!(share > 0.0 && share < 1.0, "share {share}");
+    assert!(
+        -bin > 0.9 * weight,
+        "the apples must end in the bin ({bin} N)"
+    );
+    let text = std::fs::read_to_string(dir.path().join("apple_bin").join("bruise.csv"))
+        .expect("bruise.csv");
+    assert_eq!(text.lines().count(), 25, "one row per apple");
+}
+
+#[test]
+fn conveyor_transfer_scene_moves_material_over_the_transfer_and_loads_the_chute() {
+    let dir = TempDir::new("conveyor");
+    let (h, rows) = run_shipped(&dir, "conveyor_transfer");
+    let crossed = column(&h, &rows, "transfer_crossed_mass_kg");
+    let chute = column(&h, &rows, "chute_Fz_N");
+    let pulley = column(&h, &rows, "head_pulley_Ty_Nm");
+    let last = *crossed.last().expect("rows");
+    eprintln!("conveyor: {last:.3} kg over the transfer in 3 s");
+    assert!(last > 1.2 && last < 2.0, "{last} kg");
+    assert!(
+        chute.iter().any(|&f| f < -0.5),
+        "the throw must hit the chute"
+    );
+    assert!(pulley.iter().all(|t| t.is_finite()));
+}

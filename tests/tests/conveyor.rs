@@ -17,7 +17,8 @@ fn conveyor_carries_material_at_belt_speed_and_passes_the_feed_rate_at_the_trans
     };
     let steps_to = |t: f64| (t / info.dt).round() as u64;
     // the flow is steady after ≈ 1.5 s (1.2 m of belt at 1 m/s plus the throw)
-    sim.run_steps(steps_to(2.0)).unwrap_or_else(|e| panic!("{e}"));
+    sim.run_steps(steps_to(2.0))
+        .unwrap_or_else(|e| panic!("{e}"));
     let (t0, m0) = (sim.time(), crossed(&sim));
     // speed of the material riding the middle of the feed belt, sampled over the last second
     let (mut vx_sum, mut n) = (0.0, 0usize);

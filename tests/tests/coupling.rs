@@ -78,7 +78,9 @@ fn free_body_gains_exactly_the_momentum_the_particles_lose_in_every_window() {
             // the particles lose what the wall gave them, the body gains it in rapier's step
             let lost = p_part - pp;
             let gained = pb - p_body;
-            worst = worst.max((lost - impulse).norm()).max((gained - impulse).norm());
+            worst = worst
+                .max((lost - impulse).norm())
+                .max((gained - impulse).norm());
             total += impulse.norm();
             if impulse.norm() > 0.0 {
                 windows_hit += 1;
@@ -260,7 +262,12 @@ material = "m"
     );
     assert!(b.velocity.norm() < 1e-3);
     // no sphere was pushed by the floor directly: all rest on the box top (z = 0.02 + r)
-    let zmin = sim.frame().position.iter().map(|p| p[2]).fold(1.0, f64::min);
+    let zmin = sim
+        .frame()
+        .position
+        .iter()
+        .map(|p| p[2])
+        .fold(1.0, f64::min);
     assert!(zmin > 0.02 + 0.004, "a sphere fell off the box: z = {zmin}");
 }
 
@@ -285,9 +292,17 @@ fn coupled_run_is_deterministic_and_resumes_bit_exactly_from_a_checkpoint() {
     resumed
         .load_checkpoint(&mut bytes.as_slice(), 1)
         .expect("load");
-    resumed.run_steps(14_000 - 7_003).unwrap_or_else(|e| panic!("{e}"));
-    first.run_steps(14_000 - 7_003).unwrap_or_else(|e| panic!("{e}"));
-    assert_eq!(resumed.frame(), a.frame(), "resumed run must equal the straight run");
+    resumed
+        .run_steps(14_000 - 7_003)
+        .unwrap_or_else(|e| panic!("{e}"));
+    first
+        .run_steps(14_000 - 7_003)
+        .unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(
+        resumed.frame(),
+        a.frame(),
+        "resumed run must equal the straight run"
+    );
     assert_eq!(resumed.machine().unwrap().body_state(0).unwrap(), sa);
     assert_eq!(first.frame(), a.frame());
     eprintln!(
@@ -300,12 +315,32 @@ fn coupled_run_is_deterministic_and_resumes_bit_exactly_from_a_checkpoint() {
 fn bad_body_input_is_refused_with_the_key() {
     let base = loaded_bed("dynamic");
     let cases = [
-        ("kind = \"dynamic\"", "kind = \"floating\"", "bodies[0].kind"),
-        ("half_extents = [0.0235, 0.0235, 0.005]", "half_extents = [0.0235, -1.0, 0.005]", "bodies[0].colliders[0].half_extents"),
+        (
+            "kind = \"dynamic\"",
+            "kind = \"floating\"",
+            "bodies[0].kind",
+        ),
+        (
+            "half_extents = [0.0235, 0.0235, 0.005]",
+            "half_extents = [0.0235, -1.0, 0.005]",
+            "bodies[0].colliders[0].half_extents",
+        ),
         ("density = 4000.0", "density = 0.0", "has no mass"),
-        ("density = 4000.0", "density = -1.0", "bodies[0].colliders[0].density"),
-        ("density = 4000.0\nmaterial = \"grain\"", "density = 4000.0\nmaterial = \"steel\"", "bodies[0].colliders[0].material"),
-        ("shape = \"cuboid\"", "shape = \"cone\"", "bodies[0].colliders[0].shape"),
+        (
+            "density = 4000.0",
+            "density = -1.0",
+            "bodies[0].colliders[0].density",
+        ),
+        (
+            "density = 4000.0\nmaterial = \"grain\"",
+            "density = 4000.0\nmaterial = \"steel\"",
+            "bodies[0].colliders[0].material",
+        ),
+        (
+            "shape = \"cuboid\"",
+            "shape = \"cone\"",
+            "bodies[0].colliders[0].shape",
+        ),
         ("substeps = 10", "substeps = 0", "coupling.substeps"),
     ];
     for (from, to, key) in cases {
@@ -322,8 +357,18 @@ fn bad_body_input_is_refused_with_the_key() {
     let j = format!(
         "{base}\n[[joints]]\nname = \"j\"\nkind = \"revolute\"\nbodies = [\"world\", \"lid\"]\nanchor = [0.0, 0.0, 0.0]\naxis = [0.0, 1.0, 0.0]\n"
     );
-    let e = try_build(&j, "bad.toml").err().expect("unknown body").to_string();
+    let e = match try_build(&j, "bad.toml") {
+        Ok(_) => panic!("a joint to an unknown body must be refused"),
+        Err(e) => e.to_string(),
+    };
     assert!(e.contains("joints[0].bodies") && e.contains("lid"), "{e}");
+    // rigid bodies need a 3-D scene
+    let planar = "[simulation]\ndimension = 2\nduration = 0.1\ndt = 1e-4\n[contact]\nnormal = \"linear\"\nkn = 1e4\nks = 1e4\n[[materials]]\nname = \"m\"\ndensity = 1000.0\nrestitution = 0.5\nfriction = 0.5\n[[bodies]]\nname = \"b\"\nkind = \"fixed\"\nposition = [0.0, 0.0, 0.0]\n[[bodies.colliders]]\nshape = \"ball\"\nradius = 0.1\nmaterial = \"m\"\n";
+    let e = match try_build(planar, "bad.toml") {
+        Ok(_) => panic!("bodies in 2-D must be refused"),
+        Err(e) => e.to_string(),
+    };
+    assert!(e.contains("bodies") && e.contains("3-D"), "{e}");
 }
 
 #[test]
@@ -352,7 +397,13 @@ fn driven_body_follows_the_master_and_reports_the_wrench() {
     );
     // rapier moved it where the master said
     assert!((z[799] - (start.translation.vector.z - 0.0875 * 0.08)).abs() < 1e-9);
-    assert!(f[799] > f[0] && f[799] > 0.0, "the bed must resist the press");
-    let e = sim.machine_mut().unwrap().set_velocity("plate", v, V3::zeros());
+    assert!(
+        f[799] > f[0] && f[799] > 0.0,
+        "the bed must resist the press"
+    );
+    let e = sim
+        .machine_mut()
+        .unwrap()
+        .set_velocity("plate", v, V3::zeros());
     assert!(e.is_err(), "a driven body takes a pose, not a velocity");
 }

@@ -89,9 +89,17 @@ fn elastic_apple_drop_matches_hertz_peak_force_and_contact_time() {
         info.dt
     );
     // the figures within 3 % (gravity adds 2.2 N of weight to the 328 N: 0.7 %)
-    assert!(rel_err(imp.peak_force, 328.0) < 0.03, "F_max {}", imp.peak_force);
+    assert!(
+        rel_err(imp.peak_force, 328.0) < 0.03,
+        "F_max {}",
+        imp.peak_force
+    );
     assert!(rel_err(tc, 6.1e-3) < 0.03, "t_c {tc}");
-    assert!(rel_err(imp.peak_pressure, 0.77e6) < 0.03, "p0 {}", imp.peak_pressure);
+    assert!(
+        rel_err(imp.peak_pressure, 0.77e6) < 0.03,
+        "p0 {}",
+        imp.peak_pressure
+    );
     // and the analytic Hertz values within 1.5 %: the step resolves the contact in 600 steps;
     // the weight (2.2 N, 0.7 % of F_max) presses on top of the impact, which Hertz's
     // free-flight formula leaves out
@@ -147,7 +155,11 @@ fn absorbed_energy_of_a_damped_apple_drop_equals_the_kinetic_energy_lost() {
         assert!(e_meas < e && e - e_meas < 0.025, "rebound {e_meas}");
         // W = ∫(F − F_el) v dt equals the KE lost up to the time discretisation (O(dt) of the
         // velocities read at the step before the touch and after the release: 1 %)
-        assert!(rel_err(imp.absorbed, lost) < 0.01, "absorbed {} vs lost {lost}", imp.absorbed);
+        assert!(
+            rel_err(imp.absorbed, lost) < 0.01,
+            "absorbed {} vs lost {lost}",
+            imp.absorbed
+        );
         // 0.77 MPa > σ_f = 0.29 MPa: the impact bruises, BV = S W
         let bv = sim.bruise_report()[0].bruise_volume;
         assert!(rel_err(bv, 3e-6 * imp.absorbed) < 1e-12);
