@@ -320,7 +320,7 @@ pub fn observe<S: Space, N: NormalLaw>(
         let vn = (p.velocity[i] - S::from_3(h.surface_velocity)).inner(nrm);
         let vn_damp = (vd[i] - S::from_3(h.body_velocity)).inner(nrm);
         let pp = table.get(p.material[i], wall.material);
-        let (f, p0, w) = contact(pp, h.delta, p.radius[i], p.mass[i], vn, vn_damp);
+        let (f, p0, w) = contact(pp, h.delta, h.r_eff, p.mass[i], vn, vn_damp);
         add((x, Partner::Wall(h.wall)), f, p0, w);
     }
     // merge into the open impacts; close the ones not seen in this evaluation

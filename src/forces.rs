@@ -411,7 +411,7 @@ pub fn contact_forces<
         let vrel = vel[i] - v_wall + S::cross_av(omg[i] * ai, nrm);
         let vn = vrel.inner(nrm);
         let vn_damp = (vpred[i] - S::from_3(h.body_velocity)).inner(nrm);
-        let (fel, kn, sqrt_rd) = normal.elastic(pp, delta, ri);
+        let (fel, kn, sqrt_rd) = normal.elastic(pp, delta, h.r_eff);
         let m_eff = mass[i];
         let visc = pp.eta * (m_eff * kn).sqrt();
         let cn = visc + pp.beta * kn;
@@ -437,7 +437,7 @@ pub fn contact_forces<
             } else {
                 &mut spare
             };
-            couple = rolling.torque(pp.rolling_friction, fnm, kn, ri, w_roll, i_eff, hr, dt);
+            couple = rolling.torque(pp.rolling_friction, fnm, kn, h.r_eff, w_roll, i_eff, hr, dt);
             torque[i] += couple;
         }
         force[i] += f;
@@ -495,7 +495,7 @@ pub fn elastic_energy<S: Space, N: NormalLaw>(
     );
     for h in &hits {
         let i = h.particle as usize;
-        let r = p.radius[i];
+        let r = h.r_eff;
         let pp = table.get(p.material[i], walls.walls[h.wall as usize].material);
         e += normal.energy(pp, h.delta, r);
         let (_, _, s) = normal.elastic(pp, h.delta, r);

@@ -159,7 +159,7 @@ fn assembly_bound<S: Space>(
             parts.material[i],
             w.state.walls.walls[h.wall as usize].material,
         );
-        let (kn, ks) = stiff(pp, (h.delta - r * tol).max(0.0), r);
+        let (kn, ks) = stiff(pp, (h.delta - r * tol).max(0.0), h.r_eff / (1.0 + tol));
         let bi = body(i);
         let (a, b) = rows(kn, ks, bi.0, bi.1, bi.2, None);
         tr[i] += a;

@@ -469,6 +469,12 @@ pub struct WallHit {
     /// a released entry of the same mesh and particle whose contact history this new contact
     /// takes over (`u32::MAX`: none)
     pub inherit: u32,
+    /// effective radius R* of the contact [m]: the particle radius on flat walls (planes,
+    /// rectangles, triangles; revolved surfaces are taken as locally flat, as LIGGGHTS and
+    /// EDEM do for their walls); on a capsule `rR/(r+R)` at its spherical ends and Hertz's
+    /// equivalent radius `√(R'R'')` with `R' = rR/(r+R)`, `R'' = r` along its cylinder
+    /// (Johnson, *Contact Mechanics*, 1985, §4.2)
+    pub r_eff: f64,
 }
 
 /// Where on a triangle its closest point to a query point lies.
@@ -1047,9 +1053,26 @@ impl WallSet {
             let xb = wall.pose.to_body(x);
             let c = self.closest(&pe.prim, xb);
             if c.distance < r {
-                hits.push(self.hit(wall, pe.wall, k, i, c.point, c.normal, r - c.distance));
+                let mut h = self.hit(wall, pe.wall, k, i, c.point, c.normal, r - c.distance);
+                if let Prim::Capsule { a, b, radius } = pe.prim {
+                    let sphere = r * radius / (r + radius);
+                    let ab = b - a;
+                    let l2 = ab.norm_squared();
+                    let s = if l2 > 0.0 { (xb - a).dot(&ab) / l2 } else { 0.0 };
+                    h.r_eff = if s > 0.0 && s < 1.0 {
+                        (sphere * r).sqrt()
+                    } else {
+                        sphere
+                    };
+                }
+                hits.push(h);
             }
             k += 1;
+        }
+        for h in hits.iter_mut() {
+            if h.r_eff.is_nan() {
+                h.r_eff = rad[h.particle as usize];
+            }
         }
     }
 
@@ -1081,6 +1104,7 @@ impl WallSet {
             body_velocity,
             surface_velocity: body_velocity + belt,
             inherit: u32::MAX,
+            r_eff: f64::NAN,
         }
     }
 

@@ -407,3 +407,179 @@ fn driven_body_follows_the_master_and_reports_the_wrench() {
         .set_velocity("plate", v, V3::zeros());
     assert!(e.is_err(), "a driven body takes a pose, not a velocity");
 }
+
+/// A sphere (R 10 mm) dropped onto the top of a fixed body with one collider `collider`
+/// whose highest point is at z = 0.05 m.
+fn sphere_on(collider: &str) -> String {
+    format!(
+        r#"
+[simulation]
+duration = 0.5
+dt = 1e-5
+integrator = "velocity_verlet"
+gravity = [0.0, 0.0, -9.81]
+[contact]
+normal = "hertz"
+tangential = "spring"
+[[materials]]
+name = "m"
+youngs_modulus = 1e7
+poisson_ratio = 0.3
+density = 2500.0
+restitution = 0.2
+friction = 0.5
+[[particles]]
+kind = "list"
+material = "m"
+entries = [ {{ position = [0.0, 0.0, 0.062], radius = 0.01 }} ]
+[[bodies]]
+name = "support"
+kind = "fixed"
+position = [0.0, 0.0, 0.0]
+[[bodies.colliders]]
+material = "m"
+{collider}
+"#
+    )
+}
+
+#[test]
+fn every_collider_shape_is_a_wall_particles_rest_on() {
+    let dir = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("coupling_shapes");
+    std::fs::create_dir_all(&dir).expect("scratch");
+    // a cube of side 0.1 m centred at the origin, as an OBJ file
+    let obj = dir.join("cube.obj");
+    let mut text = String::new();
+    for k in 0..8 {
+        let s = |b: usize| if k & b != 0 { 0.05 } else { -0.05 };
+        text += &format!("v {} {} {}\n", s(1), s(2), s(4));
+    }
+    for f in [
+        [1, 5, 7, 3],
+        [2, 4, 8, 6],
+        [1, 2, 6, 5],
+        [3, 7, 8, 4],
+        [1, 3, 4, 2],
+        [5, 6, 8, 7],
+    ] {
+        text += &format!("f {} {} {}\nf {} {} {}\n", f[0], f[1], f[2], f[0], f[2], f[3]);
+    }
+    std::fs::write(&obj, text).expect("obj");
+    let r = 0.01f64;
+    let m = 4.0 / 3.0 * std::f64::consts::PI * r.powi(3) * 2500.0;
+    let w = m * 9.81;
+    let e_star = 1e7 / (2.0 * (1.0 - 0.09));
+    let cases = [
+        ("ball", "shape = \"ball\"\nradius = 0.05".to_string(), 0.05 * r / (0.05 + r)),
+        ("cuboid", "shape = \"cuboid\"\nhalf_extents = [0.05, 0.05, 0.05]".into(), r),
+        (
+            "cylinder, axis vertical (cap)",
+            "shape = \"cylinder\"\nhalf_height = 0.05\nradius = 0.04\nrotation = [90.0, 0.0, 0.0]"
+                .into(),
+            r,
+        ),
+        (
+            "capsule, lying (side)",
+            "shape = \"capsule\"\nhalf_height = 0.05\nradius = 0.05".into(),
+            f64::NAN,
+        ),
+        (
+            "convex hull (cube)",
+            "shape = \"convex_hull\"\npoints = [[-0.05,-0.05,-0.05],[0.05,-0.05,-0.05],[-0.05,0.05,-0.05],[0.05,0.05,-0.05],[-0.05,-0.05,0.05],[0.05,-0.05,0.05],[-0.05,0.05,0.05],[0.05,0.05,0.05]]".into(),
+            r,
+        ),
+        (
+            "mesh (cube.obj)",
+            format!("shape = \"mesh\"\nfile = \"{}\"", obj.display()),
+            r,
+        ),
+    ];
+    for (name, collider, r_eff) in cases {
+        let (mut sim, _) = build(&sphere_on(&collider), "shape.toml");
+        sim.run_steps(50_000).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let z = sim.frame().position[0][2];
+        let f = sim
+            .wall_forces()
+            .iter()
+            .map(|(_, f)| f[2])
+            .sum::<f64>();
+        // static Hertz overlap under the weight (sphere on a plane or on a sphere); the
+        // capsule's side is a cylinder: overlap between the plane and sphere values
+        let delta = |re: f64| (3.0 * w / (4.0 * e_star * re.sqrt())).powf(2.0 / 3.0);
+        let (lo, hi) = if r_eff.is_nan() {
+            (delta(r), delta(0.05 * r / (0.05 + r)))
+        } else {
+            (delta(r_eff), delta(r_eff))
+        };
+        let gap = 0.05 + r - z;
+        eprintln!(
+            "{name}: rests at overlap {gap:.4e} m (Hertz {lo:.4e}–{hi:.4e} m); body carries \
+             {:.6} N of {w:.6} N",
+            -f
+        );
+        assert!((-f - w).abs() < 1e-3 * w, "{name}: force {f}");
+        assert!(
+            gap > 0.98 * lo && gap < 1.02 * hi,
+            "{name}: overlap {gap} vs {lo}–{hi}"
+        );
+    }
+}
+
+#[test]
+fn tipping_chute_on_a_position_motor_turns_to_its_target_angle() {
+    // a plate hinged at one end about y, driven by a position motor to 20°
+    let text = r#"
+[simulation]
+duration = 1.0
+dt = 1e-4
+gravity = [0.0, 0.0, -9.81]
+[contact]
+normal = "hertz"
+tangential = "none"
+[[materials]]
+name = "m"
+youngs_modulus = 1e7
+density = 2500.0
+restitution = 0.5
+friction = 0.5
+[coupling]
+substeps = 10
+[[bodies]]
+name = "chute"
+kind = "dynamic"
+position = [0.2, 0.0, 0.0]
+[[bodies.colliders]]
+shape = "cuboid"
+half_extents = [0.2, 0.1, 0.005]
+density = 7800.0
+material = "m"
+[[joints]]
+name = "tilt"
+kind = "revolute"
+bodies = ["world", "chute"]
+anchor = [0.0, 0.0, 0.0]
+axis = [0.0, 1.0, 0.0]
+motor = { target_position = 0.349066, stiffness = 2000.0, damping = 100.0 }
+"#;
+    // the plate's weight (6.24 kg × 9.81 × 0.2 m = 12.2 N·m) holds it below the target; the
+    // offset falls as the motor stiffens (rapier's implicit motor spring: measured offsets
+    // 0.067 rad at 2e3 and 0.0069 rad at 2e4 N·m/rad, about 11× the static k·Δθ = τ
+    // estimate — rapier's soft-constraint motor, not the coupling; see the note of issue 5)
+    let settle = |k: &str| {
+        let (mut sim, _) = build(
+            &text.replace("stiffness = 2000.0", &format!("stiffness = {k}")),
+            "tilt.toml",
+        );
+        sim.run_steps(10_000).unwrap_or_else(|e| panic!("{e}"));
+        let b = sim.machine().unwrap().body_state(0).unwrap();
+        let (axis, angle) = b.pose.rotation.axis_angle().expect("turned");
+        assert!((axis.y.abs() - 1.0).abs() < 1e-6, "turns about y");
+        assert!(b.angular_velocity.norm() < 1e-3, "settled");
+        angle
+    };
+    let (soft, stiff) = (settle("2000.0"), settle("20000.0"));
+    eprintln!("chute turned to {soft:.4} rad (k 2e3) and {stiff:.4} rad (k 2e4); target 0.3491 rad");
+    assert!(soft > stiff && stiff > 0.349066, "the weight pulls it below the target");
+    assert!((stiff - 0.349066) < 0.01, "a stiff motor holds the target: {stiff}");
+    assert!((soft - 0.349066) > 5.0 * (stiff - 0.349066), "the offset scales with 1/k");
+}
