@@ -1058,7 +1058,11 @@ impl WallSet {
                     let sphere = r * radius / (r + radius);
                     let ab = b - a;
                     let l2 = ab.norm_squared();
-                    let s = if l2 > 0.0 { (xb - a).dot(&ab) / l2 } else { 0.0 };
+                    let s = if l2 > 0.0 {
+                        (xb - a).dot(&ab) / l2
+                    } else {
+                        0.0
+                    };
                     h.r_eff = if s > 0.0 && s < 1.0 {
                         (sphere * r).sqrt()
                     } else {

@@ -462,7 +462,10 @@ fn every_collider_shape_is_a_wall_particles_rest_on() {
         [1, 3, 4, 2],
         [5, 6, 8, 7],
     ] {
-        text += &format!("f {} {} {}\nf {} {} {}\n", f[0], f[1], f[2], f[0], f[2], f[3]);
+        text += &format!(
+            "f {} {} {}\nf {} {} {}\n",
+            f[0], f[1], f[2], f[0], f[2], f[3]
+        );
     }
     std::fs::write(&obj, text).expect("obj");
     let r = 0.01f64;
@@ -496,13 +499,10 @@ fn every_collider_shape_is_a_wall_particles_rest_on() {
     ];
     for (name, collider, r_eff) in cases {
         let (mut sim, _) = build(&sphere_on(&collider), "shape.toml");
-        sim.run_steps(50_000).unwrap_or_else(|e| panic!("{name}: {e}"));
+        sim.run_steps(50_000)
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
         let z = sim.frame().position[0][2];
-        let f = sim
-            .wall_forces()
-            .iter()
-            .map(|(_, f)| f[2])
-            .sum::<f64>();
+        let f = sim.wall_forces().iter().map(|(_, f)| f[2]).sum::<f64>();
         // static Hertz overlap under the weight (sphere on a plane or on a sphere); the
         // capsule's side is a cylinder: overlap between the plane and sphere values
         let delta = |re: f64| (3.0 * w / (4.0 * e_star * re.sqrt())).powf(2.0 / 3.0);
@@ -578,8 +578,19 @@ motor = { target_position = 0.349066, stiffness = 2000.0, damping = 100.0 }
         angle
     };
     let (soft, stiff) = (settle("2000.0"), settle("20000.0"));
-    eprintln!("chute turned to {soft:.4} rad (k 2e3) and {stiff:.4} rad (k 2e4); target 0.3491 rad");
-    assert!(soft > stiff && stiff > 0.349066, "the weight pulls it below the target");
-    assert!((stiff - 0.349066) < 0.01, "a stiff motor holds the target: {stiff}");
-    assert!((soft - 0.349066) > 5.0 * (stiff - 0.349066), "the offset scales with 1/k");
+    eprintln!(
+        "chute turned to {soft:.4} rad (k 2e3) and {stiff:.4} rad (k 2e4); target 0.3491 rad"
+    );
+    assert!(
+        soft > stiff && stiff > 0.349066,
+        "the weight pulls it below the target"
+    );
+    assert!(
+        (stiff - 0.349066) < 0.01,
+        "a stiff motor holds the target: {stiff}"
+    );
+    assert!(
+        (soft - 0.349066) > 5.0 * (stiff - 0.349066),
+        "the offset scales with 1/k"
+    );
 }
