@@ -137,6 +137,12 @@ pub struct MeshGeom {
     pub cell: f64,
     /// triangles near each bucket (keys: integer cell coordinates)
     pub buckets: HashMap<[i32; 3], Vec<u32>>,
+    /// lower corner of the mesh's bounding box [m]
+    #[serde(default)]
+    pub lo: V3,
+    /// upper corner of the mesh's bounding box [m]
+    #[serde(default)]
+    pub hi: V3,
 }
 
 /// How a wall moves: its pose at time t maps a reference-frame point `p` to
@@ -1328,7 +1334,9 @@ impl MeshGeom {
                 *u += 1;
             }
         }
-        // bucket grid: cell about the mean edge length, at most ~128 cells along the box
+        // bucket grid: cell about the mean edge length, but at least 16 and at most ~128
+        // cells along the box (a box of a few large triangles still gets a grid that tells
+        // its faces apart)
         let mut lo = V3::repeat(f64::INFINITY);
         let mut hi = V3::repeat(f64::NEG_INFINITY);
         let mut edge_sum = 0.0;
@@ -1342,7 +1350,10 @@ impl MeshGeom {
         }
         let mean_edge = edge_sum / (3 * triangles.len().max(1)) as f64;
         let span = (hi - lo).max();
-        let cell = mean_edge.max(span / 128.0).max(f64::MIN_POSITIVE);
+        let cell = mean_edge
+            .min(span / 16.0)
+            .max(span / 128.0)
+            .max(f64::MIN_POSITIVE);
         let mut g = Self {
             wall,
             vertices,
@@ -1354,6 +1365,8 @@ impl MeshGeom {
             first_prim,
             cell,
             buckets: HashMap::new(),
+            lo,
+            hi,
         };
         let half_diag = 0.5 * 3f64.sqrt() * cell;
         for ti in 0..g.triangles.len() as u32 {
@@ -1390,6 +1403,11 @@ impl MeshGeom {
     /// Triangles that may lie within `reach` [m] of `x` (a superset), sorted, into `out`.
     pub fn near(&self, x: V3, reach: f64, out: &mut Vec<u32>) {
         out.clear();
+        // far from the whole mesh: nothing (a point outside the box grown by `reach`)
+        let r = V3::repeat(reach);
+        if (x - self.hi - r).max() > 0.0 || (self.lo - r - x).max() > 0.0 {
+            return;
+        }
         let c0 = self.cell_of(x - V3::repeat(reach));
         let c1 = self.cell_of(x + V3::repeat(reach));
         let cells =
