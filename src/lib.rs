@@ -21,6 +21,7 @@ pub mod bench;
 pub mod bruise;
 pub mod clump;
 pub mod contact;
+pub mod cosim;
 pub mod coupling;
 pub mod distribution;
 pub mod flow;

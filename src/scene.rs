@@ -467,6 +467,23 @@ pub struct SceneFile {
     pub joints: Vec<JointSection>,
     /// `[bruising]`: which materials are fruit and how they bruise
     pub bruising: Option<BruisingSection>,
+    /// `[cosim]`: the co-simulation interface (see [`crate::cosim`])
+    pub cosim: Option<CosimSection>,
+}
+
+/// `[cosim]`: names of the scene's inputs, outputs and parameters (see [`crate::cosim`]).
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CosimSection {
+    /// inputs a master writes between steps
+    #[serde(default)]
+    pub inputs: Vec<String>,
+    /// outputs Demeter writes
+    #[serde(default)]
+    pub outputs: Vec<String>,
+    /// parameters fixed before the run
+    #[serde(default)]
+    pub parameters: Vec<String>,
 }
 
 /// `[bruising]`: impacts and bruise volumes of fruit (see [`crate::bruise`]).
@@ -624,7 +641,7 @@ impl Scene {
         }
     }
 
-    fn err(&self, key: impl Into<String>, reason: impl Into<String>) -> SceneError {
+    pub(crate) fn err(&self, key: impl Into<String>, reason: impl Into<String>) -> SceneError {
         SceneError::Invalid {
             file: self.path.display().to_string(),
             key: key.into(),

@@ -286,6 +286,24 @@ impl Simulation {
         dispatch!(self, w => &w.bruising)
     }
 
+    /// Wall names in handle order.
+    pub fn wall_names(&self) -> Vec<String> {
+        dispatch!(self, w => w.state.walls.walls.iter().map(|x| x.name.clone()).collect())
+    }
+
+    /// Belt velocity of each wall in its reference frame [m/s], in handle order.
+    pub fn surface_velocities(&self) -> Vec<nalgebra::Vector3<f64>> {
+        dispatch!(self, w => w.state.walls.walls.iter().map(|x| x.surface_velocity).collect())
+    }
+
+    /// Sets the belt velocity of wall `h` (reference frame) [m/s]; unknown handles are
+    /// ignored.
+    pub fn set_surface_velocity(&mut self, h: u16, v: nalgebra::Vector3<f64>) {
+        dispatch!(self, w => if let Some(x) = w.state.walls.walls.get_mut(h as usize) {
+            x.surface_velocity = v;
+        })
+    }
+
     /// The rigid-body machine (rapier) of a 3-D scene with `[[bodies]]`.
     pub fn machine(&self) -> Option<&crate::coupling::Machine> {
         match self {

@@ -1,0 +1,729 @@
+//! Co-simulation interface of a scene: the named inputs, outputs and parameters a master
+//! (an FMU importer, the ROS node) exchanges with Demeter, and [`CoupledWorld`], which advances
+//! the coupled DEM + rigid-body world by whole communication steps (`DESIGN.md` §3).
+//!
+//! A scene declares its interface in `[cosim]`:
+//! ```toml
+//! [cosim]
+//! inputs = ["feed_belt.belt_speed", "plate.pose", "plate.velocity", "pulley_drive.motor_velocity"]
+//! outputs = ["plate.force", "plate.torque", "transfer.mass_flow", "particles.count",
+//!            "energy.kinetic", "bruise.share"]
+//! parameters = ["ore.youngs_modulus", "ore.friction", "feed.mass_rate", "simulation.dt_fraction"]
+//! ```
+//! Names are `<thing>.<quantity>`; a vector quantity becomes one scalar port per component
+//! (`plate.force.x`, `plate.pose.rz`). What each name means, with its unit:
+//!
+//! | name | causality | unit | meaning |
+//! |---|---|---|---|
+//! | `<body or wall>.belt_speed` | input | m/s | speed of its belt surface along its `surface_velocity` direction |
+//! | `<driven body>.pose` | input | m, rad | `x y z` of the body origin and `rx ry rz`, its rotation vector |
+//! | `<driven body>.velocity` | input | m/s, rad/s | `vx vy vz` of the origin and `wx wy wz` |
+//! | `<joint>.motor_velocity` | input | rad/s or m/s | motor target velocity |
+//! | `<body>.force`, `<body>.torque` | output | N, N·m | mean particle wrench over the last window (torque about the centre of mass) |
+//! | `<body>.position`, `<body>.linear_velocity` | output | m, m/s | centre of mass and its velocity |
+//! | `<wall>.force` | output | N | force of the particles on a scene wall |
+//! | `<plane>.mass_flow` | output | kg/s | mass through a measurement plane over the last communication step |
+//! | `<plane>.mass` | output | kg | mass through it since the start |
+//! | `particles.count`, `energy.kinetic`, `time` | output | –, J, s | |
+//! | `bruise.share`, `bruise.volume`, `bruise.max_volume` | output | –, m³, m³ | see [`crate::bruise`] |
+//! | `<material>.youngs_modulus`, `.friction`, `.restitution`, `.density` | parameter | Pa, –, –, kg/m³ | |
+//! | `<insert>.mass_rate`, `<insert>.rate` | parameter | kg/s, 1/s | feed rate |
+//! | `simulation.dt_fraction` | parameter | – | fraction of the critical step for `dt = "auto"` |
+//!
+//! **Time base.** A communication step `H` must be a whole number of DEM steps `dt` (and, with
+//! rigid bodies, of coupling windows): `n = round(H/dt)` if `|H/dt − n| ≤ 1e-9 · max(1, H/dt)`
+//! ([`STEP_TOLERANCE`]) and `n ≥ 1`; then exactly `n` steps run (`ceil(H/dt)` without a
+//! tolerance would add a step whenever the importer's H carries round-off). Otherwise [`CoupledWorld::advance`] refuses the step: the
+//! component never silently changes its time base.
+
+use crate::scene::{Scene, SceneError};
+use crate::sim::Simulation;
+use crate::world::StepError;
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+
+type V3 = Vector3<f64>;
+
+/// Who writes a port.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Causality {
+    /// the master writes it between steps
+    Input,
+    /// Demeter writes it
+    Output,
+    /// fixed before the run starts
+    Parameter,
+}
+
+/// What a port reads or writes.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Quantity {
+    /// belt speed of the walls `walls` along their reference surface directions [m/s]
+    BeltSpeed {
+        /// wall handles
+        walls: Vec<u16>,
+        /// unit reference-frame direction of each wall's belt
+        directions: Vec<V3>,
+    },
+    /// component `k` (x, y, z, rx, ry, rz) of a driven body's pose [m, rad]
+    BodyPose(usize, usize),
+    /// component `k` (vx, vy, vz, wx, wy, wz) of a driven body's velocity [m/s, rad/s]
+    BodyVelocity(usize, usize),
+    /// motor target velocity of a joint
+    MotorVelocity(String),
+    /// component of the mean particle force on a body [N]
+    BodyForce(usize, usize),
+    /// component of the mean particle torque on a body [N·m]
+    BodyTorque(usize, usize),
+    /// component of a body's centre of mass [m]
+    BodyPosition(usize, usize),
+    /// component of a body's centre-of-mass velocity [m/s]
+    BodyLinearVelocity(usize, usize),
+    /// component of the particle force on a scene wall [N]
+    WallForce(usize, usize),
+    /// mass flow through a measurement plane over the last communication step [kg/s]
+    MassFlow(usize),
+    /// mass through a measurement plane since the start [kg]
+    CrossedMass(usize),
+    /// particles in the model
+    ParticleCount,
+    /// kinetic energy [J]
+    KineticEnergy,
+    /// simulated time [s]
+    Time,
+    /// share of fruit bruised above the significant volume [-]
+    BruisedShare,
+    /// total bruise volume [m³]
+    BruiseVolume,
+    /// largest bruise volume of a fruit [m³]
+    MaxBruiseVolume,
+    /// a scene parameter (applied to the scene text before the world is built)
+    Parameter(ParamTarget),
+}
+
+/// Where a parameter goes in the scene.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ParamTarget {
+    /// a material's value: index and field name
+    Material(usize, &'static str),
+    /// an insert's feed rate: index, true for the mass rate
+    Insert(usize, bool),
+    /// `simulation.dt_fraction`
+    DtFraction,
+}
+
+/// One scalar port.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Port {
+    /// full name (`plate.force.x`)
+    pub name: String,
+    /// who writes it
+    pub causality: Causality,
+    /// SI unit
+    pub unit: &'static str,
+    /// what it is
+    pub quantity: Quantity,
+    /// value at the start [unit]
+    pub start: f64,
+    /// one-line description
+    pub description: String,
+}
+
+/// Error declaring, building or driving the interface.
+#[derive(Debug, thiserror::Error)]
+pub enum CoSimError {
+    /// the scene or a name in `[cosim]` is wrong
+    #[error(transparent)]
+    Scene(#[from] SceneError),
+    /// a port index that does not exist
+    #[error("no port {0}")]
+    UnknownPort(usize),
+    /// the port cannot be written now
+    #[error("port \"{name}\" is {causality:?} and cannot be written {when}")]
+    NotWritable {
+        /// port name
+        name: String,
+        /// its causality
+        causality: Causality,
+        /// when
+        when: &'static str,
+    },
+    /// a value that is not finite or not physical
+    #[error("port \"{0}\": {1}")]
+    BadValue(String, String),
+    /// a communication step that does not fit the time base
+    #[error(
+        "communication step {h:e} s is not a whole number of {unit} ({step:e} s) within round-off"
+    )]
+    StepMismatch {
+        /// the step asked for [s]
+        h: f64,
+        /// the unit it must be a multiple of [s]
+        step: f64,
+        /// "DEM steps" or "coupling windows"
+        unit: &'static str,
+    },
+    /// the simulation became unstable (the world keeps its last good state)
+    #[error("{0}")]
+    Unstable(String),
+}
+
+/// Relative tolerance on `H / dt` being an integer: 1e-9, far above the round-off of an
+/// importer's `t + H` arithmetic (≈ 1e-16 relative per operation) and far below one step.
+pub const STEP_TOLERANCE: f64 = 1e-9;
+
+const XYZ: [&str; 3] = ["x", "y", "z"];
+const POSE: [&str; 6] = ["x", "y", "z", "rx", "ry", "rz"];
+const TWIST: [&str; 6] = ["vx", "vy", "vz", "wx", "wy", "wz"];
+
+/// The interface a scene declares in `[cosim]`, resolved against the scene (before it is
+/// built: parameters may still change it).
+pub fn ports(scene: &Scene) -> Result<Vec<Port>, SceneError> {
+    let f = &scene.file;
+    let Some(c) = &f.cosim else {
+        return Ok(Vec::new());
+    };
+    let mut out: Vec<Port> = Vec::new();
+    let body = |name: &str| f.bodies.iter().position(|b| b.name == name);
+    let plane = |name: &str| {
+        f.measure
+            .iter()
+            .position(|m| m.name.as_deref() == Some(name))
+    };
+    let wall = |name: &str| {
+        f.walls
+            .iter()
+            .position(|w| w.common.name.as_deref() == Some(name))
+    };
+    let lists: [(&str, &Vec<String>, Causality); 3] = [
+        ("cosim.inputs", &c.inputs, Causality::Input),
+        ("cosim.outputs", &c.outputs, Causality::Output),
+        ("cosim.parameters", &c.parameters, Causality::Parameter),
+    ];
+    for (key, names, causality) in lists {
+        for (i, full) in names.iter().enumerate() {
+            let k = format!("{key}[{i}]");
+            let bad = |why: String| scene.err(&k, format!("\"{full}\": {why}"));
+            let (thing, what) = full
+                .rsplit_once('.')
+                .ok_or_else(|| bad("expected <name>.<quantity>".into()))?;
+            let mut push =
+                |suffix: &str, unit: &'static str, q: Quantity, start: f64, d: String| {
+                    let name = if suffix.is_empty() {
+                        full.clone()
+                    } else {
+                        format!("{full}.{suffix}")
+                    };
+                    out.push(Port {
+                        name,
+                        causality,
+                        unit,
+                        quantity: q,
+                        start,
+                        description: d,
+                    });
+                };
+            match (causality, what) {
+                (Causality::Input, "belt_speed") => {
+                    // a body's colliders with a belt, or a scene wall with one
+                    let mut dirs = Vec::new();
+                    let mut speed = 0.0;
+                    if let Some(b) = body(thing) {
+                        for c in &f.bodies[b].colliders {
+                            if let Some(v) = &c.surface_velocity {
+                                let v =
+                                    V3::from_iterator(v.iter().copied().chain([0.0; 3]).take(3));
+                                if v.norm() > 0.0 {
+                                    speed = v.norm();
+                                    dirs.push(v / v.norm());
+                                }
+                            }
+                        }
+                    } else if let Some(w) = wall(thing)
+                        && let Some(v) = &f.walls[w].common.surface_velocity
+                    {
+                        let v = V3::from_iterator(v.iter().copied().chain([0.0; 3]).take(3));
+                        if v.norm() > 0.0 {
+                            speed = v.norm();
+                            dirs.push(v / v.norm());
+                        }
+                    }
+                    if dirs.is_empty() {
+                        return Err(bad(
+                            "no body or wall of that name with a surface_velocity".into()
+                        ));
+                    }
+                    push(
+                        "",
+                        "m/s",
+                        Quantity::BeltSpeed {
+                            walls: Vec::new(),
+                            directions: dirs,
+                        },
+                        speed,
+                        format!("belt speed of {thing}"),
+                    );
+                }
+                (Causality::Input, "pose" | "velocity") => {
+                    let b = body(thing).ok_or_else(|| bad("no body of that name".into()))?;
+                    if f.bodies[b].kind != "driven" {
+                        return Err(bad("pose and velocity inputs need kind = \"driven\"".into()));
+                    }
+                    let bs = &f.bodies[b];
+                    let rot = bs.rotation.clone().unwrap_or_else(|| vec![0.0; 3]);
+                    let vel = bs.velocity.clone().unwrap_or_else(|| vec![0.0; 3]);
+                    let om = bs.angular_velocity.clone().unwrap_or_else(|| vec![0.0; 3]);
+                    for k in 0..6 {
+                        let (suffix, unit, q, start) = if what == "pose" {
+                            let s = if k < 3 {
+                                bs.position.get(k).copied().unwrap_or(0.0)
+                            } else {
+                                rot.get(k - 3).copied().unwrap_or(0.0).to_radians()
+                            };
+                            (
+                                POSE[k],
+                                if k < 3 { "m" } else { "rad" },
+                                Quantity::BodyPose(b, k),
+                                s,
+                            )
+                        } else {
+                            let s = if k < 3 {
+                                vel.get(k).copied().unwrap_or(0.0)
+                            } else {
+                                om.get(k - 3).copied().unwrap_or(0.0)
+                            };
+                            (
+                                TWIST[k],
+                                if k < 3 { "m/s" } else { "rad/s" },
+                                Quantity::BodyVelocity(b, k),
+                                s,
+                            )
+                        };
+                        push(
+                            suffix,
+                            unit,
+                            q,
+                            start,
+                            format!("{what} of driven body {thing}"),
+                        );
+                    }
+                }
+                (Causality::Input, "motor_velocity") => {
+                    let j = f
+                        .joints
+                        .iter()
+                        .find(|j| j.name == thing)
+                        .ok_or_else(|| bad("no joint of that name".into()))?;
+                    let start = j
+                        .motor
+                        .as_ref()
+                        .and_then(|m| m.target_velocity)
+                        .ok_or_else(|| {
+                            bad("the joint has no motor with a target_velocity".into())
+                        })?;
+                    push(
+                        "",
+                        if j.kind == "prismatic" {
+                            "m/s"
+                        } else {
+                            "rad/s"
+                        },
+                        Quantity::MotorVelocity(thing.to_string()),
+                        start,
+                        format!("motor target velocity of joint {thing}"),
+                    );
+                }
+                (Causality::Output, "force" | "torque" | "position" | "linear_velocity")
+                    if body(thing).is_some() =>
+                {
+                    let b = body(thing).unwrap_or(0);
+                    for (k, x) in XYZ.iter().enumerate() {
+                        let (unit, q) = match what {
+                            "force" => ("N", Quantity::BodyForce(b, k)),
+                            "torque" => ("N.m", Quantity::BodyTorque(b, k)),
+                            "position" => ("m", Quantity::BodyPosition(b, k)),
+                            _ => ("m/s", Quantity::BodyLinearVelocity(b, k)),
+                        };
+                        push(x, unit, q, 0.0, format!("{what} of body {thing}"));
+                    }
+                }
+                (Causality::Output, "force") => {
+                    let w =
+                        wall(thing).ok_or_else(|| bad("no body or wall of that name".into()))?;
+                    for (k, x) in XYZ.iter().enumerate() {
+                        push(
+                            x,
+                            "N",
+                            Quantity::WallForce(w, k),
+                            0.0,
+                            format!("particle force on wall {thing}"),
+                        );
+                    }
+                }
+                (Causality::Output, "mass_flow" | "mass") => {
+                    let p = plane(thing)
+                        .ok_or_else(|| bad("no measurement plane of that name".into()))?;
+                    let (unit, q) = if what == "mass_flow" {
+                        ("kg/s", Quantity::MassFlow(p))
+                    } else {
+                        ("kg", Quantity::CrossedMass(p))
+                    };
+                    push("", unit, q, 0.0, format!("{what} through plane {thing}"));
+                }
+                (Causality::Output, _) => {
+                    let (unit, q) = match full.as_str() {
+                        "particles.count" => ("1", Quantity::ParticleCount),
+                        "energy.kinetic" => ("J", Quantity::KineticEnergy),
+                        "simulation.time" => ("s", Quantity::Time),
+                        "bruise.share" => ("1", Quantity::BruisedShare),
+                        "bruise.volume" => ("m3", Quantity::BruiseVolume),
+                        "bruise.max_volume" => ("m3", Quantity::MaxBruiseVolume),
+                        _ => return Err(bad("unknown output".into())),
+                    };
+                    if matches!(
+                        q,
+                        Quantity::BruisedShare | Quantity::BruiseVolume | Quantity::MaxBruiseVolume
+                    ) && f.bruising.is_none()
+                    {
+                        return Err(bad("bruise outputs need [bruising]".into()));
+                    }
+                    push("", unit, q, 0.0, full.clone());
+                }
+                (Causality::Parameter, _) => {
+                    let (unit, target, start) = if full == "simulation.dt_fraction" {
+                        (
+                            "1",
+                            ParamTarget::DtFraction,
+                            f.simulation
+                                .dt_fraction
+                                .unwrap_or(crate::timestep::DEFAULT_SAFETY_FRACTION),
+                        )
+                    } else if let Some(m) = f.materials.iter().position(|m| m.name == thing) {
+                        let ms = &f.materials[m];
+                        match what {
+                            "youngs_modulus" => (
+                                "Pa",
+                                ParamTarget::Material(m, "youngs_modulus"),
+                                ms.youngs_modulus.unwrap_or(0.0),
+                            ),
+                            "friction" => (
+                                "1",
+                                ParamTarget::Material(m, "friction"),
+                                ms.friction.unwrap_or(0.0),
+                            ),
+                            "restitution" => (
+                                "1",
+                                ParamTarget::Material(m, "restitution"),
+                                ms.restitution.unwrap_or(1.0),
+                            ),
+                            "density" => ("kg/m3", ParamTarget::Material(m, "density"), ms.density),
+                            _ => return Err(bad("unknown material parameter".into())),
+                        }
+                    } else if let Some(s) = f
+                        .inserts
+                        .iter()
+                        .position(|s| s.name.as_deref() == Some(thing))
+                    {
+                        let sec = &f.inserts[s];
+                        match what {
+                            "mass_rate" => (
+                                "kg/s",
+                                ParamTarget::Insert(s, true),
+                                sec.mass_rate
+                                    .ok_or_else(|| bad("the insert has no mass_rate".into()))?,
+                            ),
+                            "rate" => (
+                                "1/s",
+                                ParamTarget::Insert(s, false),
+                                sec.rate
+                                    .ok_or_else(|| bad("the insert has no rate".into()))?,
+                            ),
+                            _ => return Err(bad("unknown insert parameter".into())),
+                        }
+                    } else {
+                        return Err(bad("unknown parameter".into()));
+                    };
+                    push("", unit, Quantity::Parameter(target), start, full.clone());
+                }
+                (Causality::Input, _) => return Err(bad("unknown input".into())),
+            }
+        }
+    }
+    for (i, p) in out.iter().enumerate() {
+        if out[..i].iter().any(|q| q.name == p.name) {
+            return Err(scene.err("cosim", format!("\"{}\" is declared twice", p.name)));
+        }
+    }
+    Ok(out)
+}
+
+/// A scene's coupled world (DEM + rapier bodies) behind its co-simulation ports, advanced by
+/// whole communication steps.
+#[derive(Debug)]
+pub struct CoupledWorld {
+    /// the simulation
+    pub sim: Simulation,
+    ports: Vec<Port>,
+    values: Vec<f64>,
+    /// driven bodies whose pose or velocity input changed since the last step
+    dirty: Vec<usize>,
+    /// crossed mass of each plane at the start of the last step [kg], and its length [s]
+    flow_mark: (Vec<f64>, f64),
+    flow_rate: Vec<f64>,
+}
+
+fn apply_param(file: &mut crate::scene::SceneFile, t: &ParamTarget, v: f64) {
+    match t {
+        ParamTarget::Material(m, field) => {
+            if let Some(ms) = file.materials.get_mut(*m) {
+                match *field {
+                    "youngs_modulus" => ms.youngs_modulus = Some(v),
+                    "friction" => ms.friction = Some(v),
+                    "restitution" => ms.restitution = Some(v),
+                    _ => ms.density = v,
+                }
+            }
+        }
+        ParamTarget::Insert(s, mass) => {
+            if let Some(sec) = file.inserts.get_mut(*s) {
+                if *mass {
+                    sec.mass_rate = Some(v);
+                } else {
+                    sec.rate = Some(v);
+                }
+            }
+        }
+        ParamTarget::DtFraction => file.simulation.dt_fraction = Some(v),
+    }
+}
+
+impl CoupledWorld {
+    /// Builds the world of `scene` with the parameter values `params` (port name, value);
+    /// parameters not given keep the scene's values.
+    pub fn new(scene: &Scene, params: &[(String, f64)]) -> Result<Self, CoSimError> {
+        let declared = ports(scene)?;
+        let mut scene = scene.clone();
+        for (name, v) in params {
+            let p = declared
+                .iter()
+                .find(|p| &p.name == name && p.causality == Causality::Parameter)
+                .ok_or_else(|| CoSimError::BadValue(name.clone(), "no such parameter".into()))?;
+            if !v.is_finite() {
+                return Err(CoSimError::BadValue(
+                    name.clone(),
+                    format!("not finite ({v})"),
+                ));
+            }
+            if let Quantity::Parameter(t) = &p.quantity {
+                apply_param(&mut scene.file, t, *v);
+            }
+        }
+        // parameters changed the scene: its checks run again
+        let ports = ports(&scene)?;
+        let sim = scene.build()?;
+        let mut w = Self {
+            values: ports.iter().map(|p| p.start).collect(),
+            ports,
+            sim,
+            dirty: Vec::new(),
+            flow_mark: (Vec::new(), 0.0),
+            flow_rate: Vec::new(),
+        };
+        w.resolve_belts();
+        w.mark_flow();
+        Ok(w)
+    }
+
+    /// Finds the wall handles behind each belt-speed port.
+    fn resolve_belts(&mut self) {
+        let walls = self.sim.wall_names();
+        let belts = self.sim.surface_velocities();
+        for p in &mut self.ports {
+            if let Quantity::BeltSpeed {
+                walls: hs,
+                directions,
+            } = &mut p.quantity
+            {
+                let thing = p.name.rsplit_once('.').map_or("", |x| x.0);
+                let prefix = format!("{thing}/");
+                hs.clear();
+                directions.clear();
+                for ((h, n), v) in (0u16..).zip(&walls).zip(&belts) {
+                    if (n.starts_with(&prefix) || n.as_str() == thing) && v.norm() > 0.0 {
+                        hs.push(h);
+                        directions.push(v / v.norm());
+                    }
+                }
+            }
+        }
+    }
+
+    fn mark_flow(&mut self) {
+        self.flow_mark = (
+            self.sim.plane_crossings().iter().map(|(_, m)| *m).collect(),
+            self.sim.time(),
+        );
+    }
+
+    /// The ports, in declaration order (their index is the port's handle).
+    pub fn ports(&self) -> &[Port] {
+        &self.ports
+    }
+
+    /// Writes input `i` (between steps).
+    pub fn set(&mut self, i: usize, v: f64) -> Result<(), CoSimError> {
+        let p = self.ports.get(i).ok_or(CoSimError::UnknownPort(i))?;
+        if p.causality != Causality::Input {
+            return Err(CoSimError::NotWritable {
+                name: p.name.clone(),
+                causality: p.causality,
+                when: "after initialisation",
+            });
+        }
+        if !v.is_finite() {
+            return Err(CoSimError::BadValue(
+                p.name.clone(),
+                format!("not finite ({v})"),
+            ));
+        }
+        self.values[i] = v;
+        match &p.quantity {
+            Quantity::BeltSpeed { walls, directions } => {
+                for (h, d) in walls.iter().zip(directions.iter().cycle()) {
+                    self.sim.set_surface_velocity(*h, d * v);
+                }
+            }
+            Quantity::BodyPose(b, _) | Quantity::BodyVelocity(b, _) if !self.dirty.contains(b) => {
+                self.dirty.push(*b);
+            }
+            Quantity::MotorVelocity(j) => {
+                let j = j.clone();
+                if let Some(m) = self.sim.machine_mut() {
+                    m.set_motor_velocity(&j, v)
+                        .map_err(|e| CoSimError::BadValue(j, e.to_string()))?;
+                }
+            }
+            _ => {}
+        }
+        Ok(())
+    }
+
+    /// Reads port `i` (inputs and parameters read back their value).
+    pub fn get(&self, i: usize) -> Result<f64, CoSimError> {
+        let p = self.ports.get(i).ok_or(CoSimError::UnknownPort(i))?;
+        let m = self.sim.machine();
+        let body = |b: usize| m.and_then(|m| m.links.get(b).map(|l| (l, m.body_state(b))));
+        Ok(match &p.quantity {
+            Quantity::BodyForce(b, k) => body(*b).map_or(0.0, |(l, _)| l.force[*k]),
+            Quantity::BodyTorque(b, k) => body(*b).map_or(0.0, |(l, _)| l.torque[*k]),
+            Quantity::BodyPosition(b, k) => body(*b)
+                .and_then(|x| x.1)
+                .map_or(0.0, |s| s.center_of_mass[*k]),
+            Quantity::BodyLinearVelocity(b, k) => {
+                body(*b).and_then(|x| x.1).map_or(0.0, |s| s.velocity[*k])
+            }
+            Quantity::WallForce(w, k) => self.sim.wall_forces().get(*w).map_or(0.0, |(_, f)| f[*k]),
+            Quantity::MassFlow(pl) => self.flow_rate.get(*pl).copied().unwrap_or(0.0),
+            Quantity::CrossedMass(pl) => {
+                self.sim.plane_crossings().get(*pl).map_or(0.0, |(_, m)| *m)
+            }
+            Quantity::ParticleCount => self.sim.particle_count() as f64,
+            Quantity::KineticEnergy => self.sim.kinetic_energy(),
+            Quantity::Time => self.sim.time(),
+            Quantity::BruisedShare | Quantity::BruiseVolume | Quantity::MaxBruiseVolume => {
+                let key = match p.quantity {
+                    Quantity::BruisedShare => "bruised_share",
+                    Quantity::BruiseVolume => "bruise_volume_m3",
+                    _ => "max_bruise_volume_m3",
+                };
+                self.sim
+                    .bruise_columns()
+                    .iter()
+                    .find(|(k, _)| k == key)
+                    .map_or(0.0, |(_, v)| *v)
+            }
+            _ => self.values[i],
+        })
+    }
+
+    /// Number of DEM steps a communication step `h` [s] takes (see the module docs).
+    pub fn steps_for(&self, h: f64) -> Result<u64, CoSimError> {
+        let dt = self.sim.dt();
+        let ratio = h / dt;
+        let n = ratio.round();
+        if !(h.is_finite() && h > 0.0)
+            || n < 1.0
+            || (ratio - n).abs() > STEP_TOLERANCE * ratio.max(1.0)
+        {
+            return Err(CoSimError::StepMismatch {
+                h,
+                step: dt,
+                unit: "DEM steps",
+            });
+        }
+        let n = n as u64;
+        if let Some(m) = self.sim.machine()
+            && n % m.substeps != 0
+        {
+            return Err(CoSimError::StepMismatch {
+                h,
+                step: dt * m.substeps as f64,
+                unit: "coupling windows",
+            });
+        }
+        Ok(n)
+    }
+
+    /// Advances by one communication step of `h` [s]: applies the driven bodies' new poses
+    /// and velocities, runs `h/dt` DEM steps (with the rapier windows inside) and updates
+    /// the outputs. On an instability the world keeps its last good state and the error
+    /// carries the report.
+    pub fn advance(&mut self, h: f64) -> Result<(), CoSimError> {
+        let n = self.steps_for(h)?;
+        if let Some(m) = self.sim.machine()
+            && self.sim.steps() % m.substeps != 0
+        {
+            return Err(CoSimError::StepMismatch {
+                h,
+                step: self.sim.dt() * m.substeps as f64,
+                unit: "coupling windows",
+            });
+        }
+        for b in std::mem::take(&mut self.dirty) {
+            let mut pose = [0.0; 6];
+            let mut twist = [0.0; 6];
+            for (p, v) in self.ports.iter().zip(&self.values) {
+                match p.quantity {
+                    Quantity::BodyPose(bb, k) if bb == b => pose[k] = *v,
+                    Quantity::BodyVelocity(bb, k) if bb == b => twist[k] = *v,
+                    _ => {}
+                }
+            }
+            let iso = Isometry3::from_parts(
+                Translation3::new(pose[0], pose[1], pose[2]),
+                UnitQuaternion::from_scaled_axis(V3::new(pose[3], pose[4], pose[5])),
+            );
+            if let Some(m) = self.sim.machine_mut() {
+                let name = m.links.get(b).map(|l| l.name.clone()).unwrap_or_default();
+                m.drive(
+                    &name,
+                    iso,
+                    V3::new(twist[0], twist[1], twist[2]),
+                    V3::new(twist[3], twist[4], twist[5]),
+                )
+                .map_err(|e| CoSimError::BadValue(name, e.to_string()))?;
+            }
+        }
+        self.sim.run_steps(n).map_err(|e| match e {
+            StepError::Unstable(r) => CoSimError::Unstable(r.to_string()),
+        })?;
+        let now: Vec<f64> = self.sim.plane_crossings().iter().map(|(_, m)| *m).collect();
+        let span = self.sim.time() - self.flow_mark.1;
+        self.flow_rate = now
+            .iter()
+            .zip(self.flow_mark.0.iter().chain(std::iter::repeat(&0.0)))
+            .map(|(a, b)| if span > 0.0 { (a - b) / span } else { 0.0 })
+            .collect();
+        self.mark_flow();
+        Ok(())
+    }
+}
