@@ -1,9 +1,15 @@
 //! The contact-force kernel: one pass over the neighbour list and the wall candidates.
 //!
-//! Generic over the normal and tangential parts of the contact law and over periodicity, so the
-//! compiler emits one specialised loop per combination a scene uses.
+//! Generic over the normal, tangential, rolling and adhesion parts of the contact law and over
+//! periodicity, so the compiler emits one specialised loop per combination a scene uses; with
+//! [`crate::contact::NoAdhesion`] every adhesive branch is compiled out.
+//!
+//! Liquid bridges change the particles' liquid budget when they form or rupture. The pair loop
+//! (which may run in parallel blocks) only reads the liquid column and records these events;
+//! they are applied afterwards in row order, so the budget is updated serially and the same
+//! way for any thread count.
 
-use crate::contact::{NormalLaw, RollingLaw, TangentialLaw};
+use crate::contact::{AdhesionLaw, Bond, NormalLaw, RollingLaw, TangentialLaw};
 use crate::material::MaterialPairTable;
 use crate::neighbor::{NeighborList, min_image};
 use crate::particles::ParticleSet;
@@ -37,6 +43,16 @@ struct Cols<'a, S: Space> {
     mass: &'a [f64],
     iinv: &'a [f64],
     mat: &'a [u16],
+    liquid: &'a [f64],
+}
+
+/// A liquid-bridge event of the pair loop, applied after it (see the module docs).
+#[derive(Clone, Copy, Debug)]
+enum BondEvent {
+    /// the pair at neighbour-list index `k` (particles i, j) touches without a bridge
+    Form { k: u32, i: u32, j: u32 },
+    /// the bridge of particles i, j ruptured, releasing `liquid` [m³]
+    Rupture { i: u32, j: u32, liquid: f64 },
 }
 
 /// What one block of rows saw: contacts, largest overlap ratio and its pair.
@@ -46,15 +62,22 @@ type RowStats = (u32, f64, (u32, u32));
 /// `hist` is the history of those rows (starting at `offsets[rows.start]`).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn pair_rows<S: Space, N: NormalLaw, T: TangentialLaw, R: RollingLaw, const PERIODIC: bool>(
-    normal: N,
-    tangential: T,
-    rolling: R,
+fn pair_rows<
+    S: Space,
+    N: NormalLaw,
+    T: TangentialLaw,
+    R: RollingLaw,
+    A: AdhesionLaw,
+    const PERIODIC: bool,
+>(
+    (normal, tangential, rolling, adhesion): (N, T, R, A),
     c: &Cols<'_, S>,
     offsets: &[u32],
     partner: &[u32],
     hist: &mut [S::V],
     roll: &mut [S::A],
+    bonds: &mut [Bond],
+    events: &mut Vec<BondEvent>,
     rows: std::ops::Range<usize>,
     force: &mut [S::V],
     torque: &mut [S::A],
@@ -100,6 +123,34 @@ fn pair_rows<S: Space, N: NormalLaw, T: TangentialLaw, R: RollingLaw, const PERI
                 if R::HISTORY {
                     roll[k - k0] = S::A::zero();
                 }
+                if A::ACTIVE {
+                    let b = &mut bonds[k - k0];
+                    if b.max_overlap != 0.0 {
+                        b.max_overlap = 0.0;
+                    }
+                    if b.liquid > 0.0 {
+                        let pp = table.get(mati, mat[j]);
+                        let dist = dist2.sqrt();
+                        let nrm = d * (1.0 / dist);
+                        let r_eff = ri * rj / rsum;
+                        let vn = (vpi - vpred[j]).inner(nrm);
+                        match adhesion.bridged(pp, dist - rsum, r_eff, vn, b) {
+                            Some(fa) => {
+                                let f = nrm * fa;
+                                fi += f;
+                                force[j] -= f;
+                            }
+                            None => {
+                                events.push(BondEvent::Rupture {
+                                    i: i as u32,
+                                    j: j as u32,
+                                    liquid: b.liquid,
+                                });
+                                *b = Bond::default();
+                            }
+                        }
+                    }
+                }
                 continue;
             }
             contacts += 1;
@@ -128,6 +179,21 @@ fn pair_rows<S: Space, N: NormalLaw, T: TangentialLaw, R: RollingLaw, const PERI
             let cn = visc + pp.beta * kn;
             let fnm = (fel + cn * vn_damp).max(0.0);
             let mut f = nrm * (-fnm);
+            if A::ACTIVE {
+                let b = &mut bonds[k - k0];
+                if b.liquid == 0.0
+                    && pp.bridge_force > 0.0
+                    && !c.liquid.is_empty()
+                    && (c.liquid[i] > 0.0 || c.liquid[j] > 0.0)
+                {
+                    events.push(BondEvent::Form {
+                        k: k as u32,
+                        i: i as u32,
+                        j: j as u32,
+                    });
+                }
+                f += nrm * adhesion.touching(pp, delta, r_eff, b);
+            }
             if T::ACTIVE {
                 let vt = vrel - nrm * vn;
                 let kt = normal.shear_stiffness(pp, sqrt_rd);
@@ -170,6 +236,8 @@ pub struct ThreadBuffers<S: Space> {
     torque: Vec<Vec<S::A>>,
     hits: Vec<WallHit>,
     claims: Vec<Claim>,
+    events: Vec<Vec<BondEvent>>,
+    reach_radius: Vec<f64>,
 }
 
 impl<S: Space> Default for ThreadBuffers<S> {
@@ -179,6 +247,57 @@ impl<S: Space> Default for ThreadBuffers<S> {
             torque: Vec::new(),
             hits: Vec::new(),
             claims: Vec::new(),
+            events: Vec::new(),
+            reach_radius: Vec::new(),
+        }
+    }
+}
+
+/// Largest bridge volume [m³] whose rupture distance stays within the neighbour list's reach
+/// [m] for a pair of rupture factor `rupture_factor` (so a bridge is never lost from the list).
+#[inline]
+fn volume_cap(reach: f64, rupture_factor: f64) -> f64 {
+    let s = reach / rupture_factor;
+    s * s * s
+}
+
+/// Applies the bridge events of the pair loop in order: a forming bridge draws the pair's
+/// fraction φ of each particle's free liquid (capped so that it ruptures within `reach` [m]),
+/// a rupture gives its liquid back half to each particle.
+fn apply_bond_events(
+    events: &[BondEvent],
+    bonds: &mut [Bond],
+    liquid: &mut [f64],
+    mat: &[u16],
+    table: &MaterialPairTable,
+    reach: f64,
+) {
+    for e in events {
+        match *e {
+            BondEvent::Form { k, i, j } => {
+                let (i, j) = (i as usize, j as usize);
+                let pp = table.get(mat[i], mat[j]);
+                let (mut ti, mut tj) = (
+                    pp.bridge_fraction * liquid[i],
+                    pp.bridge_fraction * liquid[j],
+                );
+                let cap = volume_cap(reach, pp.rupture_factor);
+                if ti + tj > cap {
+                    let scale = cap / (ti + tj);
+                    ti *= scale;
+                    tj *= scale;
+                }
+                let v = ti + tj;
+                if v > 0.0 {
+                    liquid[i] -= ti;
+                    liquid[j] -= tj;
+                    bonds[k as usize].liquid = v;
+                }
+            }
+            BondEvent::Rupture { i, j, liquid: v } => {
+                liquid[i as usize] += 0.5 * v;
+                liquid[j as usize] += 0.5 * v;
+            }
         }
     }
 }
@@ -201,11 +320,10 @@ pub fn contact_forces<
     N: NormalLaw,
     T: TangentialLaw,
     R: RollingLaw,
+    A: AdhesionLaw,
     const PERIODIC: bool,
 >(
-    normal: N,
-    tangential: T,
-    rolling: R,
+    (normal, tangential, rolling, adhesion): (N, T, R, A),
     p: &mut ParticleSet<S>,
     vn_eval: Option<&[S::V]>,
     list: &mut NeighborList<S>,
@@ -227,19 +345,31 @@ pub fn contact_forces<
         mass: &p.mass,
         iinv: &p.inv_inertia,
         mat: &p.material,
+        liquid: &p.liquid,
     };
     let (offsets, partner) = (&list.offsets, &list.partner);
     let threads = threads.clamp(1, 64).min(n.max(1));
+    let laws = (normal, tangential, rolling, adhesion);
+    if A::ACTIVE {
+        buffers.events.resize_with(threads, Vec::new);
+        for e in &mut buffers.events {
+            e.clear();
+        }
+        if list.bonds.len() != partner.len() {
+            list.bonds.resize(partner.len(), Bond::default());
+        }
+    }
     let (contacts, mut max_ratio, mut max_pair) = if threads == 1 {
-        pair_rows::<S, N, T, R, PERIODIC>(
-            normal,
-            tangential,
-            rolling,
+        let mut spare = Vec::new();
+        pair_rows::<S, N, T, R, A, PERIODIC>(
+            laws,
             &cols,
             offsets,
             partner,
             &mut list.history,
             &mut list.roll_history,
+            &mut list.bonds,
+            buffers.events.first_mut().unwrap_or(&mut spare),
             0..n,
             &mut p.force,
             &mut p.torque,
@@ -283,12 +413,27 @@ pub fn contact_forces<
             roll_blocks.push(head);
             rest_r = tail;
         }
+        let mut bond_blocks: Vec<&mut [Bond]> = Vec::with_capacity(threads);
+        let mut rest_b: &mut [Bond] = &mut list.bonds;
+        for t in 0..threads {
+            let len = if A::ACTIVE {
+                (offsets[bounds[t + 1]] - offsets[bounds[t]]) as usize
+            } else {
+                0
+            };
+            let (head, tail) = std::mem::take(&mut rest_b).split_at_mut(len);
+            bond_blocks.push(head);
+            rest_b = tail;
+        }
+        buffers.events.resize_with(threads, Vec::new);
         let mut results: Vec<RowStats> = vec![(0, 0.0, (0, 0)); threads];
         let cols_ref = &cols;
         rayon::scope(|s| {
-            for (((((hist, roll), fbuf), tbuf), res), t) in hist_blocks
+            for (((((((hist, roll), bond), ev), fbuf), tbuf), res), t) in hist_blocks
                 .into_iter()
                 .zip(roll_blocks)
+                .zip(bond_blocks)
+                .zip(buffers.events.iter_mut())
                 .zip(buffers.force.iter_mut())
                 .zip(buffers.torque.iter_mut())
                 .zip(results.iter_mut())
@@ -300,9 +445,9 @@ pub fn contact_forces<
                     fbuf.resize(n, S::V::zero());
                     tbuf.clear();
                     tbuf.resize(n, S::A::zero());
-                    *res = pair_rows::<S, N, T, R, PERIODIC>(
-                        normal, tangential, rolling, cols_ref, offsets, partner, hist, roll, rows,
-                        fbuf, tbuf, table, periods, dt,
+                    *res = pair_rows::<S, N, T, R, A, PERIODIC>(
+                        laws, cols_ref, offsets, partner, hist, roll, bond, ev, rows, fbuf, tbuf,
+                        table, periods, dt,
                     );
                 });
             }
@@ -325,6 +470,12 @@ pub fn contact_forces<
         }
         agg
     };
+    let reach = list.reach;
+    if A::ACTIVE && !p.liquid.is_empty() {
+        for ev in &buffers.events {
+            apply_bond_events(ev, &mut list.bonds, &mut p.liquid, &p.material, table, reach);
+        }
+    }
     let pos = &p.position;
     let vel = &p.velocity;
     let omg = &p.angular_velocity;
@@ -335,6 +486,7 @@ pub fn contact_forces<
     let p_iinv = &p.inv_inertia;
     let force = &mut p.force;
     let torque = &mut p.torque;
+    let liquid = &mut p.liquid;
     st.particle_contacts = contacts;
     st.pairs_tested = list.partner.len() as u32;
     // walls
@@ -342,19 +494,37 @@ pub fn contact_forces<
         w.force = nalgebra::Vector3::zeros();
         w.torque = nalgebra::Vector3::zeros();
     }
+    // an adhesive scene with bridges also resolves the walls within the bridges' reach: with
+    // the radii widened by it, a hit's overlap is the true one plus the reach
+    let widened = A::ACTIVE && reach > 0.0;
+    if widened {
+        buffers.reach_radius.clear();
+        buffers.reach_radius.extend(rad.iter().map(|r| r + reach));
+    }
+    if A::ACTIVE && list.wall_bonds.len() != list.wall_pairs.len() {
+        list.wall_bonds.resize(list.wall_pairs.len(), Bond::default());
+    }
     {
         let wh = &list.wall_history;
         let touching = |e: usize| T::ACTIVE && wh[e] != S::V::zero();
         walls.resolve::<S>(
             &list.wall_pairs,
             pos,
-            rad,
+            if widened {
+                &buffers.reach_radius
+            } else {
+                rad
+            },
             &touching,
             &mut buffers.hits,
             &mut buffers.claims,
         );
     }
-    let wall_contacts = buffers.hits.len() as u32;
+    let wall_contacts = if widened {
+        buffers.hits.iter().filter(|h| h.delta > reach).count() as u32
+    } else {
+        buffers.hits.len() as u32
+    };
     let mut wall_power = 0.0f64;
     // history hand-over first (a released mesh entry's spring moves to the new contact)
     for h in &buffers.hits {
@@ -368,10 +538,14 @@ pub fn contact_forces<
                 list.wall_roll_history[e] = list.wall_roll_history[j];
                 list.wall_roll_history[j] = S::A::zero();
             }
+            if A::ACTIVE {
+                list.wall_bonds[e] = list.wall_bonds[j];
+                list.wall_bonds[j] = Bond::default();
+            }
         }
     }
-    // entries without a contact lose their history
-    if T::ACTIVE || R::HISTORY {
+    // entries without a contact lose their history (a bridge's liquid goes back to its particle)
+    if T::ACTIVE || R::HISTORY || A::ACTIVE {
         let mut next = buffers.hits.iter().map(|h| h.entry as usize).peekable();
         for e in 0..list.wall_pairs.len() {
             if next.peek() == Some(&e) {
@@ -384,6 +558,16 @@ pub fn contact_forces<
             if R::HISTORY {
                 list.wall_roll_history[e] = S::A::zero();
             }
+            if A::ACTIVE {
+                let b = &mut list.wall_bonds[e];
+                if b.liquid > 0.0 {
+                    let i = list.wall_pairs[e].0 as usize;
+                    if let Some(l) = liquid.get_mut(i) {
+                        *l += b.liquid;
+                    }
+                }
+                *b = Bond::default();
+            }
         }
     }
     for h in &buffers.hits {
@@ -392,7 +576,39 @@ pub fn contact_forces<
         let ri = rad[i];
         let wall = &mut walls.walls[h.wall as usize];
         let nrm = S::from_3(h.normal); // from particle to wall
-        let delta = h.delta;
+        let delta = if widened { h.delta - reach } else { h.delta };
+        if A::ACTIVE && delta <= 0.0 {
+            // within a bridge's reach, not touching
+            if T::ACTIVE {
+                list.wall_history[k] = S::V::zero();
+            }
+            if R::HISTORY {
+                list.wall_roll_history[k] = S::A::zero();
+            }
+            let b = &mut list.wall_bonds[k];
+            b.max_overlap = 0.0;
+            if b.liquid > 0.0 {
+                let pp = table.get(mat[i], wall.material);
+                let vn = (vpred[i] - S::from_3(h.body_velocity)).inner(nrm);
+                match adhesion.bridged(pp, -delta, ri, vn, b) {
+                    Some(fa) => {
+                        let f = nrm * fa;
+                        force[i] += f;
+                        let f3 = S::to_3(f);
+                        wall.force -= f3;
+                        wall.torque -= (h.point - wall.pose.center()).cross(&f3);
+                        wall_power += f.inner(S::from_3(h.surface_velocity));
+                    }
+                    None => {
+                        if let Some(l) = liquid.get_mut(i) {
+                            *l += b.liquid;
+                        }
+                        *b = Bond::default();
+                    }
+                }
+            }
+            continue;
+        }
         if delta > max_ratio * ri {
             max_ratio = delta / ri;
             max_pair = (i as u32, u32::MAX);
@@ -410,6 +626,19 @@ pub fn contact_forces<
         let cn = visc + pp.beta * kn;
         let fnm = (fel + cn * vn_damp).max(0.0);
         let mut f = nrm * (-fnm);
+        if A::ACTIVE {
+            let b = &mut list.wall_bonds[k];
+            if b.liquid == 0.0 && pp.bridge_force > 0.0 && liquid.get(i).is_some_and(|&l| l > 0.0)
+            {
+                // a wall brings no liquid: the bridge draws the fraction φ of the particle's
+                let take = (pp.bridge_fraction * liquid[i]).min(volume_cap(reach, pp.rupture_factor));
+                if take > 0.0 {
+                    liquid[i] -= take;
+                    b.liquid = take;
+                }
+            }
+            f += nrm * adhesion.touching(pp, delta, ri, b);
+        }
         let mut couple = S::A::zero();
         if T::ACTIVE {
             let vt = vrel - nrm * vn;

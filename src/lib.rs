@@ -36,6 +36,7 @@ pub mod space;
 pub mod study;
 pub mod timestep;
 pub mod walls;
+pub mod wet;
 pub mod world;
 
 pub use space::{Planar, Space, Spatial};

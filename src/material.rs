@@ -2,7 +2,8 @@
 //!
 //! A [`MaterialSet`] holds the user's materials; the [`MaterialPairTable`] holds, for every
 //! ordered pair of materials, everything a contact law needs (effective moduli, friction,
-//! cohesion, calibrated damping), computed once when the scene is built.
+//! cohesion, calibrated damping, adhesion: cohesion energy density and liquid bridge), computed
+//! once when the scene is built.
 
 use crate::contact::{ContactModel, Damping, NormalKind};
 use serde::{Deserialize, Serialize};
@@ -30,6 +31,66 @@ pub struct Material {
     pub cohesion: f64,
     /// rolling friction coefficient μ_r [-] of the rolling-resistance torque `μ_r R* F_n`
     pub rolling_friction: f64,
+    /// adhesion: cohesion energy density and surface liquid (all zero: a dry material)
+    #[serde(default)]
+    pub adhesion: Adhesion,
+}
+
+/// Adhesive properties of a material: simplified JKR cohesion and surface liquid (see
+/// [`crate::contact::WetCohesive`] for the force laws). All zero is a dry, non-cohesive
+/// material; a scene whose materials are all dry runs the adhesion-free kernel.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Adhesion {
+    /// cohesion energy density k [J/m³] of the simplified JKR force `F = k A`
+    pub cohesion_energy_density: f64,
+    /// ratchet effect: the cohesive contact area follows the largest overlap the contact has
+    /// reached (`A = π R* δ_max`) instead of the current one
+    pub ratchet: bool,
+    /// surface tension γ of the surface liquid [N/m] (0: no liquid bridge)
+    pub surface_tension: f64,
+    /// contact angle θ of the liquid on the solid [rad], 0 ≤ θ < π/2
+    pub contact_angle: f64,
+    /// surface liquid per particle as a fraction of the particle's solid volume [-]
+    /// (the seed's water content, 15 % → 0.15)
+    pub water_content: f64,
+    /// fraction of each particle's free liquid a new bridge draws [-], 0 < φ ≤ 0.5
+    pub bridge_fraction: f64,
+    /// dynamic viscosity μ of the liquid [Pa·s] for the bridge's viscous force (0: none)
+    pub liquid_viscosity: f64,
+    /// coarse-graining ratio K ≥ 1 [-]: one model particle stands for K³ real grains (the
+    /// seed's equivalent sphere size ratio); scales the capillary force (see
+    /// [`crate::contact::WetCohesive`])
+    pub size_ratio: f64,
+}
+
+impl Default for Adhesion {
+    fn default() -> Self {
+        Self {
+            cohesion_energy_density: 0.0,
+            ratchet: false,
+            surface_tension: 0.0,
+            contact_angle: 0.0,
+            water_content: 0.0,
+            bridge_fraction: DEFAULT_BRIDGE_FRACTION,
+            liquid_viscosity: 0.0,
+            size_ratio: 1.0,
+        }
+    }
+}
+
+/// Default fraction of each particle's free liquid that a new bridge draws [-] (the value of
+/// the project's physics notes: a bridge takes 5 % of the two particles' liquid).
+pub const DEFAULT_BRIDGE_FRACTION: f64 = 0.05;
+
+impl Adhesion {
+    /// True when the material forms liquid bridges (γ > 0 and some surface liquid).
+    pub fn wet(&self) -> bool {
+        self.surface_tension > 0.0 && self.water_content > 0.0
+    }
+    /// True when the material is cohesive or wet at all.
+    pub fn active(&self) -> bool {
+        self.cohesion_energy_density > 0.0 || self.surface_tension > 0.0
+    }
 }
 
 impl Material {
@@ -91,6 +152,15 @@ pub struct PairOverride {
     pub cohesion: Option<f64>,
     /// rolling friction [-]
     pub rolling_friction: Option<f64>,
+    /// cohesion energy density [J/m³]
+    #[serde(default)]
+    pub cohesion_energy_density: Option<f64>,
+    /// surface tension of the pair's liquid bridges [N/m]
+    #[serde(default)]
+    pub surface_tension: Option<f64>,
+    /// ratchet effect on or off
+    #[serde(default)]
+    pub ratchet: Option<bool>,
 }
 
 /// Everything a contact law needs for one material pair.
@@ -119,6 +189,28 @@ pub struct PairParams {
     /// √(k_t / k_n) [-]: constant per pair in both laws (linear √(K_s/K_n), Hertz–Mindlin
     /// √(8G*/2E*)), so the shear dashpot η √(m* k_t) needs no square root of its own
     pub sqrt_kt_kn: f64,
+    /// cohesion energy density k [J/m³] of the simplified JKR cohesion `F = k A`
+    pub cohesion_density: f64,
+    /// ratchet effect: the cohesive area follows the largest overlap reached
+    pub ratchet: bool,
+    /// capillary force per effective radius at contact, `4π γ cosθ · K` [N/m] (so that
+    /// `F_0 = bridge_force · R*`; Willett et al. 2000, with the coarse-graining factor K); 0: no
+    /// liquid bridge
+    pub bridge_force: f64,
+    /// Lian et al. (1993) rupture factor `1 + θ/2` [-] of `S_c = (1 + θ/2) V^{1/3}`
+    pub rupture_factor: f64,
+    /// liquid viscosity μ [Pa·s] of the bridge's viscous force
+    pub bridge_viscosity: f64,
+    /// fraction of each particle's free liquid a new bridge draws [-]
+    pub bridge_fraction: f64,
+}
+
+impl PairParams {
+    /// True when the pair has any adhesion (cohesion or a liquid bridge).
+    #[inline(always)]
+    pub fn adhesive(&self) -> bool {
+        self.cohesion_density > 0.0 || self.bridge_force > 0.0
+    }
 }
 
 /// Per-pair parameters for every ordered pair of materials, computed once.
@@ -133,7 +225,13 @@ impl MaterialPairTable {
     ///
     /// Mixing rules where no override is given: E* and G* after Hertz and Mindlin (see
     /// [`PairParams`]); restitution, friction and cohesion are the geometric mean of the two
-    /// materials' values. The damping coefficient is calibrated for the chosen normal law so that
+    /// materials' values. Adhesion: the cohesion energy density is the geometric mean (so a
+    /// cohesive material against a non-cohesive one has none unless a pair value is given), the
+    /// ratchet is on when either material has it; the liquid of a bridge (surface tension,
+    /// contact angle, viscosity, bridge fraction, coarse-graining ratio) is that of the wetter
+    /// material (the larger γ; the first on a tie), since a dry partner brings no liquid. A pair
+    /// `surface_tension` replaces γ (the scene writes the boundary surface-tension multiplier
+    /// this way). The damping coefficient is calibrated for the chosen normal law so that
     /// a binary collision gives exactly the pair's restitution (see
     /// [`crate::contact::damping_for_restitution`]).
     pub fn build(set: &MaterialSet, overrides: &[PairOverride], model: &ContactModel) -> Self {
@@ -148,9 +246,27 @@ impl MaterialPairTable {
                 let g_star = 1.0
                     / ((2.0 - a.poisson_ratio) / a.shear_modulus()
                         + (2.0 - b.poisson_ratio) / b.shear_modulus());
+                let liquid = if b.adhesion.surface_tension > a.adhesion.surface_tension {
+                    &b.adhesion
+                } else {
+                    &a.adhesion
+                };
+                let (ad_a, ad_b) = (&a.adhesion, &b.adhesion);
                 pairs.push(PairParams {
                     e_star,
                     g_star,
+                    cohesion_density: (ad_a.cohesion_energy_density
+                        * ad_b.cohesion_energy_density)
+                        .sqrt(),
+                    ratchet: ad_a.ratchet || ad_b.ratchet,
+                    bridge_force: crate::contact::bridge_force_coefficient(
+                        liquid.surface_tension,
+                        liquid.contact_angle,
+                        liquid.size_ratio,
+                    ),
+                    rupture_factor: 1.0 + 0.5 * liquid.contact_angle,
+                    bridge_viscosity: liquid.liquid_viscosity,
+                    bridge_fraction: liquid.bridge_fraction,
                     friction: (a.friction * b.friction).sqrt(),
                     cohesion: (a.cohesion * b.cohesion).sqrt(),
                     rolling_friction: (a.rolling_friction * b.rolling_friction).sqrt(),
@@ -176,6 +292,26 @@ impl MaterialPairTable {
                 }
                 if let Some(v) = o.rolling_friction {
                     p.rolling_friction = v;
+                }
+                if let Some(v) = o.cohesion_energy_density {
+                    p.cohesion_density = v;
+                }
+                if let Some(v) = o.ratchet {
+                    p.ratchet = v;
+                }
+                if let Some(gamma) = o.surface_tension {
+                    // the liquid's other properties stay the wetter material's
+                    let (ma, mb) = (&set.materials[x], &set.materials[y]);
+                    let liquid = if mb.adhesion.surface_tension > ma.adhesion.surface_tension {
+                        &mb.adhesion
+                    } else {
+                        &ma.adhesion
+                    };
+                    p.bridge_force = crate::contact::bridge_force_coefficient(
+                        gamma,
+                        liquid.contact_angle,
+                        liquid.size_ratio,
+                    );
                 }
             }
         }
@@ -221,5 +357,11 @@ impl MaterialPairTable {
     /// All pair entries, row-major.
     pub fn entries(&self) -> &[PairParams] {
         &self.pairs
+    }
+
+    /// True when any pair is adhesive (cohesion or liquid bridge): the scene then runs the
+    /// adhesive kernel, otherwise the adhesion-free one.
+    pub fn any_adhesive(&self) -> bool {
+        self.pairs.iter().any(PairParams::adhesive)
     }
 }

@@ -5,8 +5,15 @@
 //! the summed largest displacement of any particle or wall surface point since the last build exceeds half the
 //! skin, so no contact can be missed in between. At each rebuild particles are reordered by cell
 //! (cache-friendly traversal), periodic positions are wrapped, and each pair's contact history
-//! (shear spring) is carried over to the new list by pair identity. Building is O(N).
+//! (shear spring, rolling spring, adhesive [`Bond`]) is carried over to the new list by pair
+//! identity. Building is O(N).
+//!
+//! Adhesive scenes whose liquid bridges outlast the contact widen the list by the `reach`
+//! [m]: it holds every pair closer than `r_i + r_j + reach + skin` (and every particle within
+//! `r + reach + skin` of a wall), so a bridge, which ruptures at a gap below `reach`, stays
+//! listed while it lasts; with `reach = 0` the list is the dry one.
 
+use crate::contact::Bond;
 use crate::particles::ParticleSet;
 use crate::space::{Linear, Space};
 use crate::walls::WallSet;
@@ -76,6 +83,20 @@ pub struct NeighborList<S: Space> {
     pub wall_roll_history: Vec<S::A>,
     /// true when the rolling-history columns are kept (a scene pays for them only then)
     pub keeps_roll_history: bool,
+    /// adhesive state (liquid bridge, largest overlap) of each pair, kept only when the scene
+    /// is adhesive
+    #[serde(default)]
+    pub bonds: Vec<Bond>,
+    /// adhesive state of each particle–wall pair, likewise
+    #[serde(default)]
+    pub wall_bonds: Vec<Bond>,
+    /// true when the bond columns are kept
+    #[serde(default)]
+    pub keeps_bonds: bool,
+    /// extra interaction range beyond touching [m]: the largest rupture distance of a liquid
+    /// bridge (0 without bridges)
+    #[serde(default)]
+    pub reach: f64,
     /// skin [m]
     pub skin: f64,
     /// conservative displacement bound since the last build [m]
@@ -98,6 +119,10 @@ impl<S: Space> NeighborList<S> {
             roll_history: Vec::new(),
             wall_roll_history: Vec::new(),
             keeps_roll_history: false,
+            bonds: Vec::new(),
+            wall_bonds: Vec::new(),
+            keeps_bonds: false,
+            reach: 0.0,
             skin,
             travelled: 0.0,
             builds: 0,
@@ -110,6 +135,50 @@ impl<S: Space> NeighborList<S> {
         !self.valid || self.travelled > 0.5 * self.skin
     }
 
+    /// Returns the liquid of every bridge of a particle whose `keep` entry is false to the
+    /// bridge's particles (half each; all of it to the particle of a wall bridge) and removes
+    /// those bridges, so the liquid leaves with the particles that leave; call before
+    /// [`NeighborList::compact`] with the same mask. `liquid` is the particles' free-liquid
+    /// column [m³] (empty: nothing to do).
+    pub fn release_bonds(&mut self, keep: &[bool], liquid: &mut [f64]) {
+        let n = self.offsets.len().saturating_sub(1);
+        if !self.keeps_bonds || liquid.len() != n || keep.len() != n {
+            return;
+        }
+        if self.bonds.len() == self.partner.len() {
+            for i in 0..n {
+                for k in self.offsets[i] as usize..self.offsets[i + 1] as usize {
+                    let j = self.partner[k] as usize;
+                    let b = &mut self.bonds[k];
+                    if b.liquid > 0.0 && !(keep[i] && keep[j]) {
+                        liquid[i] += 0.5 * b.liquid;
+                        liquid[j] += 0.5 * b.liquid;
+                        *b = Bond::default();
+                    }
+                }
+            }
+        }
+        if self.wall_bonds.len() == self.wall_pairs.len() {
+            for (b, &(i, _)) in self.wall_bonds.iter_mut().zip(&self.wall_pairs) {
+                if b.liquid > 0.0 && !keep[i as usize] {
+                    liquid[i as usize] += b.liquid;
+                    *b = Bond::default();
+                }
+            }
+        }
+    }
+
+    /// Total liquid held in bridges [m³] (particle pairs and particle–wall pairs).
+    pub fn bridge_liquid(&self) -> f64 {
+        self.bonds.iter().chain(&self.wall_bonds).map(|b| b.liquid).sum()
+    }
+
+    /// Number of liquid bridges (particle pairs, particle–wall pairs).
+    pub fn bridge_count(&self) -> (usize, usize) {
+        let count = |v: &[Bond]| v.iter().filter(|b| b.liquid > 0.0).count();
+        (count(&self.bonds), count(&self.wall_bonds))
+    }
+
     /// Drops the rows, partners and wall candidates of the particles whose `keep` entry is false
     /// and renumbers the rest, keeping every remaining pair's history (after
     /// [`crate::particles::ParticleSet::retain`] with the same mask).
@@ -119,6 +188,8 @@ impl<S: Space> NeighborList<S> {
             self.valid = false;
             return;
         }
+        let bonds = self.keeps_bonds && self.bonds.len() == self.partner.len();
+        let mut new_bonds = Vec::new();
         let mut new_slot = vec![u32::MAX; n];
         let mut next = 0u32;
         for (i, &k) in keep.iter().enumerate() {
@@ -143,6 +214,9 @@ impl<S: Space> NeighborList<S> {
                     if roll {
                         roll_history.push(self.roll_history[k]);
                     }
+                    if bonds {
+                        new_bonds.push(self.bonds[k]);
+                    }
                 }
             }
             offsets.push(partner.len() as u32);
@@ -153,6 +227,11 @@ impl<S: Space> NeighborList<S> {
         if roll {
             self.roll_history = roll_history;
         }
+        if bonds {
+            self.bonds = new_bonds;
+        }
+        let wbonds = self.keeps_bonds && self.wall_bonds.len() == self.wall_pairs.len();
+        let mut new_wall_bonds = Vec::new();
         let wroll =
             self.keeps_roll_history && self.wall_roll_history.len() == self.wall_pairs.len();
         let mut pairs = Vec::new();
@@ -164,12 +243,18 @@ impl<S: Space> NeighborList<S> {
                 if wroll {
                     wr.push(self.wall_roll_history[k]);
                 }
+                if wbonds {
+                    new_wall_bonds.push(self.wall_bonds[k]);
+                }
             }
         }
         self.wall_pairs = pairs;
         self.wall_history = wh;
         if wroll {
             self.wall_roll_history = wr;
+        }
+        if wbonds {
+            self.wall_bonds = new_wall_bonds;
         }
     }
 
@@ -266,7 +351,9 @@ pub fn rebuild<S: Space>(
         }
     }
     let rmax = particles.max_radius().unwrap_or(0.0);
-    let cutoff = 2.0 * rmax + list.skin;
+    // the search range beyond touching: the skin, plus the bridges' reach in adhesive scenes
+    let skin = list.skin + list.reach;
+    let cutoff = 2.0 * rmax + skin;
     // 2. grid extent
     let mut lo = [0.0f64; 3];
     let mut len = [1.0f64; 3];
@@ -367,7 +454,6 @@ pub fn rebuild<S: Space>(
     let neigh_cells = &mut scratch.neigh_cells;
     let pos = &particles.position;
     let rad = &particles.radius;
-    let skin = list.skin;
     let body = &particles.body;
     let clumped = body.len() == n;
     for i in 0..n {
@@ -465,6 +551,16 @@ pub fn rebuild<S: Space>(
             None => S::V::zero(),
         })
         .collect();
+    if list.keeps_bonds {
+        let carried = list.bonds.len() == list.partner.len();
+        list.bonds = source
+            .iter()
+            .map(|s| match *s {
+                Some((k, _)) if carried => list.bonds[k],
+                _ => Bond::default(),
+            })
+            .collect();
+    }
     if list.keeps_roll_history {
         let carried = list.roll_history.len() == list.partner.len();
         list.roll_history = source
@@ -484,8 +580,10 @@ pub fn rebuild<S: Space>(
     let mut wall_pairs = Vec::with_capacity(list.wall_pairs.len());
     let mut wall_hist = Vec::with_capacity(list.wall_pairs.len());
     let mut wall_roll = Vec::new();
+    let mut wall_bonds = Vec::new();
     let roll_carried =
         list.keeps_roll_history && list.wall_roll_history.len() == list.wall_pairs.len();
+    let bonds_carried = list.keeps_bonds && list.wall_bonds.len() == list.wall_pairs.len();
     scratch.pos3.clear();
     scratch.pos3.extend(pos.iter().map(|&x| S::to_3(x)));
     walls.candidates(&scratch.pos3, rad, skin, &mut scratch.wall_found);
@@ -504,10 +602,17 @@ pub fn rebuild<S: Space>(
                 _ => S::A::zero(),
             });
         }
+        if list.keeps_bonds {
+            wall_bonds.push(match found {
+                Some(p) if bonds_carried => list.wall_bonds[p],
+                _ => Bond::default(),
+            });
+        }
     }
     list.wall_pairs = wall_pairs;
     list.wall_history = wall_hist;
     list.wall_roll_history = wall_roll;
+    list.wall_bonds = wall_bonds;
     list.travelled = 0.0;
     list.builds += 1;
     list.valid = true;

@@ -74,6 +74,10 @@ pub struct ParticleSet<S: Space> {
     /// scene has no clump
     #[serde(default)]
     pub body: Vec<u32>,
+    /// free surface liquid of each particle [m³] (not held in a bridge); empty when the scene
+    /// has no wet material, so a dry scene pays nothing for it
+    #[serde(default)]
+    pub liquid: Vec<f64>,
     next_id: u64,
 }
 
@@ -93,6 +97,7 @@ impl<S: Space> Default for ParticleSet<S> {
             material: Vec::new(),
             side: Vec::new(),
             body: Vec::new(),
+            liquid: Vec::new(),
             next_id: 0,
         }
     }
@@ -181,6 +186,9 @@ impl<S: Space> ParticleSet<S> {
         if self.body.len() == order.len() {
             apply(&mut self.body, order);
         }
+        if self.liquid.len() == order.len() {
+            apply(&mut self.liquid, order);
+        }
     }
 
     /// Keeps the particles whose `keep` entry is true, in their order.
@@ -207,5 +215,13 @@ impl<S: Space> ParticleSet<S> {
         if self.body.len() == n {
             apply(&mut self.body, keep);
         }
+        if self.liquid.len() == n {
+            apply(&mut self.liquid, keep);
+        }
+    }
+
+    /// Total free surface liquid of the particles [m³] (0 without a liquid column).
+    pub fn free_liquid(&self) -> f64 {
+        self.liquid.iter().sum()
     }
 }

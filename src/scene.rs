@@ -5,9 +5,9 @@
 //! `scenes/x.toml:12:1: particles[0].radius: must be > 0 (got -0.001 m)`.
 //! See `scenes/*.toml` for documented examples of every section.
 
-use crate::contact::{ContactModel, Damping, NormalKind, RollingKind, TangentialKind};
+use crate::contact::{AdhesionKind, ContactModel, Damping, NormalKind, RollingKind, TangentialKind};
 use crate::integrator::Integrator;
-use crate::material::{Material, MaterialId, MaterialSet, PairOverride};
+use crate::material::{Adhesion, Material, MaterialId, MaterialSet, PairOverride};
 use crate::neighbor::Domain;
 use crate::particles::{ParticleDesc, ParticleSet, mass_and_inertia};
 use crate::sim::Simulation;
@@ -193,14 +193,22 @@ pub struct ContactSection {
     pub beta: Option<f64>,
     /// rolling resistance: "none" (default), "constant_torque" or "elastic_plastic_spring"
     pub rolling: Option<String>,
+    /// adhesion: "auto" (default: on when a material or pair is cohesive or wet), "none" or
+    /// "wet_cohesive" (on even with all-zero values)
+    pub adhesion: Option<String>,
 }
 
 /// `[[materials]]`
+///
+/// With `preset = "wet"` or `"dry"` the seed's parameter set fills every key it holds (see
+/// [`crate::wet`]); keys given beside the preset replace its values.
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MaterialSection {
     /// name
     pub name: String,
+    /// the seed's parameter set: "wet" or "dry"
+    pub preset: Option<String>,
     /// Young's modulus [Pa]
     pub youngs_modulus: Option<f64>,
     /// Poisson's ratio [-]
@@ -215,8 +223,44 @@ pub struct MaterialSection {
     #[serde(default)]
     pub cohesion: f64,
     /// rolling friction coefficient [-]
-    #[serde(default)]
-    pub rolling_friction: f64,
+    pub rolling_friction: Option<f64>,
+    /// the seed's rotational damping (0–10): rolling friction = value / 100
+    pub rotational_damping: Option<f64>,
+    /// friction coefficient against every wall material [-] (the seed's particle–boundary
+    /// friction)
+    pub boundary_friction: Option<f64>,
+    /// the seed's "use ratchet effect": cohesive area from the largest overlap reached
+    pub ratchet: Option<bool>,
+    /// the seed's particle–particle cohesion factor [-]: k = factor × 1 MJ/m³
+    pub cohesion_factor: Option<f64>,
+    /// the seed's particle–boundary cohesion factor [-], against every wall material
+    pub boundary_cohesion_factor: Option<f64>,
+    /// cohesion energy density k [J/m³] (instead of cohesion_factor)
+    pub cohesion_energy_density: Option<f64>,
+    /// the seed's "use liquid bridge"
+    pub liquid_bridge: Option<bool>,
+    /// surface tension of the surface liquid [N/m] (= J/m²)
+    pub surface_tension: Option<f64>,
+    /// surface liquid in % of the particle's solid volume (the seed's water content)
+    pub water_content: Option<f64>,
+    /// surface tension of particle–wall bridges as a multiple of surface_tension [-]
+    pub boundary_surface_tension_multiplier: Option<f64>,
+    /// coarse-graining ratio [-]: one particle stands for ratio³ real grains
+    pub equivalent_sphere_size_ratio: Option<f64>,
+    /// contact angle of the liquid [°], 0 ≤ θ < 90 (default 0)
+    pub contact_angle: Option<f64>,
+    /// liquid viscosity for the bridge's viscous force [Pa·s] (default 0: none)
+    pub liquid_viscosity: Option<f64>,
+    /// fraction of each particle's free liquid a new bridge draws [-] (default 0.05)
+    pub bridge_fraction: Option<f64>,
+}
+
+/// What a material's preset or keys ask for its pairs with the wall materials.
+#[derive(Clone, Copy, Debug, Default)]
+struct BoundaryValues {
+    friction: Option<f64>,
+    cohesion_energy_density: Option<f64>,
+    surface_tension: Option<f64>,
 }
 
 /// `[[pairs]]`: values for one material pair
@@ -233,6 +277,12 @@ pub struct PairSection {
     pub cohesion: Option<f64>,
     /// rolling friction [-]
     pub rolling_friction: Option<f64>,
+    /// cohesion energy density [J/m³]
+    pub cohesion_energy_density: Option<f64>,
+    /// surface tension of the pair's bridges [N/m]
+    pub surface_tension: Option<f64>,
+    /// ratchet effect
+    pub ratchet: Option<bool>,
 }
 
 /// One particle of an explicit list.
@@ -782,6 +832,189 @@ impl Scene {
         })
     }
 
+    /// The adhesion of material `i` (preset values replaced by the keys given) and its
+    /// boundary values, checked.
+    fn material_adhesion(
+        &self,
+        i: usize,
+        m: &MaterialSection,
+        preset: Option<crate::wet::SeedParameters>,
+    ) -> Result<(Adhesion, BoundaryValues), SceneError> {
+        let k = |s: &str| format!("materials[{i}].{s}");
+        let nonneg = |key: &str, v: Option<f64>, unit: &str| -> Result<Option<f64>, SceneError> {
+            match v {
+                Some(x) if !(x.is_finite() && x >= 0.0) => {
+                    Err(self.err(k(key), format!("must be ≥ 0 (got {x}{unit})")))
+                }
+                o => Ok(o),
+            }
+        };
+        let mut a = Adhesion::default();
+        let mut b = BoundaryValues::default();
+        // cohesion
+        if m.cohesion_factor.is_some() && m.cohesion_energy_density.is_some() {
+            return Err(self.err(
+                k("cohesion_energy_density"),
+                "give cohesion_factor or cohesion_energy_density, not both",
+            ));
+        }
+        let factor = nonneg(
+            "cohesion_factor",
+            m.cohesion_factor.or(preset.and_then(|p| p.particle_cohesion_factor)),
+            "",
+        )?;
+        let density = nonneg("cohesion_energy_density", m.cohesion_energy_density, " J/m³")?;
+        a.cohesion_energy_density = density
+            .or(factor.map(crate::wet::cohesion_energy_density_of_factor))
+            .unwrap_or(0.0);
+        a.ratchet = m.ratchet.or(preset.map(|p| p.ratchet)).unwrap_or(false);
+        b.cohesion_energy_density = nonneg(
+            "boundary_cohesion_factor",
+            m.boundary_cohesion_factor
+                .or(preset.and_then(|p| p.boundary_cohesion_factor)),
+            "",
+        )?
+        .map(crate::wet::cohesion_energy_density_of_factor);
+        b.friction = nonneg(
+            "boundary_friction",
+            m.boundary_friction.or(preset.map(|p| p.boundary_friction)),
+            "",
+        )?;
+        // liquid bridge
+        let gamma = nonneg(
+            "surface_tension",
+            m.surface_tension.or(preset.and_then(|p| p.surface_tension)),
+            " N/m",
+        )?;
+        let bridge = m
+            .liquid_bridge
+            .or(preset.map(|p| p.liquid_bridge))
+            .unwrap_or(gamma.is_some());
+        let water = m
+            .water_content
+            .or(preset.and_then(|p| p.water_content_percent));
+        let multiplier = m
+            .boundary_surface_tension_multiplier
+            .or(preset.and_then(|p| p.boundary_surface_tension_multiplier));
+        let ratio = m
+            .equivalent_sphere_size_ratio
+            .or(preset.and_then(|p| p.equivalent_sphere_size_ratio));
+        if !bridge {
+            let given = [
+                ("surface_tension", m.surface_tension.is_some()),
+                ("water_content", m.water_content.is_some()),
+                (
+                    "boundary_surface_tension_multiplier",
+                    m.boundary_surface_tension_multiplier.is_some(),
+                ),
+                (
+                    "equivalent_sphere_size_ratio",
+                    m.equivalent_sphere_size_ratio.is_some(),
+                ),
+                ("contact_angle", m.contact_angle.is_some()),
+                ("liquid_viscosity", m.liquid_viscosity.is_some()),
+                ("bridge_fraction", m.bridge_fraction.is_some()),
+            ];
+            if let Some((key, _)) = given.iter().find(|(_, g)| *g) {
+                return Err(self.err(k(key), "only used with liquid_bridge = true"));
+            }
+            return Ok((a, b));
+        }
+        let gamma = gamma.ok_or_else(|| {
+            self.err(
+                k("surface_tension"),
+                "required by liquid_bridge = true [N/m]",
+            )
+        })?;
+        let water = water.ok_or_else(|| {
+            self.err(
+                k("water_content"),
+                "required by liquid_bridge = true [% of the solid volume]",
+            )
+        })?;
+        if !(water.is_finite() && (0.0..=100.0).contains(&water)) {
+            return Err(self.err(
+                k("water_content"),
+                format!("must be in [0, 100] % of the solid volume (got {water})"),
+            ));
+        }
+        let theta = m.contact_angle.unwrap_or(0.0);
+        if !(theta.is_finite() && (0.0..90.0).contains(&theta)) {
+            return Err(self.err(
+                k("contact_angle"),
+                format!("must be in [0, 90) ° (got {theta}): a bridge needs a wetting liquid"),
+            ));
+        }
+        if let Some(r) = ratio {
+            if !(r.is_finite() && r >= 1.0) {
+                return Err(self.err(
+                    k("equivalent_sphere_size_ratio"),
+                    format!("must be ≥ 1 (got {r}): a model particle stands for ratio³ grains"),
+                ));
+            }
+        }
+        let multiplier = nonneg("boundary_surface_tension_multiplier", multiplier, "")?;
+        let mu = nonneg("liquid_viscosity", m.liquid_viscosity, " Pa·s")?;
+        let phi = m
+            .bridge_fraction
+            .unwrap_or(crate::material::DEFAULT_BRIDGE_FRACTION);
+        if !(phi.is_finite() && phi > 0.0 && phi <= 0.5) {
+            return Err(self.err(
+                k("bridge_fraction"),
+                format!("must be in (0, 0.5] (got {phi})"),
+            ));
+        }
+        a.surface_tension = gamma;
+        a.contact_angle = theta.to_radians();
+        a.water_content = water / 100.0;
+        a.bridge_fraction = phi;
+        a.liquid_viscosity = mu.unwrap_or(0.0);
+        a.size_ratio = ratio.unwrap_or(1.0);
+        b.surface_tension = multiplier.map(|x| x * gamma);
+        Ok((a, b))
+    }
+
+    /// Pair values of each material with boundary values against every wall material.
+    fn boundary_overrides(
+        &self,
+        mats: &MaterialSet,
+        boundary: &[BoundaryValues],
+        walls: &crate::walls::WallSet,
+    ) -> Result<Vec<PairOverride>, SceneError> {
+        let mut wall_mats: Vec<u16> = walls.walls.iter().map(|w| w.material).collect();
+        wall_mats.sort_unstable();
+        wall_mats.dedup();
+        let mut out = Vec::new();
+        for (i, b) in boundary.iter().enumerate() {
+            if b.friction.is_none()
+                && b.cohesion_energy_density.is_none()
+                && b.surface_tension.is_none()
+            {
+                continue;
+            }
+            for &w in &wall_mats {
+                if w as usize == i {
+                    let name = mats.get(MaterialId(w)).map_or("", |m| m.name.as_str());
+                    return Err(self.err(
+                        format!("materials[{i}]"),
+                        format!(
+                            "material \"{name}\" has boundary values (preset or boundary_* keys) and is also a wall's material; give the walls a material of their own"
+                        ),
+                    ));
+                }
+                out.push(PairOverride {
+                    a: MaterialId(i as u16),
+                    b: MaterialId(w),
+                    friction: b.friction,
+                    cohesion_energy_density: b.cohesion_energy_density,
+                    surface_tension: b.surface_tension,
+                    ..PairOverride::default()
+                });
+            }
+        }
+        Ok(out)
+    }
+
     fn build_world<S: Space>(&self) -> Result<(World<S>, BuildInfo), SceneError> {
         let f = &self.file;
         let sim = &f.simulation;
@@ -873,17 +1106,26 @@ impl Scene {
                 ));
             }
         };
-        let model = ContactModel {
+        let adhesion_key = c.adhesion.as_deref().unwrap_or("auto");
+        if !matches!(adhesion_key, "auto" | "none" | "wet_cohesive") {
+            return Err(self.err(
+                "contact.adhesion",
+                format!("must be \"auto\", \"none\" or \"wet_cohesive\" (got \"{adhesion_key}\")"),
+            ));
+        }
+        let mut model = ContactModel {
             normal,
             tangential,
             rolling,
             damping,
+            adhesion: AdhesionKind::None,
         };
         // materials
         if f.materials.is_empty() {
             return Err(self.err("materials", "at least one material is required"));
         }
         let mut mats = MaterialSet::default();
+        let mut boundary_values = Vec::with_capacity(f.materials.len());
         for (i, m) in f.materials.iter().enumerate() {
             let k = |s: &str| format!("materials[{i}].{s}");
             if mats.find(&m.name).is_some() {
@@ -907,7 +1149,16 @@ impl Scene {
                 "(-1, 0.5]",
             )?;
             let rho = self.positive(&k("density"), m.density, "kg/m³")?;
-            let e_rest = match (m.restitution, damping) {
+            let preset = match m.preset.as_deref() {
+                None => None,
+                Some(name) => Some(crate::wet::preset(name).ok_or_else(|| {
+                    self.err(
+                        k("preset"),
+                        format!("must be \"wet\" or \"dry\" (got \"{name}\")"),
+                    )
+                })?),
+            };
+            let e_rest = match (m.restitution.or(preset.map(|p| p.restitution)), damping) {
                 (Some(r), _) => {
                     if !(r.is_finite() && r > 0.0 && r <= 1.0) {
                         return Err(
@@ -921,7 +1172,7 @@ impl Scene {
                 }
                 (None, _) => 1.0,
             };
-            let mu = match (m.friction, tangential) {
+            let mu = match (m.friction.or(preset.map(|p| p.particle_friction)), tangential) {
                 (Some(mu), _) => self.range(&k("friction"), mu, 0.0, f64::MAX, "[0, ∞)")?,
                 (None, TangentialKind::Spring) => {
                     return Err(self.err(k("friction"), "required by tangential = \"spring\""));
@@ -929,13 +1180,29 @@ impl Scene {
                 (None, _) => 0.0,
             };
             let coh = self.range(&k("cohesion"), m.cohesion, 0.0, f64::MAX, "[0, ∞) N")?;
-            let mu_r = self.range(
-                &k("rolling_friction"),
-                m.rolling_friction,
-                0.0,
-                f64::MAX,
-                "[0, ∞)",
-            )?;
+            let mu_r = match (m.rolling_friction, m.rotational_damping) {
+                (Some(_), Some(_)) => {
+                    return Err(self.err(
+                        k("rotational_damping"),
+                        "give rolling_friction or rotational_damping, not both",
+                    ));
+                }
+                (Some(r), None) => {
+                    self.range(&k("rolling_friction"), r, 0.0, f64::MAX, "[0, ∞)")?
+                }
+                (None, d) => match d.or(preset.map(|p| p.rotational_damping)) {
+                    Some(d) => crate::wet::rolling_friction_of_rotational_damping(self.range(
+                        &k("rotational_damping"),
+                        d,
+                        0.0,
+                        f64::MAX,
+                        "[0, ∞)",
+                    )?),
+                    None => 0.0,
+                },
+            };
+            let (adhesion, boundary) = self.material_adhesion(i, m, preset)?;
+            boundary_values.push(boundary);
             mats.insert(Material {
                 name: m.name.clone(),
                 youngs_modulus: e,
@@ -945,6 +1212,7 @@ impl Scene {
                 friction: mu,
                 cohesion: coh,
                 rolling_friction: mu_r,
+                adhesion,
             });
         }
         let mut overrides = Vec::new();
@@ -966,6 +1234,12 @@ impl Scene {
             if let Some(c) = p.rolling_friction {
                 self.range(&k("rolling_friction"), c, 0.0, f64::MAX, "[0, ∞)")?;
             }
+            if let Some(c) = p.cohesion_energy_density {
+                self.range(&k("cohesion_energy_density"), c, 0.0, f64::MAX, "[0, ∞) J/m³")?;
+            }
+            if let Some(c) = p.surface_tension {
+                self.range(&k("surface_tension"), c, 0.0, f64::MAX, "[0, ∞) N/m")?;
+            }
             overrides.push(PairOverride {
                 a,
                 b,
@@ -973,6 +1247,9 @@ impl Scene {
                 friction: p.friction,
                 cohesion: p.cohesion,
                 rolling_friction: p.rolling_friction,
+                cohesion_energy_density: p.cohesion_energy_density,
+                surface_tension: p.surface_tension,
+                ratchet: p.ratchet,
             });
         }
         // particles
@@ -1140,8 +1417,43 @@ impl Scene {
                 None => 1,
             },
         };
-        let mut world = World::new(mats, &overrides, model, config, particles, walls, skin);
+        // the boundary values of the materials become pair values against every wall
+        // material; they come first, so a [[pairs]] entry of the same pair wins
+        let mut all_overrides = self.boundary_overrides(&mats, &boundary_values, &walls)?;
+        all_overrides.extend(overrides);
+        let table = crate::material::MaterialPairTable::build(&mats, &all_overrides, &model);
+        model.adhesion = match adhesion_key {
+            "wet_cohesive" => AdhesionKind::WetCohesive,
+            "none" => {
+                if table.any_adhesive() {
+                    return Err(self.err(
+                        "contact.adhesion",
+                        "\"none\", but a material or pair is cohesive or wet; remove their adhesion keys or use \"auto\"",
+                    ));
+                }
+                AdhesionKind::None
+            }
+            _ if table.any_adhesive() => AdhesionKind::WetCohesive,
+            _ => AdhesionKind::None,
+        };
+        let mut world = World::new(mats, &all_overrides, model, config, particles, walls, skin);
         world.flow = self.build_flow::<S>(&world.materials, thickness, 0.0)?;
+        let reach = crate::wet::prepare(&mut world);
+        for k in 0..S::DIM {
+            let dom = &world.config.domain;
+            if reach > 0.0 && dom.periodic[k] {
+                let l = S::get(&dom.hi, k) - S::get(&dom.lo, k);
+                if l < 2.0 * (2.0 * rmax + skin + reach) {
+                    return Err(self.err(
+                        "domain.periodic",
+                        format!(
+                            "the periodic length {l} m along axis {k} must be at least twice the neighbour cut-off with the liquid bridges' reach, {} m",
+                            2.0 * rmax + skin + reach
+                        ),
+                    ));
+                }
+            }
+        }
         world.state.clump_loads = vec![[nalgebra::Vector3::zeros(); 2]; clumps.len()];
         world.state.clumps = clumps;
         // time step: poured particles count as if present (the smallest size of each source,

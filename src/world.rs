@@ -6,8 +6,9 @@
 //! step through the stages of [`Stage`], in that order.
 
 use crate::contact::{
-    ConstantTorque, ContactModel, ElasticPlasticSpring, HertzNormal, LinearNormal, NoFriction,
-    NoRolling, NormalKind, RollingKind, ShearSpring, TangentialKind,
+    AdhesionKind, ConstantTorque, ContactModel, ElasticPlasticSpring, HertzNormal, LinearNormal,
+    NoAdhesion, NoFriction, NoRolling, NormalKind, RollingKind, ShearSpring, TangentialKind,
+    WetCohesive,
 };
 use crate::flow::{FlowConfig, FlowState, Tally};
 use crate::forces::{ContactStats, contact_forces, elastic_energy};
@@ -213,6 +214,16 @@ impl<S: Space> WorldState<S> {
         }
         if !p.body.is_empty() && p.body.len() != n {
             return Err("clump membership column does not match the particles".into());
+        }
+        if !p.liquid.is_empty() && p.liquid.len() != n {
+            return Err("liquid column does not match the particles".into());
+        }
+        if l.valid
+            && l.keeps_bonds
+            && ((!l.bonds.is_empty() && l.bonds.len() != l.partner.len())
+                || (!l.wall_bonds.is_empty() && l.wall_bonds.len() != l.wall_pairs.len()))
+        {
+            return Err("bond columns do not match the neighbour list".into());
         }
         if self.clump_loads.len() != self.clumps.len() {
             return Err("clump loads do not match the clumps".into());
@@ -512,16 +523,42 @@ impl<S: Space> World<S> {
         let ev = predicted.then_some(&self.pipeline.vel_eval[..]);
         let threads = self.config.threads;
         let bufs = &mut self.pipeline.thread_buffers;
-        macro_rules! go {
-            ($n:expr, $t:expr, $r:expr) => {
+        macro_rules! go_a {
+            ($n:expr, $t:expr, $r:expr, $a:expr) => {
                 if periodic {
-                    contact_forces::<S, _, _, _, true>(
-                        $n, $t, $r, p, ev, l, w, tb, &periods, dt, threads, bufs,
+                    contact_forces::<S, _, _, _, _, true>(
+                        ($n, $t, $r, $a),
+                        p,
+                        ev,
+                        l,
+                        w,
+                        tb,
+                        &periods,
+                        dt,
+                        threads,
+                        bufs,
                     )
                 } else {
-                    contact_forces::<S, _, _, _, false>(
-                        $n, $t, $r, p, ev, l, w, tb, &periods, dt, threads, bufs,
+                    contact_forces::<S, _, _, _, _, false>(
+                        ($n, $t, $r, $a),
+                        p,
+                        ev,
+                        l,
+                        w,
+                        tb,
+                        &periods,
+                        dt,
+                        threads,
+                        bufs,
                     )
+                }
+            };
+        }
+        macro_rules! go {
+            ($n:expr, $t:expr, $r:expr) => {
+                match self.contact.adhesion {
+                    AdhesionKind::None => go_a!($n, $t, $r, NoAdhesion),
+                    AdhesionKind::WetCohesive => go_a!($n, $t, $r, WetCohesive),
                 }
             };
         }
@@ -546,6 +583,23 @@ impl<S: Space> World<S> {
                 with_rolling!(HertzNormal, ShearSpring)
             }
         }
+    }
+
+    /// Evaluates the contact forces at the current state without advancing time (rebuilding
+    /// the neighbour list first when it is out of date), so a test or a probe can read the
+    /// forces [N] of prescribed positions from `state.particles.force` (gravity included).
+    /// Adhesive state changes as in a step: bridges form and rupture.
+    pub fn probe_forces(&mut self) -> ContactStats {
+        if !self.state.neighbors.valid || self.state.neighbors.needs_rebuild() {
+            self.rebuild_neighbors();
+        }
+        let g = self.config.gravity;
+        let p = &mut self.state.particles;
+        for i in 0..p.len() {
+            p.force[i] = g * p.mass[i];
+            p.torque[i] = S::A::zero();
+        }
+        self.evaluate_forces(false)
     }
 
     /// Velocity-dependent body forces, after the contacts (gravity is the accumulators'
@@ -696,6 +750,9 @@ impl<S: Space> World<S> {
                 keep[i] = false;
             }
             self.state.ledger.start_free -= ke;
+            // bridges of leaving particles give their liquid back first (it leaves with them)
+            let st = &mut self.state;
+            st.neighbors.release_bonds(&keep, &mut st.particles.liquid);
             self.state.particles.retain(&keep);
             self.state.neighbors.compact(&keep);
             if self.pipeline.vel_eval.len() == n {
@@ -788,6 +845,19 @@ impl<S: Space> World<S> {
                 }
                 if !p.body.is_empty() {
                     p.body.push(u32::MAX);
+                }
+                if !p.liquid.is_empty() {
+                    // the material's surface liquid: water content × solid volume
+                    let a = self
+                        .materials
+                        .get(crate::material::MaterialId(spec.material))
+                        .map(|m| m.adhesion)
+                        .unwrap_or_default();
+                    p.liquid.push(if a.wet() {
+                        a.water_content * m / spec.density
+                    } else {
+                        0.0
+                    });
                 }
                 if self.pipeline.vel_eval.len() + 1 == p.len() {
                     self.pipeline.vel_eval.push(spec.velocity);
