@@ -31,6 +31,9 @@ pub struct ContactStats {
     pub max_overlap_pair: (u32, u32),
     /// power the walls deliver to the particles, Σ F·(v_wall + v_surface) [W]
     pub wall_power: f64,
+    /// power of the adhesive forces (cohesion, capillary and viscous bridge forces) on the
+    /// bodies they act on, Σ F_a·(v_i − v_j) [W] (0 without adhesion)
+    pub adhesion_power: f64,
 }
 
 /// Read-only particle columns of the pair loop.
@@ -55,8 +58,8 @@ enum BondEvent {
     Rupture { i: u32, j: u32, liquid: f64 },
 }
 
-/// What one block of rows saw: contacts, largest overlap ratio and its pair.
-type RowStats = (u32, f64, (u32, u32));
+/// What one block of rows saw: contacts, largest overlap ratio and its pair, adhesion power [W].
+type RowStats = (u32, f64, (u32, u32), f64);
 
 /// Pair forces of the neighbour-list rows `rows` into `force`/`torque` (indexed by slot);
 /// `hist` is the history of those rows (starting at `offsets[rows.start]`).
@@ -91,6 +94,7 @@ fn pair_rows<
     let mut max_ratio = 0.0f64;
     let mut max_pair = (0u32, 0u32);
     let mut contacts = 0u32;
+    let mut adhesion_power = 0.0f64;
     for i in rows {
         let (a, b) = (offsets[i] as usize, offsets[i + 1] as usize);
         if a == b {
@@ -139,6 +143,7 @@ fn pair_rows<
                                 let f = nrm * fa;
                                 fi += f;
                                 force[j] -= f;
+                                adhesion_power += fa * (vi - vel[j]).inner(nrm);
                             }
                             None => {
                                 events.push(BondEvent::Rupture {
@@ -192,7 +197,9 @@ fn pair_rows<
                         j: j as u32,
                     });
                 }
-                f += nrm * adhesion.touching(pp, delta, r_eff, b);
+                let fa = adhesion.touching(pp, delta, r_eff, b);
+                f += nrm * fa;
+                adhesion_power += fa * vn;
             }
             if T::ACTIVE {
                 let vt = vrel - nrm * vn;
@@ -226,7 +233,7 @@ fn pair_rows<
         force[i] += fi;
         torque[i] += ti;
     }
-    (contacts, max_ratio, max_pair)
+    (contacts, max_ratio, max_pair, adhesion_power)
 }
 
 /// Per-thread accumulators of the parallel pair loop (pipeline scratch).
@@ -359,7 +366,7 @@ pub fn contact_forces<
             list.bonds.resize(partner.len(), Bond::default());
         }
     }
-    let (contacts, mut max_ratio, mut max_pair) = if threads == 1 {
+    let (contacts, mut max_ratio, mut max_pair, mut adhesion_power) = if threads == 1 {
         let mut spare = Vec::new();
         pair_rows::<S, N, T, R, A, PERIODIC>(
             laws,
@@ -426,7 +433,7 @@ pub fn contact_forces<
             rest_b = tail;
         }
         buffers.events.resize_with(threads, Vec::new);
-        let mut results: Vec<RowStats> = vec![(0, 0.0, (0, 0)); threads];
+        let mut results: Vec<RowStats> = vec![(0, 0.0, (0, 0), 0.0); threads];
         let cols_ref = &cols;
         rayon::scope(|s| {
             for (((((((hist, roll), bond), ev), fbuf), tbuf), res), t) in hist_blocks
@@ -460,13 +467,14 @@ pub fn contact_forces<
                 *q += *b;
             }
         }
-        let mut agg = (0u32, 0.0f64, (0u32, 0u32));
+        let mut agg = (0u32, 0.0f64, (0u32, 0u32), 0.0f64);
         for r in results {
             agg.0 += r.0;
             if r.1 > agg.1 {
                 agg.1 = r.1;
                 agg.2 = r.2;
             }
+            agg.3 += r.3;
         }
         agg
     };
@@ -594,6 +602,7 @@ pub fn contact_forces<
                     Some(fa) => {
                         let f = nrm * fa;
                         force[i] += f;
+                        adhesion_power += fa * (vel[i] - S::from_3(h.surface_velocity)).inner(nrm);
                         let f3 = S::to_3(f);
                         wall.force -= f3;
                         wall.torque -= (h.point - wall.pose.center()).cross(&f3);
@@ -637,7 +646,9 @@ pub fn contact_forces<
                     b.liquid = take;
                 }
             }
-            f += nrm * adhesion.touching(pp, delta, ri, b);
+            let fa = adhesion.touching(pp, delta, ri, b);
+            f += nrm * fa;
+            adhesion_power += fa * vn;
         }
         let mut couple = S::A::zero();
         if T::ACTIVE {
@@ -670,6 +681,7 @@ pub fn contact_forces<
     }
     st.wall_contacts = wall_contacts;
     st.wall_power = wall_power;
+    st.adhesion_power = adhesion_power;
     st.max_overlap_ratio = max_ratio;
     st.max_overlap_pair = max_pair;
     st

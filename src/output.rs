@@ -334,7 +334,8 @@ fn num(x: f64) -> String {
 
 /// The CSV header for a simulation: fixed columns (energies, contacts, the runout front and
 /// mean x of the particles), then `<wall>_fx_N,<wall>_fy_N,<wall>_fz_N` for each wall in handle
-/// order, then the flow columns of [`Simulation::flow_columns`].
+/// order, then the flow columns of [`Simulation::flow_columns`], then for an adhesive scene the
+/// liquid columns of [`crate::wet::csv_columns`].
 pub fn csv_header(sim: &Simulation) -> Vec<String> {
     let mut h: Vec<String> = [
         "time_s",
@@ -356,6 +357,9 @@ pub fn csv_header(sim: &Simulation) -> Vec<String> {
         }
     }
     for (name, _) in sim.flow_columns() {
+        h.push(name);
+    }
+    for (name, _) in crate::wet::csv_columns(sim) {
         h.push(name);
     }
     h
@@ -477,6 +481,9 @@ impl EnergyCsv {
             row.extend(f.iter().map(|&x| num(x)));
         }
         for (_, v) in sim.flow_columns() {
+            row.push(num(v));
+        }
+        for (_, v) in crate::wet::csv_columns(sim) {
             row.push(num(v));
         }
         self.record(row)

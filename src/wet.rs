@@ -175,3 +175,26 @@ pub fn liquid_budget<S: Space>(world: &World<S>) -> (f64, f64) {
         world.state.neighbors.bridge_liquid(),
     )
 }
+
+/// The wet columns of `energy.csv` for an adhesive simulation (none for a dry one, so a dry
+/// scene's file is unchanged): `liquid_bridges` and `wall_bridges` (counts),
+/// `free_liquid_m3` and `bridge_liquid_m3` (the liquid budget [m³]).
+pub fn csv_columns(sim: &crate::sim::Simulation) -> Vec<(String, f64)> {
+    fn get<S: Space>(w: &World<S>) -> Vec<(String, f64)> {
+        if w.contact.adhesion == AdhesionKind::None {
+            return Vec::new();
+        }
+        let (pp, pw) = w.state.neighbors.bridge_count();
+        let (free, held) = liquid_budget(w);
+        vec![
+            ("liquid_bridges".into(), pp as f64),
+            ("wall_bridges".into(), pw as f64),
+            ("free_liquid_m3".into(), free),
+            ("bridge_liquid_m3".into(), held),
+        ]
+    }
+    match sim {
+        crate::sim::Simulation::Planar(w) => get(w),
+        crate::sim::Simulation::Spatial(w) => get(w),
+    }
+}

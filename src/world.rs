@@ -271,8 +271,10 @@ impl<S: Space> WorldState<S> {
 
 /// Energy bookkeeping of the guard.
 ///
-/// Without numerical error the kinetic + elastic energy can only grow by the work gravity and
-/// the moving walls do on the particles: `KE + E_el ≤ E_0 + W_gravity + W_walls`. Gravity's work
+/// Without numerical error the kinetic + elastic energy can only grow by the work gravity, the
+/// moving walls and the adhesive forces do on the particles:
+/// `KE + E_el ≤ E_0 + W_gravity + W_walls + W_adhesion` (adhesion's work `Σ F_a·v_rel Δt`; its
+/// hysteresis, a bridge formed at contact and broken at a gap, only takes energy out). Gravity's work
 /// is summed from the actual displacements (`Σ m g·Δx` each step), so it stays right when
 /// particles wrap across a periodic axis along which gravity acts (a periodic chute), where
 /// `−Σ m g·x` of the wrapped positions would jump. The guard trips when the excess exceeds
@@ -291,6 +293,10 @@ pub struct EnergyLedger {
     pub released: f64,
     /// work done by walls on the particles so far [J]
     pub wall_work: f64,
+    /// work done by the adhesive forces (cohesion, liquid bridges) so far [J]: their potential
+    /// energy is not in the elastic energy, so the budget counts their work instead
+    #[serde(default)]
+    pub adhesion_work: f64,
 }
 
 /// Why the guard stopped a run.
@@ -966,6 +972,7 @@ impl<S: Space> World<S> {
         self.pipeline.contact_evaluations += st.particle_contacts as u64;
         // walls (and belt surfaces) do work on the particles
         self.state.ledger.wall_work += st.wall_power * dt;
+        self.state.ledger.adhesion_work += st.adhesion_power * dt;
         lap(&mut self.pipeline, Stage::ContactForces);
         // 5
         self.body_forces(predicted);
@@ -1040,8 +1047,12 @@ impl<S: Space> World<S> {
             .start_free
             .max(l.released)
             .max(l.wall_work.abs())
+            .max(l.adhesion_work.abs())
             .max(f64::MIN_POSITIVE);
-        (ke + el - l.start_free - l.gravity_work - l.wall_work, scale)
+        (
+            ke + el - l.start_free - l.gravity_work - l.wall_work - l.adhesion_work,
+            scale,
+        )
     }
 
     fn energy_check(&mut self) -> Result<(), InstabilityCause> {

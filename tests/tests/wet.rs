@@ -1,7 +1,10 @@
 //! Wet and cohesive material (issue 4).
 
+use demeter::contact::AdhesionKind;
 use demeter::sim::Simulation;
+use demeter::{Spatial, World};
 use demeter_tests::{build, replace_once};
+use nalgebra::Vector3;
 
 const DRY_30: &str = include_str!("../../scenes/dry_decline_30.toml");
 
@@ -105,4 +108,282 @@ fn dry_runs_are_bit_identical_to_the_build_without_wet_code() {
         }
     }
     assert!(bad.is_empty(), "changed: {bad:?}");
+}
+
+
+#[test]
+fn forced_adhesive_kernel_with_nothing_to_do_reproduces_the_dry_run_bit_for_bit() {
+    // the adhesive kernel (WetCohesive) on with all-zero adhesion: no force, no bridge, no reach
+    let (name, text, want) = dry_cases().remove(0);
+    let forced = replace_once(&text, "rolling = \"constant_torque\"", "rolling = \"constant_torque\"\nadhesion = \"wet_cohesive\"");
+    let (mut sim, _) = build(&forced, name);
+    assert_eq!(sim.contact_model().adhesion, AdhesionKind::WetCohesive);
+    let steps = (T_GOLDEN / sim.dt()).round() as u64;
+    sim.run_steps(steps).unwrap();
+    let got = state_hash(&sim);
+    println!("{name} with adhesion = \"wet_cohesive\": state hash {got:#018x} (dry golden {want:#018x})");
+    assert_eq!(got, want);
+}
+
+// ---------------------------------------------------------------------------------------------
+// two bodies at prescribed positions
+
+/// Radius of the probe spheres [m].
+const R: f64 = 0.001;
+/// Surface tension of the probe liquid [N/m] (water).
+const GAMMA: f64 = 0.072;
+/// Contact angle of the probe liquid [°].
+const THETA_DEG: f64 = 20.0;
+/// Young's modulus of the probe spheres [Pa].
+const E: f64 = 1.0e7;
+/// Poisson's ratio of the probe spheres [-].
+const NU: f64 = 0.3;
+
+/// Two equal spheres on the x axis, touching (overlap 1e-7 m), no gravity, the material's
+/// adhesion keys `adhesion`; or one sphere on the floor z = 0 with `gravity_z` [m/s²].
+fn probe_scene(adhesion: &str, on_wall: bool, gravity_z: f64) -> String {
+    let particles = if on_wall {
+        format!("{{ position = [0.0, 0.0, {:e}], radius = {R:e} }}", R - 1e-7)
+    } else {
+        format!(
+            "{{ position = [0.0, 0.0, 0.0], radius = {R:e} }}, {{ position = [{:e}, 0.0, 0.0], radius = {R:e} }}",
+            2.0 * R - 1e-7
+        )
+    };
+    let wall = if on_wall {
+        r#"
+[[walls]]
+kind = "plane"
+name = "floor"
+material = "plate"
+point = [0.0, 0.0, 0.0]
+normal = [0.0, 0.0, 1.0]
+"#
+    } else {
+        ""
+    };
+    format!(
+        r#"
+[simulation]
+dimension = 3
+duration = 0.1
+dt = "auto"
+dt_fraction = 0.1
+gravity = [0.0, 0.0, {gravity_z:e}]
+sort_particles = false
+[contact]
+normal = "hertz"
+tangential = "spring"
+damping = "restitution"
+[[materials]]
+name = "grain"
+youngs_modulus = {E:e}
+poisson_ratio = {NU}
+density = 2600.0
+restitution = 0.3
+friction = 0.5
+{adhesion}
+[[materials]]
+name = "plate"
+youngs_modulus = {E:e}
+poisson_ratio = {NU}
+density = 2600.0
+restitution = 0.3
+friction = 0.5
+[[particles]]
+kind = "list"
+material = "grain"
+entries = [ {particles} ]
+{wall}
+"#
+    )
+}
+
+/// The wet probe material: water-like liquid, 1 % water content, no cohesion.
+fn wet_keys(ratio: f64) -> String {
+    format!(
+        "liquid_bridge = true\nsurface_tension = {GAMMA}\ncontact_angle = {THETA_DEG}\nwater_content = 1.0\nequivalent_sphere_size_ratio = {ratio}"
+    )
+}
+
+fn spatial(sim: &mut Simulation) -> &mut World<Spatial> {
+    match sim {
+        Simulation::Spatial(w) => w,
+        Simulation::Planar(_) => unreachable!("3-D scene"),
+    }
+}
+
+/// Places the second sphere at centre distance `d` [m] from the first (at rest) and returns the
+/// x force on the first [N] (> 0: towards the second, attraction).
+fn pair_force_at(w: &mut World<Spatial>, d: f64) -> f64 {
+    let p = &mut w.state.particles;
+    p.position[0] = Vector3::zeros();
+    p.position[1] = Vector3::new(d, 0.0, 0.0);
+    for i in 0..2 {
+        p.velocity[i] = Vector3::zeros();
+        p.angular_velocity[i] = Vector3::zeros();
+    }
+    w.probe_forces();
+    w.state.particles.force[0].x
+}
+
+/// Willett et al. (2000), equal spheres of radius `r`: `F = 2π r γ cosθ / (1 + 2.1 S⁺ + 10 S⁺²)`,
+/// `S⁺ = (S/2) √(r/V)`, written here independently of the engine.
+fn willett(r: f64, gamma: f64, theta: f64, v: f64, s: f64) -> f64 {
+    let sp = 0.5 * s.max(0.0) * (r / v).sqrt();
+    2.0 * std::f64::consts::PI * r * gamma * theta.cos() / (1.0 + 2.1 * sp + 10.0 * sp * sp)
+}
+
+#[test]
+fn capillary_force_follows_willett_is_zero_beyond_rupture_and_returns_only_on_touching() {
+    let (mut sim, _) = build(&probe_scene(&wet_keys(1.0), false, 0.0), "probe.toml");
+    let w = spatial(&mut sim);
+    let theta = THETA_DEG.to_radians();
+    let l0 = 0.01 * 4.0 / 3.0 * std::f64::consts::PI * R.powi(3);
+    // first touch: the bridge forms and draws 5 % of each particle's liquid
+    pair_force_at(w, 2.0 * R - 1e-7);
+    let v = w.state.neighbors.bridge_liquid();
+    assert!((v - 2.0 * 0.05 * l0).abs() < 1e-12 * l0, "bridge volume {v}");
+    let s_c = (1.0 + 0.5 * theta) * v.cbrt();
+    println!("bridge volume {v:.4e} m³, rupture distance (Lian 1993) {s_c:.4e} m");
+    // separations 0 … 0.99 S_c: within 1 % of the closed form (measured: round-off)
+    let mut worst = 0.0f64;
+    for k in 0..100 {
+        let s = s_c * k as f64 / 100.0;
+        let got = pair_force_at(w, 2.0 * R + s);
+        let want = willett(R, GAMMA, theta, v, s);
+        let err = (got - want).abs() / want;
+        worst = worst.max(err);
+        if k % 20 == 0 {
+            println!("S = {s:.4e} m: F = {got:.6e} N, Willett {want:.6e} N, error {err:.2e}");
+        }
+    }
+    println!("largest relative error over 100 separations below S_c: {worst:.2e} (tolerance 1e-2)");
+    assert!(worst < 1e-2);
+    // beyond the rupture distance: no force, the liquid is back on the particles
+    let f = pair_force_at(w, 2.0 * R + 1.01 * s_c);
+    assert_eq!(f, 0.0, "force beyond rupture");
+    assert_eq!(w.state.neighbors.bridge_count(), (0, 0));
+    let free = w.state.particles.free_liquid();
+    assert!((free - 2.0 * l0).abs() < 1e-12 * l0, "liquid back on the particles: {free}");
+    // back within S_c without touching: still nothing
+    for frac in [0.9, 0.5, 0.1, 0.001] {
+        let f = pair_force_at(w, 2.0 * R + frac * s_c);
+        assert_eq!(f, 0.0, "bridge restored at {frac} S_c without touching");
+    }
+    // touching again restores it (the event of the touching evaluation, force from the next)
+    pair_force_at(w, 2.0 * R - 1e-7);
+    let f = pair_force_at(w, 2.0 * R + 0.5 * s_c);
+    let want = willett(R, GAMMA, theta, w.state.neighbors.bridge_liquid(), 0.5 * s_c);
+    println!("after touching again, at 0.5 S_c: F = {f:.6e} N (Willett {want:.6e} N)");
+    assert!((f - want).abs() < 1e-2 * want);
+}
+
+#[test]
+fn wet_spheres_pressed_and_pulled_apart_pull_off_at_the_model_force() {
+    let ratio = 3.0;
+    let (mut sim, _) = build(&probe_scene(&wet_keys(ratio), false, 0.0), "probe.toml");
+    let w = spatial(&mut sim);
+    let theta = THETA_DEG.to_radians();
+    // model pull-off: the capillary force at contact, 2π R γ cosθ (equal spheres), × K
+    let model = ratio * 2.0 * std::f64::consts::PI * R * GAMMA * theta.cos();
+    // press in to 1 % of R, then pull apart in small steps until the bridge breaks
+    let mut d = 2.0 * R - 1e-7;
+    pair_force_at(w, d);
+    let mut pull_off = f64::NEG_INFINITY;
+    let mut broke_at = None;
+    d = 2.0 * R - 0.01 * R;
+    while d < 2.5 * R {
+        let f = pair_force_at(w, d);
+        pull_off = pull_off.max(f);
+        if w.state.neighbors.bridge_count().0 == 0 {
+            broke_at = Some(d - 2.0 * R);
+            break;
+        }
+        d += 1e-7;
+    }
+    println!(
+        "pull-off {pull_off:.6e} N, model K·2πRγcosθ = {model:.6e} N (K = {ratio}); bridge broke at gap {:?} m",
+        broke_at
+    );
+    assert!((pull_off - model).abs() < 1e-3 * model, "pull-off {pull_off} vs {model}");
+    assert!(broke_at.is_some());
+}
+
+#[test]
+fn wet_sphere_on_a_wall_holds_below_the_pull_off_and_detaches_above() {
+    let theta = THETA_DEG.to_radians();
+    // sphere on a plane: 4π R γ cosθ
+    let f0 = 4.0 * std::f64::consts::PI * R * GAMMA * theta.cos();
+    let m = 2600.0 * 4.0 / 3.0 * std::f64::consts::PI * R.powi(3);
+    for (frac, holds) in [(0.8, true), (0.95, true), (1.05, false), (1.2, false)] {
+        // the pull: gravity away from the wall (+z), m g = frac × F0
+        let g = frac * f0 / m;
+        let (mut sim, _) = build(&probe_scene(&wet_keys(1.0), true, g), "probe_wall.toml");
+        sim.run_steps((0.05 / sim.dt()).round() as u64).unwrap();
+        let w = spatial(&mut sim);
+        let z = w.state.particles.position[0].z;
+        let bridges = w.state.neighbors.bridge_count().1;
+        println!(
+            "pull {frac:.2} × F0 (F0 = {f0:.4e} N, m g = {:.4e} N): centre at z = {z:.5e} m after 0.05 s, wall bridges {bridges}",
+            frac * f0
+        );
+        if holds {
+            assert!(z < R && bridges == 1, "detached at {frac} F0");
+        } else {
+            assert!(z > 1.5 * R && bridges == 0, "held at {frac} F0");
+        }
+    }
+}
+
+#[test]
+fn cohesion_pull_off_matches_the_simplified_jkr_value_and_the_ratchet_grows_it() {
+    let k = 2.0e5; // J/m³
+    let e_star = E / (2.0 * (1.0 - NU * NU));
+    let r_eff = R / 2.0;
+    let pi = std::f64::consts::PI;
+    // no ratchet: largest pull of 4/3 E*√R* δ^{3/2} − k π R* δ at δ* = R* (kπ/(2E*))²
+    let (mut sim, _) = build(
+        &probe_scene(&format!("cohesion_energy_density = {k:e}"), false, 0.0),
+        "probe_coh.toml",
+    );
+    let w = spatial(&mut sim);
+    let d_star = r_eff * (k * pi / (2.0 * e_star)).powi(2);
+    let model = k * pi * r_eff * d_star / 3.0;
+    let mut pull_off = f64::NEG_INFINITY;
+    let n = 4000;
+    for s in 0..=n {
+        let delta = 4.0 * d_star * (1.0 - s as f64 / n as f64);
+        pull_off = pull_off.max(pair_force_at(w, 2.0 * R - delta));
+    }
+    println!(
+        "simplified JKR: pull-off {pull_off:.6e} N, model k π R* δ*/3 = {model:.6e} N (δ* = {d_star:.3e} m)"
+    );
+    assert!((pull_off - model).abs() < 1e-3 * model);
+    assert_eq!(pair_force_at(w, 2.0 * R + 1e-9), 0.0, "no cohesion across a gap");
+
+    // ratchet: the pull-off is k π R* δ_max, the deepest compression of the contact
+    let (mut sim, _) = build(
+        &probe_scene(&format!("cohesion_energy_density = {k:e}\nratchet = true"), false, 0.0),
+        "probe_ratchet.toml",
+    );
+    let w = spatial(&mut sim);
+    let mut last = 0.0;
+    for depth in [0.002 * R, 0.004 * R, 0.008 * R] {
+        pair_force_at(w, 2.0 * R - depth);
+        let mut pull_off = f64::NEG_INFINITY;
+        for s in 0..=400 {
+            let delta = depth * (1.0 - s as f64 / 400.0).max(1e-9);
+            pull_off = pull_off.max(pair_force_at(w, 2.0 * R - delta));
+        }
+        let model = k * pi * r_eff * depth;
+        println!(
+            "ratchet: after compression to δ_max = {depth:.2e} m, pull-off {pull_off:.6e} N (k π R* δ_max = {model:.6e} N)"
+        );
+        assert!((pull_off - model).abs() < 1e-3 * model);
+        assert!(pull_off > 1.9 * last, "the pull-off must grow with the deepest compression");
+        last = pull_off;
+        // separating resets the ratchet
+        assert_eq!(pair_force_at(w, 2.0 * R + 1e-6), 0.0);
+    }
 }
