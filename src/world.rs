@@ -852,8 +852,9 @@ impl<S: Space> World<S> {
                 if !p.body.is_empty() {
                     p.body.push(u32::MAX);
                 }
-                if !p.liquid.is_empty() {
-                    // the material's surface liquid: water content × solid volume
+                if self.state.neighbors.reach > 0.0 && p.liquid.len() + 1 == p.len() {
+                    // a wet scene (it has a reach): the material's surface liquid, water
+                    // content × solid volume
                     let a = self
                         .materials
                         .get(crate::material::MaterialId(spec.material))

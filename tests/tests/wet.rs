@@ -387,3 +387,270 @@ fn cohesion_pull_off_matches_the_simplified_jkr_value_and_the_ratchet_grows_it()
         assert_eq!(pair_force_at(w, 2.0 * R + 1e-6), 0.0);
     }
 }
+
+// ---------------------------------------------------------------------------------------------
+// whole runs
+
+/// 150 weakly wet spheres (water, 2 % water content) flying about in a box without gravity:
+/// bridges form on every collision and rupture as the spheres fly apart again.
+const RATTLING_BOX: &str = r#"
+[simulation]
+dimension = 3
+duration = 0.05
+dt = "auto"
+gravity = [0.0, 0.0, 0.0]
+seed = 5
+[contact]
+normal = "hertz"
+tangential = "spring"
+damping = "restitution"
+[[materials]]
+name = "bead"
+youngs_modulus = 1.0e7
+poisson_ratio = 0.3
+density = 2500.0
+restitution = 0.9
+friction = 0.3
+surface_tension = 0.005
+water_content = 2.0
+contact_angle = 10.0
+liquid_viscosity = 1.0e-3
+[[materials]]
+name = "box"
+youngs_modulus = 1.0e7
+poisson_ratio = 0.3
+density = 2500.0
+restitution = 0.9
+friction = 0.3
+[[particles]]
+kind = "random"
+material = "bead"
+count = 150
+radius_range = [0.0008, 0.0012]
+min = [0.0, 0.0, 0.0]
+max = [0.02, 0.02, 0.02]
+velocity = [0.4, -0.3, 0.5]
+[[walls]]
+kind = "box"
+name = "box"
+material = "box"
+min = [0.0, 0.0, 0.0]
+max = [0.02, 0.02, 0.02]
+"#;
+
+#[test]
+fn liquid_is_conserved_across_bridge_formation_and_rupture_over_a_whole_run() {
+    let (mut sim, _) = build(RATTLING_BOX, "rattling_box.toml");
+    let steps = (0.05 / sim.dt()).round() as u64;
+    let w = spatial(&mut sim);
+    w.initialise();
+    let (free0, held0) = demeter::wet::liquid_budget(w);
+    let total0 = free0 + held0;
+    assert!(total0 > 0.0);
+    let (mut worst, mut ruptures, mut most) = (0.0f64, 0usize, (0usize, 0usize));
+    let mut before = w.state.neighbors.bridge_count();
+    for _ in 0..steps {
+        w.step().unwrap();
+        let (free, held) = demeter::wet::liquid_budget(w);
+        worst = worst.max((free + held - total0).abs() / total0);
+        let now = w.state.neighbors.bridge_count();
+        // a lower bound: net losses of bridges between two steps
+        ruptures += before.0.saturating_sub(now.0) + before.1.saturating_sub(now.1);
+        most = (most.0.max(now.0), most.1.max(now.1));
+        before = now;
+    }
+    println!(
+        "{steps} steps: liquid {total0:.6e} m³, largest relative drift of free + bridge liquid {worst:.2e} (tolerance 1e-12); at least {ruptures} ruptures, up to {} particle and {} wall bridges at once",
+        most.0, most.1
+    );
+    assert!(ruptures > 20, "too few ruptures for a strong test: {ruptures}");
+    assert!(most.1 > 0, "no wall bridge formed");
+    assert!(worst < 1e-12, "liquid drifted by {worst:e}");
+}
+
+#[test]
+fn wet_run_resumes_from_a_checkpoint_bit_for_bit() {
+    let scene = demeter_tests::parse(RATTLING_BOX, "rattling_box.toml");
+    let mut straight = scene.build().unwrap();
+    let n = (0.02 / straight.dt()).round() as u64;
+    straight.run_steps(2 * n).unwrap();
+    let mut first = scene.build().unwrap();
+    first.run_steps(n).unwrap();
+    let mut bytes = Vec::new();
+    first.save_checkpoint(&mut bytes, scene.fingerprint).unwrap();
+    let mut resumed = scene.build().unwrap();
+    resumed
+        .load_checkpoint(&mut bytes.as_slice(), scene.fingerprint)
+        .unwrap();
+    resumed.run_steps(n).unwrap();
+    let (a, b) = (state_hash(&straight), state_hash(&resumed));
+    let liquid = |s: &mut Simulation| demeter::wet::liquid_budget(spatial(s));
+    println!(
+        "checkpoint of {} bytes at step {n}; hashes {a:#018x} / {b:#018x}; liquid {:?} / {:?}",
+        bytes.len(),
+        liquid(&mut straight),
+        liquid(&mut resumed)
+    );
+    assert_eq!(a, b);
+    assert_eq!(liquid(&mut straight), liquid(&mut resumed));
+}
+
+/// 150 grains of the seed's `preset` poured from the same source onto a base disc of radius
+/// [`BASE`]; grains that roll off it are deleted.
+fn heap_scene(preset: &str) -> String {
+    format!(
+        r#"
+[simulation]
+dimension = 3
+duration = 0.6
+dt = "auto"
+dt_fraction = 0.1
+gravity = [0.0, 0.0, -9.81]
+seed = 21
+[contact]
+normal = "hertz"
+tangential = "spring"
+damping = "restitution"
+rolling = "constant_torque"
+[[materials]]
+name = "grain"
+preset = "{preset}"
+youngs_modulus = 5.0e6
+poisson_ratio = 0.3
+density = 2600.0
+[[materials]]
+name = "plate"
+youngs_modulus = 5.0e6
+poisson_ratio = 0.3
+density = 7800.0
+restitution = 0.15
+friction = 0.5
+# a rough base, the same for both sets (a [[pairs]] entry wins over the preset's boundary
+# values), so that the grains rest on it rather than roll off
+[[pairs]]
+materials = ["grain", "plate"]
+friction = 0.9
+rolling_friction = 0.3
+[[walls]]
+kind = "disc"
+name = "base"
+material = "plate"
+center = [0.0, 0.0, 0.0]
+normal = [0.0, 0.0, 1.0]
+radius = 0.02
+[[deletes]]
+name = "off"
+min = [-1.0, -1.0, -1.0]
+max = [1.0, 1.0, -0.01]
+[[inserts]]
+name = "pour"
+material = "grain"
+min = [-0.008, -0.008, 0.08]
+max = [0.008, 0.008, 0.11]
+radius_range = [0.0018, 0.0022]
+rate = 1000.0
+count = 150
+velocity = [0.0, 0.0, -0.3]
+"#
+    )
+}
+
+/// Radius of the heap's base disc [m].
+const BASE: f64 = 0.02;
+
+/// Angle of repose [°] of a heap on the fixed base (grains that roll off its edge leave the
+/// model): `atan(H / R_base)`, H the highest grain top above the base (a cone that fills the
+/// base; the fixed-base method of measuring the angle of repose).
+fn repose_angle(w: &World<Spatial>) -> f64 {
+    let p = &w.state.particles;
+    let h = (0..p.len())
+        .filter(|&i| p.position[i].z > 0.0)
+        .map(|i| p.position[i].z + p.radius[i])
+        .fold(0.0, f64::max);
+    (h / BASE).atan().to_degrees()
+}
+
+#[test]
+fn poured_wet_heap_stands_steeper_than_the_dry_heap() {
+    let mut angle = Vec::new();
+    for preset in ["dry", "wet"] {
+        let (mut sim, _) = build(&heap_scene(preset), &format!("heap_{preset}.toml"));
+        sim.run_steps((0.6 / sim.dt()).round() as u64).unwrap();
+        let w = spatial(&mut sim);
+        let a = repose_angle(w);
+        let p = &w.state.particles;
+        let on_base = p.position.iter().filter(|x| x.z > 0.0).count();
+        let fs = &w.state.flow;
+        let poured: i64 = fs.inserted.iter().map(|t| t.count).sum();
+        println!(
+            "{preset} heap: {poured} grains poured, {on_base} on the base (radius {BASE} m), angle of repose atan(H/R) = {a:.1}°, kinetic energy {:.2e} J",
+            w.kinetic_energy()
+        );
+        assert_eq!(poured, 150, "the source could not pour all its grains");
+        angle.push(a);
+    }
+    assert!(angle[1] > angle[0] + 5.0, "wet {} vs dry {}", angle[1], angle[0]);
+}
+
+const WET_30: &str = include_str!("../../scenes/wet_decline_30.toml");
+
+/// Mean speed [m/s] of the grains in the upper quarter of the layer (height above the chute).
+fn surface_speed(w: &World<Spatial>) -> f64 {
+    let p = &w.state.particles;
+    let (s, c) = (30f64.to_radians().sin(), 30f64.to_radians().cos());
+    // the chute descends along +x at 30°: height above it
+    let h: Vec<f64> = p.position.iter().map(|x| x.z * c + x.x * s).collect();
+    let mut sorted = h.clone();
+    sorted.sort_by(f64::total_cmp);
+    let cut = sorted[(0.75 * (sorted.len() - 1) as f64) as usize];
+    let top: Vec<f64> = (0..p.len())
+        .filter(|&i| h[i] >= cut)
+        .map(|i| p.velocity[i].norm())
+        .collect();
+    top.iter().sum::<f64>() / top.len() as f64
+}
+
+/// Number of clumps: groups of grains linked by gaps below a tenth of the smaller radius.
+fn clumps(w: &World<Spatial>) -> usize {
+    let p = &w.state.particles;
+    let mut parent: Vec<usize> = (0..p.len()).collect();
+    fn root(parent: &mut [usize], mut i: usize) -> usize {
+        while parent[i] != i {
+            parent[i] = parent[parent[i]];
+            i = parent[i];
+        }
+        i
+    }
+    for i in 0..p.len() {
+        for j in i + 1..p.len() {
+            let gap = (p.position[j] - p.position[i]).norm() - p.radius[i] - p.radius[j];
+            if gap < 0.1 * p.radius[i].min(p.radius[j]) {
+                let (a, b) = (root(&mut parent, i), root(&mut parent, j));
+                parent[a] = b;
+            }
+        }
+    }
+    (0..p.len()).filter(|&i| root(&mut parent, i) == i).count()
+}
+
+#[test]
+fn wet_flow_down_the_30_degree_decline_runs_out_shorter_than_the_dry_flow() {
+    let mut runout = Vec::new();
+    for (name, text) in [("dry_decline_30", DRY_30), ("wet_decline_30", WET_30)] {
+        let text = replace_once(text, "duration = 0.6 ", "duration = 0.3 ");
+        let (mut sim, _) = build(&text, name);
+        let (_, mean0) = sim.front_x();
+        sim.run_steps((0.3 / sim.dt()).round() as u64).unwrap();
+        let (front, mean) = sim.front_x();
+        let w = spatial(&mut sim);
+        println!(
+            "{name} at 0.3 s: front_x {front:.4} m, mean_x {mean0:.4} → {mean:.4} m, surface speed {:.3e} m/s, {} clumps of {} grains, bridges {:?}",
+            surface_speed(w),
+            clumps(w),
+            w.len(),
+            w.state.neighbors.bridge_count()
+        );
+        runout.push(mean - mean0);
+    }
+    assert!(runout[1] < 0.5 * runout[0], "wet runout {} vs dry {}", runout[1], runout[0]);
+}
