@@ -530,6 +530,34 @@ fn dry_declines_run_out_and_the_steeper_one_runs_farther() {
 }
 
 #[test]
+fn wet_declines_hold_back_where_the_dry_ones_run_out_and_keep_their_liquid() {
+    let dir = TempDir::new("wet-declines");
+    for angle in ["20", "30"] {
+        let (hd, dry) = run_shipped(&dir, &format!("dry_decline_{angle}"));
+        let (hw, wet) = run_shipped(&dir, &format!("wet_decline_{angle}"));
+        let (dm, wm) = (column(&hd, &dry, "mean_x_m"), column(&hw, &wet, "mean_x_m"));
+        let (df, wf) = (column(&hd, &dry, "front_x_m"), column(&hw, &wet, "front_x_m"));
+        let bridges = column(&hw, &wet, "liquid_bridges");
+        let wall_bridges = column(&hw, &wet, "wall_bridges");
+        let free = column(&hw, &wet, "free_liquid_m3");
+        let held = column(&hw, &wet, "bridge_liquid_m3");
+        // at 0.3 s (row 30), before the dry grains reach the chute's end
+        let (d_run, w_run) = (dm[30] - dm[0], wm[30] - wm[0]);
+        eprintln!(
+            "{angle}°: mean x advance at 0.3 s dry {d_run:.4} m, wet {w_run:.4} m; front dry {:.4} m, wet {:.4} m; wet bridges {} + {} on walls",
+            df[30], wf[30], bridges[30], wall_bridges[30]
+        );
+        assert!(w_run < 0.5 * d_run, "{angle}°: wet {w_run} vs dry {d_run}");
+        assert!(bridges[30] > 100.0 && wall_bridges[30] > 10.0);
+        // the liquid on the grains and in the bridges stays the initial liquid (no grain leaves)
+        let total0 = free[0] + held[0];
+        for (f, h) in free.iter().zip(&held) {
+            assert!((f + h - total0).abs() < 1e-12 * total0, "liquid {f} + {h} vs {total0}");
+        }
+    }
+}
+
+#[test]
 fn hopper_discharges_through_its_orifice_at_a_steady_rate() {
     let dir = TempDir::new("hopper");
     let (h, rows) = run_shipped(&dir, "hopper");

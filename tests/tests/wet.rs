@@ -654,3 +654,106 @@ fn wet_flow_down_the_30_degree_decline_runs_out_shorter_than_the_dry_flow() {
     }
     assert!(runout[1] < 0.5 * runout[0], "wet runout {} vs dry {}", runout[1], runout[0]);
 }
+
+// ---------------------------------------------------------------------------------------------
+// presets and scene errors
+
+#[test]
+fn presets_hold_the_seed_parameter_sets_and_map_them_onto_the_pairs() {
+    use demeter::wet::{DRY, WET};
+    // exactly as the slide lists them
+    assert_eq!(
+        (WET.particle_friction, WET.boundary_friction, WET.restitution, WET.rotational_damping),
+        (0.85, 0.75, 0.100, 1.00)
+    );
+    assert!(WET.ratchet && WET.liquid_bridge);
+    assert_eq!(
+        (WET.particle_cohesion_factor, WET.boundary_cohesion_factor),
+        (Some(0.150), Some(0.150))
+    );
+    assert_eq!(
+        (
+            WET.surface_tension,
+            WET.water_content_percent,
+            WET.boundary_surface_tension_multiplier,
+            WET.equivalent_sphere_size_ratio
+        ),
+        (Some(0.50), Some(15.0), Some(2.00), Some(15.00))
+    );
+    assert_eq!(
+        (DRY.particle_friction, DRY.boundary_friction, DRY.restitution, DRY.rotational_damping),
+        (0.30, 0.20, 0.150, 2.00)
+    );
+    assert!(!DRY.ratchet && !DRY.liquid_bridge);
+    assert_eq!(DRY.particle_cohesion_factor, None);
+    assert_eq!(DRY.surface_tension, None);
+
+    // the wet preset in a scene: grain = material 0, plate = material 1
+    let (mut sim, _) = build(&heap_scene("wet").replace(
+        "[[pairs]]\nmaterials = [\"grain\", \"plate\"]\nfriction = 0.9\nrolling_friction = 0.3\n",
+        "",
+    ), "heap_wet.toml");
+    assert_eq!(sim.contact_model().adhesion, AdhesionKind::WetCohesive);
+    let w = spatial(&mut sim);
+    let (gg, gw) = (*w.pairs.get(0, 0), *w.pairs.get(0, 1));
+    let four_pi = 4.0 * std::f64::consts::PI;
+    println!("wet grain–grain: {gg:?}\nwet grain–plate: {gw:?}");
+    assert_eq!((gg.friction, gw.friction), (0.85, 0.75));
+    assert_eq!(gg.restitution, 0.1);
+    assert_eq!(gg.rolling_friction, 0.01);
+    assert_eq!((gg.cohesion_density, gw.cohesion_density), (1.5e5, 1.5e5));
+    assert!(gg.ratchet && gw.ratchet);
+    assert!((gg.bridge_force - four_pi * 0.5 * 15.0).abs() < 1e-12);
+    assert!((gw.bridge_force - four_pi * 0.5 * 2.0 * 15.0).abs() < 1e-12);
+    assert_eq!(gg.rupture_factor, 1.0);
+    let m = w.materials.get(demeter::material::MaterialId(0)).unwrap();
+    assert_eq!(m.adhesion.water_content, 0.15);
+
+    // the dry preset: the dry friction pairs and the adhesion-free kernel
+    let (mut sim, _) = build(&heap_scene("dry").replace(
+        "[[pairs]]\nmaterials = [\"grain\", \"plate\"]\nfriction = 0.9\nrolling_friction = 0.3\n",
+        "",
+    ), "heap_dry.toml");
+    assert_eq!(sim.contact_model().adhesion, AdhesionKind::None);
+    let w = spatial(&mut sim);
+    let (gg, gw) = (*w.pairs.get(0, 0), *w.pairs.get(0, 1));
+    assert_eq!((gg.friction, gw.friction), (0.3, 0.2));
+    assert_eq!((gg.restitution, gg.rolling_friction), (0.15, 0.02));
+    assert!(!gg.adhesive() && !gw.adhesive());
+}
+
+#[test]
+fn bad_wet_parameters_are_refused_naming_file_key_and_reason() {
+    let base = probe_scene(&wet_keys(1.0), false, 0.0);
+    let cases = [
+        ("surface_tension = 0.072", "surface_tension = -0.072", "materials[0].surface_tension", "≥ 0"),
+        ("contact_angle = 20", "contact_angle = 90", "materials[0].contact_angle", "[0, 90)"),
+        ("water_content = 1.0", "water_content = -1.0", "materials[0].water_content", "[0, 100]"),
+        (
+            "equivalent_sphere_size_ratio = 1",
+            "equivalent_sphere_size_ratio = 0.5",
+            "materials[0].equivalent_sphere_size_ratio",
+            "≥ 1",
+        ),
+        ("liquid_bridge = true", "liquid_bridge = false", "materials[0].surface_tension", "only used with liquid_bridge = true"),
+        ("water_content = 1.0", "water_content = 1.0\nbridge_fraction = 0.9", "materials[0].bridge_fraction", "(0, 0.5]"),
+        ("water_content = 1.0", "water_content = 1.0\ncohesion_factor = -0.1", "materials[0].cohesion_factor", "≥ 0"),
+        ("water_content = 1.0", "water_content = 1.0\npreset = \"damp\"", "materials[0].preset", "\"wet\" or \"dry\""),
+    ];
+    for (from, to, key, reason) in cases {
+        let text = replace_once(&base, from, to);
+        let err = match demeter_tests::try_build(&text, "scenes/bad_wet.toml") {
+            Ok(_) => panic!("{to:?} was accepted"),
+            Err(e) => e.to_string(),
+        };
+        println!("{to:?}: {err}");
+        assert!(err.contains("scenes/bad_wet.toml"), "{err}");
+        assert!(err.contains(key), "{err}");
+        assert!(err.contains(reason), "{err}");
+    }
+    // a wall made of a material with boundary values: refused
+    let text = heap_scene("wet").replace("material = \"plate\"\ncenter", "material = \"grain\"\ncenter");
+    let err = demeter_tests::try_build(&text, "scenes/bad_wet.toml").err().map(|e| e.to_string());
+    println!("wall of the preset material: {err:?}");
+    assert!(err.is_some_and(|e| e.contains("materials[0]") && e.contains("material of their own")));
+}
