@@ -481,7 +481,14 @@ pub fn contact_forces<
     let reach = list.reach;
     if A::ACTIVE && !p.liquid.is_empty() {
         for ev in &buffers.events {
-            apply_bond_events(ev, &mut list.bonds, &mut p.liquid, &p.material, table, reach);
+            apply_bond_events(
+                ev,
+                &mut list.bonds,
+                &mut p.liquid,
+                &p.material,
+                table,
+                reach,
+            );
         }
     }
     let pos = &p.position;
@@ -510,7 +517,8 @@ pub fn contact_forces<
         buffers.reach_radius.extend(rad.iter().map(|r| r + reach));
     }
     if A::ACTIVE && list.wall_bonds.len() != list.wall_pairs.len() {
-        list.wall_bonds.resize(list.wall_pairs.len(), Bond::default());
+        list.wall_bonds
+            .resize(list.wall_pairs.len(), Bond::default());
     }
     {
         let wh = &list.wall_history;
@@ -518,11 +526,7 @@ pub fn contact_forces<
         walls.resolve::<S>(
             &list.wall_pairs,
             pos,
-            if widened {
-                &buffers.reach_radius
-            } else {
-                rad
-            },
+            if widened { &buffers.reach_radius } else { rad },
             &touching,
             &mut buffers.hits,
             &mut buffers.claims,
@@ -637,10 +641,10 @@ pub fn contact_forces<
         let mut f = nrm * (-fnm);
         if A::ACTIVE {
             let b = &mut list.wall_bonds[k];
-            if b.liquid == 0.0 && pp.bridge_force > 0.0 && liquid.get(i).is_some_and(|&l| l > 0.0)
-            {
+            if b.liquid == 0.0 && pp.bridge_force > 0.0 && liquid.get(i).is_some_and(|&l| l > 0.0) {
                 // a wall brings no liquid: the bridge draws the fraction φ of the particle's
-                let take = (pp.bridge_fraction * liquid[i]).min(volume_cap(reach, pp.rupture_factor));
+                let take =
+                    (pp.bridge_fraction * liquid[i]).min(volume_cap(reach, pp.rupture_factor));
                 if take > 0.0 {
                     liquid[i] -= take;
                     b.liquid = take;

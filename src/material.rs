@@ -255,8 +255,7 @@ impl MaterialPairTable {
                 pairs.push(PairParams {
                     e_star,
                     g_star,
-                    cohesion_density: (ad_a.cohesion_energy_density
-                        * ad_b.cohesion_energy_density)
+                    cohesion_density: (ad_a.cohesion_energy_density * ad_b.cohesion_energy_density)
                         .sqrt(),
                     ratchet: ad_a.ratchet || ad_b.ratchet,
                     bridge_force: crate::contact::bridge_force_coefficient(

@@ -170,7 +170,11 @@ impl<S: Space> NeighborList<S> {
 
     /// Total liquid held in bridges [m³] (particle pairs and particle–wall pairs).
     pub fn bridge_liquid(&self) -> f64 {
-        self.bonds.iter().chain(&self.wall_bonds).map(|b| b.liquid).sum()
+        self.bonds
+            .iter()
+            .chain(&self.wall_bonds)
+            .map(|b| b.liquid)
+            .sum()
     }
 
     /// Number of liquid bridges (particle pairs, particle–wall pairs).

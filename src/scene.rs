@@ -5,7 +5,9 @@
 //! `scenes/x.toml:12:1: particles[0].radius: must be > 0 (got -0.001 m)`.
 //! See `scenes/*.toml` for documented examples of every section.
 
-use crate::contact::{AdhesionKind, ContactModel, Damping, NormalKind, RollingKind, TangentialKind};
+use crate::contact::{
+    AdhesionKind, ContactModel, Damping, NormalKind, RollingKind, TangentialKind,
+};
 use crate::integrator::Integrator;
 use crate::material::{Adhesion, Material, MaterialId, MaterialSet, PairOverride};
 use crate::neighbor::Domain;
@@ -860,10 +862,15 @@ impl Scene {
         }
         let factor = nonneg(
             "cohesion_factor",
-            m.cohesion_factor.or(preset.and_then(|p| p.particle_cohesion_factor)),
+            m.cohesion_factor
+                .or(preset.and_then(|p| p.particle_cohesion_factor)),
             "",
         )?;
-        let density = nonneg("cohesion_energy_density", m.cohesion_energy_density, " J/m³")?;
+        let density = nonneg(
+            "cohesion_energy_density",
+            m.cohesion_energy_density,
+            " J/m³",
+        )?;
         a.cohesion_energy_density = density
             .or(factor.map(crate::wet::cohesion_energy_density_of_factor))
             .unwrap_or(0.0);
@@ -1172,7 +1179,10 @@ impl Scene {
                 }
                 (None, _) => 1.0,
             };
-            let mu = match (m.friction.or(preset.map(|p| p.particle_friction)), tangential) {
+            let mu = match (
+                m.friction.or(preset.map(|p| p.particle_friction)),
+                tangential,
+            ) {
                 (Some(mu), _) => self.range(&k("friction"), mu, 0.0, f64::MAX, "[0, ∞)")?,
                 (None, TangentialKind::Spring) => {
                     return Err(self.err(k("friction"), "required by tangential = \"spring\""));
@@ -1180,27 +1190,26 @@ impl Scene {
                 (None, _) => 0.0,
             };
             let coh = self.range(&k("cohesion"), m.cohesion, 0.0, f64::MAX, "[0, ∞) N")?;
-            let mu_r = match (m.rolling_friction, m.rotational_damping) {
-                (Some(_), Some(_)) => {
-                    return Err(self.err(
-                        k("rotational_damping"),
-                        "give rolling_friction or rotational_damping, not both",
-                    ));
-                }
-                (Some(r), None) => {
-                    self.range(&k("rolling_friction"), r, 0.0, f64::MAX, "[0, ∞)")?
-                }
-                (None, d) => match d.or(preset.map(|p| p.rotational_damping)) {
-                    Some(d) => crate::wet::rolling_friction_of_rotational_damping(self.range(
-                        &k("rotational_damping"),
-                        d,
-                        0.0,
-                        f64::MAX,
-                        "[0, ∞)",
-                    )?),
-                    None => 0.0,
-                },
-            };
+            let mu_r =
+                match (m.rolling_friction, m.rotational_damping) {
+                    (Some(_), Some(_)) => {
+                        return Err(self.err(
+                            k("rotational_damping"),
+                            "give rolling_friction or rotational_damping, not both",
+                        ));
+                    }
+                    (Some(r), None) => {
+                        self.range(&k("rolling_friction"), r, 0.0, f64::MAX, "[0, ∞)")?
+                    }
+                    (None, d) => {
+                        match d.or(preset.map(|p| p.rotational_damping)) {
+                            Some(d) => crate::wet::rolling_friction_of_rotational_damping(
+                                self.range(&k("rotational_damping"), d, 0.0, f64::MAX, "[0, ∞)")?,
+                            ),
+                            None => 0.0,
+                        }
+                    }
+                };
             let (adhesion, boundary) = self.material_adhesion(i, m, preset)?;
             boundary_values.push(boundary);
             mats.insert(Material {
@@ -1235,7 +1244,13 @@ impl Scene {
                 self.range(&k("rolling_friction"), c, 0.0, f64::MAX, "[0, ∞)")?;
             }
             if let Some(c) = p.cohesion_energy_density {
-                self.range(&k("cohesion_energy_density"), c, 0.0, f64::MAX, "[0, ∞) J/m³")?;
+                self.range(
+                    &k("cohesion_energy_density"),
+                    c,
+                    0.0,
+                    f64::MAX,
+                    "[0, ∞) J/m³",
+                )?;
             }
             if let Some(c) = p.surface_tension {
                 self.range(&k("surface_tension"), c, 0.0, f64::MAX, "[0, ∞) N/m")?;

@@ -132,7 +132,11 @@ pub fn prepare<S: Space>(world: &mut World<S>) -> f64 {
     }
     let st = &mut world.state;
     st.neighbors.keeps_bonds = true;
-    let mats: Vec<_> = world.materials.iter().map(|m| (m.adhesion, m.density)).collect();
+    let mats: Vec<_> = world
+        .materials
+        .iter()
+        .map(|m| (m.adhesion, m.density))
+        .collect();
     if !mats.iter().any(|(a, _)| a.wet()) {
         return 0.0;
     }

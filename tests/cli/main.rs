@@ -536,7 +536,10 @@ fn wet_declines_hold_back_where_the_dry_ones_run_out_and_keep_their_liquid() {
         let (hd, dry) = run_shipped(&dir, &format!("dry_decline_{angle}"));
         let (hw, wet) = run_shipped(&dir, &format!("wet_decline_{angle}"));
         let (dm, wm) = (column(&hd, &dry, "mean_x_m"), column(&hw, &wet, "mean_x_m"));
-        let (df, wf) = (column(&hd, &dry, "front_x_m"), column(&hw, &wet, "front_x_m"));
+        let (df, wf) = (
+            column(&hd, &dry, "front_x_m"),
+            column(&hw, &wet, "front_x_m"),
+        );
         let bridges = column(&hw, &wet, "liquid_bridges");
         let wall_bridges = column(&hw, &wet, "wall_bridges");
         let free = column(&hw, &wet, "free_liquid_m3");
@@ -552,7 +555,10 @@ fn wet_declines_hold_back_where_the_dry_ones_run_out_and_keep_their_liquid() {
         // the liquid on the grains and in the bridges stays the initial liquid (no grain leaves)
         let total0 = free[0] + held[0];
         for (f, h) in free.iter().zip(&held) {
-            assert!((f + h - total0).abs() < 1e-12 * total0, "liquid {f} + {h} vs {total0}");
+            assert!(
+                (f + h - total0).abs() < 1e-12 * total0,
+                "liquid {f} + {h} vs {total0}"
+            );
         }
     }
 }

@@ -21,7 +21,12 @@ fn state_hash(sim: &Simulation) -> u64 {
     };
     for i in 0..f.id.len() {
         eat(f.id[i]);
-        for v in [f.position[i], f.velocity[i], f.angular_velocity[i], f.force[i]] {
+        for v in [
+            f.position[i],
+            f.velocity[i],
+            f.angular_velocity[i],
+            f.force[i],
+        ] {
             for x in v {
                 eat(x.to_bits());
             }
@@ -42,7 +47,11 @@ const T_GOLDEN: f64 = 0.15;
 fn dry_cases() -> Vec<(&'static str, String, u64)> {
     let dry30 = replace_once(DRY_30, "duration = 0.6 ", "duration = 0.15 ");
     let epsr = replace_once(
-        &replace_once(&dry30, "rolling = \"constant_torque\"", "rolling = \"elastic_plastic_spring\""),
+        &replace_once(
+            &dry30,
+            "rolling = \"constant_torque\"",
+            "rolling = \"elastic_plastic_spring\"",
+        ),
         "seed = 11",
         "seed = 11\nthreads = 2",
     );
@@ -85,8 +94,16 @@ max = [0.04, 0.06]
     .to_string();
     vec![
         ("dry_decline_30 (0.15 s)", dry30, 0x6aef77557e394e1f),
-        ("dry_decline_30, elastic-plastic rolling, 2 threads", epsr, 0xc132cb3c64922f2d),
-        ("2-D linear discs with shear cohesion", lin2d, 0x35e22fb582c4321d),
+        (
+            "dry_decline_30, elastic-plastic rolling, 2 threads",
+            epsr,
+            0xc132cb3c64922f2d,
+        ),
+        (
+            "2-D linear discs with shear cohesion",
+            lin2d,
+            0x35e22fb582c4321d,
+        ),
     ]
 }
 
@@ -102,7 +119,10 @@ fn dry_runs_are_bit_identical_to_the_build_without_wet_code() {
         println!(
             "{name}: {steps} steps, {pp} + {pw} wall contacts, state hash {got:#018x} (recorded {want:#018x})"
         );
-        assert!(pp > 0 && pw > 0, "{name}: too few contacts for a strong comparison");
+        assert!(
+            pp > 0 && pw > 0,
+            "{name}: too few contacts for a strong comparison"
+        );
         if got != want {
             bad.push(name);
         }
@@ -110,18 +130,23 @@ fn dry_runs_are_bit_identical_to_the_build_without_wet_code() {
     assert!(bad.is_empty(), "changed: {bad:?}");
 }
 
-
 #[test]
 fn forced_adhesive_kernel_with_nothing_to_do_reproduces_the_dry_run_bit_for_bit() {
     // the adhesive kernel (WetCohesive) on with all-zero adhesion: no force, no bridge, no reach
     let (name, text, want) = dry_cases().remove(0);
-    let forced = replace_once(&text, "rolling = \"constant_torque\"", "rolling = \"constant_torque\"\nadhesion = \"wet_cohesive\"");
+    let forced = replace_once(
+        &text,
+        "rolling = \"constant_torque\"",
+        "rolling = \"constant_torque\"\nadhesion = \"wet_cohesive\"",
+    );
     let (mut sim, _) = build(&forced, name);
     assert_eq!(sim.contact_model().adhesion, AdhesionKind::WetCohesive);
     let steps = (T_GOLDEN / sim.dt()).round() as u64;
     sim.run_steps(steps).unwrap();
     let got = state_hash(&sim);
-    println!("{name} with adhesion = \"wet_cohesive\": state hash {got:#018x} (dry golden {want:#018x})");
+    println!(
+        "{name} with adhesion = \"wet_cohesive\": state hash {got:#018x} (dry golden {want:#018x})"
+    );
     assert_eq!(got, want);
 }
 
@@ -143,7 +168,10 @@ const NU: f64 = 0.3;
 /// adhesion keys `adhesion`; or one sphere on the floor z = 0 with `gravity_z` [m/s²].
 fn probe_scene(adhesion: &str, on_wall: bool, gravity_z: f64) -> String {
     let particles = if on_wall {
-        format!("{{ position = [0.0, 0.0, {:e}], radius = {R:e} }}", R - 1e-7)
+        format!(
+            "{{ position = [0.0, 0.0, {:e}], radius = {R:e} }}",
+            R - 1e-7
+        )
     } else {
         format!(
             "{{ position = [0.0, 0.0, 0.0], radius = {R:e} }}, {{ position = [{:e}, 0.0, 0.0], radius = {R:e} }}",
@@ -243,7 +271,10 @@ fn capillary_force_follows_willett_is_zero_beyond_rupture_and_returns_only_on_to
     // first touch: the bridge forms and draws 5 % of each particle's liquid
     pair_force_at(w, 2.0 * R - 1e-7);
     let v = w.state.neighbors.bridge_liquid();
-    assert!((v - 2.0 * 0.05 * l0).abs() < 1e-12 * l0, "bridge volume {v}");
+    assert!(
+        (v - 2.0 * 0.05 * l0).abs() < 1e-12 * l0,
+        "bridge volume {v}"
+    );
     let s_c = (1.0 + 0.5 * theta) * v.cbrt();
     println!("bridge volume {v:.4e} m³, rupture distance (Lian 1993) {s_c:.4e} m");
     // separations 0 … 0.99 S_c: within 1 % of the closed form (measured: round-off)
@@ -265,7 +296,10 @@ fn capillary_force_follows_willett_is_zero_beyond_rupture_and_returns_only_on_to
     assert_eq!(f, 0.0, "force beyond rupture");
     assert_eq!(w.state.neighbors.bridge_count(), (0, 0));
     let free = w.state.particles.free_liquid();
-    assert!((free - 2.0 * l0).abs() < 1e-12 * l0, "liquid back on the particles: {free}");
+    assert!(
+        (free - 2.0 * l0).abs() < 1e-12 * l0,
+        "liquid back on the particles: {free}"
+    );
     // back within S_c without touching: still nothing
     for frac in [0.9, 0.5, 0.1, 0.001] {
         let f = pair_force_at(w, 2.0 * R + frac * s_c);
@@ -274,7 +308,13 @@ fn capillary_force_follows_willett_is_zero_beyond_rupture_and_returns_only_on_to
     // touching again restores it (the event of the touching evaluation, force from the next)
     pair_force_at(w, 2.0 * R - 1e-7);
     let f = pair_force_at(w, 2.0 * R + 0.5 * s_c);
-    let want = willett(R, GAMMA, theta, w.state.neighbors.bridge_liquid(), 0.5 * s_c);
+    let want = willett(
+        R,
+        GAMMA,
+        theta,
+        w.state.neighbors.bridge_liquid(),
+        0.5 * s_c,
+    );
     println!("after touching again, at 0.5 S_c: F = {f:.6e} N (Willett {want:.6e} N)");
     assert!((f - want).abs() < 1e-2 * want);
 }
@@ -306,7 +346,10 @@ fn wet_spheres_pressed_and_pulled_apart_pull_off_at_the_model_force() {
         "pull-off {pull_off:.6e} N, model K·2πRγcosθ = {model:.6e} N (K = {ratio}); bridge broke at gap {:?} m",
         broke_at
     );
-    assert!((pull_off - model).abs() < 1e-3 * model, "pull-off {pull_off} vs {model}");
+    assert!(
+        (pull_off - model).abs() < 1e-3 * model,
+        "pull-off {pull_off} vs {model}"
+    );
     assert!(broke_at.is_some());
 }
 
@@ -360,11 +403,19 @@ fn cohesion_pull_off_matches_the_simplified_jkr_value_and_the_ratchet_grows_it()
         "simplified JKR: pull-off {pull_off:.6e} N, model k π R* δ*/3 = {model:.6e} N (δ* = {d_star:.3e} m)"
     );
     assert!((pull_off - model).abs() < 1e-3 * model);
-    assert_eq!(pair_force_at(w, 2.0 * R + 1e-9), 0.0, "no cohesion across a gap");
+    assert_eq!(
+        pair_force_at(w, 2.0 * R + 1e-9),
+        0.0,
+        "no cohesion across a gap"
+    );
 
     // ratchet: the pull-off is k π R* δ_max, the deepest compression of the contact
     let (mut sim, _) = build(
-        &probe_scene(&format!("cohesion_energy_density = {k:e}\nratchet = true"), false, 0.0),
+        &probe_scene(
+            &format!("cohesion_energy_density = {k:e}\nratchet = true"),
+            false,
+            0.0,
+        ),
         "probe_ratchet.toml",
     );
     let w = spatial(&mut sim);
@@ -381,7 +432,10 @@ fn cohesion_pull_off_matches_the_simplified_jkr_value_and_the_ratchet_grows_it()
             "ratchet: after compression to δ_max = {depth:.2e} m, pull-off {pull_off:.6e} N (k π R* δ_max = {model:.6e} N)"
         );
         assert!((pull_off - model).abs() < 1e-3 * model);
-        assert!(pull_off > 1.9 * last, "the pull-off must grow with the deepest compression");
+        assert!(
+            pull_off > 1.9 * last,
+            "the pull-off must grow with the deepest compression"
+        );
         last = pull_off;
         // separating resets the ratchet
         assert_eq!(pair_force_at(w, 2.0 * R + 1e-6), 0.0);
@@ -463,7 +517,10 @@ fn liquid_is_conserved_across_bridge_formation_and_rupture_over_a_whole_run() {
         "{steps} steps: liquid {total0:.6e} m³, largest relative drift of free + bridge liquid {worst:.2e} (tolerance 1e-12); at least {ruptures} ruptures, up to {} particle and {} wall bridges at once",
         most.0, most.1
     );
-    assert!(ruptures > 20, "too few ruptures for a strong test: {ruptures}");
+    assert!(
+        ruptures > 20,
+        "too few ruptures for a strong test: {ruptures}"
+    );
     assert!(most.1 > 0, "no wall bridge formed");
     assert!(worst < 1e-12, "liquid drifted by {worst:e}");
 }
@@ -477,7 +534,9 @@ fn wet_run_resumes_from_a_checkpoint_bit_for_bit() {
     let mut first = scene.build().unwrap();
     first.run_steps(n).unwrap();
     let mut bytes = Vec::new();
-    first.save_checkpoint(&mut bytes, scene.fingerprint).unwrap();
+    first
+        .save_checkpoint(&mut bytes, scene.fingerprint)
+        .unwrap();
     let mut resumed = scene.build().unwrap();
     resumed
         .load_checkpoint(&mut bytes.as_slice(), scene.fingerprint)
@@ -589,7 +648,12 @@ fn poured_wet_heap_stands_steeper_than_the_dry_heap() {
         assert_eq!(poured, 150, "the source could not pour all its grains");
         angle.push(a);
     }
-    assert!(angle[1] > angle[0] + 5.0, "wet {} vs dry {}", angle[1], angle[0]);
+    assert!(
+        angle[1] > angle[0] + 5.0,
+        "wet {} vs dry {}",
+        angle[1],
+        angle[0]
+    );
 }
 
 const WET_30: &str = include_str!("../../scenes/wet_decline_30.toml");
@@ -652,7 +716,12 @@ fn wet_flow_down_the_30_degree_decline_runs_out_shorter_than_the_dry_flow() {
         );
         runout.push(mean - mean0);
     }
-    assert!(runout[1] < 0.5 * runout[0], "wet runout {} vs dry {}", runout[1], runout[0]);
+    assert!(
+        runout[1] < 0.5 * runout[0],
+        "wet runout {} vs dry {}",
+        runout[1],
+        runout[0]
+    );
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -663,10 +732,15 @@ fn presets_hold_the_seed_parameter_sets_and_map_them_onto_the_pairs() {
     use demeter::wet::{DRY, WET};
     // exactly as the slide lists them
     assert_eq!(
-        (WET.particle_friction, WET.boundary_friction, WET.restitution, WET.rotational_damping),
+        (
+            WET.particle_friction,
+            WET.boundary_friction,
+            WET.restitution,
+            WET.rotational_damping
+        ),
         (0.85, 0.75, 0.100, 1.00)
     );
-    assert!(WET.ratchet && WET.liquid_bridge);
+    assert_eq!((WET.ratchet, WET.liquid_bridge), (true, true));
     assert_eq!(
         (WET.particle_cohesion_factor, WET.boundary_cohesion_factor),
         (Some(0.150), Some(0.150))
@@ -681,10 +755,15 @@ fn presets_hold_the_seed_parameter_sets_and_map_them_onto_the_pairs() {
         (Some(0.50), Some(15.0), Some(2.00), Some(15.00))
     );
     assert_eq!(
-        (DRY.particle_friction, DRY.boundary_friction, DRY.restitution, DRY.rotational_damping),
+        (
+            DRY.particle_friction,
+            DRY.boundary_friction,
+            DRY.restitution,
+            DRY.rotational_damping
+        ),
         (0.30, 0.20, 0.150, 2.00)
     );
-    assert!(!DRY.ratchet && !DRY.liquid_bridge);
+    assert_eq!((DRY.ratchet, DRY.liquid_bridge), (false, false));
     assert_eq!(DRY.particle_cohesion_factor, None);
     assert_eq!(DRY.surface_tension, None);
 
@@ -726,19 +805,54 @@ fn presets_hold_the_seed_parameter_sets_and_map_them_onto_the_pairs() {
 fn bad_wet_parameters_are_refused_naming_file_key_and_reason() {
     let base = probe_scene(&wet_keys(1.0), false, 0.0);
     let cases = [
-        ("surface_tension = 0.072", "surface_tension = -0.072", "materials[0].surface_tension", "≥ 0"),
-        ("contact_angle = 20", "contact_angle = 90", "materials[0].contact_angle", "[0, 90)"),
-        ("water_content = 1.0", "water_content = -1.0", "materials[0].water_content", "[0, 100]"),
+        (
+            "surface_tension = 0.072",
+            "surface_tension = -0.072",
+            "materials[0].surface_tension",
+            "≥ 0",
+        ),
+        (
+            "contact_angle = 20",
+            "contact_angle = 90",
+            "materials[0].contact_angle",
+            "[0, 90)",
+        ),
+        (
+            "water_content = 1.0",
+            "water_content = -1.0",
+            "materials[0].water_content",
+            "[0, 100]",
+        ),
         (
             "equivalent_sphere_size_ratio = 1",
             "equivalent_sphere_size_ratio = 0.5",
             "materials[0].equivalent_sphere_size_ratio",
             "≥ 1",
         ),
-        ("liquid_bridge = true", "liquid_bridge = false", "materials[0].surface_tension", "only used with liquid_bridge = true"),
-        ("water_content = 1.0", "water_content = 1.0\nbridge_fraction = 0.9", "materials[0].bridge_fraction", "(0, 0.5]"),
-        ("water_content = 1.0", "water_content = 1.0\ncohesion_factor = -0.1", "materials[0].cohesion_factor", "≥ 0"),
-        ("water_content = 1.0", "water_content = 1.0\npreset = \"damp\"", "materials[0].preset", "\"wet\" or \"dry\""),
+        (
+            "liquid_bridge = true",
+            "liquid_bridge = false",
+            "materials[0].surface_tension",
+            "only used with liquid_bridge = true",
+        ),
+        (
+            "water_content = 1.0",
+            "water_content = 1.0\nbridge_fraction = 0.9",
+            "materials[0].bridge_fraction",
+            "(0, 0.5]",
+        ),
+        (
+            "water_content = 1.0",
+            "water_content = 1.0\ncohesion_factor = -0.1",
+            "materials[0].cohesion_factor",
+            "≥ 0",
+        ),
+        (
+            "water_content = 1.0",
+            "water_content = 1.0\npreset = \"damp\"",
+            "materials[0].preset",
+            "\"wet\" or \"dry\"",
+        ),
     ];
     for (from, to, key, reason) in cases {
         let text = replace_once(&base, from, to);
@@ -752,8 +866,13 @@ fn bad_wet_parameters_are_refused_naming_file_key_and_reason() {
         assert!(err.contains(reason), "{err}");
     }
     // a wall made of a material with boundary values: refused
-    let text = heap_scene("wet").replace("material = \"plate\"\ncenter", "material = \"grain\"\ncenter");
-    let err = demeter_tests::try_build(&text, "scenes/bad_wet.toml").err().map(|e| e.to_string());
+    let text = heap_scene("wet").replace(
+        "material = \"plate\"\ncenter",
+        "material = \"grain\"\ncenter",
+    );
+    let err = demeter_tests::try_build(&text, "scenes/bad_wet.toml")
+        .err()
+        .map(|e| e.to_string());
     println!("wall of the preset material: {err:?}");
     assert!(err.is_some_and(|e| e.contains("materials[0]") && e.contains("material of their own")));
 }
