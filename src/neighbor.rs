@@ -756,4 +756,47 @@ mod tests {
         }
         assert!(moved, "the cell sort should have reordered the particles");
     }
+
+    #[test]
+    fn released_bridges_give_their_liquid_back_and_survivors_keep_theirs() {
+        let mut p = cloud(200, 4, 6.0);
+        let mut l = NeighborList::new(0.3);
+        l.keeps_bonds = true;
+        let domain = Domain::<Spatial> {
+            lo: Vector3::zeros(),
+            hi: Vector3::new(6.0, 6.0, 6.0),
+            periodic: [false; 3],
+        };
+        rebuild(
+            &mut p,
+            &WallSet::default(),
+            &domain,
+            &mut l,
+            &mut GridScratch::default(),
+            false,
+        );
+        assert!(l.pairs() > 50);
+        // a bridge of 1 m³ on every pair, 1 m³ free liquid per particle
+        for b in &mut l.bonds {
+            b.liquid = 1.0;
+        }
+        let mut liquid = vec![1.0; p.len()];
+        let total = liquid.iter().sum::<f64>() + l.bridge_liquid();
+        let keep: Vec<bool> = (0..p.len()).map(|i| i % 3 != 0).collect();
+        l.release_bonds(&keep, &mut liquid);
+        // nothing is lost in the release itself
+        let after = liquid.iter().sum::<f64>() + l.bridge_liquid();
+        assert!((after - total).abs() < 1e-9 * total);
+        // the bridges left are exactly those between two kept particles
+        for i in 0..p.len() {
+            for k in l.offsets[i] as usize..l.offsets[i + 1] as usize {
+                let j = l.partner[k] as usize;
+                assert_eq!(l.bonds[k].liquid > 0.0, keep[i] && keep[j]);
+            }
+        }
+        let kept_bridges = l.bridge_count().0;
+        l.compact(&keep);
+        assert_eq!(l.bonds.len(), l.partner.len());
+        assert_eq!(l.bridge_count().0, kept_bridges);
+    }
 }
