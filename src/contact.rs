@@ -506,7 +506,9 @@ impl AdhesionLaw for NoAdhesion {
 /// volume, rupture distance) stays at the model scale.
 ///
 /// The repulsive contact force, friction cap and rolling resistance are those of the dry
-/// contact; the attraction is added to the normal force, and only pulls (it never pushes).
+/// contact (the cap sees the repulsive force); the adhesive force is added along the normal.
+/// Cohesion and capillary force only pull; the viscous force resists the normal relative
+/// motion either way.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct WetCohesive;
 
