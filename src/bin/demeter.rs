@@ -541,6 +541,22 @@ fn check(path: &Path) -> Result<(), CliError> {
         law.push_str(&format!(", β {b:e} s"));
     }
     println!("{law}");
+    if sim.contact_model().adhesion != demeter::contact::AdhesionKind::None {
+        println!("adhesion: simplified JKR cohesion with ratchet, Willett liquid bridges");
+        for m in mats.iter().filter(|m| m.adhesion.active()) {
+            let a = &m.adhesion;
+            println!(
+                "  {}: cohesion {:e} J/m³{}, surface tension {} N/m, contact angle {:.1}°, water {} % of the solid volume, size ratio {}",
+                m.name,
+                a.cohesion_energy_density,
+                if a.ratchet { " (ratchet)" } else { "" },
+                a.surface_tension,
+                a.contact_angle.to_degrees(),
+                100.0 * a.water_content,
+                a.size_ratio
+            );
+        }
+    }
     let integrator = sim.integrator().name();
     println!("integrator: {integrator}");
     let walls = sim.wall_forces();

@@ -492,37 +492,76 @@ min = [0.0, 0.0, 0.0]
 max = [0.02, 0.02, 0.02]
 "#;
 
+/// The rattling box in 2-D: 60 discs (1 mm thick) in a square.
+fn rattling_box_2d() -> String {
+    let t = replace_once(RATTLING_BOX, "dimension = 3", "dimension = 2");
+    let t = replace_once(&t, "gravity = [0.0, 0.0, 0.0]", "gravity = [0.0, 0.0]");
+    let t = replace_once(&t, "count = 150", "count = 60");
+    let t = replace_once(&t, "seed = 5", "seed = 5\nthickness = 0.001");
+    let t = replace_once(
+        &t,
+        "min = [0.0, 0.0, 0.0]\nmax = [0.02, 0.02, 0.02]\nvelocity = [0.4, -0.3, 0.5]",
+        "min = [0.0, 0.0]\nmax = [0.02, 0.02]\nvelocity = [0.4, -0.3]",
+    );
+    replace_once(
+        &t,
+        "min = [0.0, 0.0, 0.0]\nmax = [0.02, 0.02, 0.02]",
+        "min = [0.0, 0.0]\nmax = [0.02, 0.02]",
+    )
+}
+
+/// Runs `text` for 0.05 s checking the liquid budget after every step; returns the largest
+/// relative drift of free + bridge liquid, a lower bound of the ruptures and the largest numbers
+/// of particle and wall bridges at once.
+fn liquid_drift(text: &str, name: &str) -> (f64, usize, (usize, usize)) {
+    fn run<S: demeter::Space>(w: &mut World<S>, steps: u64) -> (f64, usize, (usize, usize)) {
+        w.initialise();
+        let (free0, held0) = demeter::wet::liquid_budget(w);
+        let total0 = free0 + held0;
+        assert!(total0 > 0.0);
+        let (mut worst, mut ruptures, mut most) = (0.0f64, 0usize, (0usize, 0usize));
+        let mut before = w.state.neighbors.bridge_count();
+        for _ in 0..steps {
+            w.step().unwrap();
+            let (free, held) = demeter::wet::liquid_budget(w);
+            worst = worst.max((free + held - total0).abs() / total0);
+            let now = w.state.neighbors.bridge_count();
+            // a lower bound: net losses of bridges between two steps
+            ruptures += before.0.saturating_sub(now.0) + before.1.saturating_sub(now.1);
+            most = (most.0.max(now.0), most.1.max(now.1));
+            before = now;
+        }
+        println!("   final kinetic energy {:.17e} J", w.kinetic_energy());
+        (worst, ruptures, most)
+    }
+    let (mut sim, _) = build(text, name);
+    let steps = (0.05 / sim.dt()).round() as u64;
+    match &mut sim {
+        Simulation::Spatial(w) => run(w, steps),
+        Simulation::Planar(w) => run(w, steps),
+    }
+}
+
 #[test]
 fn liquid_is_conserved_across_bridge_formation_and_rupture_over_a_whole_run() {
-    let (mut sim, _) = build(RATTLING_BOX, "rattling_box.toml");
-    let steps = (0.05 / sim.dt()).round() as u64;
-    let w = spatial(&mut sim);
-    w.initialise();
-    let (free0, held0) = demeter::wet::liquid_budget(w);
-    let total0 = free0 + held0;
-    assert!(total0 > 0.0);
-    let (mut worst, mut ruptures, mut most) = (0.0f64, 0usize, (0usize, 0usize));
-    let mut before = w.state.neighbors.bridge_count();
-    for _ in 0..steps {
-        w.step().unwrap();
-        let (free, held) = demeter::wet::liquid_budget(w);
-        worst = worst.max((free + held - total0).abs() / total0);
-        let now = w.state.neighbors.bridge_count();
-        // a lower bound: net losses of bridges between two steps
-        ruptures += before.0.saturating_sub(now.0) + before.1.saturating_sub(now.1);
-        most = (most.0.max(now.0), most.1.max(now.1));
-        before = now;
+    let two_threads = replace_once(RATTLING_BOX, "seed = 5", "seed = 5\nthreads = 2");
+    for (name, text) in [
+        ("3-D, serial", RATTLING_BOX.to_string()),
+        ("3-D, 2 threads", two_threads),
+        ("2-D discs", rattling_box_2d()),
+    ] {
+        let (worst, ruptures, most) = liquid_drift(&text, name);
+        println!(
+            "{name}: largest relative drift of free + bridge liquid over 0.05 s {worst:.2e} (tolerance 1e-12); at least {ruptures} ruptures, up to {} particle and {} wall bridges at once",
+            most.0, most.1
+        );
+        assert!(
+            ruptures > 20,
+            "{name}: too few ruptures for a strong test: {ruptures}"
+        );
+        assert!(most.1 > 0, "{name}: no wall bridge formed");
+        assert!(worst < 1e-12, "{name}: liquid drifted by {worst:e}");
     }
-    println!(
-        "{steps} steps: liquid {total0:.6e} m³, largest relative drift of free + bridge liquid {worst:.2e} (tolerance 1e-12); at least {ruptures} ruptures, up to {} particle and {} wall bridges at once",
-        most.0, most.1
-    );
-    assert!(
-        ruptures > 20,
-        "too few ruptures for a strong test: {ruptures}"
-    );
-    assert!(most.1 > 0, "no wall bridge formed");
-    assert!(worst < 1e-12, "liquid drifted by {worst:e}");
 }
 
 #[test]
