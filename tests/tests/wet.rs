@@ -531,7 +531,13 @@ fn liquid_drift(text: &str, name: &str) -> (f64, usize, (usize, usize)) {
             most = (most.0.max(now.0), most.1.max(now.1));
             before = now;
         }
-        println!("   final kinetic energy {:.17e} J", w.kinetic_energy());
+        // the bridges are contact history: they must have survived many neighbour rebuilds
+        let builds = w.state.neighbors.builds;
+        println!(
+            "   {builds} neighbour rebuilds; final kinetic energy {:.17e} J",
+            w.kinetic_energy()
+        );
+        assert!(builds > 5, "too few rebuilds: {builds}");
         (worst, ruptures, most)
     }
     let (mut sim, _) = build(text, name);
