@@ -691,6 +691,18 @@ fn poured_wet_heap_stands_steeper_than_the_dry_heap() {
             w.kinetic_energy()
         );
         assert_eq!(poured, 150, "the source could not pour all its grains");
+        if preset == "wet" {
+            // poured grains carry the material's liquid: 15 % of their solid volume
+            let (free, held) = demeter::wet::liquid_budget(w);
+            let want: f64 = p.mass.iter().map(|m| 0.15 * m / 2600.0).sum();
+            let bridges = w.state.neighbors.bridge_count();
+            println!(
+                "   wet heap liquid: free {free:.4e} + bridges {held:.4e} m³ (15 % of the solid volume: {want:.4e} m³), bridges {bridges:?}"
+            );
+            assert_eq!(p.len(), 150, "a wet grain left the base");
+            assert!((free + held - want).abs() < 1e-12 * want);
+            assert!(bridges.0 > 100 && bridges.1 > 5);
+        }
         angle.push(a);
     }
     assert!(
@@ -920,4 +932,33 @@ fn bad_wet_parameters_are_refused_naming_file_key_and_reason() {
         .map(|e| e.to_string());
     println!("wall of the preset material: {err:?}");
     assert!(err.is_some_and(|e| e.contains("materials[0]") && e.contains("material of their own")));
+}
+
+#[test]
+fn bridge_viscous_force_resists_the_normal_motion_as_pitois_gives_it() {
+    let mu = 1.0e-3; // Pa·s (water)
+    let keys = format!("{}\nliquid_viscosity = {mu:e}", wet_keys(1.0));
+    let (mut sim, _) = build(&probe_scene(&keys, false, 0.0), "probe_visc.toml");
+    let w = spatial(&mut sim);
+    pair_force_at(w, 2.0 * R - 1e-7);
+    let v = w.state.neighbors.bridge_liquid();
+    let s_c = (1.0 + 0.5 * THETA_DEG.to_radians()) * v.cbrt();
+    let r_eff = 0.5 * R;
+    for (gap, speed) in [(0.3 * s_c, 0.01), (0.6 * s_c, -0.02), (0.001 * R, 0.005)] {
+        let still = pair_force_at(w, 2.0 * R + gap);
+        // the second sphere moves away at `speed` [m/s] (negative: towards the first)
+        let p = &mut w.state.particles;
+        p.position[1] = Vector3::new(2.0 * R + gap, 0.0, 0.0);
+        p.velocity[1] = Vector3::new(speed, 0.0, 0.0);
+        w.probe_forces();
+        let moving = w.state.particles.force[0].x;
+        // F_v = 6π μ R*² v_sep / S, S at least 0.01 R*
+        let s = gap.max(0.01 * r_eff);
+        let want = 6.0 * std::f64::consts::PI * mu * r_eff * r_eff * speed / s;
+        println!(
+            "gap {gap:.3e} m, separation speed {speed} m/s: viscous force {:.6e} N (6πμR*²v/S = {want:.6e} N)",
+            moving - still
+        );
+        assert!(((moving - still) - want).abs() < 1e-9 * want.abs().max(1e-12));
+    }
 }
