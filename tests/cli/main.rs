@@ -530,6 +530,31 @@ fn dry_declines_run_out_and_the_steeper_one_runs_farther() {
 }
 
 #[test]
+fn every_shipped_scene_passes_check_and_wet_ones_report_their_adhesion() {
+    let mut names: Vec<PathBuf> = std::fs::read_dir(repo("scenes"))
+        .expect("scenes folder")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    names.sort();
+    assert!(names.iter().any(|p| p.ends_with("wet_decline_30.toml")));
+    for path in &names {
+        let o = demeter(&["check".as_ref(), path.as_os_str()]);
+        assert!(o.status.success(), "{}: {}", path.display(), stderr(&o));
+        let wet = path
+            .file_name()
+            .is_some_and(|n| n.to_string_lossy().starts_with("wet_"));
+        assert_eq!(
+            stdout(&o).contains("adhesion:"),
+            wet,
+            "{}: the adhesion line belongs to the wet scenes only",
+            path.display()
+        );
+    }
+    eprintln!("checked {} shipped scenes", names.len());
+}
+
+#[test]
 fn wet_declines_hold_back_where_the_dry_ones_run_out_and_keep_their_liquid() {
     let dir = TempDir::new("wet-declines");
     for angle in ["20", "30"] {
