@@ -962,3 +962,38 @@ fn bridge_viscous_force_resists_the_normal_motion_as_pitois_gives_it() {
         assert!(((moving - still) - want).abs() < 1e-9 * want.abs().max(1e-12));
     }
 }
+
+#[test]
+fn particle_wall_cohesion_pulls_off_at_the_ratchet_value() {
+    // particle–boundary cohesion: boundary factor 0.2 → k = 2e5 J/m³ on (grain, plate)
+    let k = 0.2 * demeter::wet::COHESION_FACTOR_SCALE;
+    let (mut sim, _) = build(
+        &probe_scene("boundary_cohesion_factor = 0.2\nratchet = true", true, 0.0),
+        "probe_wall_coh.toml",
+    );
+    let w = spatial(&mut sim);
+    assert_eq!(w.pairs.get(0, 1).cohesion_density, k);
+    assert_eq!(w.pairs.get(0, 0).cohesion_density, 0.0);
+    let pi = std::f64::consts::PI;
+    let force_at = |w: &mut World<Spatial>, delta: f64| {
+        let p = &mut w.state.particles;
+        p.position[0] = Vector3::new(0.0, 0.0, R - delta);
+        p.velocity[0] = Vector3::zeros();
+        w.probe_forces();
+        // > 0: pulled towards the wall
+        -w.state.particles.force[0].z
+    };
+    for depth in [0.005 * R, 0.01 * R] {
+        force_at(w, depth);
+        let pull_off = (0..=200)
+            .map(|s| force_at(w, (depth * (1.0 - s as f64 / 200.0)).max(1e-12)))
+            .fold(f64::NEG_INFINITY, f64::max);
+        // sphere on a plane: R* = R
+        let model = k * pi * R * depth;
+        println!(
+            "sphere on a wall, δ_max = {depth:.1e} m: pull-off {pull_off:.6e} N (k π R δ_max = {model:.6e} N)"
+        );
+        assert!((pull_off - model).abs() < 1e-3 * model);
+        assert_eq!(force_at(w, -1e-6), 0.0, "no cohesion across a gap");
+    }
+}
