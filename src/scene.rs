@@ -14,7 +14,9 @@ use crate::neighbor::Domain;
 use crate::particles::{ParticleDesc, ParticleSet, mass_and_inertia};
 use crate::sim::Simulation;
 use crate::space::{Linear, Planar, Space, Spatial};
-use crate::timestep::{CriticalStep, DEFAULT_SAFETY_FRACTION, critical_step};
+use crate::timestep::{
+    ADHESIVE_SAFETY_FRACTION, CriticalStep, DEFAULT_SAFETY_FRACTION, critical_step,
+};
 #[path = "scene_clumps.rs"]
 mod clumps_section;
 pub use clumps_section::ClumpSection;
@@ -1499,6 +1501,7 @@ impl Scene {
                 }
                 self.range("simulation.dt_fraction", fr, 1e-6, 1.0, "(0, 1]")?
             }
+            None if world.pairs.any_adhesive() => ADHESIVE_SAFETY_FRACTION,
             None => DEFAULT_SAFETY_FRACTION,
         };
         let (dt, overridden) = match sim.dt {

@@ -19,7 +19,8 @@
 //! * Contact damping lowers the limit of an explicit scheme by `√(1+ζ²) − ζ` (ζ the largest
 //!   damping ratio of the pairs), applied to the dynamic bounds above.
 //!
-//! `dt = "auto"` takes [`DEFAULT_SAFETY_FRACTION`] of the critical step.
+//! `dt = "auto"` takes [`DEFAULT_SAFETY_FRACTION`] of the critical step
+//! ([`ADHESIVE_SAFETY_FRACTION`] in a scene with adhesive pairs).
 
 use crate::contact::{NormalKind, TangentialKind};
 use crate::material::PairParams;
@@ -30,6 +31,13 @@ use crate::world::World;
 /// Fraction of the critical step that `dt = "auto"` uses: 0.2, EDEM's recommendation of 20 % of
 /// the Rayleigh time for dense packs, applied to both laws.
 pub const DEFAULT_SAFETY_FRACTION: f64 = 0.2;
+
+/// Fraction of the critical step that `dt = "auto"` uses when a material pair is adhesive
+/// (cohesion or liquid bridges): 0.1. The adhesive forces add no stiffness of their own, but
+/// they press the contacts deeper than the loads the estimate assumes, and a Hertz contact
+/// stiffens as √δ (the seed's wet set presses grains into the chute by up to 15 % of their
+/// radius; at 0.2 such a bed goes unstable, at 0.1 and 0.05 it settles).
+pub const ADHESIVE_SAFETY_FRACTION: f64 = 0.1;
 
 /// The critical step and how it was found.
 #[derive(Clone, Debug, PartialEq)]
