@@ -491,8 +491,9 @@ impl AdhesionLaw for NoAdhesion {
 /// al. 1993); its liquid then goes back to the two particles, half each (all of it to the
 /// particle for a wall), and no force acts until they touch again. Across the gap the
 /// optional viscous force of the liquid, `F_v = 6π μ R*² v_n / S` (Pitois, Moucheront &
-/// Chateau 2000, J. Colloid Interface Sci. 231, 26–31; Adams & Perchard 1985), resists the
-/// normal relative motion, with S at least [`VISCOUS_MIN_GAP_RATIO`] R*.
+/// Chateau 2000, J. Colloid Interface Sci. 231, 26–31; Adams & Perchard 1985, Inst. Chem. Eng.
+/// Symp. Ser. 91, 147–160), resists the normal relative motion, with S at least
+/// [`VISCOUS_MIN_GAP_RATIO`] R*.
 ///
 /// **Coarse graining** (the seed's equivalent sphere size ratio K): a model sphere of radius R
 /// stands for K³ real grains of radius R/K. Under stress similarity (Bierwisch, Kraft, Riedel
