@@ -334,7 +334,8 @@ fn num(x: f64) -> String {
 
 /// The CSV header for a simulation: fixed columns (energies, contacts, the runout front and
 /// mean x of the particles), then `<wall>_fx_N,<wall>_fy_N,<wall>_fz_N` for each wall in handle
-/// order, then the flow columns of [`Simulation::flow_columns`], the rigid bodies' columns of
+/// order, then the flow columns of [`Simulation::flow_columns`], for an adhesive scene the
+/// liquid columns of [`crate::wet::csv_columns`], the rigid bodies' columns of
 /// [`Simulation::body_columns`] and the bruise columns of [`Simulation::bruise_columns`].
 pub fn csv_header(sim: &Simulation) -> Vec<String> {
     let mut h: Vec<String> = [
@@ -359,7 +360,11 @@ pub fn csv_header(sim: &Simulation) -> Vec<String> {
     for (name, _) in sim.flow_columns() {
         h.push(name);
     }
-    for (name, _) in sim.body_columns().into_iter().chain(sim.bruise_columns()) {
+    for (name, _) in crate::wet::csv_columns(sim)
+        .into_iter()
+        .chain(sim.body_columns())
+        .chain(sim.bruise_columns())
+    {
         h.push(name);
     }
     h
@@ -483,7 +488,11 @@ impl EnergyCsv {
         for (_, v) in sim.flow_columns() {
             row.push(num(v));
         }
-        for (_, v) in sim.body_columns().into_iter().chain(sim.bruise_columns()) {
+        for (_, v) in crate::wet::csv_columns(sim)
+            .into_iter()
+            .chain(sim.body_columns())
+            .chain(sim.bruise_columns())
+        {
             row.push(num(v));
         }
         self.record(row)

@@ -481,6 +481,26 @@ pub struct WallHit {
     /// equivalent radius `√(R'R'')` with `R' = rR/(r+R)`, `R'' = r` along its cylinder
     /// (Johnson, *Contact Mechanics*, 1985, §4.2)
     pub r_eff: f64,
+    /// curvature radius of the wall at the contact [m] (infinite on flat walls)
+    pub r_wall: f64,
+    /// true when the wall is curved in one direction only there (a capsule's cylinder)
+    pub cylindrical: bool,
+}
+
+impl WallHit {
+    /// Effective radius of this contact for a particle of radius `r` [m] (see
+    /// [`WallHit::r_eff`]).
+    pub fn contact_radius(&self, r: f64) -> f64 {
+        if self.r_wall.is_infinite() {
+            return r;
+        }
+        let sphere = r * self.r_wall / (r + self.r_wall);
+        if self.cylindrical {
+            (sphere * r).sqrt()
+        } else {
+            sphere
+        }
+    }
 }
 
 /// Where on a triangle its closest point to a query point lies.
@@ -1061,7 +1081,6 @@ impl WallSet {
             if c.distance < r {
                 let mut h = self.hit(wall, pe.wall, k, i, c.point, c.normal, r - c.distance);
                 if let Prim::Capsule { a, b, radius } = pe.prim {
-                    let sphere = r * radius / (r + radius);
                     let ab = b - a;
                     let l2 = ab.norm_squared();
                     let s = if l2 > 0.0 {
@@ -1069,11 +1088,9 @@ impl WallSet {
                     } else {
                         0.0
                     };
-                    h.r_eff = if s > 0.0 && s < 1.0 {
-                        (sphere * r).sqrt()
-                    } else {
-                        sphere
-                    };
+                    h.r_wall = radius;
+                    h.cylindrical = s > 0.0 && s < 1.0;
+                    h.r_eff = h.contact_radius(r);
                 }
                 hits.push(h);
             }
@@ -1115,6 +1132,8 @@ impl WallSet {
             surface_velocity: body_velocity + belt,
             inherit: u32::MAX,
             r_eff: f64::NAN,
+            r_wall: f64::INFINITY,
+            cylindrical: false,
         }
     }
 

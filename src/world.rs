@@ -6,8 +6,9 @@
 //! step through the stages of [`Stage`], in that order.
 
 use crate::contact::{
-    ConstantTorque, ContactModel, ElasticPlasticSpring, HertzNormal, LinearNormal, NoFriction,
-    NoRolling, NormalKind, RollingKind, ShearSpring, TangentialKind,
+    AdhesionKind, ConstantTorque, ContactModel, ElasticPlasticSpring, HertzNormal, LinearNormal,
+    NoAdhesion, NoFriction, NoRolling, NormalKind, RollingKind, ShearSpring, TangentialKind,
+    WetCohesive,
 };
 use crate::flow::{FlowConfig, FlowState, Tally};
 use crate::forces::{ContactStats, contact_forces, elastic_energy};
@@ -226,6 +227,16 @@ impl<S: Space> WorldState<S> {
         if !p.body.is_empty() && p.body.len() != n {
             return Err("clump membership column does not match the particles".into());
         }
+        if !p.liquid.is_empty() && p.liquid.len() != n {
+            return Err("liquid column does not match the particles".into());
+        }
+        if l.valid
+            && l.keeps_bonds
+            && ((!l.bonds.is_empty() && l.bonds.len() != l.partner.len())
+                || (!l.wall_bonds.is_empty() && l.wall_bonds.len() != l.wall_pairs.len()))
+        {
+            return Err("bond columns do not match the neighbour list".into());
+        }
         if self.clump_loads.len() != self.clumps.len() {
             return Err("clump loads do not match the clumps".into());
         }
@@ -272,8 +283,10 @@ impl<S: Space> WorldState<S> {
 
 /// Energy bookkeeping of the guard.
 ///
-/// Without numerical error the kinetic + elastic energy can only grow by the work gravity and
-/// the moving walls do on the particles: `KE + E_el ≤ E_0 + W_gravity + W_walls`. Gravity's work
+/// Without numerical error the kinetic + elastic energy can only grow by the work gravity, the
+/// moving walls and the adhesive forces do on the particles:
+/// `KE + E_el ≤ E_0 + W_gravity + W_walls + W_adhesion` (adhesion's work `Σ F_a·v_rel Δt`; its
+/// hysteresis, a bridge formed at contact and broken at a gap, only takes energy out). Gravity's work
 /// is summed from the actual displacements (`Σ m g·Δx` each step), so it stays right when
 /// particles wrap across a periodic axis along which gravity acts (a periodic chute), where
 /// `−Σ m g·x` of the wrapped positions would jump. The guard trips when the excess exceeds
@@ -292,6 +305,10 @@ pub struct EnergyLedger {
     pub released: f64,
     /// work done by walls on the particles so far [J]
     pub wall_work: f64,
+    /// work done by the adhesive forces (cohesion, liquid bridges) so far [J]: their potential
+    /// energy is not in the elastic energy, so the budget counts their work instead
+    #[serde(default)]
+    pub adhesion_work: f64,
 }
 
 /// Why the guard stopped a run.
@@ -529,16 +546,42 @@ impl<S: Space> World<S> {
         let ev = predicted.then_some(&self.pipeline.vel_eval[..]);
         let threads = self.config.threads;
         let bufs = &mut self.pipeline.thread_buffers;
-        macro_rules! go {
-            ($n:expr, $t:expr, $r:expr) => {
+        macro_rules! go_a {
+            ($n:expr, $t:expr, $r:expr, $a:expr) => {
                 if periodic {
-                    contact_forces::<S, _, _, _, true>(
-                        $n, $t, $r, p, ev, l, w, tb, &periods, dt, threads, bufs,
+                    contact_forces::<S, _, _, _, _, true>(
+                        ($n, $t, $r, $a),
+                        p,
+                        ev,
+                        l,
+                        w,
+                        tb,
+                        &periods,
+                        dt,
+                        threads,
+                        bufs,
                     )
                 } else {
-                    contact_forces::<S, _, _, _, false>(
-                        $n, $t, $r, p, ev, l, w, tb, &periods, dt, threads, bufs,
+                    contact_forces::<S, _, _, _, _, false>(
+                        ($n, $t, $r, $a),
+                        p,
+                        ev,
+                        l,
+                        w,
+                        tb,
+                        &periods,
+                        dt,
+                        threads,
+                        bufs,
                     )
+                }
+            };
+        }
+        macro_rules! go {
+            ($n:expr, $t:expr, $r:expr) => {
+                match self.contact.adhesion {
+                    AdhesionKind::None => go_a!($n, $t, $r, NoAdhesion),
+                    AdhesionKind::WetCohesive => go_a!($n, $t, $r, WetCohesive),
                 }
             };
         }
@@ -594,6 +637,23 @@ impl<S: Space> World<S> {
             NormalKind::Linear { .. } => go!(LinearNormal),
             NormalKind::Hertz => go!(HertzNormal),
         }
+    }
+
+    /// Evaluates the contact forces at the current state without advancing time (rebuilding
+    /// the neighbour list first when it is out of date), so a test or a probe can read the
+    /// forces [N] of prescribed positions from `state.particles.force` (gravity included).
+    /// Adhesive state changes as in a step: bridges form and rupture.
+    pub fn probe_forces(&mut self) -> ContactStats {
+        if !self.state.neighbors.valid || self.state.neighbors.needs_rebuild() {
+            self.rebuild_neighbors();
+        }
+        let g = self.config.gravity;
+        let p = &mut self.state.particles;
+        for i in 0..p.len() {
+            p.force[i] = g * p.mass[i];
+            p.torque[i] = S::A::zero();
+        }
+        self.evaluate_forces(false)
     }
 
     /// Velocity-dependent body forces, after the contacts (gravity is the accumulators'
@@ -744,6 +804,9 @@ impl<S: Space> World<S> {
                 keep[i] = false;
             }
             self.state.ledger.start_free -= ke;
+            // bridges of leaving particles give their liquid back first (it leaves with them)
+            let st = &mut self.state;
+            st.neighbors.release_bonds(&keep, &mut st.particles.liquid);
             self.state.particles.retain(&keep);
             self.state.neighbors.compact(&keep);
             if self.pipeline.vel_eval.len() == n {
@@ -836,6 +899,20 @@ impl<S: Space> World<S> {
                 }
                 if !p.body.is_empty() {
                     p.body.push(u32::MAX);
+                }
+                if self.state.neighbors.reach > 0.0 && p.liquid.len() + 1 == p.len() {
+                    // a wet scene (it has a reach): the material's surface liquid, water
+                    // content × solid volume
+                    let a = self
+                        .materials
+                        .get(crate::material::MaterialId(spec.material))
+                        .map(|m| m.adhesion)
+                        .unwrap_or_default();
+                    p.liquid.push(if a.wet() {
+                        a.water_content * m / spec.density
+                    } else {
+                        0.0
+                    });
                 }
                 if self.pipeline.vel_eval.len() + 1 == p.len() {
                     self.pipeline.vel_eval.push(spec.velocity);
@@ -965,6 +1042,7 @@ impl<S: Space> World<S> {
         }
         // walls (and belt surfaces) do work on the particles
         self.state.ledger.wall_work += st.wall_power * dt;
+        self.state.ledger.adhesion_work += st.adhesion_power * dt;
         lap(&mut self.pipeline, Stage::ContactForces);
         // 5
         self.body_forces(predicted);
@@ -1050,8 +1128,12 @@ impl<S: Space> World<S> {
             .start_free
             .max(l.released)
             .max(l.wall_work.abs())
+            .max(l.adhesion_work.abs())
             .max(f64::MIN_POSITIVE);
-        (ke + el - l.start_free - l.gravity_work - l.wall_work, scale)
+        (
+            ke + el - l.start_free - l.gravity_work - l.wall_work - l.adhesion_work,
+            scale,
+        )
     }
 
     fn energy_check(&mut self) -> Result<(), InstabilityCause> {
