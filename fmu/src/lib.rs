@@ -1,90 +1,146 @@
-//! FMI co-simulation export of Demeter scenes (the C entry points come with the FMU issue).
+//! FMI co-simulation export of Demeter scenes: FMI 2.0 and FMI 3.0 entry points in one shared
+//! library, the model behind them, the generated `modelDescription.xml` and the packager.
 //!
-//! This crate starts with the time-base rule every `doStep` uses: a communication step `H` is
-//! split into `n` DEM substeps of the scene's `h`, with a round-off tolerance, and a step that
-//! does not divide is refused rather than silently changing the time base.
+//! * [`model`]: the plain-Rust model: state machine, value references, the scene from the
+//!   resource folder, [`demeter::cosim::CoupledWorld`] doing the steps;
+//! * [`fmi2`], [`fmi3`]: the C entry points, thin shells (argument checks, panic guard, status
+//!   mapping, logging through the importer's callback);
+//! * [`xml`]: `modelDescription.xml` from the scene's port table;
+//! * [`pack`]: writes `NAME.fmu` (`demeter fmu build SCENE -o NAME.fmu [--fmi 2|3]`).
+//!
+//! No global state: every instance owns its world, so several instances live in one process.
 #![warn(missing_docs)]
 // units are written in brackets (`[m/s]`), not intra-doc links
 #![allow(rustdoc::broken_intra_doc_links)]
 
-/// Relative tolerance on `H / h` being an integer: 1e-9, far above the round-off of an
-/// importer's `t + H` arithmetic (≈1e-16 relative per operation) and far below one substep.
-pub const SUBSTEP_TOLERANCE: f64 = 1e-9;
+pub mod fmi2;
+pub mod fmi3;
+pub mod model;
+pub mod pack;
+pub mod xml;
 
-/// Why a communication step cannot be split into substeps.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum SubstepError {
-    /// H or h is not a positive finite number
-    #[error("communication step {big} s and substep {small} s must be positive and finite")]
-    NotPositive {
-        /// communication step [s]
-        big: f64,
-        /// DEM substep [s]
-        small: f64,
-    },
-    /// H is not an integer multiple of h within the tolerance
-    #[error(
-        "communication step {big} s is not a multiple of the DEM step {small} s (H/h = {ratio}); use a multiple of the DEM step"
-    )]
-    NotAMultiple {
-        /// communication step [s]
-        big: f64,
-        /// DEM substep [s]
-        small: f64,
-        /// H / h
-        ratio: f64,
-    },
+use std::ffi::{CString, c_char, c_int, c_void};
+use std::path::{Path, PathBuf};
+
+/// The importer's logging callback, FMI 2 (printf-style, variadic) or FMI 3.
+#[derive(Clone, Copy, Debug)]
+pub enum LoggerFn {
+    /// `fmi2CallbackLogger`
+    V2(unsafe extern "C" fn(*mut c_void, *const c_char, c_int, *const c_char, *const c_char, ...)),
+    /// `fmi3LogMessageCallback`
+    V3(unsafe extern "C" fn(*mut c_void, c_int, *const c_char, *const c_char)),
 }
 
-/// Number of DEM substeps of size `h` [s] in a communication step `big` [s].
-///
-/// Rule: `n = round(H/h)` if `|H/h − n| ≤ SUBSTEP_TOLERANCE · max(1, H/h)` and `n ≥ 1`;
-/// otherwise the step is refused. `ceil(H/h)` without a tolerance would double-count a substep
-/// whenever the importer's H carries round-off.
-pub fn substeps(big: f64, h: f64) -> Result<u64, SubstepError> {
-    if !(big.is_finite() && h.is_finite() && big > 0.0 && h > 0.0) {
-        return Err(SubstepError::NotPositive { big, small: h });
+/// Logging through the importer's callback.
+#[derive(Debug)]
+pub struct Logger {
+    name: CString,
+    /// debug logging switched on by the importer
+    pub on: bool,
+    callback: Option<LoggerFn>,
+    env: *mut c_void,
+}
+
+impl Logger {
+    /// A logger for instance `name`.
+    pub fn new(name: &str, on: bool, callback: Option<LoggerFn>, env: *mut c_void) -> Self {
+        Self {
+            name: CString::new(name.replace('\0', " ")).unwrap_or_default(),
+            on,
+            callback,
+            env,
+        }
     }
-    let ratio = big / h;
-    let n = ratio.round();
-    if n >= 1.0 && (ratio - n).abs() <= SUBSTEP_TOLERANCE * ratio.max(1.0) {
-        Ok(n as u64)
+
+    /// Sends `msg` with `status` (FMI status code) and `category`. Errors are always sent;
+    /// other messages only with debug logging on. The text is passed as an argument of a
+    /// `"%s"` format, never as the format itself.
+    pub fn emit(&self, status: c_int, category: &str, msg: &str) {
+        if status < 2 && !self.on {
+            return;
+        }
+        let Some(cb) = self.callback else {
+            return;
+        };
+        let msg = CString::new(msg.replace('\0', " ")).unwrap_or_default();
+        let cat = CString::new(category).unwrap_or_default();
+        match cb {
+            // SAFETY: the importer's callback, called with valid NUL-terminated strings
+            LoggerFn::V2(f) => unsafe {
+                f(
+                    self.env,
+                    self.name.as_ptr(),
+                    status,
+                    cat.as_ptr(),
+                    c"%s".as_ptr(),
+                    msg.as_ptr(),
+                )
+            },
+            // SAFETY: likewise
+            LoggerFn::V3(f) => unsafe { f(self.env, status, cat.as_ptr(), msg.as_ptr()) },
+        }
+    }
+}
+
+/// The resources folder named by an FMI resource location: FMI 2 passes a `file:` URI (with
+/// or without a trailing slash, possibly percent-encoded), FMI 3 a plain path.
+pub fn resources_from_uri(loc: &str) -> Option<PathBuf> {
+    let path = if let Some(rest) = loc.strip_prefix("file://") {
+        // file:///abs/path or file://localhost/abs/path
+        let rest = rest.strip_prefix("localhost").unwrap_or(rest);
+        percent_decode(rest)?
+    } else if let Some(rest) = loc.strip_prefix("file:") {
+        percent_decode(rest)?
     } else {
-        Err(SubstepError::NotAMultiple {
-            big,
-            small: h,
-            ratio,
-        })
+        loc.to_string()
+    };
+    if path.is_empty() {
+        return None;
     }
+    Some(PathBuf::from(path))
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn communication_step_with_round_off_gives_the_intended_substeps() {
-        let h = 1.7308e-5;
-        let big = 100.0 * h * (1.0 + 3e-16);
-        assert_eq!(substeps(big, h), Ok(100));
-        // an importer's t_{k+1} − t_k
-        let (t0, t1) = (0.1_f64, 0.1 + 0.01);
-        assert_eq!(substeps(t1 - t0, 1e-4), Ok(100));
+fn percent_decode(s: &str) -> Option<String> {
+    let b = s.as_bytes();
+    let mut out = Vec::with_capacity(b.len());
+    let mut i = 0;
+    while i < b.len() {
+        if b[i] == b'%' {
+            let hex = s.get(i + 1..i + 3)?;
+            out.push(u8::from_str_radix(hex, 16).ok()?);
+            i += 3;
+        } else {
+            out.push(b[i]);
+            i += 1;
+        }
     }
+    String::from_utf8(out).ok()
+}
 
-    #[test]
-    fn communication_step_that_does_not_divide_is_refused() {
-        assert!(matches!(
-            substeps(1.5e-4, 1e-4),
-            Err(SubstepError::NotAMultiple { .. })
-        ));
-        assert!(matches!(
-            substeps(0.5e-4, 1e-4),
-            Err(SubstepError::NotAMultiple { .. })
-        ));
-        assert!(matches!(
-            substeps(-1.0, 1e-4),
-            Err(SubstepError::NotPositive { .. })
-        ));
-    }
+/// The GUID (FMI 2) and instantiation token (FMI 3) of the FMU whose resources are in `dir`:
+/// a hash of its default scene file, so an FMU packed from another scene is refused.
+pub fn guid_for(dir: &Path) -> String {
+    let text = std::fs::read(dir.join(model::DEFAULT_SCENE_FILE)).unwrap_or_default();
+    guid_of(&text)
+}
+
+/// GUID of scene text (FNV-1a 128 bits folded from two 64-bit hashes).
+pub fn guid_of(text: &[u8]) -> String {
+    let fnv = |seed: u64| {
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325 ^ seed;
+        for &x in text {
+            h ^= x as u64;
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+        h
+    };
+    let (a, b) = (fnv(0), fnv(0x9e37_79b9_7f4a_7c15));
+    format!(
+        "{{{:08x}-{:04x}-{:04x}-{:04x}-{:012x}}}",
+        a >> 32,
+        (a >> 16) & 0xffff,
+        a & 0xffff,
+        b >> 48,
+        b & 0xffff_ffff_ffff
+    )
 }
