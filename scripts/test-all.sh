@@ -17,6 +17,16 @@ cargo clippy --workspace --all-targets --locked -- -D warnings
 step "cargo doc (warnings are errors)"
 RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --locked
 
+step "Python environment for the FMU tests (fmpy from PyPI, in target/pyvenv)"
+if [ ! -x target/pyvenv/bin/python ] || ! target/pyvenv/bin/python -c "import fmpy" 2>/dev/null; then
+  python3 -m venv target/pyvenv
+  target/pyvenv/bin/pip install --quiet --disable-pip-version-check "fmpy==0.3.32"
+fi
+export DEMETER_PYTHON="$PWD/target/pyvenv/bin/python"
+
+step "FMU library and packager (the fmpy tests load the cdylib, which cargo test does not build)"
+cargo build --locked -p demeter-fmu
+
 step "cargo test (optimised test profile, one build shared by all test binaries)"
 cargo test --workspace --locked -- --test-threads=2
 

@@ -22,6 +22,11 @@ pub const ERROR: Fmi2Status = 3;
 /// fmi2Fatal
 pub const FATAL: Fmi2Status = 4;
 
+/// `fmi2Type` (an enum in C: passed as int)
+pub type Fmi2Type = c_int;
+/// `fmi2StatusKind` (an enum in C: passed as int)
+pub type Fmi2StatusKind = c_int;
+
 /// `fmi2CallbackLogger`
 pub type Fmi2Logger = Option<
     unsafe extern "C" fn(*mut c_void, *const c_char, c_int, *const c_char, *const c_char, ...),
@@ -185,7 +190,7 @@ pub unsafe extern "C" fn fmi2SetDebugLogging(
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2Instantiate(
     instance_name: *const c_char,
-    fmu_type: c_int,
+    fmu_type: Fmi2Type,
     guid: *const c_char,
     resource_location: *const c_char,
     functions: *const Fmi2CallbackFunctions,
@@ -688,7 +693,11 @@ pub unsafe extern "C" fn fmi2CancelStep(c: *mut c_void) -> Fmi2Status {
 /// # Safety
 /// FMI 2.0 argument rules.
 #[unsafe(no_mangle)]
-pub unsafe extern "C" fn fmi2GetStatus(c: *mut c_void, _s: c_int, _v: *mut c_int) -> Fmi2Status {
+pub unsafe extern "C" fn fmi2GetStatus(
+    c: *mut c_void,
+    _s: Fmi2StatusKind,
+    _v: *mut Fmi2Status,
+) -> Fmi2Status {
     unsupported(c, "fmi2GetStatus")
 }
 
@@ -699,7 +708,7 @@ pub unsafe extern "C" fn fmi2GetStatus(c: *mut c_void, _s: c_int, _v: *mut c_int
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2GetRealStatus(
     c: *mut c_void,
-    s: c_int,
+    s: Fmi2StatusKind,
     v: *mut c_double,
 ) -> Fmi2Status {
     with(c, "fmi2GetRealStatus", |comp| {
@@ -723,7 +732,7 @@ pub unsafe extern "C" fn fmi2GetRealStatus(
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2GetIntegerStatus(
     c: *mut c_void,
-    _s: c_int,
+    _s: Fmi2StatusKind,
     _v: *mut c_int,
 ) -> Fmi2Status {
     unsupported(c, "fmi2GetIntegerStatus")
@@ -736,7 +745,7 @@ pub unsafe extern "C" fn fmi2GetIntegerStatus(
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2GetBooleanStatus(
     c: *mut c_void,
-    s: c_int,
+    s: Fmi2StatusKind,
     v: *mut c_int,
 ) -> Fmi2Status {
     with(c, "fmi2GetBooleanStatus", |comp| {
@@ -760,7 +769,7 @@ pub unsafe extern "C" fn fmi2GetBooleanStatus(
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2GetStringStatus(
     c: *mut c_void,
-    _s: c_int,
+    _s: Fmi2StatusKind,
     _v: *mut *const c_char,
 ) -> Fmi2Status {
     unsupported(c, "fmi2GetStringStatus")

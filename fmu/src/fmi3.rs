@@ -20,6 +20,11 @@ pub const ERROR: Fmi3Status = 3;
 /// fmi3Fatal
 pub const FATAL: Fmi3Status = 4;
 
+/// `fmi3DependencyKind` (an enum in C: passed as int)
+pub type Fmi3DependencyKind = c_int;
+/// `fmi3IntervalQualifier` (an enum in C: passed as int)
+pub type Fmi3IntervalQualifier = c_int;
+
 /// `fmi3LogMessageCallback`
 pub type Fmi3LogMessage =
     Option<unsafe extern "C" fn(*mut c_void, c_int, *const c_char, *const c_char)>;
@@ -983,7 +988,7 @@ pub unsafe extern "C" fn fmi3GetVariableDependencies(
     _a1: *mut usize,
     _a2: *mut u32,
     _a3: *mut usize,
-    _a4: *mut c_int,
+    _a4: *mut Fmi3DependencyKind,
     _a5: usize,
 ) -> Fmi3Status {
     unsupported(c, "fmi3GetVariableDependencies")
@@ -1123,7 +1128,7 @@ pub unsafe extern "C" fn fmi3GetIntervalDecimal(
     _a0: *const u32,
     _a1: usize,
     _a2: *mut f64,
-    _a3: *mut c_int,
+    _a3: *mut Fmi3IntervalQualifier,
 ) -> Fmi3Status {
     unsupported(c, "fmi3GetIntervalDecimal")
 }
@@ -1139,7 +1144,7 @@ pub unsafe extern "C" fn fmi3GetIntervalFraction(
     _a1: usize,
     _a2: *mut u64,
     _a3: *mut u64,
-    _a4: *mut c_int,
+    _a4: *mut Fmi3IntervalQualifier,
 ) -> Fmi3Status {
     unsupported(c, "fmi3GetIntervalFraction")
 }

@@ -70,6 +70,13 @@ enum Command {
         #[arg(long, default_value_t = 1)]
         threads: usize,
     },
+    /// Export a scene as an FMI co-simulation FMU: `demeter fmu build SCENE -o NAME.fmu
+    /// [--fmi 2|3]` (runs the `demeter-fmu` packager installed beside this program).
+    Fmu {
+        /// Arguments of `demeter-fmu` (`build SCENE -o NAME.fmu [--fmi 2|3]`).
+        #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
+        args: Vec<String>,
+    },
     /// Speed against accuracy, and where the integrators fail.
     Study {
         #[command(subcommand)]
@@ -182,6 +189,7 @@ fn main() -> ExitCode {
             threads,
         } => bench(n, steps, cache, threads).map_err(Failure::Error),
         Command::Study { what } => study(what).map_err(Failure::Error),
+        Command::Fmu { args } => fmu(&args).map_err(Failure::Error),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -191,6 +199,32 @@ fn main() -> ExitCode {
             ExitCode::from(2)
         }
         Err(Failure::Unstable) => ExitCode::from(3),
+    }
+}
+
+/// `demeter fmu …`: hands over to the `demeter-fmu` packager beside this executable (or on
+/// the PATH), which links the FMU library of the same build.
+fn fmu(args: &[String]) -> Result<(), CliError> {
+    let beside = std::env::current_exe()
+        .ok()
+        .and_then(|p| p.parent().map(|d| d.join("demeter-fmu")))
+        .filter(|p| p.is_file())
+        .unwrap_or_else(|| PathBuf::from("demeter-fmu"));
+    let status = std::process::Command::new(&beside)
+        .args(args)
+        .status()
+        .map_err(|source| CliError::Io {
+            path: beside.clone(),
+            source,
+        })?;
+    if status.success() {
+        Ok(())
+    } else {
+        Err(CliError::Usage(format!(
+            "{} {} failed ({status}); build it with `cargo build --release -p demeter-fmu`",
+            beside.display(),
+            args.join(" ")
+        )))
     }
 }
 
