@@ -5,9 +5,11 @@
 //! * `kinetic energy [J]` at the end,
 //! * `<wall> force [N]` — the magnitude of each wall's force, averaged over the last quarter of
 //!   the run,
-//! * `front x [m]` — the largest particle x at the end (the runout of a flow along x).
+//! * `front x [m]` — the largest particle x at the end (the runout of a flow along x),
+//! * `<plane> mass flow [kg/s]` — through each measurement plane over the last quarter,
+//! * `bruise energy [J]` and `bruise volume [m3]` — the energy the fruit's impacts absorbed and
+//!   the bruise volume it made, for scenes with `[bruising]` (see [`crate::bruise`]).
 //!
-//! Mass flow through measurement planes and bruise energy join when those models land.
 //! [`advise`] picks the cheapest variant whose error stays under a tolerance.
 
 use super::{Law, StudyError, Variant, VariantResult, max_relative_error};
@@ -127,6 +129,17 @@ pub fn run_variant(scene: &Scene, v: &Variant, duration: f64) -> Result<SceneRun
     let span = (sim.time() - flow_start.1).max(1e-300);
     for ((name, end), (_, start)) in sim.plane_crossings().into_iter().zip(&flow_start.0) {
         obs.push((format!("{name} mass flow [kg/s]"), (end - start) / span));
+    }
+    if sim.bruising().is_on() {
+        let r = sim.bruise_report();
+        obs.push((
+            "bruise energy [J]".to_string(),
+            r.iter().map(|f| f.absorbed).sum(),
+        ));
+        obs.push((
+            "bruise volume [m3]".to_string(),
+            r.iter().map(|f| f.bruise_volume).sum(),
+        ));
     }
     Ok((
         obs,

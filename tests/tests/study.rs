@@ -222,3 +222,41 @@ fn scene_study_reports_the_mass_flow_through_each_measurement_plane() {
     // under a second, so the rate is of order 5e-2 kg/s
     assert!(flow.1 > 1e-2 && flow.1 < 0.5, "{}", flow.1);
 }
+
+#[test]
+fn scene_study_reports_the_bruise_energy_of_fruit_impacts() {
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../scenes/pear_drop.toml"
+    ))
+    .expect("pear drop scene");
+    let scene = demeter::scene::Scene::from_str(&text, "pear_drop.toml").expect("parses");
+    let energy = |v: &demeter::study::Variant| {
+        let (obs, _, _, failure) = scene_study::run_variant(&scene, v, 0.5).expect("runs");
+        assert!(failure.is_none(), "{failure:?}");
+        let find = |name: &str| {
+            obs.iter()
+                .find(|(n, _)| n == name)
+                .map(|(_, x)| *x)
+                .unwrap_or_else(|| panic!("no {name} observable in {obs:?}"))
+        };
+        (find("bruise energy [J]"), find("bruise volume [m3]"))
+    };
+    let (fine, fine_bv) = energy(&scene_study::REFERENCE);
+    let coarse_variant = demeter::study::Variant {
+        dt_fraction: 0.5,
+        ..scene_study::REFERENCE
+    };
+    let (coarse, _) = energy(&coarse_variant);
+    eprintln!(
+        "pear drop, 0.5 s: bruise energy {fine:.5} J (fine step), {coarse:.5} J at 0.5 of the \
+         critical step ({:+.2} %); bruise volume {:.1} mm³",
+        100.0 * (coarse - fine) / fine,
+        fine_bv * 1e9
+    );
+    // the 0.5 m drop (≈ 1 J of impact energy at e = 0.5) absorbs most of it; the bruise
+    // volume is the susceptibility 3 cm³/J times the energy of the impacts above σ_f
+    assert!(fine > 0.3 && fine < 1.2, "{fine} J");
+    assert!(fine_bv > 0.0 && fine_bv <= 3e-6 * fine * (1.0 + 1e-12));
+    assert!((coarse - fine).abs() < 0.2 * fine, "coarse step {coarse} J");
+}
