@@ -208,15 +208,9 @@ pub fn observe<S: Space, N: NormalLaw>(
     t: f64,
     dt: f64,
 ) {
-    let nmat = table.materials();
-    let mut is_fruit = vec![false; nmat];
-    for &m in &cfg.materials {
-        if let Some(x) = is_fruit.get_mut(m as usize) {
-            *x = true;
-        }
-    }
+    // a handful of fruit materials: a scan, no allocation per evaluation
     let fruit_of = |i: usize| -> Option<Fruit> {
-        if !is_fruit[p.material[i] as usize] {
+        if !cfg.materials.contains(&p.material[i]) {
             return None;
         }
         Some(match p.body.get(i) {

@@ -917,8 +917,9 @@ impl Machine {
         self.windows += 1;
     }
 
-    /// Total impulse rapier's contacts applied between bodies `a` and `b` (declaration
-    /// indices) in the last step, on `a` [N·s] (zero when they do not touch).
+    /// Normal impulse rapier's contacts applied between bodies `a` and `b` (declaration
+    /// indices) in the last step, on `a` [N·s] (zero when they do not touch; friction
+    /// impulses are not included).
     pub fn contact_impulse(&self, a: usize, b: usize) -> V3 {
         let (Some(la), Some(lb)) = (self.links.get(a), self.links.get(b)) else {
             return V3::zeros();

@@ -4,8 +4,9 @@
 //! Demeter does not support (FMU state, derivatives, asynchronous steps) return `fmi2Error`
 //! with a logged reason: an importer binds every symbol.
 
+use crate::Logger;
+use crate::ffi::{slice, slice_mut, string};
 use crate::model::{Instance, ModelError, State, VR_SCENE};
-use crate::{Logger, guid_for, resources_from_uri};
 use std::ffi::{CStr, CString, c_char, c_double, c_int, c_uint, c_void};
 use std::panic::{AssertUnwindSafe, catch_unwind};
 
@@ -117,40 +118,6 @@ fn unsupported(c: *mut c_void, call: &str) -> Fmi2Status {
     })
 }
 
-/// SAFETY: `p` is null or points to `n` elements (FMI 2.0 array arguments).
-unsafe fn slice<'a, T>(p: *const T, n: usize) -> Option<&'a [T]> {
-    if n == 0 {
-        Some(&[])
-    } else if p.is_null() {
-        None
-    } else {
-        // SAFETY: see the function contract
-        Some(unsafe { std::slice::from_raw_parts(p, n) })
-    }
-}
-
-/// SAFETY: `p` is null or points to `n` writable elements.
-unsafe fn slice_mut<'a, T>(p: *mut T, n: usize) -> Option<&'a mut [T]> {
-    if n == 0 {
-        Some(&mut [])
-    } else if p.is_null() {
-        None
-    } else {
-        // SAFETY: see the function contract
-        Some(unsafe { std::slice::from_raw_parts_mut(p, n) })
-    }
-}
-
-/// SAFETY: `p` is null or a NUL-terminated string.
-unsafe fn string(p: *const c_char) -> Option<String> {
-    if p.is_null() {
-        None
-    } else {
-        // SAFETY: see the function contract
-        Some(unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned())
-    }
-}
-
 static TYPES_PLATFORM: &CStr = c"default";
 static VERSION: &CStr = c"2.0";
 
@@ -221,34 +188,13 @@ pub unsafe extern "C" fn fmi2Instantiate(
             );
             return std::ptr::null_mut();
         }
-        let Some(loc) = loc else {
-            log.fmi2(ERROR, "fmi2Instantiate: fmuResourceLocation is NULL");
-            return std::ptr::null_mut();
-        };
-        let Some(dir) = resources_from_uri(&loc) else {
-            log.fmi2(
-                ERROR,
-                &format!("fmi2Instantiate: cannot read the resource location \"{loc}\""),
-            );
-            return std::ptr::null_mut();
-        };
-        let inst = match Instance::new(&name, &dir) {
+        let inst = match crate::open_instance(&name, loc.as_deref(), guid.as_deref()) {
             Ok(i) => i,
             Err(e) => {
                 log.fmi2(ERROR, &format!("fmi2Instantiate: {e}"));
                 return std::ptr::null_mut();
             }
         };
-        let want = guid_for(&dir);
-        if guid.as_deref() != Some(want.as_str()) {
-            log.fmi2(
-                ERROR,
-                &format!(
-                    "fmi2Instantiate: GUID {guid:?} does not match the FMU's scene ({want}); the FMU was packed from another scene"
-                ),
-            );
-            return std::ptr::null_mut();
-        }
         let comp = Box::new(Component {
             log,
             inst,

@@ -3,9 +3,10 @@
 //! logged reason; the functions of those interfaces, FMU state, derivatives and clocks return
 //! `fmi3Error` with a logged reason (an importer binds every symbol).
 
+use crate::ffi::{slice, slice_mut, string};
 use crate::model::{Instance, ModelError, State, VR_SCENE};
 use crate::xml::VR_TIME;
-use crate::{Logger, LoggerFn, guid_for, resources_from_uri};
+use crate::{Logger, LoggerFn};
 use std::ffi::{CStr, CString, c_char, c_int, c_void};
 use std::panic::{AssertUnwindSafe, catch_unwind};
 
@@ -96,40 +97,6 @@ fn no_vars(c: *mut c_void, call: &str, vr: *const u32, nvr: usize) -> Fmi3Status
             }
         }
     })
-}
-
-/// SAFETY: `p` is null or points to `n` elements.
-unsafe fn slice<'a, T>(p: *const T, n: usize) -> Option<&'a [T]> {
-    if n == 0 {
-        Some(&[])
-    } else if p.is_null() {
-        None
-    } else {
-        // SAFETY: see the function contract
-        Some(unsafe { std::slice::from_raw_parts(p, n) })
-    }
-}
-
-/// SAFETY: `p` is null or points to `n` writable elements.
-unsafe fn slice_mut<'a, T>(p: *mut T, n: usize) -> Option<&'a mut [T]> {
-    if n == 0 {
-        Some(&mut [])
-    } else if p.is_null() {
-        None
-    } else {
-        // SAFETY: see the function contract
-        Some(unsafe { std::slice::from_raw_parts_mut(p, n) })
-    }
-}
-
-/// SAFETY: `p` is null or a NUL-terminated string.
-unsafe fn string(p: *const c_char) -> Option<String> {
-    if p.is_null() {
-        None
-    } else {
-        // SAFETY: see the function contract
-        Some(unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned())
-    }
 }
 
 static VERSION: &CStr = c"3.0";
@@ -268,36 +235,17 @@ pub unsafe extern "C" fn fmi3InstantiateCoSimulation(
             );
             return std::ptr::null_mut();
         }
-        let Some(path) = path else {
-            logger.emit(ERROR, "logStatusError", "fmi3InstantiateCoSimulation: resourcePath is NULL");
-            return std::ptr::null_mut();
-        };
-        let Some(dir) = resources_from_uri(&path) else {
-            logger.emit(
-                ERROR,
-                "logStatusError",
-                &format!("fmi3InstantiateCoSimulation: cannot read the resource path \"{path}\""),
-            );
-            return std::ptr::null_mut();
-        };
-        let inst = match Instance::new(&name, &dir) {
+        let inst = match crate::open_instance(&name, path.as_deref(), token.as_deref()) {
             Ok(i) => i,
             Err(e) => {
-                logger.emit(ERROR, "logStatusError", &format!("fmi3InstantiateCoSimulation: {e}"));
+                logger.emit(
+                    ERROR,
+                    "logStatusError",
+                    &format!("fmi3InstantiateCoSimulation: {e}"),
+                );
                 return std::ptr::null_mut();
             }
         };
-        let want = guid_for(&dir);
-        if token.as_deref() != Some(want.as_str()) {
-            logger.emit(
-                ERROR,
-                "logStatusError",
-                &format!(
-                    "fmi3InstantiateCoSimulation: instantiation token {token:?} does not match the FMU's scene ({want})"
-                ),
-            );
-            return std::ptr::null_mut();
-        }
         Box::into_raw(Box::new(Component {
             log: logger,
             inst,

@@ -144,3 +144,63 @@ pub fn guid_of(text: &[u8]) -> String {
         b & 0xffff_ffff_ffff
     )
 }
+
+/// Opens the instance an importer asks for: the resources named by `location`, the scene in
+/// them, and the GUID / instantiation token `token` checked against that scene. The error is
+/// the message to log (the shells prefix the call's name).
+pub fn open_instance(
+    name: &str,
+    location: Option<&str>,
+    token: Option<&str>,
+) -> Result<model::Instance, String> {
+    let loc = location.ok_or("the resource location is NULL")?;
+    let dir = resources_from_uri(loc)
+        .ok_or_else(|| format!("cannot read the resource location \"{loc}\""))?;
+    let inst = model::Instance::new(name, &dir).map_err(|e| e.to_string())?;
+    let want = guid_for(&dir);
+    if token != Some(want.as_str()) {
+        return Err(format!(
+            "GUID / instantiation token {token:?} does not match the FMU's scene ({want}); the FMU was packed from another scene"
+        ));
+    }
+    Ok(inst)
+}
+
+/// Pointer helpers of the C shells.
+pub(crate) mod ffi {
+    use std::ffi::{CStr, c_char};
+
+    /// SAFETY: `p` is null or points to `n` elements (FMI array arguments).
+    pub unsafe fn slice<'a, T>(p: *const T, n: usize) -> Option<&'a [T]> {
+        if n == 0 {
+            Some(&[])
+        } else if p.is_null() {
+            None
+        } else {
+            // SAFETY: see the function contract
+            Some(unsafe { std::slice::from_raw_parts(p, n) })
+        }
+    }
+
+    /// SAFETY: `p` is null or points to `n` writable elements.
+    pub unsafe fn slice_mut<'a, T>(p: *mut T, n: usize) -> Option<&'a mut [T]> {
+        if n == 0 {
+            Some(&mut [])
+        } else if p.is_null() {
+            None
+        } else {
+            // SAFETY: see the function contract
+            Some(unsafe { std::slice::from_raw_parts_mut(p, n) })
+        }
+    }
+
+    /// SAFETY: `p` is null or a NUL-terminated string.
+    pub unsafe fn string(p: *const c_char) -> Option<String> {
+        if p.is_null() {
+            None
+        } else {
+            // SAFETY: see the function contract
+            Some(unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned())
+        }
+    }
+}
