@@ -1,84 +1,204 @@
-//! The contract between Demeter and other processes: topic names, ROS 2 message mirrors and
-//! shared-memory packet headers. This crate depends on nothing of ours (DESIGN.md §1).
+//! The contract between Demeter and other processes (`DESIGN.md` §1, §4): topic names, the
+//! ROS 2 message definitions of the `demeter_msgs` package (`msg/*.msg`), serde mirrors of
+//! those and of the standard ROS 2 types the node uses, and `#[repr(C)]` shared-memory
+//! packets for the same coupling exchange. This crate depends on nothing of ours.
 //!
-//! Wire types are not compute types: every field states its unit and frame (REP 103: SI units,
-//! right-handed frames).
+//! Wire types are not compute types: every field states its unit and frame (REP 103: SI
+//! units, right-handed world frame). The serde mirrors list their fields in `.msg` order,
+//! which is what the CDR encoding of ROS 2 (and DDS's XTypes "final" structs) requires.
 #![warn(missing_docs)]
 // units are written in brackets (`[m/s]`), not intra-doc links
 #![allow(rustdoc::broken_intra_doc_links)]
 
+pub mod schema;
+pub mod shm;
+pub mod std_types;
+
+pub use std_types::builtin_interfaces::Time;
+use std_types::{geometry_msgs, std_msgs};
+
 use serde::{Deserialize, Serialize};
 
-/// Topic and service names: the one source of truth for every transport.
+/// A ROS 2 message type: its package and name (`pkg/msg/Name` on the wire as
+/// `pkg::msg::dds_::Name_`).
+pub trait RosMessage: Serialize {
+    /// ROS package, e.g. `geometry_msgs`
+    const PACKAGE: &'static str;
+    /// type name within the package, e.g. `WrenchStamped`
+    const NAME: &'static str;
+}
+
+macro_rules! ros_message {
+    ($t:ty, $pkg:literal, $name:literal) => {
+        impl $crate::RosMessage for $t {
+            const PACKAGE: &'static str = $pkg;
+            const NAME: &'static str = $name;
+        }
+    };
+}
+pub(crate) use ros_message;
+
+/// Topic and service names: the one source of truth for every transport (DDS topics are
+/// these ROS names under the `rt` prefix; iceoryx2 services use the `SHM_*` names).
 pub mod topics {
     /// contact forces between particles and each coupled body (`demeter_msgs/ContactForceArray`)
-    pub const CONTACT_FORCES: &str = "demeter/contact_forces";
-    /// simulation status (`demeter_msgs/SimStatus`)
-    pub const STATUS: &str = "demeter/status";
-    /// simulation time when Demeter owns it (`rosgraph_msgs/Clock`)
+    pub const CONTACT_FORCES: &str = "/demeter/contact_forces";
+    /// node status (`demeter_msgs/SimStatus`)
+    pub const STATUS: &str = "/demeter/status";
+    /// particles for viewing (`sensor_msgs/PointCloud2`)
+    pub const PARTICLES: &str = "/demeter/particles";
+    /// lockstep requests and free-mode commands from a master (`demeter_msgs/CouplingStep`)
+    pub const STEP_REQUEST: &str = "/demeter/step_request";
+    /// lockstep replies and free-mode window results (`demeter_msgs/CouplingStep`)
+    pub const STEP_REPLY: &str = "/demeter/step_reply";
+    /// simulation time (`rosgraph_msgs/Clock`): published when Demeter owns time, followed
+    /// when `--external-clock` is given
     pub const CLOCK: &str = "/clock";
-    /// prefix of the per-body wrench topics (`geometry_msgs/WrenchStamped`): `demeter/wrench/<body>`
-    pub const WRENCH_PREFIX: &str = "demeter/wrench/";
+    /// prefix of the per-body topics: `/demeter/bodies/<body>/wrench` (`geometry_msgs/WrenchStamped`),
+    /// `.../cmd_pose` (`geometry_msgs/PoseStamped`), `.../cmd_twist` (`geometry_msgs/TwistStamped`)
+    pub const BODY_PREFIX: &str = "/demeter/bodies/";
+    /// iceoryx2 request–response service of the lockstep exchange (`shm::CouplingPacket` both ways)
+    pub const SHM_COUPLING: &str = "demeter/coupling";
+    /// iceoryx2 publish–subscribe service of free-mode window results (`shm::CouplingPacket`)
+    pub const SHM_RESULTS: &str = "demeter/results";
+    /// iceoryx2 publish–subscribe service of free-mode commands (`shm::CouplingPacket`)
+    pub const SHM_COMMANDS: &str = "demeter/commands";
 
-    /// Wrench topic of a coupled body.
+    /// Net particle wrench topic of a coupled body.
     pub fn wrench(body: &str) -> String {
-        format!("{WRENCH_PREFIX}{body}")
+        format!("{BODY_PREFIX}{body}/wrench")
+    }
+    /// Pose command topic of a driven body.
+    pub fn cmd_pose(body: &str) -> String {
+        format!("{BODY_PREFIX}{body}/cmd_pose")
+    }
+    /// Twist command topic of a driven or kinematic body.
+    pub fn cmd_twist(body: &str) -> String {
+        format!("{BODY_PREFIX}{body}/cmd_twist")
     }
 }
 
-/// `builtin_interfaces/Time`: seconds and nanoseconds since the simulation epoch.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-pub struct Time {
-    /// whole seconds [s]
-    pub sec: i32,
-    /// nanoseconds within the second [ns], 0 ≤ nanosec < 1e9
-    pub nanosec: u32,
+/// `demeter_msgs/ContactForce`: one particle–body contact (see `msg/ContactForce.msg`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ContactForce {
+    /// stable particle id
+    pub particle_id: u32,
+    /// index into [`ContactForceArray::bodies`]
+    pub body: u32,
+    /// contact point, world frame [m]
+    pub point: geometry_msgs::Point,
+    /// force of the particle on the body, world frame [N]
+    pub force: geometry_msgs::Vector3,
+    /// normal overlap [m]
+    pub overlap: f64,
 }
+ros_message!(ContactForce, "demeter_msgs", "ContactForce");
 
-impl Time {
-    /// Converts seconds [s] to a ROS time, rounding to the nearest nanosecond; saturates at
-    /// the limits of `i32` seconds (±68 years) and maps NaN to zero.
-    pub fn from_seconds(t: f64) -> Time {
-        let limit = i32::MAX as f64 * 1e9;
-        let total = if t.is_nan() {
-            0
-        } else {
-            (t * 1e9).round().clamp(-limit - 1e9, limit) as i64
-        };
-        Time {
-            sec: total.div_euclid(1_000_000_000) as i32,
-            nanosec: total.rem_euclid(1_000_000_000) as u32,
-        }
-    }
-    /// Seconds [s].
-    pub fn seconds(&self) -> f64 {
-        self.sec as f64 + self.nanosec as f64 * 1e-9
-    }
+/// `demeter_msgs/ContactForceArray`: the contacts on the coupled bodies after one window.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ContactForceArray {
+    /// stamp = simulation time [s]
+    pub header: std_msgs::Header,
+    /// +1 per message
+    pub seq: u64,
+    /// coupling windows completed
+    pub window: u64,
+    /// body names in scene order
+    pub bodies: Vec<String>,
+    /// the contacts
+    pub contacts: Vec<ContactForce>,
 }
+ros_message!(ContactForceArray, "demeter_msgs", "ContactForceArray");
 
-/// `demeter_msgs/SimStatus`: what a receiver needs to detect loss and staleness.
+/// `demeter_msgs/BodyCoupling`: one body's side of a window (see `msg/BodyCoupling.msg`).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct BodyCoupling {
+    /// body name
+    pub body: String,
+    /// pose of the body frame origin, world frame [m]
+    pub pose: geometry_msgs::Pose,
+    /// origin velocity [m/s] and angular velocity [rad/s]
+    pub twist: geometry_msgs::Twist,
+    /// mean particle force [N] and torque about the centre of mass [N·m] over the window
+    pub wrench: geometry_msgs::Wrench,
+    /// particle contacts on the body at the end of the window
+    pub contacts: u32,
+}
+ros_message!(BodyCoupling, "demeter_msgs", "BodyCoupling");
+
+/// `demeter_msgs/BeltSpeed`: a belt surface's speed.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct BeltSpeed {
+    /// body or wall name
+    pub name: String,
+    /// speed along the belt's scene direction [m/s]
+    pub speed: f64,
+}
+ros_message!(BeltSpeed, "demeter_msgs", "BeltSpeed");
+
+/// `demeter_msgs/CouplingStep`: one lockstep exchange (request or reply).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct CouplingStep {
+    /// request: simulation time at the window's start; reply: at its end [s]
+    pub header: std_msgs::Header,
+    /// +1 per message from this sender
+    pub seq: u64,
+    /// index of the window
+    pub window: u64,
+    /// commands (request) or results (reply) per body
+    pub bodies: Vec<BodyCoupling>,
+    /// belt speeds (requests only)
+    pub belts: Vec<BeltSpeed>,
+}
+ros_message!(CouplingStep, "demeter_msgs", "CouplingStep");
+
+/// `demeter_msgs/SimStatus`: what a receiver needs to detect loss, staleness and rejections.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct SimStatus {
-    /// sequence number, +1 per published message
+    /// stamp = simulation time [s]
+    pub header: std_msgs::Header,
+    /// +1 per status message
     pub seq: u64,
-    /// simulation time of the state described [s]
-    pub sim_time: Time,
+    /// coupling windows completed
+    pub window: u64,
+    /// [`SimStatus::FREE`] or [`SimStatus::LOCKSTEP`]
+    pub mode: u8,
     /// particles in the model
     pub particles: u32,
     /// particle–particle contacts
     pub contacts: u32,
     /// kinetic energy [J]
     pub kinetic_energy: f64,
+    /// simulated seconds per wall-clock second
+    pub real_time_factor: f64,
+    /// accepted inputs
+    pub inputs_received: u64,
+    /// sequence numbers the senders skipped
+    pub inputs_lost: u64,
+    /// repeated or older sequence numbers
+    pub inputs_duplicated: u64,
+    /// inputs older than the staleness limit
+    pub inputs_stale: u64,
+    /// malformed or out-of-range inputs
+    pub inputs_rejected: u64,
+    /// [`SimStatus::OK`], [`SimStatus::WARN`] or [`SimStatus::ERROR`]
+    pub level: u8,
+    /// what happened last
+    pub message: String,
 }
+ros_message!(SimStatus, "demeter_msgs", "SimStatus");
 
-/// Header of every shared-memory coupling packet (`#[repr(C)]`, pointer-free).
-#[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct PacketHeader {
-    /// sequence number, +1 per packet
-    pub seq: u64,
-    /// simulation time of the packet's data [s]
-    pub sim_time: f64,
+impl SimStatus {
+    /// level: nothing to report
+    pub const OK: u8 = 0;
+    /// level: an input was lost, stale or repeated
+    pub const WARN: u8 = 1;
+    /// level: an input was rejected, or the simulation stopped
+    pub const ERROR: u8 = 2;
+    /// mode: runs on its own
+    pub const FREE: u8 = 0;
+    /// mode: one window per master request
+    pub const LOCKSTEP: u8 = 1;
 }
 
 #[cfg(test)]
@@ -95,13 +215,8 @@ mod tests {
     }
 
     #[test]
-    fn wrench_topics_share_the_prefix() {
-        assert_eq!(topics::wrench("drum"), "demeter/wrench/drum");
-    }
-
-    #[test]
-    fn packet_header_layout_is_fixed() {
-        assert_eq!(std::mem::size_of::<PacketHeader>(), 16);
-        assert_eq!(std::mem::align_of::<PacketHeader>(), 8);
+    fn body_topics_share_the_prefix() {
+        assert_eq!(topics::wrench("drum"), "/demeter/bodies/drum/wrench");
+        assert_eq!(topics::cmd_pose("plate"), "/demeter/bodies/plate/cmd_pose");
     }
 }

@@ -1,0 +1,235 @@
+//! Serde mirrors of the standard ROS 2 messages Demeter uses, fields in the order of their
+//! `.msg` definitions (ROS 2 common_interfaces; the same definitions are embedded for
+//! recordings in [`crate::schema`]).
+
+/// `builtin_interfaces`
+pub mod builtin_interfaces {
+    use serde::{Deserialize, Serialize};
+
+    /// `builtin_interfaces/Time`: seconds and nanoseconds since the simulation epoch.
+    #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+    pub struct Time {
+        /// whole seconds [s]
+        pub sec: i32,
+        /// nanoseconds within the second [ns], 0 ≤ nanosec < 1e9
+        pub nanosec: u32,
+    }
+    crate::ros_message!(Time, "builtin_interfaces", "Time");
+
+    impl Time {
+        /// Converts seconds [s] to a ROS time, rounding to the nearest nanosecond; saturates
+        /// at the limits of `i32` seconds (±68 years) and maps NaN to zero.
+        pub fn from_seconds(t: f64) -> Time {
+            let limit = i32::MAX as f64 * 1e9;
+            let total = if t.is_nan() {
+                0
+            } else {
+                (t * 1e9).round().clamp(-limit - 1e9, limit) as i64
+            };
+            Time {
+                sec: total.div_euclid(1_000_000_000) as i32,
+                nanosec: total.rem_euclid(1_000_000_000) as u32,
+            }
+        }
+        /// Seconds [s].
+        pub fn seconds(&self) -> f64 {
+            self.sec as f64 + self.nanosec as f64 * 1e-9
+        }
+    }
+}
+
+/// `std_msgs`
+pub mod std_msgs {
+    use super::builtin_interfaces::Time;
+    use serde::{Deserialize, Serialize};
+
+    /// `std_msgs/Header`
+    #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+    pub struct Header {
+        /// time of the data [s]
+        pub stamp: Time,
+        /// frame the data is expressed in
+        pub frame_id: String,
+    }
+    crate::ros_message!(Header, "std_msgs", "Header");
+}
+
+/// `geometry_msgs`
+pub mod geometry_msgs {
+    use super::std_msgs::Header;
+    use serde::{Deserialize, Serialize};
+
+    /// `geometry_msgs/Vector3`
+    #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+    pub struct Vector3 {
+        /// x component
+        pub x: f64,
+        /// y component
+        pub y: f64,
+        /// z component
+        pub z: f64,
+    }
+    crate::ros_message!(Vector3, "geometry_msgs", "Vector3");
+
+    /// `geometry_msgs/Point` [m]
+    #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+    pub struct Point {
+        /// x [m]
+        pub x: f64,
+        /// y [m]
+        pub y: f64,
+        /// z [m]
+        pub z: f64,
+    }
+    crate::ros_message!(Point, "geometry_msgs", "Point");
+
+    /// `geometry_msgs/Quaternion` (unit quaternion, `w` the scalar part)
+    #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+    pub struct Quaternion {
+        /// x
+        pub x: f64,
+        /// y
+        pub y: f64,
+        /// z
+        pub z: f64,
+        /// w (scalar part)
+        pub w: f64,
+    }
+    crate::ros_message!(Quaternion, "geometry_msgs", "Quaternion");
+
+    impl Default for Quaternion {
+        fn default() -> Self {
+            Quaternion {
+                x: 0.0,
+                y: 0.0,
+                z: 0.0,
+                w: 1.0,
+            }
+        }
+    }
+
+    /// `geometry_msgs/Pose`
+    #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+    pub struct Pose {
+        /// position [m]
+        pub position: Point,
+        /// orientation
+        pub orientation: Quaternion,
+    }
+    crate::ros_message!(Pose, "geometry_msgs", "Pose");
+
+    /// `geometry_msgs/Twist`
+    #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+    pub struct Twist {
+        /// linear velocity [m/s]
+        pub linear: Vector3,
+        /// angular velocity [rad/s]
+        pub angular: Vector3,
+    }
+    crate::ros_message!(Twist, "geometry_msgs", "Twist");
+
+    /// `geometry_msgs/Wrench`
+    #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+    pub struct Wrench {
+        /// force [N]
+        pub force: Vector3,
+        /// torque [N·m]
+        pub torque: Vector3,
+    }
+    crate::ros_message!(Wrench, "geometry_msgs", "Wrench");
+
+    /// `geometry_msgs/WrenchStamped`
+    #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+    pub struct WrenchStamped {
+        /// stamp and frame
+        pub header: Header,
+        /// the wrench
+        pub wrench: Wrench,
+    }
+    crate::ros_message!(WrenchStamped, "geometry_msgs", "WrenchStamped");
+
+    /// `geometry_msgs/PoseStamped`
+    #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+    pub struct PoseStamped {
+        /// stamp and frame
+        pub header: Header,
+        /// the pose
+        pub pose: Pose,
+    }
+    crate::ros_message!(PoseStamped, "geometry_msgs", "PoseStamped");
+
+    /// `geometry_msgs/TwistStamped`
+    #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+    pub struct TwistStamped {
+        /// stamp and frame
+        pub header: Header,
+        /// the twist
+        pub twist: Twist,
+    }
+    crate::ros_message!(TwistStamped, "geometry_msgs", "TwistStamped");
+}
+
+/// `sensor_msgs`
+pub mod sensor_msgs {
+    use super::std_msgs::Header;
+    use serde::{Deserialize, Serialize};
+
+    /// `sensor_msgs/PointField`
+    #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+    pub struct PointField {
+        /// field name (`x`, `y`, `z`, `radius`, …)
+        pub name: String,
+        /// byte offset in a point
+        pub offset: u32,
+        /// [`PointField::FLOAT32`], …
+        pub datatype: u8,
+        /// elements in the field
+        pub count: u32,
+    }
+    crate::ros_message!(PointField, "sensor_msgs", "PointField");
+
+    impl PointField {
+        /// datatype: 32-bit float
+        pub const FLOAT32: u8 = 7;
+        /// datatype: 32-bit unsigned integer
+        pub const UINT32: u8 = 6;
+    }
+
+    /// `sensor_msgs/PointCloud2`
+    #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+    pub struct PointCloud2 {
+        /// stamp and frame
+        pub header: Header,
+        /// rows (1 for an unordered cloud)
+        pub height: u32,
+        /// points per row
+        pub width: u32,
+        /// layout of a point
+        pub fields: Vec<PointField>,
+        /// byte order of `data`
+        pub is_bigendian: bool,
+        /// bytes per point
+        pub point_step: u32,
+        /// bytes per row
+        pub row_step: u32,
+        /// the points
+        pub data: Vec<u8>,
+        /// true when no point is invalid
+        pub is_dense: bool,
+    }
+    crate::ros_message!(PointCloud2, "sensor_msgs", "PointCloud2");
+}
+
+/// `rosgraph_msgs`
+pub mod rosgraph_msgs {
+    use super::builtin_interfaces::Time;
+    use serde::{Deserialize, Serialize};
+
+    /// `rosgraph_msgs/Clock`
+    #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+    pub struct Clock {
+        /// simulation time [s]
+        pub clock: Time,
+    }
+    crate::ros_message!(Clock, "rosgraph_msgs", "Clock");
+}

@@ -1,0 +1,722 @@
+//! The ROS 2 node over DDS (ros2-client / RustDDS).
+//!
+//! **Network.** The participant binds to loopback (`127.0.0.1`) unless the user names other
+//! interfaces (`--interface`); the domain comes from `ROS_DOMAIN_ID` (0–232, default 0).
+//! A peer must be configured for unicast loopback discovery too (Cyclone DDS: see
+//! `ros/tests/peers/cyclonedds.xml`).
+//!
+//! **Topics and QoS** (set explicitly; ros2-client's own defaults are not ROS 2's):
+//!
+//! | topic | type | direction | reliability | durability | history |
+//! |---|---|---|---|---|---|
+//! | `/demeter/step_request` | `demeter_msgs/CouplingStep` | in | reliable | volatile | keep last 100 |
+//! | `/demeter/step_reply` | `demeter_msgs/CouplingStep` | out | reliable | volatile | keep last 100 |
+//! | `/demeter/contact_forces` | `demeter_msgs/ContactForceArray` | out | reliable | volatile | keep last 100 |
+//! | `/demeter/bodies/<b>/wrench` | `geometry_msgs/WrenchStamped` | out | reliable | volatile | keep last 10 |
+//! | `/demeter/bodies/<b>/cmd_pose` | `geometry_msgs/PoseStamped` | in | reliable | volatile | keep last 10 |
+//! | `/demeter/bodies/<b>/cmd_twist` | `geometry_msgs/TwistStamped` | in | reliable | volatile | keep last 10 |
+//! | `/demeter/status` | `demeter_msgs/SimStatus` | out | reliable | transient local | keep last 1 |
+//! | `/demeter/particles` | `sensor_msgs/PointCloud2` | out | best effort | volatile | keep last 5 |
+//! | `/clock` | `rosgraph_msgs/Clock` | out (own time) or in (`--external-clock`) | best effort | volatile | keep last 1 |
+//!
+//! Reliable writers wait up to 1 s for send-window space rather than drop. Large contact
+//! arrays are paced to a byte rate (`--contact-rate`, see the README for the measured loss
+//! without pacing); every coupling message carries a sequence number so that receivers can
+//! detect what is lost anyway.
+
+use crate::exchange::{Exchange, header};
+use crate::monitor::StreamMonitor;
+use crate::record::{Channel, RecordError, Recorder};
+use crate::session::{Inputs, Lockstep, Outcome};
+use demeter_msgs::std_types::geometry_msgs::{PoseStamped, TwistStamped, WrenchStamped};
+use demeter_msgs::std_types::rosgraph_msgs::Clock;
+use demeter_msgs::std_types::sensor_msgs::PointCloud2;
+use demeter_msgs::{BodyCoupling, ContactForceArray, CouplingStep, RosMessage, SimStatus, Time, topics};
+use ros2_client::dds::rustdds::mio1::{Events, Interest, Poll, Token};
+use ros2_client::dds::rustdds::DomainParticipantBuilder;
+use ros2_client::qos::{Durability, History, Reliability, WhenFull};
+use ros2_client::{
+    Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher, QosProfile,
+    Subscription,
+};
+use serde::Serialize;
+use serde::de::DeserializeOwned;
+use std::net::IpAddr;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+/// Error setting up or running the node.
+#[derive(Debug, thiserror::Error)]
+pub enum DdsError {
+    /// `ROS_DOMAIN_ID` is not a domain id
+    #[error("ROS_DOMAIN_ID = \"{0}\": expected an integer 0–232")]
+    Domain(String),
+    /// a topic name could not be formed (body names must be valid ROS names)
+    #[error("topic {0}: {1}")]
+    Name(String, String),
+    /// the middleware refused to create something
+    #[error("DDS: {0}")]
+    Create(String),
+    /// recording failed
+    #[error(transparent)]
+    Record(#[from] RecordError),
+    /// the simulation became unstable (it keeps its last good state)
+    #[error("simulation stopped: {0}")]
+    Unstable(String),
+}
+
+/// The DDS domain id from `ROS_DOMAIN_ID` (unset or empty: 0). ROS 2 allows 0–232 on Linux
+/// (the participant ports of higher ids overflow).
+pub fn domain_from_env() -> Result<u16, DdsError> {
+    match std::env::var("ROS_DOMAIN_ID") {
+        Err(_) => Ok(0),
+        Ok(s) if s.trim().is_empty() => Ok(0),
+        Ok(s) => match s.trim().parse::<u16>() {
+            Ok(d) if d <= 232 => Ok(d),
+            _ => Err(DdsError::Domain(s)),
+        },
+    }
+}
+
+/// How the node runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mode {
+    /// on its own, as fast as it can or paced to real time
+    Free,
+    /// one window per master request
+    Lockstep,
+}
+
+/// Options of a run (both transports).
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    /// free or lockstep
+    pub mode: Mode,
+    /// stop after this many windows
+    pub windows: Option<u64>,
+    /// stop at this simulation time [s] (free mode; default: the scene's duration)
+    pub duration: Option<f64>,
+    /// free mode: keep simulation time behind wall-clock time
+    pub realtime: bool,
+    /// free mode: follow an external `/clock` instead of publishing one
+    pub external_clock: bool,
+    /// publish the particles every this many windows (0: never)
+    pub cloud_every: u64,
+    /// free mode: publish a status every this many windows
+    pub status_every: u64,
+    /// pace contact arrays to this many bytes per second (0: unpaced)
+    pub contact_rate: f64,
+    /// free mode: inputs older than this behind the simulation are ignored [s]
+    pub max_age: f64,
+    /// lockstep: give up after this long without a request (None: wait forever) [s]
+    pub idle_timeout: Option<f64>,
+    /// set by a signal handler to stop the run
+    pub stop: Arc<AtomicBool>,
+    /// how long the node stays up after the run so that messages in flight arrive
+    pub linger: Duration,
+}
+
+impl Default for RunOptions {
+    fn default() -> Self {
+        RunOptions {
+            mode: Mode::Free,
+            windows: None,
+            duration: None,
+            realtime: false,
+            external_clock: false,
+            cloud_every: 10,
+            status_every: 10,
+            contact_rate: 32e6,
+            max_age: f64::INFINITY,
+            idle_timeout: None,
+            stop: Arc::new(AtomicBool::new(false)),
+            linger: Duration::from_millis(500),
+        }
+    }
+}
+
+/// What a run did.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Summary {
+    /// windows stepped
+    pub windows: u64,
+    /// simulation time at the end [s]
+    pub sim_time: f64,
+    /// wall-clock seconds
+    pub wall: f64,
+    /// digest of the final state ([`Exchange::digest`])
+    pub digest: u64,
+    /// messages recorded
+    pub recorded: u64,
+    /// inputs
+    pub inputs: Inputs,
+}
+
+fn reliable(depth: usize) -> QosProfile {
+    QosProfile::publisher_default()
+        .reliability(Reliability::Reliable {
+            when_full: WhenFull::Wait(Duration::from_secs(1)),
+        })
+        .durability(Durability::Volatile)
+        .history(History::KeepLast { depth })
+}
+
+fn best_effort(depth: usize) -> QosProfile {
+    QosProfile::subscription_default()
+        .reliability(Reliability::BestEffort)
+        .durability(Durability::Volatile)
+        .history(History::KeepLast { depth })
+}
+
+/// rosbag2's YAML form of a QoS profile (channel metadata of a recording).
+fn qos_yaml(q: &QosProfile) -> String {
+    let (history, depth) = match q.history {
+        History::KeepLast { depth } => (1, depth),
+        History::KeepAll => (2, 0),
+    };
+    let reliability = match q.reliability {
+        Reliability::Reliable { .. } => 1,
+        Reliability::BestEffort => 2,
+    };
+    let durability = match q.durability {
+        Durability::TransientLocal => 1,
+        Durability::Volatile => 2,
+    };
+    format!(
+        "- history: {history}\n  depth: {depth}\n  reliability: {reliability}\n  durability: {durability}\n  liveliness: 1\n  avoid_ros_namespace_conventions: false\n"
+    )
+}
+
+fn ros_name(topic: &str) -> Result<Name, DdsError> {
+    let (ns, base) = topic.rsplit_once('/').unwrap_or(("", topic));
+    let ns = if ns.is_empty() { "/" } else { ns };
+    Name::new(ns, base).map_err(|e| DdsError::Name(topic.to_string(), format!("{e:?}")))
+}
+
+fn wall_ns() -> u64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() as u64)
+}
+
+/// A publisher and its recording channel.
+struct Out<M: Serialize> {
+    publisher: Publisher<M>,
+    channel: Option<Channel>,
+    topic: String,
+}
+
+/// The node: its publishers and subscriptions.
+pub struct DdsNode {
+    node: Node,
+    recorder: Option<Recorder>,
+    reply: Out<CouplingStep>,
+    contacts: Out<ContactForceArray>,
+    status: Out<SimStatus>,
+    clock: Out<Clock>,
+    cloud: Out<PointCloud2>,
+    wrench: Vec<Out<WrenchStamped>>,
+    requests: Subscription<CouplingStep>,
+    cmd_pose: Vec<(String, Subscription<PoseStamped>)>,
+    cmd_twist: Vec<(String, Subscription<TwistStamped>)>,
+    ext_clock: Option<Subscription<Clock>>,
+    seq_contacts: u64,
+    seq_status: u64,
+    seq_reply: u64,
+    /// the last publish error (logged once per kind)
+    failed_publish: Option<String>,
+}
+
+impl std::fmt::Debug for DdsNode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("DdsNode").finish_non_exhaustive()
+    }
+}
+
+impl DdsNode {
+    /// Creates the participant (bound to `interfaces`, loopback when empty), the node
+    /// `/demeter` and its topics for the bodies of `ex`; `record` opens a recording.
+    pub fn new(
+        domain: u16,
+        interfaces: &[IpAddr],
+        ex: &Exchange,
+        external_clock: bool,
+        record: Option<&std::path::Path>,
+    ) -> Result<DdsNode, DdsError> {
+        let create = |e: &dyn std::fmt::Debug| DdsError::Create(format!("{e:?}"));
+        let nets: Vec<IpAddr> = if interfaces.is_empty() {
+            vec![IpAddr::V4(std::net::Ipv4Addr::LOCALHOST)]
+        } else {
+            interfaces.to_vec()
+        };
+        let dp = DomainParticipantBuilder::new(domain)
+            .with_only_networks(nets)
+            .build()
+            .map_err(|e| create(&e))?;
+        let ctx = Context::from_domain_participant(dp).map_err(|e| create(&e))?;
+        let mut node = ctx
+            .new_node(
+                NodeName::new("/", "demeter").map_err(|e| create(&e))?,
+                NodeOptions::new().enable_rosout(false),
+            )
+            .map_err(|e| create(&e))?;
+        // the spinner keeps the node's view of the graph (matched subscriptions) current
+        let spinner = node.spinner().map_err(|e| create(&e))?;
+        std::thread::Builder::new()
+            .name("ros-spinner".into())
+            .spawn(move || {
+                if let Err(e) = futures::executor::block_on(spinner.spin()) {
+                    eprintln!("demeter-ros: spinner stopped: {e:?}");
+                }
+            })
+            .map_err(|e| create(&e))?;
+        let mut recorder = match record {
+            Some(p) => Some(Recorder::create(p)?),
+            None => None,
+        };
+        fn out<M: RosMessage>(
+            node: &mut Node,
+            rec: &mut Option<Recorder>,
+            topic: &str,
+            qos: QosProfile,
+        ) -> Result<Out<M>, DdsError> {
+            let t = node
+                .create_topic(&ros_name(topic)?, MessageTypeName::new(M::PACKAGE, M::NAME), &qos)
+                .map_err(|e| DdsError::Create(format!("{e:?}")))?;
+            let publisher = node
+                .create_publisher::<M>(&t, Some(qos.clone()))
+                .map_err(|e| DdsError::Create(format!("{e:?}")))?;
+            let channel = match rec {
+                Some(r) => Some(r.channel::<M>(topic, &qos_yaml(&qos))?),
+                None => None,
+            };
+            Ok(Out {
+                publisher,
+                channel,
+                topic: topic.to_string(),
+            })
+        }
+        fn sub<M: RosMessage + DeserializeOwned + 'static>(
+            node: &mut Node,
+            topic: &str,
+            qos: QosProfile,
+        ) -> Result<Subscription<M>, DdsError> {
+            let t = node
+                .create_topic(&ros_name(topic)?, MessageTypeName::new(M::PACKAGE, M::NAME), &qos)
+                .map_err(|e| DdsError::Create(format!("{e:?}")))?;
+            node.create_subscription::<M>(&t, Some(qos))
+                .map_err(|e| DdsError::Create(format!("{e:?}")))
+        }
+        let status_qos = reliable(1).durability(Durability::TransientLocal);
+        let reply = out(&mut node, &mut recorder, topics::STEP_REPLY, reliable(100))?;
+        let contacts = out(&mut node, &mut recorder, topics::CONTACT_FORCES, reliable(100))?;
+        let status = out(&mut node, &mut recorder, topics::STATUS, status_qos)?;
+        let cloud = out(&mut node, &mut recorder, topics::PARTICLES, best_effort(5))?;
+        let mut wrench = Vec::new();
+        let mut cmd_pose = Vec::new();
+        let mut cmd_twist = Vec::new();
+        for b in ex.body_names() {
+            wrench.push(out(&mut node, &mut recorder, &topics::wrench(b), reliable(10))?);
+            cmd_pose.push((b.clone(), sub(&mut node, &topics::cmd_pose(b), reliable(10))?));
+            cmd_twist.push((b.clone(), sub(&mut node, &topics::cmd_twist(b), reliable(10))?));
+        }
+        let (clock, ext_clock) = if external_clock {
+            // a clock publisher is still created (never used) so that the struct is uniform
+            let c = out(&mut node, &mut None, "/demeter/own_clock_unused", best_effort(1))?;
+            (c, Some(sub(&mut node, topics::CLOCK, best_effort(1))?))
+        } else {
+            (out(&mut node, &mut recorder, topics::CLOCK, best_effort(1))?, None)
+        };
+        let requests = sub(&mut node, topics::STEP_REQUEST, reliable(100))?;
+        Ok(DdsNode {
+            node,
+            recorder,
+            reply,
+            contacts,
+            status,
+            clock,
+            cloud,
+            wrench,
+            requests,
+            cmd_pose,
+            cmd_twist,
+            ext_clock,
+            seq_contacts: 0,
+            seq_status: 0,
+            seq_reply: 0,
+            failed_publish: None,
+        })
+    }
+
+    /// The ros2-client node (for graph queries).
+    pub fn node(&self) -> &Node {
+        &self.node
+    }
+
+    /// Subscriptions matched to the status topic (every peer of ours subscribes to it).
+    pub fn status_subscribers(&self) -> usize {
+        self.status.publisher.get_subscription_count(&self.node)
+    }
+
+    /// Waits until `n` subscriptions matched the status topic, then `settle` longer for the
+    /// peers' other endpoints (discovered in the same exchange); false on `timeout`.
+    pub fn wait_for_subscribers(&self, n: usize, timeout: Duration, settle: Duration) -> bool {
+        let t0 = Instant::now();
+        while self.status_subscribers() < n {
+            if t0.elapsed() > timeout {
+                return false;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        std::thread::sleep(settle);
+        true
+    }
+
+    fn send<M: Serialize + Clone>(
+        rec: &mut Option<Recorder>,
+        failed: &mut Option<String>,
+        o: &Out<M>,
+        msg: M,
+        stamp: Time,
+    ) -> Result<(), DdsError> {
+        if let (Some(r), Some(ch)) = (rec.as_mut(), o.channel) {
+            let publish_time = (stamp.sec as i64 * 1_000_000_000 + stamp.nanosec as i64).max(0);
+            r.write(ch, &msg, wall_ns(), publish_time as u64)?;
+        }
+        if let Err(e) = o.publisher.publish(msg) {
+            // a slow or absent subscriber must not stop the simulation: log the first one
+            let m = format!("{}: {e}", o.topic);
+            if failed.as_deref() != Some(&m) {
+                eprintln!("demeter-ros: publish failed on {m}");
+                *failed = Some(m);
+            }
+        }
+        Ok(())
+    }
+
+    /// Publishes what a window produced: the reply (when given), contact forces, wrenches,
+    /// particles every `cloud_every` windows and the clock when the node owns time.
+    fn publish_window(
+        &mut self,
+        ex: &Exchange,
+        reply: Option<CouplingStep>,
+        opts: &RunOptions,
+        pacer: &mut Pacer,
+    ) -> Result<(), DdsError> {
+        let stamp = Time::from_seconds(ex.sim.time());
+        let rec = &mut self.recorder;
+        let failed = &mut self.failed_publish;
+        for (o, w) in self.wrench.iter().zip(ex.wrenches()) {
+            Self::send(rec, failed, o, w, stamp)?;
+        }
+        let arr = ex.contact_array(self.seq_contacts);
+        self.seq_contacts += 1;
+        pacer.wait(64 * arr.contacts.len() + 128);
+        Self::send(rec, failed, &self.contacts, arr, stamp)?;
+        if let Some(r) = reply {
+            Self::send(rec, failed, &self.reply, r, stamp)?;
+        }
+        if opts.cloud_every > 0 && ex.window % opts.cloud_every == 0 {
+            Self::send(rec, failed, &self.cloud, ex.cloud(), stamp)?;
+        }
+        if self.ext_clock.is_none() {
+            Self::send(rec, failed, &self.clock, Clock { clock: stamp }, stamp)?;
+        }
+        Ok(())
+    }
+
+    fn publish_status(&mut self, mut s: SimStatus) -> Result<(), DdsError> {
+        s.seq = self.seq_status;
+        self.seq_status += 1;
+        let stamp = s.header.stamp;
+        Self::send(
+            &mut self.recorder,
+            &mut self.failed_publish,
+            &self.status,
+            s,
+            stamp,
+        )
+    }
+
+    /// Runs `ex` until the options stop it; returns what it did.
+    pub fn run(mut self, ex: Exchange, opts: &RunOptions) -> Result<Summary, DdsError> {
+        let start = Instant::now();
+        let mut pacer = Pacer::new(opts.contact_rate);
+        let (ex, inputs) = match opts.mode {
+            Mode::Lockstep => self.run_lockstep(ex, opts, &mut pacer)?,
+            Mode::Free => self.run_free(ex, opts, &mut pacer)?,
+        };
+        // keep the participant up a little so reliable samples in flight are delivered
+        std::thread::sleep(opts.linger);
+        self.node.stop_spinner();
+        let recorded = match self.recorder.take() {
+            Some(r) => r.finish()?,
+            None => 0,
+        };
+        Ok(Summary {
+            windows: ex.window,
+            sim_time: ex.sim.time(),
+            wall: start.elapsed().as_secs_f64(),
+            digest: ex.digest(),
+            recorded,
+            inputs,
+        })
+    }
+
+    fn run_lockstep(
+        &mut self,
+        ex: Exchange,
+        opts: &RunOptions,
+        pacer: &mut Pacer,
+    ) -> Result<(Exchange, Inputs), DdsError> {
+        let mut session = Lockstep::new(ex);
+        let poll = Poll::new().map_err(|e| DdsError::Create(e.to_string()))?;
+        poll.registry()
+            .register(&mut self.requests, Token(0), Interest::READABLE)
+            .map_err(|e| DdsError::Create(e.to_string()))?;
+        let mut poll = poll;
+        let mut events = Events::with_capacity(8);
+        let mut idle = Instant::now();
+        let mut announced = Instant::now() - Duration::from_secs(10);
+        let t0 = Instant::now();
+        loop {
+            if opts.stop.load(Ordering::Relaxed)
+                || opts.windows.is_some_and(|n| session.exchange.window >= n)
+            {
+                break;
+            }
+            if opts
+                .idle_timeout
+                .is_some_and(|t| idle.elapsed().as_secs_f64() > t)
+            {
+                session.inputs.event(
+                    SimStatus::ERROR,
+                    "no step request within the idle timeout; stopping".into(),
+                );
+                break;
+            }
+            // while waiting, a status every second tells a master the node is up
+            if announced.elapsed() >= Duration::from_secs(1) {
+                let mut s = session.status(0);
+                s.real_time_factor = rtf(session.exchange.sim.time(), t0);
+                self.publish_status(s)?;
+                announced = Instant::now();
+            }
+            let _ = poll.poll(&mut events, Some(Duration::from_millis(50)));
+            loop {
+                let req = match self.requests.take() {
+                    Ok(Some((r, _))) => r,
+                    Ok(None) => break,
+                    Err(e) => {
+                        session.inputs.rejected += 1;
+                        session
+                            .inputs
+                            .event(SimStatus::ERROR, format!("undecodable step request: {e:?}"));
+                        continue;
+                    }
+                };
+                idle = Instant::now();
+                match session.handle(&req) {
+                    Outcome::Stepped(mut reply) => {
+                        reply.seq = self.seq_reply;
+                        self.seq_reply += 1;
+                        self.publish_window(&session.exchange, Some(reply), opts, pacer)?;
+                        let mut s = session.status(0);
+                        s.real_time_factor = rtf(session.exchange.sim.time(), t0);
+                        self.publish_status(s)?;
+                        announced = Instant::now();
+                    }
+                    Outcome::Repeated(reply) => {
+                        let stamp = reply.header.stamp;
+                        Self::send(
+                            &mut self.recorder,
+                            &mut self.failed_publish,
+                            &self.reply,
+                            reply,
+                            stamp,
+                        )?;
+                    }
+                    Outcome::Rejected(_) => {
+                        let s = session.status(0);
+                        self.publish_status(s)?;
+                    }
+                    Outcome::Failed(m) => {
+                        let s = session.status(0);
+                        self.publish_status(s)?;
+                        return Err(DdsError::Unstable(m));
+                    }
+                }
+                if opts.windows.is_some_and(|n| session.exchange.window >= n) {
+                    break;
+                }
+            }
+        }
+        let s = session.status(0);
+        self.publish_status(s)?;
+        Ok((session.exchange, session.inputs))
+    }
+
+    /// Free mode: applies whatever commands arrived, then steps.
+    fn run_free(
+        &mut self,
+        mut ex: Exchange,
+        opts: &RunOptions,
+        pacer: &mut Pacer,
+    ) -> Result<(Exchange, Inputs), DdsError> {
+        let mut inputs = Inputs::default();
+        let mut monitor = StreamMonitor::default();
+        let mut ext_time = f64::NEG_INFINITY;
+        let h = ex.window_seconds();
+        let end = opts.duration.unwrap_or(f64::INFINITY);
+        let t0 = Instant::now();
+        // last commanded twist per body (a pose command moves with it)
+        let mut twists: Vec<Option<BodyCoupling>> = vec![None; ex.body_names().len()];
+        loop {
+            if opts.stop.load(Ordering::Relaxed)
+                || opts.windows.is_some_and(|n| ex.window >= n)
+                || ex.sim.time() + 0.5 * h > end
+            {
+                break;
+            }
+            let now = ex.sim.time();
+            // commands on the step-request topic
+            while let Ok(Some((req, _))) = self.requests.take() {
+                let a = monitor.observe(req.seq, req.header.stamp.seconds(), now, opts.max_age);
+                if !inputs.arrival(topics::STEP_REQUEST, a) {
+                    continue;
+                }
+                match ex.apply(&req) {
+                    Ok(()) => inputs.received += 1,
+                    Err(r) => {
+                        inputs.rejected += 1;
+                        inputs.event(SimStatus::ERROR, r.to_string());
+                        let s = status(&ex, &inputs, t0);
+                        self.publish_status(s)?;
+                    }
+                }
+            }
+            // standard pose and twist commands
+            for b in 0..twists.len() {
+                let mut latest: Option<BodyCoupling> = None;
+                while let Ok(Some((m, _))) = self.cmd_twist[b].1.take() {
+                    if now - m.header.stamp.seconds() > opts.max_age {
+                        inputs.stale += 1;
+                        continue;
+                    }
+                    let mut c = current(&ex, b);
+                    c.twist = m.twist;
+                    latest = Some(c);
+                }
+                if let Some(c) = &latest {
+                    twists[b] = Some(c.clone());
+                }
+                while let Ok(Some((m, _))) = self.cmd_pose[b].1.take() {
+                    if now - m.header.stamp.seconds() > opts.max_age {
+                        inputs.stale += 1;
+                        continue;
+                    }
+                    let mut c = twists[b].clone().unwrap_or_else(|| current(&ex, b));
+                    c.pose = m.pose;
+                    latest = Some(c);
+                }
+                if let Some(c) = latest {
+                    match ex.command_body(&c) {
+                        Ok(()) => inputs.received += 1,
+                        Err(r) => {
+                            inputs.rejected += 1;
+                            inputs.event(SimStatus::ERROR, r.to_string());
+                            let s = status(&ex, &inputs, t0);
+                            self.publish_status(s)?;
+                        }
+                    }
+                }
+            }
+            // an external clock gates the step
+            if let Some(c) = &self.ext_clock {
+                while let Ok(Some((m, _))) = c.take() {
+                    ext_time = ext_time.max(m.clock.seconds());
+                }
+                if ext_time < now + h * (1.0 - 1e-9) {
+                    std::thread::sleep(Duration::from_micros(200));
+                    continue;
+                }
+            }
+            if let Err(e) = ex.step_window() {
+                let m = e.to_string();
+                inputs.event(SimStatus::ERROR, m.clone());
+                let s = status(&ex, &inputs, t0);
+                self.publish_status(s)?;
+                return Err(DdsError::Unstable(m));
+            }
+            let reply = ex.reply(self.seq_reply);
+            self.seq_reply += 1;
+            self.publish_window(&ex, Some(reply), opts, pacer)?;
+            if opts.status_every > 0 && ex.window % opts.status_every == 0 {
+                let s = status(&ex, &inputs, t0);
+                self.publish_status(s)?;
+            }
+            if opts.realtime {
+                let ahead = ex.sim.time() - t0.elapsed().as_secs_f64();
+                if ahead > 0.0 {
+                    std::thread::sleep(Duration::from_secs_f64(ahead));
+                }
+            }
+        }
+        let s = status(&ex, &inputs, t0);
+        self.publish_status(s)?;
+        Ok((ex, inputs))
+    }
+}
+
+fn rtf(sim: f64, t0: Instant) -> f64 {
+    sim / t0.elapsed().as_secs_f64().max(1e-9)
+}
+
+fn status(ex: &Exchange, inputs: &Inputs, t0: Instant) -> SimStatus {
+    let mut s = ex.status(0, SimStatus::FREE);
+    inputs.fill(&mut s);
+    s.real_time_factor = rtf(ex.sim.time(), t0);
+    s
+}
+
+/// Body `b`'s current pose and twist as a command (a twist-only command keeps the pose).
+fn current(ex: &Exchange, b: usize) -> BodyCoupling {
+    ex.bodies().into_iter().nth(b).unwrap_or_default()
+}
+
+/// Paces large messages to a byte rate: a message of `n` bytes waits until `n / rate`
+/// seconds after the previous one.
+#[derive(Debug)]
+pub struct Pacer {
+    rate: f64,
+    next: Instant,
+}
+
+impl Pacer {
+    /// A pacer for `rate` bytes per second (0 or less: no pacing).
+    pub fn new(rate: f64) -> Self {
+        Pacer {
+            rate,
+            next: Instant::now(),
+        }
+    }
+
+    /// Waits for the slot of a message of `bytes`.
+    pub fn wait(&mut self, bytes: usize) {
+        if self.rate <= 0.0 {
+            return;
+        }
+        let now = Instant::now();
+        if self.next > now {
+            std::thread::sleep(self.next - now);
+        }
+        self.next = self.next.max(now) + Duration::from_secs_f64(bytes as f64 / self.rate);
+    }
+}
+
+/// The header of a message stamped now in simulation time (re-exported for peers written in
+/// Rust).
+pub fn stamp(t: f64, frame: &str) -> demeter_msgs::std_types::std_msgs::Header {
+    header(t, frame)
+}
