@@ -14,7 +14,7 @@ use crate::material::MaterialPairTable;
 use crate::neighbor::{NeighborList, min_image};
 use crate::particles::ParticleSet;
 use crate::space::{Linear, Space};
-use crate::walls::{Claim, WallHit, WallSet};
+use crate::walls::{Claim, WallContact, WallHit, WallSet};
 
 /// What the kernel saw in one evaluation.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -516,6 +516,10 @@ pub fn contact_forces<
         w.force = nalgebra::Vector3::zeros();
         w.torque = nalgebra::Vector3::zeros();
     }
+    let mut log = walls.contact_log.take();
+    if let Some(l) = log.as_mut() {
+        l.clear();
+    }
     // an adhesive scene with bridges also resolves the walls within the bridges' reach: with
     // the radii widened by it, a hit's overlap is the true one plus the reach
     let widened = A::ACTIVE && reach > 0.0;
@@ -623,6 +627,15 @@ pub fn contact_forces<
                         let f3 = S::to_3(f);
                         wall.force -= f3;
                         wall.torque -= (h.point - wall.pose.center()).cross(&f3);
+                        if let Some(l) = log.as_mut() {
+                            l.push(WallContact {
+                                particle: i as u32,
+                                wall: h.wall,
+                                point: h.point,
+                                force: -f3,
+                                overlap: delta,
+                            });
+                        }
                         wall_power += f.inner(S::from_3(h.surface_velocity));
                     }
                     None => {
@@ -693,9 +706,19 @@ pub fn contact_forces<
         force[i] += f;
         let f3 = S::to_3(f);
         wall.force -= f3;
+        if let Some(l) = log.as_mut() {
+            l.push(WallContact {
+                particle: i as u32,
+                wall: h.wall,
+                point: h.point,
+                force: -f3,
+                overlap: delta,
+            });
+        }
         wall.torque -= (h.point - wall.pose.center()).cross(&f3) + S::ang_to_3(couple);
         wall_power += f.inner(v_wall);
     }
+    walls.contact_log = log;
     st.wall_contacts = wall_contacts;
     st.wall_power = wall_power;
     st.adhesion_power = adhesion_power;

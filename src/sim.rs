@@ -57,6 +57,21 @@ pub struct WallFrame {
     pub force: Vec<[f64; 3]>,
 }
 
+/// One particle–wall contact of the last force evaluation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ContactRecord {
+    /// stable particle id
+    pub particle_id: u64,
+    /// wall handle
+    pub wall: u16,
+    /// contact point, world frame [m]
+    pub point: nalgebra::Vector3<f64>,
+    /// force of the particle on the wall, world frame [N]
+    pub force: nalgebra::Vector3<f64>,
+    /// normal overlap [m]
+    pub overlap: f64,
+}
+
 /// Error reading or writing a checkpoint.
 #[derive(Debug, thiserror::Error)]
 pub enum CheckpointError {
@@ -301,6 +316,34 @@ impl Simulation {
     pub fn set_surface_velocity(&mut self, h: u16, v: nalgebra::Vector3<f64>) {
         dispatch!(self, w => if let Some(x) = w.state.walls.walls.get_mut(h as usize) {
             x.surface_velocity = v;
+        })
+    }
+
+    /// Turns the per-contact log of particle–wall contacts on or off (off by default: a
+    /// run that does not publish contacts does not pay for the list).
+    pub fn set_contact_log(&mut self, on: bool) {
+        dispatch!(self, w => {
+            let log = &mut w.state.walls.contact_log;
+            match (on, log.is_some()) {
+                (true, false) => *log = Some(Vec::new()),
+                (false, true) => *log = None,
+                _ => {}
+            }
+        })
+    }
+
+    /// Particle–wall contacts of the last force evaluation, in evaluation order, with stable
+    /// particle ids (empty unless [`Simulation::set_contact_log`] is on).
+    pub fn wall_contacts(&self) -> Vec<ContactRecord> {
+        dispatch!(self, w => {
+            let ids = &w.state.particles.id;
+            w.state.walls.contact_log.as_deref().unwrap_or(&[]).iter().map(|c| ContactRecord {
+                particle_id: ids.get(c.particle as usize).copied().unwrap_or(u64::MAX),
+                wall: c.wall,
+                point: c.point,
+                force: c.force,
+                overlap: c.overlap,
+            }).collect()
         })
     }
 

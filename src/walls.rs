@@ -451,6 +451,27 @@ pub struct WallSet {
     pub prims: Vec<PrimEntry>,
     /// meshes of mesh walls
     pub meshes: Vec<MeshGeom>,
+    /// when `Some`, each force evaluation lists its particle–wall contacts here (cleared at
+    /// the start of the evaluation); `None` (the default) costs nothing. Used by transports
+    /// that publish contact forces (the ROS node); not part of a checkpoint.
+    #[serde(skip)]
+    pub contact_log: Option<Vec<WallContact>>,
+}
+
+/// One particle–wall contact of the last force evaluation, for publishing.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WallContact {
+    /// particle slot (index into the particle columns, not the stable id)
+    pub particle: u32,
+    /// wall handle
+    pub wall: u16,
+    /// contact point on the wall surface, world frame [m]
+    pub point: V3,
+    /// force the particle exerts on the wall, world frame [N] (normal, tangential and
+    /// adhesive parts; rolling-resistance couples are not forces and are left out)
+    pub force: V3,
+    /// normal overlap [m] (negative for a liquid bridge across a gap)
+    pub overlap: f64,
 }
 
 /// A resolved wall contact of one evaluation.
