@@ -19,12 +19,18 @@ pub const DEFINITIONS: &[(&str, &str)] = &[
         "demeter_msgs/BodyCoupling",
         include_str!("../msg/BodyCoupling.msg"),
     ),
-    ("demeter_msgs/BeltSpeed", include_str!("../msg/BeltSpeed.msg")),
+    (
+        "demeter_msgs/BeltSpeed",
+        include_str!("../msg/BeltSpeed.msg"),
+    ),
     (
         "demeter_msgs/CouplingStep",
         include_str!("../msg/CouplingStep.msg"),
     ),
-    ("demeter_msgs/SimStatus", include_str!("../msg/SimStatus.msg")),
+    (
+        "demeter_msgs/SimStatus",
+        include_str!("../msg/SimStatus.msg"),
+    ),
     ("builtin_interfaces/Time", "int32 sec\nuint32 nanosec\n"),
     (
         "std_msgs/Header",
@@ -81,7 +87,10 @@ const PRIMITIVES: &[&str] = &[
 
 /// Definition text of `pkg/Name` alone.
 pub fn definition(full: &str) -> Option<&'static str> {
-    DEFINITIONS.iter().find(|(n, _)| *n == full).map(|(_, d)| *d)
+    DEFINITIONS
+        .iter()
+        .find(|(n, _)| *n == full)
+        .map(|(_, d)| *d)
 }
 
 /// The message types a definition's fields use, as `pkg/Name` (relative names resolve to

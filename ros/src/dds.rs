@@ -31,9 +31,11 @@ use crate::session::{Inputs, Lockstep, Outcome};
 use demeter_msgs::std_types::geometry_msgs::{PoseStamped, TwistStamped, WrenchStamped};
 use demeter_msgs::std_types::rosgraph_msgs::Clock;
 use demeter_msgs::std_types::sensor_msgs::PointCloud2;
-use demeter_msgs::{BodyCoupling, ContactForceArray, CouplingStep, RosMessage, SimStatus, Time, topics};
-use ros2_client::dds::rustdds::mio1::{Events, Interest, Poll, Token};
+use demeter_msgs::{
+    BodyCoupling, ContactForceArray, CouplingStep, RosMessage, SimStatus, Time, topics,
+};
 use ros2_client::dds::rustdds::DomainParticipantBuilder;
+use ros2_client::dds::rustdds::mio1::{Events, Interest, Poll, Token};
 use ros2_client::qos::{Durability, History, Reliability, WhenFull};
 use ros2_client::{
     Context, MessageTypeName, Name, Node, NodeName, NodeOptions, Publisher, QosProfile,
@@ -282,7 +284,11 @@ impl DdsNode {
             qos: QosProfile,
         ) -> Result<Out<M>, DdsError> {
             let t = node
-                .create_topic(&ros_name(topic)?, MessageTypeName::new(M::PACKAGE, M::NAME), &qos)
+                .create_topic(
+                    &ros_name(topic)?,
+                    MessageTypeName::new(M::PACKAGE, M::NAME),
+                    &qos,
+                )
                 .map_err(|e| DdsError::Create(format!("{e:?}")))?;
             let publisher = node
                 .create_publisher::<M>(&t, Some(qos.clone()))
@@ -303,30 +309,58 @@ impl DdsNode {
             qos: QosProfile,
         ) -> Result<Subscription<M>, DdsError> {
             let t = node
-                .create_topic(&ros_name(topic)?, MessageTypeName::new(M::PACKAGE, M::NAME), &qos)
+                .create_topic(
+                    &ros_name(topic)?,
+                    MessageTypeName::new(M::PACKAGE, M::NAME),
+                    &qos,
+                )
                 .map_err(|e| DdsError::Create(format!("{e:?}")))?;
             node.create_subscription::<M>(&t, Some(qos))
                 .map_err(|e| DdsError::Create(format!("{e:?}")))
         }
         let status_qos = reliable(1).durability(Durability::TransientLocal);
         let reply = out(&mut node, &mut recorder, topics::STEP_REPLY, reliable(100))?;
-        let contacts = out(&mut node, &mut recorder, topics::CONTACT_FORCES, reliable(100))?;
+        let contacts = out(
+            &mut node,
+            &mut recorder,
+            topics::CONTACT_FORCES,
+            reliable(100),
+        )?;
         let status = out(&mut node, &mut recorder, topics::STATUS, status_qos)?;
         let cloud = out(&mut node, &mut recorder, topics::PARTICLES, best_effort(5))?;
         let mut wrench = Vec::new();
         let mut cmd_pose = Vec::new();
         let mut cmd_twist = Vec::new();
         for b in ex.body_names() {
-            wrench.push(out(&mut node, &mut recorder, &topics::wrench(b), reliable(10))?);
-            cmd_pose.push((b.clone(), sub(&mut node, &topics::cmd_pose(b), reliable(10))?));
-            cmd_twist.push((b.clone(), sub(&mut node, &topics::cmd_twist(b), reliable(10))?));
+            wrench.push(out(
+                &mut node,
+                &mut recorder,
+                &topics::wrench(b),
+                reliable(10),
+            )?);
+            cmd_pose.push((
+                b.clone(),
+                sub(&mut node, &topics::cmd_pose(b), reliable(10))?,
+            ));
+            cmd_twist.push((
+                b.clone(),
+                sub(&mut node, &topics::cmd_twist(b), reliable(10))?,
+            ));
         }
         let (clock, ext_clock) = if external_clock {
             // a clock publisher is still created (never used) so that the struct is uniform
-            let c = out(&mut node, &mut None, "/demeter/own_clock_unused", best_effort(1))?;
+            let c = out(
+                &mut node,
+                &mut None,
+                "/demeter/own_clock_unused",
+                best_effort(1),
+            )?;
             (c, Some(sub(&mut node, topics::CLOCK, best_effort(1))?))
         } else {
-            (out(&mut node, &mut recorder, topics::CLOCK, best_effort(1))?, None)
+            (
+                out(&mut node, &mut recorder, topics::CLOCK, best_effort(1))?,
+                None,
+            )
         };
         let requests = sub(&mut node, topics::STEP_REQUEST, reliable(100))?;
         Ok(DdsNode {
@@ -407,6 +441,10 @@ impl DdsNode {
         let stamp = Time::from_seconds(ex.sim.time());
         let rec = &mut self.recorder;
         let failed = &mut self.failed_publish;
+        // the reply first: a lockstep master waits for it
+        if let Some(r) = reply {
+            Self::send(rec, failed, &self.reply, r, stamp)?;
+        }
         for (o, w) in self.wrench.iter().zip(ex.wrenches()) {
             Self::send(rec, failed, o, w, stamp)?;
         }
@@ -414,10 +452,7 @@ impl DdsNode {
         self.seq_contacts += 1;
         pacer.wait(64 * arr.contacts.len() + 128);
         Self::send(rec, failed, &self.contacts, arr, stamp)?;
-        if let Some(r) = reply {
-            Self::send(rec, failed, &self.reply, r, stamp)?;
-        }
-        if opts.cloud_every > 0 && ex.window % opts.cloud_every == 0 {
+        if opts.cloud_every > 0 && ex.window.is_multiple_of(opts.cloud_every) {
             Self::send(rec, failed, &self.cloud, ex.cloud(), stamp)?;
         }
         if self.ext_clock.is_none() {
@@ -447,6 +482,7 @@ impl DdsNode {
             Mode::Lockstep => self.run_lockstep(ex, opts, &mut pacer)?,
             Mode::Free => self.run_free(ex, opts, &mut pacer)?,
         };
+        let wall = start.elapsed().as_secs_f64();
         // keep the participant up a little so reliable samples in flight are delivered
         std::thread::sleep(opts.linger);
         self.node.stop_spinner();
@@ -457,7 +493,7 @@ impl DdsNode {
         Ok(Summary {
             windows: ex.window,
             sim_time: ex.sim.time(),
-            wall: start.elapsed().as_secs_f64(),
+            wall,
             digest: ex.digest(),
             recorded,
             inputs,
@@ -597,7 +633,7 @@ impl DdsNode {
                 }
             }
             // standard pose and twist commands
-            for b in 0..twists.len() {
+            for (b, twist) in twists.iter_mut().enumerate() {
                 let mut latest: Option<BodyCoupling> = None;
                 while let Ok(Some((m, _))) = self.cmd_twist[b].1.take() {
                     if now - m.header.stamp.seconds() > opts.max_age {
@@ -609,14 +645,14 @@ impl DdsNode {
                     latest = Some(c);
                 }
                 if let Some(c) = &latest {
-                    twists[b] = Some(c.clone());
+                    *twist = Some(c.clone());
                 }
                 while let Ok(Some((m, _))) = self.cmd_pose[b].1.take() {
                     if now - m.header.stamp.seconds() > opts.max_age {
                         inputs.stale += 1;
                         continue;
                     }
-                    let mut c = twists[b].clone().unwrap_or_else(|| current(&ex, b));
+                    let mut c = twist.clone().unwrap_or_else(|| current(&ex, b));
                     c.pose = m.pose;
                     latest = Some(c);
                 }
@@ -652,7 +688,7 @@ impl DdsNode {
             let reply = ex.reply(self.seq_reply);
             self.seq_reply += 1;
             self.publish_window(&ex, Some(reply), opts, pacer)?;
-            if opts.status_every > 0 && ex.window % opts.status_every == 0 {
+            if opts.status_every > 0 && ex.window.is_multiple_of(opts.status_every) {
                 let s = status(&ex, &inputs, t0);
                 self.publish_status(s)?;
             }

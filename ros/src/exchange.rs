@@ -44,7 +44,9 @@ pub enum Reject {
     #[error("unknown belt \"{0}\" (no body or wall of that name has a surface_velocity)")]
     UnknownBelt(String),
     /// the body is moved by rapier, not by a master
-    #[error("body \"{name}\" is {kind:?}: only driven bodies take a pose and only driven or kinematic bodies take a twist")]
+    #[error(
+        "body \"{name}\" is {kind:?}: only driven bodies take a pose and only driven or kinematic bodies take a twist"
+    )]
     NotCommandable {
         /// body name
         name: String,

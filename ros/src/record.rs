@@ -64,8 +64,8 @@ pub fn cdr_bytes<M: serde::Serialize>(msg: &M) -> Result<Vec<u8>, RecordError> {
 impl Recorder {
     /// Creates `path`.
     pub fn create(path: &Path) -> Result<Recorder, RecordError> {
-        let f = File::create(path)
-            .map_err(|e| RecordError::Create(path.display().to_string(), e))?;
+        let f =
+            File::create(path).map_err(|e| RecordError::Create(path.display().to_string(), e))?;
         let writer = mcap::WriteOptions::new()
             .profile("ros2")
             .library(concat!("demeter-ros ", env!("CARGO_PKG_VERSION")))
@@ -81,13 +81,17 @@ impl Recorder {
 
     /// Adds a channel for `topic` carrying `M`; `qos` is the offered QoS profile in rosbag2's
     /// YAML form (kept as channel metadata, as rosbag2 does).
-    pub fn channel<M: RosMessage>(&mut self, topic: &str, qos: &str) -> Result<Channel, RecordError> {
+    pub fn channel<M: RosMessage>(
+        &mut self,
+        topic: &str,
+        qos: &str,
+    ) -> Result<Channel, RecordError> {
         let full = format!("{}/{}", M::PACKAGE, M::NAME);
         let id = match self.schemas.get(&full) {
             Some(&id) => id,
             None => {
-                let def =
-                    schema::full_definition(&full).ok_or_else(|| RecordError::NoSchema(full.clone()))?;
+                let def = schema::full_definition(&full)
+                    .ok_or_else(|| RecordError::NoSchema(full.clone()))?;
                 let name = format!("{}/msg/{}", M::PACKAGE, M::NAME);
                 let id = self.writer.add_schema(&name, "ros2msg", def.as_bytes())?;
                 self.schemas.insert(full, id);

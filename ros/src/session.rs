@@ -131,6 +131,18 @@ impl Lockstep {
             self.inputs.duplicated += 1;
             return Outcome::Repeated(r.clone());
         }
+        // sequence accounting (no staleness in lockstep: the window number is the time base)
+        let a = self.monitor.observe(req.seq, 0.0, 0.0, f64::INFINITY);
+        match a {
+            Arrival::Gap { lost } => self.inputs.lost += lost,
+            Arrival::Duplicate => {
+                // the numbers went back: a new master (the previous one died and another
+                // took over); count from its numbers on
+                self.monitor = StreamMonitor::default();
+                self.monitor.observe(req.seq, 0.0, 0.0, f64::INFINITY);
+            }
+            _ => {}
+        }
         if req.window != next {
             let r = Reject::WrongWindow {
                 got: req.window,
@@ -139,20 +151,6 @@ impl Lockstep {
             self.inputs.rejected += 1;
             self.inputs.event(SimStatus::ERROR, r.to_string());
             return Outcome::Rejected(r);
-        }
-        // sequence accounting (no staleness in lockstep: the window number is the time base)
-        let a = self
-            .monitor
-            .observe(req.seq, 0.0, 0.0, f64::INFINITY);
-        match a {
-            Arrival::Gap { lost } => self.inputs.lost += lost,
-            Arrival::Duplicate => {
-                // sequence numbers went back on a request for the right window: a new
-                // master (the previous one died); count from its numbers on
-                self.monitor = StreamMonitor::default();
-                self.monitor.observe(req.seq, 0.0, 0.0, f64::INFINITY);
-            }
-            _ => {}
         }
         if let Err(r) = self.exchange.apply(req) {
             self.inputs.rejected += 1;
@@ -176,5 +174,136 @@ impl Lockstep {
         let mut s = self.exchange.status(seq, SimStatus::LOCKSTEP);
         self.inputs.fill(&mut s);
         s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::shm::{packet_to_step, step_to_packet};
+    use demeter::scene::Scene;
+    use demeter_msgs::BodyCoupling;
+    use demeter_msgs::shm::CouplingPacket;
+
+    fn session() -> Lockstep {
+        let scene = Scene::from_str(include_str!("../tests/scenes/plate_bed.toml"), "plate_bed")
+            .expect("scene");
+        Lockstep::new(Exchange::new(&scene).expect("exchange"))
+    }
+
+    fn request(window: u64, seq: u64, z: f64) -> CouplingStep {
+        let mut b = BodyCoupling {
+            body: "plate".into(),
+            ..BodyCoupling::default()
+        };
+        b.pose.position.x = 0.025;
+        b.pose.position.y = 0.025;
+        b.pose.position.z = z;
+        CouplingStep {
+            seq,
+            window,
+            bodies: vec![b],
+            ..CouplingStep::default()
+        }
+    }
+
+    #[test]
+    fn a_repeated_request_gets_the_stored_reply_and_never_steps_twice() {
+        let mut s = session();
+        let Outcome::Stepped(first) = s.handle(&request(0, 0, -0.005)) else {
+            panic!("window 0 not stepped");
+        };
+        let digest = s.exchange.digest();
+        assert_eq!(s.handle(&request(0, 0, -0.005)), Outcome::Repeated(first));
+        assert_eq!(s.exchange.window, 1);
+        assert_eq!(s.exchange.digest(), digest);
+        assert_eq!(s.inputs.duplicated, 1);
+    }
+
+    #[test]
+    fn bad_requests_are_rejected_whole_and_change_nothing() {
+        let mut s = session();
+        let digest = s.exchange.digest();
+        let mut nan = request(0, 0, f64::NAN);
+        // a good belt-free body first, a bad second: nothing of the request applies
+        nan.bodies
+            .insert(0, request(0, 0, -0.004).bodies[0].clone());
+        let mut unknown = request(0, 1, -0.005);
+        unknown.bodies[0].body = "ghost".into();
+        let mut twisted = request(0, 2, -0.005);
+        twisted.bodies[0].pose.orientation.w = 2.0;
+        let mut belt = request(0, 3, -0.005);
+        belt.belts.push(demeter_msgs::BeltSpeed {
+            name: "plate".into(),
+            speed: 1.0,
+        });
+        for (req, want) in [
+            (nan, "not finite"),
+            (unknown, "unknown body \"ghost\""),
+            (twisted, "not a unit quaternion"),
+            (belt, "unknown belt \"plate\""),
+            (request(3, 4, -0.005), "request for window 3, expected 0"),
+        ] {
+            match s.handle(&req) {
+                Outcome::Rejected(r) => assert!(r.to_string().contains(want), "{r}"),
+                o => panic!("accepted a bad request: {o:?}"),
+            }
+            assert!(s.inputs.message.contains(want));
+        }
+        assert_eq!(s.inputs.rejected, 5);
+        assert_eq!(s.exchange.window, 0);
+        assert_eq!(s.exchange.digest(), digest);
+        // the plate still sits where the scene put it
+        let b = &s.exchange.bodies()[0];
+        assert_eq!(b.pose.position.z, -0.005);
+    }
+
+    #[test]
+    fn a_new_master_restarting_its_numbers_is_not_counted_as_loss() {
+        let mut s = session();
+        for (w, seq) in [(0, 10), (1, 11), (2, 0), (3, 1), (4, 5)] {
+            assert!(matches!(
+                s.handle(&request(w, seq, -0.005)),
+                Outcome::Stepped(_)
+            ));
+        }
+        // 11 → 0 is a restart; 1 → 5 lost three
+        assert_eq!(s.inputs.lost, 3);
+    }
+
+    #[test]
+    fn shared_memory_packets_carry_the_exchange_exactly() {
+        let mut s = session();
+        let Outcome::Stepped(reply) = s.handle(&request(0, 0, -0.0049)) else {
+            panic!("not stepped");
+        };
+        let p = step_to_packet(&reply, CouplingPacket::OK, "");
+        let back = packet_to_step(&p).expect("valid names");
+        assert_eq!(back.window, reply.window);
+        assert_eq!(back.seq, reply.seq);
+        assert_eq!(back.bodies, reply.bodies);
+        assert_eq!(p.message(), "");
+        // a name that is not UTF-8 is refused, not guessed
+        let mut bad = p;
+        bad.bodies[0].name[0] = 0xff;
+        assert!(packet_to_step(&bad).is_err());
+    }
+
+    #[test]
+    fn recorded_cdr_is_the_ros2_little_endian_encoding() {
+        let t = demeter_msgs::Time { sec: 1, nanosec: 2 };
+        assert_eq!(
+            crate::record::cdr_bytes(&t).expect("encodes"),
+            vec![0, 1, 0, 0, 1, 0, 0, 0, 2, 0, 0, 0]
+        );
+        let h = demeter_msgs::std_types::std_msgs::Header {
+            stamp: t,
+            frame_id: "w".into(),
+        };
+        // string: u32 length with the NUL, bytes, NUL
+        assert_eq!(
+            crate::record::cdr_bytes(&h).expect("encodes")[12..],
+            [2, 0, 0, 0, b'w', 0]
+        );
     }
 }

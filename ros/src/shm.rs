@@ -243,7 +243,9 @@ fn lockstep(
                 rejected(&req, &r.to_string())
             }
             Ok(step) => match session.handle(&step) {
-                Outcome::Stepped(r) | Outcome::Repeated(r) => step_to_packet(&r, CouplingPacket::OK, ""),
+                Outcome::Stepped(r) | Outcome::Repeated(r) => {
+                    step_to_packet(&r, CouplingPacket::OK, "")
+                }
                 Outcome::Rejected(r) => rejected(&req, &r.to_string()),
                 Outcome::Failed(m) => {
                     let p = rejected(&req, &m);

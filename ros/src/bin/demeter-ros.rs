@@ -99,10 +99,14 @@ fn main() -> ExitCode {
 
 fn run(args: Args) -> Result<(), Box<dyn std::error::Error>> {
     if !(args.contact_rate.is_finite() && args.contact_rate >= 0.0) {
-        return Err(format!("--contact-rate {}: expected a rate ≥ 0 MB/s", args.contact_rate).into());
+        return Err(format!(
+            "--contact-rate {}: expected a rate ≥ 0 MB/s",
+            args.contact_rate
+        )
+        .into());
     }
     if let Some(a) = args.max_age
-        && !(a > 0.0)
+        && (a.is_nan() || a <= 0.0)
     {
         return Err(format!("--max-age {a}: expected a positive time [s]").into());
     }

@@ -1,0 +1,512 @@
+//! Topic-level tests of the node against real peers: Python Cyclone DDS (PyPI `cyclonedds`)
+//! and Python iceoryx2 (PyPI `iceoryx2`), plus an independent MCAP reader
+//! (`mcap-ros2-support`). The peers are in `tests/peers/`.
+//!
+//! **Network rule.** Every DDS test runs the node and its peers inside a private network
+//! namespace with only loopback up (`unshare -n`), both sides bound to loopback, each test
+//! on its own domain id; a machine where `unshare -n` is not allowed fails these tests
+//! rather than run DDS on a real network. iceoryx2 tests use their own prefix and remove
+//! their shared-memory files afterwards.
+
+use demeter::scene::Scene;
+use demeter_msgs::std_types::geometry_msgs::{Point, Pose, Twist, Vector3};
+use demeter_msgs::{BodyCoupling, CouplingStep};
+use demeter_ros::exchange::Exchange;
+use demeter_ros::session::{Lockstep, Outcome};
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).to_path_buf()
+}
+
+fn python() -> PathBuf {
+    let p = std::env::var_os("DEMETER_PYTHON")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| root().join("../target/pyvenv/bin/python"));
+    assert!(
+        p.exists(),
+        "no Python with the test peers' packages at {} (run scripts/test-all.sh, which creates \
+         target/pyvenv with cyclonedds, iceoryx2 and mcap-ros2-support, or set DEMETER_PYTHON)",
+        p.display()
+    );
+    p
+}
+
+fn out_dir(test: &str) -> PathBuf {
+    let d = Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join("ros-topics")
+        .join(test);
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("test output folder");
+    d
+}
+
+/// Runs `script` (bash) in a fresh network namespace with only `lo` up, with `NODE`, `PY`,
+/// `PEERS`, `SCENES`, `OUT`, `ROS_DOMAIN_ID` and `CYCLONEDDS_URI` set. Panics when the
+/// namespace cannot be made (the DDS tests never run outside one) or the script fails.
+fn in_netns(domain: u16, out: &Path, script: &str) -> String {
+    let peers = root().join("tests/peers");
+    let full = format!(
+        "set -e\nip link set lo up\n\
+         if ip -o addr | grep -v ' lo ' | grep -q inet; then echo 'namespace has more than lo' >&2; exit 99; fi\n\
+         cd \"$PEERS\"\n{script}"
+    );
+    let o = Command::new("unshare")
+        .args(["-n", "bash", "-c", &full])
+        .env("NODE", env!("CARGO_BIN_EXE_demeter-ros"))
+        .env("PY", python())
+        .env("PEERS", &peers)
+        .env("SCENES", root().join("tests/scenes"))
+        .env("OUT", out)
+        .env("ROS_DOMAIN_ID", domain.to_string())
+        .env(
+            "CYCLONEDDS_URI",
+            format!("file://{}", peers.join("cyclonedds.xml").display()),
+        )
+        .output()
+        .expect("unshare: the DDS tests need util-linux's unshare and the right to make a network namespace (root)");
+    let text = format!(
+        "--- stdout\n{}\n--- stderr\n{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(
+        o.status.success(),
+        "test script failed ({}):\n{text}",
+        o.status
+    );
+    text
+}
+
+/// Runs `script` (bash) on the host (no DDS in it: iceoryx2 only).
+fn on_host(out: &Path, prefix: &str, script: &str) -> String {
+    let peers = root().join("tests/peers");
+    let o = Command::new("bash")
+        .args(["-c", &format!("set -e\ncd \"$PEERS\"\n{script}")])
+        .env("NODE", env!("CARGO_BIN_EXE_demeter-ros"))
+        .env("PY", python())
+        .env("PEERS", &peers)
+        .env("SCENES", root().join("tests/scenes"))
+        .env("OUT", out)
+        .env("PREFIX", prefix)
+        .output()
+        .expect("bash");
+    let text = format!(
+        "--- stdout\n{}\n--- stderr\n{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(
+        o.status.success(),
+        "test script failed ({}):\n{text}",
+        o.status
+    );
+    text
+}
+
+/// The `RESULT {json}` line a peer wrote to `file`.
+fn result(file: &Path) -> Value {
+    let text = std::fs::read_to_string(file).unwrap_or_default();
+    let line = text
+        .lines()
+        .find_map(|l| l.strip_prefix("RESULT "))
+        .unwrap_or_else(|| panic!("no RESULT line in {}:\n{text}", file.display()));
+    let v: Value = serde_json::from_str(line).expect("peer result is JSON");
+    assert!(v.get("error").is_none(), "peer reported an error: {v}");
+    v
+}
+
+/// The node's summary line (`windows … digest …`) from a script's output.
+fn node_summary(text: &str) -> (u64, String) {
+    let line = text
+        .lines()
+        .find(|l| l.starts_with("windows "))
+        .unwrap_or_else(|| panic!("no node summary in:\n{text}"));
+    let w: Vec<&str> = line.split_whitespace().collect();
+    let windows = w[1].parse().expect("window count");
+    let digest = w[w.iter().position(|x| *x == "digest").expect("digest") + 1].to_string();
+    (windows, digest)
+}
+
+fn f(v: &Value) -> f64 {
+    f64::from_bits(v.as_u64().expect("float bits"))
+}
+
+fn v3(v: &Value) -> [f64; 3] {
+    [f(&v[0]), f(&v[1]), f(&v[2])]
+}
+
+fn scene(name: &str) -> Scene {
+    Scene::load(&root().join("tests/scenes").join(name)).expect("scene")
+}
+
+/// The plate command a peer reported sending (`window`, `seq`, `pose`, `vel` as float bits).
+fn plate_request(s: &Value) -> CouplingStep {
+    let p = v3(&s["pose"]);
+    let v = v3(&s["vel"]);
+    CouplingStep {
+        seq: s["seq"].as_u64().unwrap_or(0),
+        window: s["window"].as_u64().unwrap_or(0),
+        bodies: vec![BodyCoupling {
+            body: "plate".into(),
+            pose: Pose {
+                position: Point {
+                    x: p[0],
+                    y: p[1],
+                    z: p[2],
+                },
+                ..Pose::default()
+            },
+            twist: Twist {
+                linear: Vector3 {
+                    x: v[0],
+                    y: v[1],
+                    z: v[2],
+                },
+                ..Twist::default()
+            },
+            ..BodyCoupling::default()
+        }],
+        ..CouplingStep::default()
+    }
+}
+
+/// Replays the commands a lockstep peer sent through an in-process session and checks that
+/// every reply is bit-identical to the one the peer received; returns the final digest.
+fn replay(sent: &[Value], replies: &[Value], session: &mut Lockstep) -> String {
+    assert_eq!(sent.len(), replies.len());
+    for (s, r) in sent.iter().zip(replies) {
+        let req = plate_request(s);
+        let Outcome::Stepped(mine) = session.handle(&req) else {
+            panic!("in-process session did not step window {}", req.window);
+        };
+        let b = &mine.bodies[0];
+        let w = &b.wrench;
+        assert_eq!(mine.window, r["window"].as_u64().unwrap_or(u64::MAX));
+        assert_eq!(
+            [w.force.x, w.force.y, w.force.z],
+            v3(&r["force"]),
+            "force of window {}",
+            mine.window
+        );
+        assert_eq!([w.torque.x, w.torque.y, w.torque.z], v3(&r["torque"]));
+        assert_eq!(
+            [b.pose.position.x, b.pose.position.y, b.pose.position.z],
+            v3(&r["pose"])
+        );
+        assert_eq!(
+            b.contacts as u64,
+            r["contacts"].as_u64().unwrap_or(u64::MAX)
+        );
+    }
+    format!("{:016x}", session.exchange.digest())
+}
+
+fn windows_in_order(replies: &[Value], start: u64) {
+    for (k, r) in replies.iter().enumerate() {
+        assert_eq!(
+            r["window"].as_u64(),
+            Some(start + k as u64),
+            "reply {k} is for another window"
+        );
+    }
+}
+
+#[test]
+fn contact_arrays_sum_to_the_published_wrench_and_to_the_engine_forces() {
+    let out = out_dir("contacts");
+    let text = in_netns(
+        31,
+        &out,
+        "\"$PY\" contacts_peer.py --windows 100 > \"$OUT/peer.out\" &\nP=$!\n\
+         \"$NODE\" \"$SCENES/plate_bed.toml\" --windows 100 --wait-subscribers 1\nwait $P",
+    );
+    let r = result(&out.join("peer.out"));
+    let rows = r["rows"].as_array().expect("rows");
+    assert_eq!(
+        rows.len(),
+        100,
+        "every window's array and wrench arrived: {r}\n{text}"
+    );
+    // the engine's own per-window body force, from an in-process run of the same scene
+    let mut ex = Exchange::new(&scene("plate_bed.toml")).expect("exchange");
+    let mut worst = 0.0f64;
+    let mut touching = 0;
+    for row in rows {
+        let w = row["window"].as_u64().expect("window");
+        while ex.window < w {
+            ex.step_window().expect("step");
+        }
+        let n = row["contacts"].as_u64().expect("count");
+        let arr = ex.contact_array(0);
+        assert_eq!(n, arr.contacts.len() as u64, "contact count of window {w}");
+        // the peer summed the array in its order, as the node sums: bit-identical
+        assert_eq!(
+            row["sum"], row["wrench"],
+            "window {w}: contact sum vs WrenchStamped"
+        );
+        let engine = ex.engine_body_forces()[0];
+        let sum = v3(&row["sum"]);
+        for k in 0..3 {
+            let scale = engine[2].abs().max(1e-12);
+            worst = worst.max((sum[k] - engine[k]).abs() / scale);
+        }
+        touching += (n > 0 && sum[2] != 0.0) as usize;
+    }
+    println!(
+        "contacts: 100 windows, {touching} with load; contact sum = WrenchStamped bit for bit; \
+         worst |sum − engine wall force| / |F_z| = {worst:.2e}"
+    );
+    assert!(
+        touching >= 90,
+        "the bed loads the plate in most windows ({touching})"
+    );
+    // the engine sums the same forces wall by wall: equal to round-off
+    assert!(worst <= 1e-12, "contact sum vs engine force: {worst:e}");
+}
+
+#[test]
+fn lockstep_over_dds_steps_100_windows_once_each_and_matches_an_in_process_run() {
+    let out = out_dir("lockstep");
+    let text = in_netns(
+        32,
+        &out,
+        "\"$NODE\" \"$SCENES/plate_bed.toml\" --mode lockstep --windows 100 --idle-timeout 60 &\nN=$!\n\
+         \"$PY\" lockstep_peer.py --windows 100 > \"$OUT/peer.out\"\nwait $N",
+    );
+    let r = result(&out.join("peer.out"));
+    let replies = r["replies"].as_array().expect("replies");
+    assert_eq!(replies.len(), 100);
+    windows_in_order(replies, 0);
+    assert_eq!(r["missed"], 0);
+    let (windows, digest) = node_summary(&text);
+    assert_eq!(windows, 100, "the node stepped exactly 100 windows");
+    let mut session = Lockstep::new(Exchange::new(&scene("plate_bed.toml")).expect("exchange"));
+    let mine = replay(r["sent"].as_array().expect("sent"), replies, &mut session);
+    assert_eq!(mine, digest, "final state: node vs in-process run");
+    println!(
+        "lockstep DDS: 100 windows, resent {} · round trip p50 {:.0} µs, p99 {:.0} µs · final digest {digest} = in-process",
+        r["resent"],
+        r["latency_p50_us"].as_f64().unwrap_or(f64::NAN),
+        r["latency_p99_us"].as_f64().unwrap_or(f64::NAN)
+    );
+}
+
+#[test]
+fn a_dead_peer_and_malformed_commands_leave_the_node_running_and_the_state_unchanged() {
+    let out = out_dir("robust");
+    let text = in_netns(
+        33,
+        &out,
+        "\"$NODE\" \"$SCENES/plate_bed.toml\" --mode lockstep --windows 50 --idle-timeout 60 &\nN=$!\n\
+         \"$PY\" lockstep_peer.py --windows 50 --die-after 20 > \"$OUT/a.out\" || echo \"peer A exit $?\"\n\
+         \"$PY\" lockstep_peer.py --windows 30 --continue-run --bad > \"$OUT/b.out\"\nwait $N",
+    );
+    assert!(
+        text.contains("peer A exit 137"),
+        "peer A was killed:\n{text}"
+    );
+    let b = result(&out.join("b.out"));
+    assert_eq!(
+        b["start"], 20,
+        "the second peer continued at the node's window"
+    );
+    let rej = b["rejections"].as_array().expect("rejections");
+    let expect = [
+        ("nan pose", "not finite"),
+        ("unknown body", "unknown body \"no_such_body\""),
+        ("not a unit quaternion", "not a unit quaternion"),
+        ("wrong window", "request for window 27, expected 20"),
+    ];
+    assert_eq!(rej.len(), expect.len(), "{rej:?}");
+    for (k, ((what, msg), got)) in expect.iter().zip(rej).enumerate() {
+        assert_eq!(got["what"], *what);
+        let m = got["message"].as_str().unwrap_or("");
+        assert!(m.contains(msg), "{what}: status said \"{m}\"");
+        assert_eq!(got["rejected"], k as u64 + 1, "{what}: rejection counted");
+        assert_eq!(got["window"], 20, "{what}: the node did not step");
+    }
+    let replies_b = b["replies"].as_array().expect("replies");
+    windows_in_order(replies_b, 20);
+    let (windows, digest) = node_summary(&text);
+    assert_eq!(windows, 50);
+    // peer A died after its 20th reply; it printed each accepted command as it went
+    let mut session = Lockstep::new(Exchange::new(&scene("plate_bed.toml")).expect("exchange"));
+    let a_text = std::fs::read_to_string(out.join("a.out")).unwrap_or_default();
+    assert!(!a_text.contains("RESULT"), "peer A died before reporting");
+    let first: Vec<Value> = a_text
+        .lines()
+        .filter_map(|l| l.strip_prefix("SENT "))
+        .map(|l| serde_json::from_str(l).expect("SENT line"))
+        .collect();
+    assert_eq!(first.len(), 20, "peer A's accepted windows");
+    for s in &first {
+        assert!(matches!(
+            session.handle(&plate_request(s)),
+            Outcome::Stepped(_)
+        ));
+    }
+    let mine = replay(b["sent"].as_array().expect("sent"), replies_b, &mut session);
+    assert_eq!(
+        mine, digest,
+        "final state: node vs in-process run of the accepted commands"
+    );
+    println!(
+        "robustness: peer killed after 20 windows, node kept serving; 4 malformed requests rejected with status; final digest {digest} = in-process"
+    );
+}
+
+fn shm_cleanup(prefix: &str) {
+    let rm_matching = |dir: &Path| {
+        let mut stack = vec![dir.to_path_buf()];
+        while let Some(d) = stack.pop() {
+            for e in std::fs::read_dir(&d).into_iter().flatten().flatten() {
+                let p = e.path();
+                if p.is_dir() {
+                    stack.push(p);
+                } else if e.file_name().to_string_lossy().starts_with(prefix) {
+                    let _ = std::fs::remove_file(&p);
+                }
+            }
+        }
+    };
+    rm_matching(Path::new("/dev/shm"));
+    rm_matching(&std::env::temp_dir().join("iceoryx2"));
+}
+
+fn shm_files(prefix: &str) -> usize {
+    std::fs::read_dir("/dev/shm")
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter(|e| e.file_name().to_string_lossy().starts_with(prefix))
+        .count()
+}
+
+#[test]
+fn lockstep_over_iceoryx2_matches_the_in_process_run_and_rejects_bad_requests() {
+    let out = out_dir("shm");
+    let prefix = format!("dmt{}_", std::process::id());
+    shm_cleanup(&prefix);
+    let text = on_host(
+        &out,
+        &prefix,
+        "\"$NODE\" \"$SCENES/plate_bed.toml\" --transport shm --shm-prefix \"$PREFIX\" --mode lockstep --windows 100 --idle-timeout 60 &\nN=$!\n\
+         \"$PY\" shm_peer.py --windows 100 --prefix \"$PREFIX\" --bad > \"$OUT/peer.out\"\nwait $N",
+    );
+    let r = result(&out.join("peer.out"));
+    shm_cleanup(&prefix);
+    assert_eq!(shm_files(&prefix), 0, "shared-memory files removed");
+    for (got, (what, msg)) in r["rejections"].as_array().expect("rejections").iter().zip([
+        ("nan pose", "not finite"),
+        ("unknown body", "unknown body"),
+        ("wrong window", "request for window 5, expected 0"),
+    ]) {
+        assert_eq!(got["what"], what);
+        assert_eq!(got["status"], 1, "{what}: REJECTED");
+        assert!(
+            got["message"].as_str().unwrap_or("").contains(msg),
+            "{what}: {got}"
+        );
+    }
+    let replies = r["replies"].as_array().expect("replies");
+    assert_eq!(replies.len(), 100);
+    windows_in_order(replies, 0);
+    assert_eq!(r["missed"], 0);
+    let (windows, digest) = node_summary(&text);
+    assert_eq!(windows, 100);
+    let mut session = Lockstep::new(Exchange::new(&scene("plate_bed.toml")).expect("exchange"));
+    let mine = replay(r["sent"].as_array().expect("sent"), replies, &mut session);
+    assert_eq!(mine, digest, "final state: node vs in-process run");
+    println!(
+        "lockstep iceoryx2: 100 windows · round trip p50 {:.0} µs, p99 {:.0} µs · final digest {digest} = in-process",
+        r["latency_p50_us"].as_f64().unwrap_or(f64::NAN),
+        r["latency_p99_us"].as_f64().unwrap_or(f64::NAN)
+    );
+}
+
+#[test]
+fn a_recording_reads_back_with_an_independent_reader_equal_to_what_was_published() {
+    let out = out_dir("record");
+    in_netns(
+        34,
+        &out,
+        "\"$PY\" record_peer.py --mcap \"$OUT/run.mcap\" --windows 60 > \"$OUT/peer.out\" &\nP=$!\n\
+         \"$NODE\" \"$SCENES/plate_bed.toml\" --windows 60 --status-every 5 --wait-subscribers 1 --record \"$OUT/run.mcap\"\nwait $P",
+    );
+    let r = result(&out.join("peer.out"));
+    for t in [
+        "/demeter/contact_forces",
+        "/demeter/bodies/plate/wrench",
+        "/demeter/step_reply",
+        "/demeter/status",
+        "/clock",
+    ] {
+        let x = &r["topics"][t];
+        assert_eq!(x["mismatched"], 0, "{t}: {x}");
+        assert_eq!(x["received_not_recorded"], 0, "{t}: {x}");
+        assert!(x["compared"].as_u64().unwrap_or(0) > 0, "{t}: {x}");
+    }
+    for t in ["/demeter/contact_forces", "/demeter/step_reply"] {
+        assert_eq!(r["topics"][t]["recorded"], 60, "{t}: one per window");
+        assert_eq!(
+            r["topics"][t]["compared"], 60,
+            "{t}: every message compared"
+        );
+    }
+    assert_eq!(r["sample_contacts"], 36, "the comparison saw the contacts");
+    assert!(r["sample_force_z"].as_f64().is_some_and(|z| z < 0.0));
+    let schemas: Vec<&str> = r["schemas"]
+        .as_array()
+        .expect("schemas")
+        .iter()
+        .filter_map(|s| s.as_str())
+        .collect();
+    assert!(schemas.contains(&"demeter_msgs/msg/ContactForceArray"));
+    println!("record: {}", r["topics"]);
+}
+
+#[test]
+fn a_burst_of_1000_large_contact_arrays_is_received_or_its_loss_detected() {
+    let out = out_dir("burst");
+    let text = in_netns(
+        35,
+        &out,
+        "for rate in 0 32; do\n\
+         \"$PY\" burst_peer.py --expected 1000 > \"$OUT/peer_$rate.out\" &\nP=$!\n\
+         \"$NODE\" \"$SCENES/bed.toml\" --windows 1000 --cloud-every 0 --wait-subscribers 1 --contact-rate $rate --linger 1\n\
+         wait $P\ndone",
+    );
+    let walls: Vec<f64> = text
+        .lines()
+        .filter(|l| l.starts_with("windows "))
+        .map(|l| {
+            let w: Vec<&str> = l.split_whitespace().collect();
+            w[5].parse().unwrap_or(f64::NAN)
+        })
+        .collect();
+    for (k, rate) in ["0", "32"].iter().enumerate() {
+        let r = result(&out.join(format!("peer_{rate}.out")));
+        assert_eq!(r["published"], 1000);
+        assert_eq!(r["contacts_per_array"], 1024);
+        let (rx, lost) = (
+            r["received"].as_u64().unwrap_or(0),
+            r["lost"].as_u64().unwrap_or(u64::MAX),
+        );
+        // every array is either received or counted lost by sequence number
+        assert_eq!(rx + lost, 1000, "{r}");
+        let gaps = r["lost_in_gaps"].as_u64().unwrap_or(0) + r["lost_at_end"].as_u64().unwrap_or(0);
+        assert_eq!(gaps, lost, "loss found by sequence numbers: {r}");
+        if *rate != "0" {
+            assert_eq!(lost, 0, "paced to {rate} MB/s: no loss ({r})");
+        }
+        println!(
+            "burst, contact rate {rate} MB/s (0 = unpaced): 1000 arrays of 1024 contacts (65.6 kB), \
+             published at {:.0}/s, received {rx}, lost {lost}; Python peer decoded {:.0}/s",
+            1000.0 / walls.get(k).copied().unwrap_or(f64::NAN),
+            r["receive_rate_hz"].as_f64().unwrap_or(f64::NAN)
+        );
+    }
+}
