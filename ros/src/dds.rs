@@ -19,10 +19,13 @@
 //! | `/demeter/particles` | `sensor_msgs/PointCloud2` | out | best effort | volatile | keep last 5 |
 //! | `/clock` | `rosgraph_msgs/Clock` | out (own time) or in (`--external-clock`) | best effort | volatile | keep last 1 |
 //!
-//! Reliable writers wait up to 1 s for send-window space rather than drop. Large contact
-//! arrays are paced to a byte rate (`--contact-rate`, see the README for the measured loss
-//! without pacing); every coupling message carries a sequence number so that receivers can
-//! detect what is lost anyway.
+//! Reliable writers keep the last 100 samples and, when a slow reader fills the send window,
+//! block up to 1 s rather than drop: the simulation then runs at the reader's pace. Measured
+//! on loopback (README "ROS 2 node"): 1000–2000 contact arrays of 1024 contacts (65.6 kB)
+//! arrive without loss unpaced, up to 3700 arrays/s (245 MB/s) into a RustDDS subscriber and
+//! at the simulation's 600 arrays/s into a Python Cyclone DDS one. `--contact-rate` paces
+//! them to a byte rate for links that need it. Every coupling message carries a sequence
+//! number, so a receiver detects a loss anyway.
 
 use crate::exchange::{Exchange, header};
 use crate::monitor::StreamMonitor;
@@ -129,7 +132,7 @@ impl Default for RunOptions {
             external_clock: false,
             cloud_every: 10,
             status_every: 10,
-            contact_rate: 32e6,
+            contact_rate: 0.0,
             max_age: f64::INFINITY,
             idle_timeout: None,
             stop: Arc::new(AtomicBool::new(false)),
@@ -388,16 +391,30 @@ impl DdsNode {
         &self.node
     }
 
-    /// Subscriptions matched to the status topic (every peer of ours subscribes to it).
-    pub fn status_subscribers(&self) -> usize {
-        self.status.publisher.get_subscription_count(&self.node)
+    /// The most subscriptions matched to any one published topic.
+    pub fn subscribers(&self) -> usize {
+        let n = &self.node;
+        [
+            self.reply.publisher.get_subscription_count(n),
+            self.contacts.publisher.get_subscription_count(n),
+            self.status.publisher.get_subscription_count(n),
+            self.cloud.publisher.get_subscription_count(n),
+        ]
+        .into_iter()
+        .chain(
+            self.wrench
+                .iter()
+                .map(|w| w.publisher.get_subscription_count(n)),
+        )
+        .max()
+        .unwrap_or(0)
     }
 
-    /// Waits until `n` subscriptions matched the status topic, then `settle` longer for the
-    /// peers' other endpoints (discovered in the same exchange); false on `timeout`.
+    /// Waits until some published topic has `n` matched subscriptions, then `settle` longer
+    /// for the peers' other endpoints (discovered in the same exchange); false on `timeout`.
     pub fn wait_for_subscribers(&self, n: usize, timeout: Duration, settle: Duration) -> bool {
         let t0 = Instant::now();
-        while self.status_subscribers() < n {
+        while self.subscribers() < n {
             if t0.elapsed() > timeout {
                 return false;
             }
@@ -608,6 +625,11 @@ impl DdsNode {
         let t0 = Instant::now();
         // last commanded twist per body (a pose command moves with it)
         let mut twists: Vec<Option<BodyCoupling>> = vec![None; ex.body_names().len()];
+        // a status at the start (transient local: a late peer still sees it), and every second
+        // while an external clock holds the node
+        let s = status(&ex, &inputs, t0);
+        self.publish_status(s)?;
+        let mut announced = Instant::now();
         loop {
             if opts.stop.load(Ordering::Relaxed)
                 || opts.windows.is_some_and(|n| ex.window >= n)
@@ -674,6 +696,11 @@ impl DdsNode {
                     ext_time = ext_time.max(m.clock.seconds());
                 }
                 if ext_time < now + h * (1.0 - 1e-9) {
+                    if announced.elapsed() >= Duration::from_secs(1) {
+                        let s = status(&ex, &inputs, t0);
+                        self.publish_status(s)?;
+                        announced = Instant::now();
+                    }
                     std::thread::sleep(Duration::from_micros(200));
                     continue;
                 }
@@ -691,6 +718,7 @@ impl DdsNode {
             if opts.status_every > 0 && ex.window.is_multiple_of(opts.status_every) {
                 let s = status(&ex, &inputs, t0);
                 self.publish_status(s)?;
+                announced = Instant::now();
             }
             if opts.realtime {
                 let ahead = ex.sim.time() - t0.elapsed().as_secs_f64();

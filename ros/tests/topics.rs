@@ -457,6 +457,14 @@ fn a_recording_reads_back_with_an_independent_reader_equal_to_what_was_published
         );
     }
     assert_eq!(r["sample_contacts"], 36, "the comparison saw the contacts");
+    // particles every 10 windows: 16 bytes (x y z radius, float32) per particle
+    assert_eq!(r["clouds"], 6);
+    assert_eq!(r["cloud_width"], 108);
+    assert_eq!(r["cloud_bytes"], 108 * 16);
+    assert_eq!(
+        r["cloud_fields"],
+        serde_json::json!(["x", "y", "z", "radius"])
+    );
     assert!(r["sample_force_z"].as_f64().is_some_and(|z| z < 0.0));
     let schemas: Vec<&str> = r["schemas"]
         .as_array()
@@ -469,13 +477,14 @@ fn a_recording_reads_back_with_an_independent_reader_equal_to_what_was_published
 }
 
 #[test]
-fn a_burst_of_1000_large_contact_arrays_is_received_or_its_loss_detected() {
+fn a_burst_of_1000_large_contact_arrays_arrives_whole_and_a_lossy_reader_sees_its_loss() {
     let out = out_dir("burst");
     let text = in_netns(
         35,
         &out,
-        "for rate in 0 32; do\n\
-         \"$PY\" burst_peer.py --expected 1000 > \"$OUT/peer_$rate.out\" &\nP=$!\n\
+        "for run in 0 32 lossy; do\n\
+         if [ $run = lossy ]; then rate=0; flag=--lossy; else rate=$run; flag=; fi\n\
+         \"$PY\" burst_peer.py --expected 1000 $flag > \"$OUT/peer_$run.out\" &\nP=$!\n\
          \"$NODE\" \"$SCENES/bed.toml\" --windows 1000 --cloud-every 0 --wait-subscribers 1 --contact-rate $rate --linger 1\n\
          wait $P\ndone",
     );
@@ -487,26 +496,66 @@ fn a_burst_of_1000_large_contact_arrays_is_received_or_its_loss_detected() {
             w[5].parse().unwrap_or(f64::NAN)
         })
         .collect();
-    for (k, rate) in ["0", "32"].iter().enumerate() {
-        let r = result(&out.join(format!("peer_{rate}.out")));
+    for (k, run) in ["0", "32", "lossy"].iter().enumerate() {
+        let r = result(&out.join(format!("peer_{run}.out")));
         assert_eq!(r["published"], 1000);
         assert_eq!(r["contacts_per_array"], 1024);
         let (rx, lost) = (
             r["received"].as_u64().unwrap_or(0),
             r["lost"].as_u64().unwrap_or(u64::MAX),
         );
-        // every array is either received or counted lost by sequence number
+        // every array is either received or found lost by its sequence number
         assert_eq!(rx + lost, 1000, "{r}");
-        let gaps = r["lost_in_gaps"].as_u64().unwrap_or(0) + r["lost_at_end"].as_u64().unwrap_or(0);
-        assert_eq!(gaps, lost, "loss found by sequence numbers: {r}");
-        if *rate != "0" {
-            assert_eq!(lost, 0, "paced to {rate} MB/s: no loss ({r})");
+        let found = ["lost_at_start", "lost_in_gaps", "lost_at_end"]
+            .iter()
+            .map(|k| r[*k].as_u64().unwrap_or(0))
+            .sum::<u64>();
+        if *run == "lossy" {
+            assert!(lost > 0, "the lossy reader must lose arrays: {r}");
+            assert_eq!(found, lost, "loss found by sequence numbers: {r}");
+        } else {
+            // reliable writer with flow control: nothing is lost, paced or not
+            assert_eq!(lost, 0, "contact rate {run} MB/s: {r}");
         }
         println!(
-            "burst, contact rate {rate} MB/s (0 = unpaced): 1000 arrays of 1024 contacts (65.6 kB), \
-             published at {:.0}/s, received {rx}, lost {lost}; Python peer decoded {:.0}/s",
+            "burst {run} (contact rate MB/s; lossy = best-effort reader keeping 1): 1000 arrays of \
+             1024 contacts (65.6 kB) published at {:.0}/s; received {rx}, lost {lost}, found by \
+             sequence number {found}; Python peer decoded {:.0}/s",
             1000.0 / walls.get(k).copied().unwrap_or(f64::NAN),
             r["receive_rate_hz"].as_f64().unwrap_or(f64::NAN)
         );
     }
+}
+
+#[test]
+fn free_mode_follows_an_external_clock_and_takes_standard_pose_commands() {
+    let out = out_dir("free");
+    let text = in_netns(
+        36,
+        &out,
+        "\"$NODE\" \"$SCENES/plate_bed.toml\" --external-clock --windows 20 --status-every 1 --max-age 0.001 &\nN=$!\n\
+         \"$PY\" free_peer.py > \"$OUT/peer.out\"\nwait $N",
+    );
+    let r = result(&out.join("peer.out"));
+    assert_eq!(r["held_at_start"], 0, "no step before the clock moves");
+    assert_eq!(
+        r["held_at_10"], 10,
+        "the clock at 10 windows holds the node there"
+    );
+    assert_eq!(r["final_window"], 20);
+    let z = |w: u64| r["z"][w.to_string()].as_f64().unwrap_or(f64::NAN);
+    for w in 0..10 {
+        assert_eq!(
+            z(w),
+            -0.005,
+            "window {w}: the plate rests where the scene put it"
+        );
+    }
+    for w in 10..20 {
+        assert_eq!(z(w), -0.00495, "window {w}: the commanded pose");
+    }
+    assert_eq!(r["stale"], 1, "the old command was ignored as stale");
+    assert_eq!(r["received"], 1, "pose and twist applied together");
+    let (windows, _) = node_summary(&text);
+    assert_eq!(windows, 20);
 }

@@ -66,8 +66,9 @@ struct Args {
     /// free mode: publish a status every N windows
     #[arg(long, default_value_t = 10)]
     status_every: u64,
-    /// pace contact arrays to this many MB/s (0: unpaced)
-    #[arg(long, default_value_t = 32.0)]
+    /// pace contact arrays to this many MB/s (0: unpaced; reliable delivery then relies on
+    /// DDS flow control)
+    #[arg(long, default_value_t = 0.0)]
     contact_rate: f64,
     /// free mode: ignore inputs older than this behind the simulation [s]
     #[arg(long)]
@@ -75,7 +76,8 @@ struct Args {
     /// lockstep: stop after this long without a request [s]
     #[arg(long)]
     idle_timeout: Option<f64>,
-    /// DDS: before the first window, wait (up to 30 s) until this many subscribers matched
+    /// DDS: before the first window, wait (up to 30 s) until a published topic has this many
+    /// matched subscribers
     #[arg(long, default_value_t = 0)]
     wait_subscribers: usize,
     /// DDS: stay up this long after the run so that messages in flight arrive [s]

@@ -12,10 +12,18 @@ from demeter_types import ContactForceArray, SimStatus, emit, participant, qos_k
 ap = argparse.ArgumentParser()
 ap.add_argument("--expected", type=int, required=True)
 ap.add_argument("--timeout", type=float, default=120.0)
+ap.add_argument("--lossy", action="store_true",
+                help="a best-effort reader that keeps only the latest array and reads slowly: "
+                     "it loses arrays on purpose, to show that the loss is found")
 a = ap.parse_args()
 
 dp = participant()
-contacts = DataReader(dp, Topic(dp, "rt/demeter/contact_forces", ContactForceArray), qos=qos_keep_all())
+if a.lossy:
+    from cyclonedds.core import Policy, Qos
+    rq = Qos(Policy.Reliability.BestEffort, Policy.History.KeepLast(1))
+else:
+    rq = qos_keep_all()
+contacts = DataReader(dp, Topic(dp, "rt/demeter/contact_forces", ContactForceArray), qos=rq)
 status = DataReader(dp, Topic(dp, "rt/demeter/status", SimStatus), qos=qos_reliable(10, transient=True))
 print("peer ready", flush=True)
 
@@ -46,6 +54,8 @@ while time.time() < deadline:
             break
     if not got:
         time.sleep(0.001)
+    elif a.lossy:
+        time.sleep(0.02)
 
 expected = set(range(final_window))
 gaps = 0
@@ -56,7 +66,7 @@ tail = final_window - 1 - ordered[-1] if ordered else final_window
 span = (last - first) if first is not None and last is not None else 0.0
 emit({
     "published": final_window, "received": len(seqs), "lost": len(expected - seqs),
-    "lost_in_gaps": gaps, "lost_at_end": tail, "contacts_per_array": max(sizes) if sizes else 0,
+    "lost_at_start": ordered[0] if ordered else 0, "lost_in_gaps": gaps, "lost_at_end": tail, "contacts_per_array": max(sizes) if sizes else 0,
     "bytes_per_array": 64 * (max(sizes) if sizes else 0) + 100,
     "receive_rate_hz": (len(seqs) - 1) / span if span > 0 else None,
 })

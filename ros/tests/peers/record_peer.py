@@ -87,8 +87,14 @@ for m in read_ros2_messages(a.mcap):
 
 first = recorded["/demeter/contact_forces"].get(min(recorded["/demeter/contact_forces"], default=None))
 sample = plain(first) if first is not None else {}
+clouds = [m for m in read_ros2_messages(a.mcap) if m.channel.topic == "/demeter/particles"]
+cloud = clouds[0].ros_msg if clouds else None
 report = {
     "schemas": sorted(schemas), "topics": {},
+    "clouds": len(clouds),
+    "cloud_width": cloud.width if cloud else None,
+    "cloud_bytes": len(cloud.data) if cloud else None,
+    "cloud_fields": [f.name for f in cloud.fields] if cloud else None,
     # what the comparison saw of one message, so that the test can tell it compared data
     "sample_contacts": len(sample.get("contacts", [])),
     "sample_force_z": sample["contacts"][0]["force"]["z"] if sample.get("contacts") else None,
