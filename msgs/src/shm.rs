@@ -18,6 +18,9 @@ pub const MAX_BODIES: usize = 8;
 pub const MAX_BELTS: usize = 8;
 /// Bytes of a status message.
 pub const MESSAGE_LEN: usize = 128;
+/// Samples a subscriber of the free-mode services (`demeter/results`, `demeter/commands`)
+/// buffers: about 50 ms of 0.2 ms windows. Creator and opener must use the same value.
+pub const SUBSCRIBER_BUFFER: usize = 256;
 
 /// One body: pose and twist of its frame origin (world frame), mean particle wrench over the
 /// window.

@@ -74,12 +74,16 @@ pub enum DdsError {
 /// The DDS domain id from `ROS_DOMAIN_ID` (unset or empty: 0). ROS 2 allows 0–232 on Linux
 /// (the participant ports of higher ids overflow).
 pub fn domain_from_env() -> Result<u16, DdsError> {
-    match std::env::var("ROS_DOMAIN_ID") {
-        Err(_) => Ok(0),
-        Ok(s) if s.trim().is_empty() => Ok(0),
-        Ok(s) => match s.trim().parse::<u16>() {
+    parse_domain(std::env::var("ROS_DOMAIN_ID").ok().as_deref())
+}
+
+/// A `ROS_DOMAIN_ID` value as a domain id (`None` or blank: 0).
+pub fn parse_domain(v: Option<&str>) -> Result<u16, DdsError> {
+    match v.map(str::trim) {
+        None | Some("") => Ok(0),
+        Some(s) => match s.parse::<u16>() {
             Ok(d) if d <= 232 => Ok(d),
-            _ => Err(DdsError::Domain(s)),
+            _ => Err(DdsError::Domain(s.to_string())),
         },
     }
 }
@@ -783,4 +787,38 @@ impl Pacer {
 /// Rust).
 pub fn stamp(t: f64, frame: &str) -> demeter_msgs::std_types::std_msgs::Header {
     header(t, frame)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ros_domain_id_is_read_as_ros_2_reads_it() {
+        assert_eq!(parse_domain(None).ok(), Some(0));
+        assert_eq!(parse_domain(Some(" ")).ok(), Some(0));
+        assert_eq!(parse_domain(Some("42")).ok(), Some(42));
+        assert_eq!(parse_domain(Some("232")).ok(), Some(232));
+        for bad in ["233", "-1", "seven", "1e3"] {
+            let e = parse_domain(Some(bad)).err().map(|e| e.to_string());
+            assert!(e.is_some_and(|m| m.contains(bad)), "{bad}");
+        }
+    }
+
+    #[test]
+    fn pacer_spaces_messages_by_their_size() {
+        let mut p = Pacer::new(1e6);
+        let t0 = Instant::now();
+        for _ in 0..5 {
+            p.wait(10_000); // 10 ms each at 1 MB/s
+        }
+        // four full intervals must have passed before the fifth message
+        assert!(t0.elapsed() >= Duration::from_millis(40));
+        let mut free = Pacer::new(0.0);
+        let t1 = Instant::now();
+        for _ in 0..1000 {
+            free.wait(1 << 20);
+        }
+        assert!(t1.elapsed() < Duration::from_millis(40));
+    }
 }

@@ -259,6 +259,37 @@ mod tests {
     }
 
     #[test]
+    fn a_belt_speed_sets_every_belt_surface_of_its_body() {
+        let scene = Scene::load(
+            &std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("../scenes/conveyor_transfer.toml"),
+        )
+        .expect("scene");
+        let mut ex = Exchange::new(&scene).expect("exchange");
+        assert!(ex.belt_names().contains(&"feed_belt".to_string()));
+        let step = CouplingStep {
+            belts: vec![demeter_msgs::BeltSpeed {
+                name: "feed_belt".into(),
+                speed: 1.3,
+            }],
+            ..CouplingStep::default()
+        };
+        ex.apply(&step).expect("a known belt");
+        let names = ex.sim.wall_names();
+        let speeds = ex.sim.surface_velocities();
+        let belt: Vec<f64> = names
+            .iter()
+            .zip(&speeds)
+            .filter(|(n, v)| n.starts_with("feed_belt/") && v.norm() > 0.0)
+            .map(|(_, v)| v.norm())
+            .collect();
+        assert!(!belt.is_empty());
+        for v in belt {
+            assert!((v - 1.3).abs() < 1e-12, "{v}");
+        }
+    }
+
+    #[test]
     fn a_new_master_restarting_its_numbers_is_not_counted_as_loss() {
         let mut s = session();
         for (w, seq) in [(0, 10), (1, 11), (2, 0), (3, 1), (4, 5)] {

@@ -18,7 +18,8 @@ use crate::exchange::{Exchange, Reject, header};
 use crate::monitor::StreamMonitor;
 use crate::session::{Inputs, Lockstep, Outcome};
 use demeter_msgs::shm::{
-    BeltPacket, BodyPacket, CouplingPacket, MAX_BELTS, MAX_BODIES, name_bytes, name_str,
+    BeltPacket, BodyPacket, CouplingPacket, MAX_BELTS, MAX_BODIES, SUBSCRIBER_BUFFER, name_bytes,
+    name_str,
 };
 use demeter_msgs::std_types::geometry_msgs::{Point, Pose, Quaternion, Twist, Vector3, Wrench};
 use demeter_msgs::{BeltSpeed, BodyCoupling, CouplingStep, SimStatus, topics};
@@ -289,15 +290,21 @@ fn free(
     let results = node
         .service_builder(&ServiceName::new(topics::SHM_RESULTS).map_err(err)?)
         .publish_subscribe::<CouplingPacket>()
+        .subscriber_max_buffer_size(SUBSCRIBER_BUFFER)
         .open_or_create()
         .map_err(err)?;
     let publisher = results.publisher_builder().create().map_err(err)?;
     let commands = node
         .service_builder(&ServiceName::new(topics::SHM_COMMANDS).map_err(err)?)
         .publish_subscribe::<CouplingPacket>()
+        .subscriber_max_buffer_size(SUBSCRIBER_BUFFER)
         .open_or_create()
         .map_err(err)?;
-    let subscriber = commands.subscriber_builder().create().map_err(err)?;
+    let subscriber = commands
+        .subscriber_builder()
+        .buffer_size(SUBSCRIBER_BUFFER)
+        .create()
+        .map_err(err)?;
     let mut inputs = Inputs::default();
     let mut monitor = StreamMonitor::default();
     let h = ex.window_seconds();

@@ -552,10 +552,54 @@ fn free_mode_follows_an_external_clock_and_takes_standard_pose_commands() {
         );
     }
     for w in 10..20 {
-        assert_eq!(z(w), -0.00495, "window {w}: the commanded pose");
+        assert_eq!(z(w), -0.00499, "window {w}: the commanded pose");
     }
     assert_eq!(r["stale"], 1, "the old command was ignored as stale");
-    assert_eq!(r["received"], 1, "pose and twist applied together");
+    // pose and twist apply together when they arrive within one window, else one by one
+    let n = r["received"].as_u64().unwrap_or(0);
+    assert!((1..=2).contains(&n), "commands applied: {n}");
     let (windows, _) = node_summary(&text);
     assert_eq!(windows, 20);
+}
+
+#[test]
+fn free_mode_over_iceoryx2_paced_to_real_time_publishes_results_and_takes_commands() {
+    let out = out_dir("shm_free");
+    let prefix = format!("dmf{}_", std::process::id());
+    shm_cleanup(&prefix);
+    let text = on_host(
+        &out,
+        &prefix,
+        "\"$PY\" shm_free_peer.py --prefix \"$PREFIX\" --windows 2000 > \"$OUT/peer.out\" &\nP=$!\n\
+         sleep 1\n\
+         \"$NODE\" \"$SCENES/plate_bed.toml\" --transport shm --shm-prefix \"$PREFIX\" --windows 2000 --duration 1 --realtime\nwait $P",
+    );
+    let r = result(&out.join("peer.out"));
+    shm_cleanup(&prefix);
+    assert_eq!(shm_files(&prefix), 0, "shared-memory files removed");
+    let line = text
+        .lines()
+        .find(|l| l.starts_with("windows "))
+        .unwrap_or_default();
+    let w: Vec<&str> = line.split_whitespace().collect();
+    let (sim, wall): (f64, f64) = (
+        w[3].parse().unwrap_or(f64::NAN),
+        w[5].parse().unwrap_or(f64::NAN),
+    );
+    assert_eq!(w[1], "2000");
+    assert!(
+        wall >= sim,
+        "--realtime keeps simulation time behind the wall clock: {line}"
+    );
+    assert!(r["received"].as_u64().unwrap_or(0) > 100, "{r}");
+    assert_eq!(r["z_before"], -0.005);
+    assert_eq!(
+        r["z_after"],
+        serde_json::json!([-0.00499]),
+        "the command moved the plate"
+    );
+    println!(
+        "free over iceoryx2: {sim} s simulated in {wall} s; peer received {} results, {} missing (found by sequence number)",
+        r["received"], r["missing"]
+    );
 }

@@ -95,10 +95,10 @@ held_at_10 = status.window
 pose_w.write(PoseStamped(header=Header(stamp=stamp(0.0), frame_id="world"),
                          pose=Pose(position=Point(x=0.025, y=0.025, z=-0.003))))
 time.sleep(0.3)
-# the real command: lift the plate 0.05 mm and hold it there
+# the real command: lift the plate 0.01 mm and hold it there
 twist_w.write(TwistStamped(header=Header(stamp=stamp(10 * a.h), frame_id="world"), twist=Twist()))
 pose_w.write(PoseStamped(header=Header(stamp=stamp(10 * a.h), frame_id="world"),
-                         pose=Pose(position=Point(x=0.025, y=0.025, z=-0.00495))))
+                         pose=Pose(position=Point(x=0.025, y=0.025, z=-0.00499))))
 time.sleep(0.3)
 clock_w.write(Clock(clock=stamp(20 * a.h)))
 wait_for(lambda: status.window >= 20 and 19 in replies, "20 windows")
