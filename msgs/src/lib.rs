@@ -82,7 +82,7 @@ pub mod topics {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct ContactForce {
     /// stable particle id
-    pub particle_id: u32,
+    pub particle_id: u64,
     /// index into [`ContactForceArray::bodies`]
     pub body: u32,
     /// contact point, world frame [m]

@@ -21,9 +21,9 @@
 //!
 //! Reliable writers keep the last 100 samples and, when a slow reader fills the send window,
 //! block up to 1 s rather than drop: the simulation then runs at the reader's pace. Measured
-//! on loopback (README "ROS 2 node"): 1000–2000 contact arrays of 1024 contacts (65.6 kB)
-//! arrive without loss unpaced, up to 3700 arrays/s (245 MB/s) into a RustDDS subscriber and
-//! at the simulation's 600 arrays/s into a Python Cyclone DDS one. `--contact-rate` paces
+//! on loopback (README "ROS 2 node and shared memory"): 1000–2000 contact arrays of 1024
+//! contacts (73.8 kB) arrive without loss unpaced, at 2900 arrays/s (217 MB/s) into a RustDDS
+//! subscriber and at ≈ 1000 arrays/s into a Python Cyclone DDS one. `--contact-rate` paces
 //! them to a byte rate for links that need it. Every coupling message carries a sequence
 //! number, so a receiver detects a loss anyway.
 
@@ -471,7 +471,7 @@ impl DdsNode {
         }
         let arr = ex.contact_array(self.seq_contacts);
         self.seq_contacts += 1;
-        pacer.wait(64 * arr.contacts.len() + 128);
+        pacer.wait(72 * arr.contacts.len() + 128);
         Self::send(rec, failed, &self.contacts, arr, stamp)?;
         if opts.cloud_every > 0 && ex.window.is_multiple_of(opts.cloud_every) {
             Self::send(rec, failed, &self.cloud, ex.cloud(), stamp)?;
@@ -499,18 +499,20 @@ impl DdsNode {
     pub fn run(mut self, ex: Exchange, opts: &RunOptions) -> Result<Summary, DdsError> {
         let start = Instant::now();
         let mut pacer = Pacer::new(opts.contact_rate);
-        let (ex, inputs) = match opts.mode {
-            Mode::Lockstep => self.run_lockstep(ex, opts, &mut pacer)?,
-            Mode::Free => self.run_free(ex, opts, &mut pacer)?,
+        let run = match opts.mode {
+            Mode::Lockstep => self.run_lockstep(ex, opts, &mut pacer),
+            Mode::Free => self.run_free(ex, opts, &mut pacer),
         };
         let wall = start.elapsed().as_secs_f64();
         // keep the participant up a little so reliable samples in flight are delivered
         std::thread::sleep(opts.linger);
         self.node.stop_spinner();
+        // the recording is closed on every path, so a run that failed is still readable
         let recorded = match self.recorder.take() {
             Some(r) => r.finish()?,
             None => 0,
         };
+        let (ex, inputs) = run?;
         Ok(Summary {
             windows: ex.window,
             sim_time: ex.sim.time(),

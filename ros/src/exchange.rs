@@ -389,7 +389,7 @@ impl Exchange {
             .filter_map(|c| {
                 let b = *self.wall_body.get(c.wall as usize)?;
                 (b != u32::MAX).then(|| ContactForce {
-                    particle_id: c.particle_id as u32,
+                    particle_id: c.particle_id,
                     body: b,
                     point: Point {
                         x: c.point.x,

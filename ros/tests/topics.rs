@@ -519,7 +519,7 @@ fn a_burst_of_1000_large_contact_arrays_arrives_whole_and_a_lossy_reader_sees_it
         }
         println!(
             "burst {run} (contact rate MB/s; lossy = best-effort reader keeping 1): 1000 arrays of \
-             1024 contacts (65.6 kB) published at {:.0}/s; received {rx}, lost {lost}, found by \
+             1024 contacts (73.8 kB) published at {:.0}/s; received {rx}, lost {lost}, found by \
              sequence number {found}; Python peer decoded {:.0}/s",
             1000.0 / walls.get(k).copied().unwrap_or(f64::NAN),
             r["receive_rate_hz"].as_f64().unwrap_or(f64::NAN)

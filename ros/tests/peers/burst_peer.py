@@ -67,6 +67,7 @@ span = (last - first) if first is not None and last is not None else 0.0
 emit({
     "published": final_window, "received": len(seqs), "lost": len(expected - seqs),
     "lost_at_start": ordered[0] if ordered else 0, "lost_in_gaps": gaps, "lost_at_end": tail, "contacts_per_array": max(sizes) if sizes else 0,
-    "bytes_per_array": 64 * (max(sizes) if sizes else 0) + 100,
+    # CDR: uint64 id, uint32 body, 4 bytes padding, point, force, overlap = 72 bytes
+    "bytes_per_array": 72 * (max(sizes) if sizes else 0) + 100,
     "receive_rate_hz": (len(seqs) - 1) / span if span > 0 else None,
 })

@@ -92,7 +92,7 @@ class Clock(IdlStruct, typename=rostype("rosgraph_msgs", "Clock")):
 @dataclass
 @annotate.final
 class ContactForce(IdlStruct, typename=rostype("demeter_msgs", "ContactForce")):
-    particle_id: types.uint32 = 0
+    particle_id: types.uint64 = 0
     body: types.uint32 = 0
     point: Point = field(default_factory=Point)
     force: Vector3 = field(default_factory=Vector3)
