@@ -145,12 +145,25 @@ pub struct CouplingStep {
     pub seq: u64,
     /// index of the window
     pub window: u64,
+    /// replies: [`CouplingStep::OK`], [`CouplingStep::REJECTED`] or [`CouplingStep::FAILED`]
+    pub status: u8,
+    /// replies: why a request was rejected or the simulation stopped
+    pub message: String,
     /// commands (request) or results (reply) per body
     pub bodies: Vec<BodyCoupling>,
     /// belt speeds (requests only)
     pub belts: Vec<BeltSpeed>,
 }
 ros_message!(CouplingStep, "demeter_msgs", "CouplingStep");
+
+impl CouplingStep {
+    /// status: the window was stepped
+    pub const OK: u8 = 0;
+    /// status: the request was refused; nothing changed
+    pub const REJECTED: u8 = 1;
+    /// status: the simulation became unstable and stopped (it keeps its last good state)
+    pub const FAILED: u8 = 2;
+}
 
 /// `demeter_msgs/SimStatus`: what a receiver needs to detect loss, staleness and rejections.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]

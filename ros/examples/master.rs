@@ -51,6 +51,9 @@ fn arg(args: &[String], name: &str) -> Option<String> {
 }
 
 fn percentiles(mut v: Vec<f64>) -> String {
+    if v.is_empty() {
+        return "no windows".into();
+    }
     v.sort_by(f64::total_cmp);
     let at = |q: f64| v[((v.len() - 1) as f64 * q).round() as usize] * 1e6;
     format!(

@@ -13,8 +13,8 @@
 //! | `/demeter/step_reply` | `demeter_msgs/CouplingStep` | out | reliable | volatile | keep last 100 |
 //! | `/demeter/contact_forces` | `demeter_msgs/ContactForceArray` | out | reliable | volatile | keep last 100 |
 //! | `/demeter/bodies/<b>/wrench` | `geometry_msgs/WrenchStamped` | out | reliable | volatile | keep last 10 |
-//! | `/demeter/bodies/<b>/cmd_pose` | `geometry_msgs/PoseStamped` | in | reliable | volatile | keep last 10 |
-//! | `/demeter/bodies/<b>/cmd_twist` | `geometry_msgs/TwistStamped` | in | reliable | volatile | keep last 10 |
+//! | `/demeter/bodies/<b>/cmd_pose` (driven bodies) | `geometry_msgs/PoseStamped` | in | reliable | volatile | keep last 10 |
+//! | `/demeter/bodies/<b>/cmd_twist` (driven, kinematic) | `geometry_msgs/TwistStamped` | in | reliable | volatile | keep last 10 |
 //! | `/demeter/status` | `demeter_msgs/SimStatus` | out | reliable | transient local | keep last 1 |
 //! | `/demeter/particles` | `sensor_msgs/PointCloud2` | out | best effort | volatile | keep last 5 |
 //! | `/clock` | `rosgraph_msgs/Clock` | out (own time) or in (`--external-clock`) | best effort | volatile | keep last 1 |
@@ -31,6 +31,7 @@ use crate::exchange::{Exchange, header};
 use crate::monitor::StreamMonitor;
 use crate::record::{Channel, RecordError, Recorder};
 use crate::session::{Inputs, Lockstep, Outcome};
+use demeter::coupling::BodyKind;
 use demeter_msgs::std_types::geometry_msgs::{PoseStamped, TwistStamped, WrenchStamped};
 use demeter_msgs::std_types::rosgraph_msgs::Clock;
 use demeter_msgs::std_types::sensor_msgs::PointCloud2;
@@ -192,8 +193,12 @@ fn qos_yaml(q: &QosProfile) -> String {
         Durability::TransientLocal => 1,
         Durability::Volatile => 2,
     };
+    // durations 0/0: "unspecified" (rosbag2 reads all three keys)
+    let unset = "{sec: 0, nsec: 0}";
     format!(
-        "- history: {history}\n  depth: {depth}\n  reliability: {reliability}\n  durability: {durability}\n  liveliness: 1\n  avoid_ros_namespace_conventions: false\n"
+        "- history: {history}\n  depth: {depth}\n  reliability: {reliability}\n  durability: {durability}\n  \
+         deadline: {unset}\n  lifespan: {unset}\n  liveliness: 1\n  liveliness_lease_duration: {unset}\n  \
+         avoid_ros_namespace_conventions: false\n"
     )
 }
 
@@ -227,8 +232,10 @@ pub struct DdsNode {
     cloud: Out<PointCloud2>,
     wrench: Vec<Out<WrenchStamped>>,
     requests: Subscription<CouplingStep>,
-    cmd_pose: Vec<(String, Subscription<PoseStamped>)>,
-    cmd_twist: Vec<(String, Subscription<TwistStamped>)>,
+    /// per body (None: the body takes no pose)
+    cmd_pose: Vec<Option<Subscription<PoseStamped>>>,
+    /// per body (None: the body takes no twist)
+    cmd_twist: Vec<Option<Subscription<TwistStamped>>>,
     ext_clock: Option<Subscription<Clock>>,
     seq_contacts: u64,
     seq_status: u64,
@@ -338,21 +345,24 @@ impl DdsNode {
         let mut wrench = Vec::new();
         let mut cmd_pose = Vec::new();
         let mut cmd_twist = Vec::new();
-        for b in ex.body_names() {
+        for (b, kind) in ex.body_names().iter().zip(ex.body_kinds()) {
             wrench.push(out(
                 &mut node,
                 &mut recorder,
                 &topics::wrench(b),
                 reliable(10),
             )?);
-            cmd_pose.push((
-                b.clone(),
-                sub(&mut node, &topics::cmd_pose(b), reliable(10))?,
-            ));
-            cmd_twist.push((
-                b.clone(),
-                sub(&mut node, &topics::cmd_twist(b), reliable(10))?,
-            ));
+            // a driven body takes a pose and a twist, a kinematic one a twist; rapier moves the rest
+            let pose = kind == BodyKind::Driven;
+            let twist = pose || kind == BodyKind::Kinematic;
+            cmd_pose.push(match pose {
+                true => Some(sub(&mut node, &topics::cmd_pose(b), reliable(10))?),
+                false => None,
+            });
+            cmd_twist.push(match twist {
+                true => Some(sub(&mut node, &topics::cmd_twist(b), reliable(10))?),
+                false => None,
+            });
         }
         let (clock, ext_clock) = if external_clock {
             // a clock publisher is still created (never used) so that the struct is uniform
@@ -482,6 +492,20 @@ impl DdsNode {
         Ok(())
     }
 
+    /// Publishes a refusal reply (numbered like every reply).
+    fn send_reply(&mut self, mut reply: CouplingStep) -> Result<(), DdsError> {
+        reply.seq = self.seq_reply;
+        self.seq_reply += 1;
+        let stamp = reply.header.stamp;
+        Self::send(
+            &mut self.recorder,
+            &mut self.failed_publish,
+            &self.reply,
+            reply,
+            stamp,
+        )
+    }
+
     fn publish_status(&mut self, mut s: SimStatus) -> Result<(), DdsError> {
         s.seq = self.seq_status;
         self.seq_status += 1;
@@ -568,11 +592,12 @@ impl DdsNode {
                     Ok(Some((r, _))) => r,
                     Ok(None) => break,
                     Err(e) => {
+                        // counted, then back to polling (never a busy loop on a broken reader)
                         session.inputs.rejected += 1;
                         session
                             .inputs
                             .event(SimStatus::ERROR, format!("undecodable step request: {e:?}"));
-                        continue;
+                        break;
                     }
                 };
                 idle = Instant::now();
@@ -596,11 +621,21 @@ impl DdsNode {
                             stamp,
                         )?;
                     }
-                    Outcome::Rejected(_) => {
+                    Outcome::Rejected(r) => {
+                        let why = r.to_string();
+                        let reply =
+                            session
+                                .exchange
+                                .refusal(req.window, CouplingStep::REJECTED, &why);
+                        self.send_reply(reply)?;
                         let s = session.status(0);
                         self.publish_status(s)?;
                     }
                     Outcome::Failed(m) => {
+                        let reply = session
+                            .exchange
+                            .refusal(req.window, CouplingStep::FAILED, &m);
+                        self.send_reply(reply)?;
                         let s = session.status(0);
                         self.publish_status(s)?;
                         return Err(DdsError::Unstable(m));
@@ -645,7 +680,16 @@ impl DdsNode {
             }
             let now = ex.sim.time();
             // commands on the step-request topic
-            while let Ok(Some((req, _))) = self.requests.take() {
+            loop {
+                let req = match self.requests.take() {
+                    Ok(Some((r, _))) => r,
+                    Ok(None) => break,
+                    Err(e) => {
+                        inputs.rejected += 1;
+                        inputs.event(SimStatus::ERROR, format!("undecodable command: {e:?}"));
+                        break;
+                    }
+                };
                 let a = monitor.observe(req.seq, req.header.stamp.seconds(), now, opts.max_age);
                 if !inputs.arrival(topics::STEP_REQUEST, a) {
                     continue;
@@ -663,7 +707,7 @@ impl DdsNode {
             // standard pose and twist commands
             for (b, twist) in twists.iter_mut().enumerate() {
                 let mut latest: Option<BodyCoupling> = None;
-                while let Ok(Some((m, _))) = self.cmd_twist[b].1.take() {
+                while let Some(Ok(Some((m, _)))) = self.cmd_twist[b].as_ref().map(|s| s.take()) {
                     if now - m.header.stamp.seconds() > opts.max_age {
                         inputs.stale += 1;
                         continue;
@@ -675,7 +719,7 @@ impl DdsNode {
                 if let Some(c) = &latest {
                     *twist = Some(c.clone());
                 }
-                while let Ok(Some((m, _))) = self.cmd_pose[b].1.take() {
+                while let Some(Ok(Some((m, _)))) = self.cmd_pose[b].as_ref().map(|s| s.take()) {
                     if now - m.header.stamp.seconds() > opts.max_age {
                         inputs.stale += 1;
                         continue;

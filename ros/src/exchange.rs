@@ -64,6 +64,9 @@ pub enum Reject {
         /// its norm
         norm: f64,
     },
+    /// a request that cannot be read (a name that is not UTF-8, more entries than a packet holds)
+    #[error("malformed request: {0}")]
+    Malformed(String),
     /// a lockstep request for another window than the next
     #[error("request for window {got}, expected {expected}")]
     WrongWindow {
@@ -146,7 +149,9 @@ impl Exchange {
                 }
             }
         }
-        // belts: every body and every wall with a belt surface, by name
+        // belts: every body and every wall with a belt surface, by name; the belt's direction
+        // is its scene surface_velocity, so a belt that starts stopped is declared with a
+        // direction and commanded to speed 0 first
         let speeds = sim.surface_velocities();
         let mut belts: Vec<Belt> = Vec::new();
         for ((h, n), v) in (0u16..).zip(&names).zip(&speeds) {
@@ -376,8 +381,28 @@ impl Exchange {
             seq,
             window: self.window.saturating_sub(1),
             bodies: self.bodies(),
-            belts: Vec::new(),
+            ..CouplingStep::default()
         }
+    }
+
+    /// The reply to a request that was refused (`CouplingStep::REJECTED`) or that stopped the
+    /// simulation (`CouplingStep::FAILED`): the window asked for, the reason, no bodies.
+    pub fn refusal(&self, window: u64, status: u8, message: &str) -> CouplingStep {
+        CouplingStep {
+            header: header(self.sim.time(), &self.frame_id),
+            window,
+            status,
+            message: message.to_string(),
+            ..CouplingStep::default()
+        }
+    }
+
+    /// Kind of each coupled body, in scene order.
+    pub fn body_kinds(&self) -> Vec<BodyKind> {
+        self.sim
+            .machine()
+            .map(|m| m.links.iter().map(|l| l.kind).collect())
+            .unwrap_or_default()
     }
 
     /// The particle contacts on the coupled bodies at the end of the last window.
@@ -410,24 +435,25 @@ impl Exchange {
         }
     }
 
-    /// Net particle wrench on each body at the end of the last window, from its contacts:
-    /// force [N] and torque about the body's centre of mass [N·m] (rolling-resistance couples,
-    /// which are not contact forces, are left out).
+    /// Net particle wrench on each body at the end of the last window (its last force
+    /// evaluation), from its contacts, expressed as ROS consumers read a `WrenchStamped` in
+    /// `frame_id`: force [N] in the world frame and torque [N·m] about the world origin
+    /// (Σ x × f; rolling-resistance couples, which are not contact forces, are left out).
+    /// The coupling wrench, a window mean with torque about the centre of mass, is
+    /// [`BodyCoupling::wrench`] in the reply.
     pub fn wrenches(&self) -> Vec<WrenchStamped> {
-        let Some(m) = self.sim.machine() else {
+        let n = self.body_names.len();
+        if n == 0 {
             return Vec::new();
-        };
-        let com: Vec<V3<f64>> = (0..m.links.len())
-            .map(|i| m.body_state(i).map_or(V3::zeros(), |s| s.center_of_mass))
-            .collect();
-        let mut f = vec![V3::zeros(); com.len()];
-        let mut t = vec![V3::zeros(); com.len()];
+        }
+        let mut f = vec![V3::zeros(); n];
+        let mut t = vec![V3::zeros(); n];
         for c in self.sim.wall_contacts() {
             if let Some(&b) = self.wall_body.get(c.wall as usize)
                 && let (Some(fb), Some(tb)) = (f.get_mut(b as usize), t.get_mut(b as usize))
             {
                 *fb += c.force;
-                *tb += (c.point - com[b as usize]).cross(&c.force);
+                *tb += c.point.cross(&c.force);
             }
         }
         f.iter()

@@ -12,10 +12,12 @@ pub enum Arrival {
     },
     /// a repeated or older sequence number (dropped)
     Duplicate,
-    /// in sequence, but its simulation time [s] is older than `max_age` behind the receiver's
+    /// its simulation time [s] is older than `max_age` behind the receiver's (dropped)
     Stale {
         /// how far behind [s]
         age: f64,
+        /// sequence numbers skipped before this one (0 when it was next in sequence)
+        lost: u64,
     },
 }
 
@@ -33,23 +35,23 @@ impl StreamMonitor {
     /// Classifies a message with sequence `seq` and time `msg_time` [s] received while the
     /// receiver is at `now` [s]; `max_age` [s] is the staleness limit.
     pub fn observe(&mut self, seq: u64, msg_time: f64, now: f64, max_age: f64) -> Arrival {
-        let out = match self.last_seq {
+        let lost = match self.last_seq {
             Some(last) if seq <= last => return Arrival::Duplicate,
-            Some(last) if seq > last + 1 => {
-                self.lost += seq - last - 1;
-                Arrival::Gap {
-                    lost: seq - last - 1,
-                }
-            }
-            _ => Arrival::InOrder,
+            Some(last) => seq - last - 1,
+            None => 0,
         };
+        self.lost += lost;
         self.last_seq = Some(seq);
         let age = now - msg_time;
         if age > max_age {
             self.stale += 1;
-            return Arrival::Stale { age };
+            return Arrival::Stale { age, lost };
         }
-        out
+        if lost > 0 {
+            Arrival::Gap { lost }
+        } else {
+            Arrival::InOrder
+        }
     }
 }
 
@@ -66,8 +68,13 @@ mod tests {
         assert_eq!(m.observe(5, 0.04, 0.04, 0.1), Arrival::Duplicate);
         assert!(matches!(
             m.observe(6, 0.05, 0.5, 0.1),
-            Arrival::Stale { .. }
+            Arrival::Stale { lost: 0, .. }
         ));
-        assert_eq!((m.lost, m.stale), (2, 1));
+        // a stale message after a gap still reports the gap
+        assert!(matches!(
+            m.observe(9, 0.06, 0.5, 0.1),
+            Arrival::Stale { lost: 2, .. }
+        ));
+        assert_eq!((m.lost, m.stale), (4, 2));
     }
 }

@@ -72,7 +72,8 @@ impl Inputs {
                 self.duplicated += 1;
                 false
             }
-            Arrival::Stale { age } => {
+            Arrival::Stale { age, lost } => {
+                self.lost += lost;
                 self.stale += 1;
                 self.event(
                     SimStatus::WARN,
@@ -308,16 +309,19 @@ mod tests {
         let Outcome::Stepped(reply) = s.handle(&request(0, 0, -0.0049)) else {
             panic!("not stepped");
         };
-        let p = step_to_packet(&reply, CouplingPacket::OK, "");
+        let p = step_to_packet(&reply);
         let back = packet_to_step(&p).expect("valid names");
         assert_eq!(back.window, reply.window);
         assert_eq!(back.seq, reply.seq);
         assert_eq!(back.bodies, reply.bodies);
         assert_eq!(p.message(), "");
-        // a name that is not UTF-8 is refused, not guessed
+        // a name that is not UTF-8, or more bodies than a packet holds, is refused whole
         let mut bad = p;
         bad.bodies[0].name[0] = 0xff;
-        assert!(packet_to_step(&bad).is_err());
+        assert!(matches!(packet_to_step(&bad), Err(Reject::Malformed(_))));
+        let mut many = p;
+        many.n_bodies = 9;
+        assert!(matches!(packet_to_step(&many), Err(Reject::Malformed(_))));
     }
 
     #[test]

@@ -55,14 +55,20 @@ fn vec3(a: &[f64]) -> Vector3 {
 
 /// A request packet as a `CouplingStep` (names must be UTF-8).
 pub fn packet_to_step(p: &CouplingPacket) -> Result<CouplingStep, Reject> {
-    let bad = |what: &str| Reject::NonFinite(format!("{what} (not a UTF-8 name)"));
+    let bad = |what: &str| Reject::Malformed(format!("{what} is not UTF-8"));
+    if p.n_bodies as usize > MAX_BODIES || p.n_belts as usize > MAX_BELTS {
+        return Err(Reject::Malformed(format!(
+            "{} bodies and {} belts; a packet holds at most {MAX_BODIES} and {MAX_BELTS}",
+            p.n_bodies, p.n_belts
+        )));
+    }
     let mut step = CouplingStep {
         header: header(p.sim_time, "world"),
         seq: p.seq,
         window: p.window,
         ..CouplingStep::default()
     };
-    for b in p.bodies.iter().take((p.n_bodies as usize).min(MAX_BODIES)) {
+    for b in p.bodies.iter().take(p.n_bodies as usize) {
         let name = name_str(&b.name).ok_or_else(|| bad("body name"))?;
         step.bodies.push(BodyCoupling {
             body: name.to_string(),
@@ -90,7 +96,7 @@ pub fn packet_to_step(p: &CouplingPacket) -> Result<CouplingStep, Reject> {
             contacts: b.contacts,
         });
     }
-    for b in p.belts.iter().take((p.n_belts as usize).min(MAX_BELTS)) {
+    for b in p.belts.iter().take(p.n_belts as usize) {
         let name = name_str(&b.name).ok_or_else(|| bad("belt name"))?;
         step.belts.push(BeltSpeed {
             name: name.to_string(),
@@ -100,13 +106,14 @@ pub fn packet_to_step(p: &CouplingPacket) -> Result<CouplingStep, Reject> {
     Ok(step)
 }
 
-/// A reply as a packet. The bodies' names were checked to fit when the bridge started.
-pub fn step_to_packet(s: &CouplingStep, status: u32, message: &str) -> CouplingPacket {
+/// A reply as a packet (status and message from the reply). The bodies' names were checked to
+/// fit when the bridge started.
+pub fn step_to_packet(s: &CouplingStep) -> CouplingPacket {
     let mut p = CouplingPacket {
         seq: s.seq,
         window: s.window,
         sim_time: s.header.stamp.seconds(),
-        status,
+        status: s.status as u32,
         n_bodies: s.bodies.len().min(MAX_BODIES) as u32,
         ..CouplingPacket::default()
     };
@@ -145,7 +152,7 @@ pub fn step_to_packet(s: &CouplingStep, status: u32, message: &str) -> CouplingP
             speed: b.speed,
         };
     }
-    p.set_message(message);
+    p.set_message(&s.message);
     p
 }
 
@@ -244,9 +251,7 @@ fn lockstep(
                 rejected(&req, &r.to_string())
             }
             Ok(step) => match session.handle(&step) {
-                Outcome::Stepped(r) | Outcome::Repeated(r) => {
-                    step_to_packet(&r, CouplingPacket::OK, "")
-                }
+                Outcome::Stepped(r) | Outcome::Repeated(r) => step_to_packet(&r),
                 Outcome::Rejected(r) => rejected(&req, &r.to_string()),
                 Outcome::Failed(m) => {
                     let p = rejected(&req, &m);
@@ -311,6 +316,8 @@ fn free(
     let end = opts.duration.unwrap_or(f64::INFINITY);
     let t0 = Instant::now();
     let mut seq = 0u64;
+    // a rejected command is reported once, in the next result
+    let mut refused: Option<String> = None;
     loop {
         if opts.stop.load(Ordering::Relaxed)
             || opts.windows.is_some_and(|n| ex.window >= n)
@@ -329,12 +336,25 @@ fn free(
                 Err(r) => {
                     inputs.rejected += 1;
                     inputs.event(SimStatus::ERROR, r.to_string());
+                    refused = Some(r.to_string());
                 }
             }
         }
-        ex.step_window()
-            .map_err(|e| ShmError::Unstable(e.to_string()))?;
-        let p = step_to_packet(&ex.reply(seq), CouplingPacket::OK, &inputs.message);
+        if let Err(e) = ex.step_window() {
+            let m = e.to_string();
+            inputs.event(SimStatus::ERROR, m.clone());
+            let mut p = step_to_packet(&ex.refusal(ex.window, CouplingStep::FAILED, &m));
+            p.seq = seq;
+            // subscribers learn why the results stop
+            let _ = publisher.send_copy(p);
+            return Err(ShmError::Unstable(m));
+        }
+        let mut reply = ex.reply(seq);
+        if let Some(m) = refused.take() {
+            reply.status = CouplingStep::REJECTED;
+            reply.message = m;
+        }
+        let p = step_to_packet(&reply);
         seq += 1;
         publisher.send_copy(p).map_err(err)?;
         if opts.realtime {

@@ -323,9 +323,15 @@ fn a_dead_peer_and_malformed_commands_leave_the_node_running_and_the_state_uncha
     assert_eq!(rej.len(), expect.len(), "{rej:?}");
     for (k, ((what, msg), got)) in expect.iter().zip(rej).enumerate() {
         assert_eq!(got["what"], *what);
+        assert_eq!(got["status"], 1, "{what}: the reply says REJECTED");
         let m = got["message"].as_str().unwrap_or("");
-        assert!(m.contains(msg), "{what}: status said \"{m}\"");
-        assert_eq!(got["rejected"], k as u64 + 1, "{what}: rejection counted");
+        assert!(m.contains(msg), "{what}: the reply said \"{m}\"");
+        assert_eq!(
+            got["rejected"],
+            k as u64 + 1,
+            "{what}: rejection counted in the status"
+        );
+        assert_eq!(got["level"], 2, "{what}: an ERROR status");
         assert_eq!(got["window"], 20, "{what}: the node did not step");
     }
     let replies_b = b["replies"].as_array().expect("replies");
@@ -397,9 +403,16 @@ fn lockstep_over_iceoryx2_matches_the_in_process_run_and_rejects_bad_requests() 
          \"$PY\" shm_peer.py --windows 100 --prefix \"$PREFIX\" --bad > \"$OUT/peer.out\"\nwait $N",
     );
     let r = result(&out.join("peer.out"));
+    println!("iceoryx2 files left by the run: {}", shm_files(&prefix));
     shm_cleanup(&prefix);
-    assert_eq!(shm_files(&prefix), 0, "shared-memory files removed");
-    for (got, (what, msg)) in r["rejections"].as_array().expect("rejections").iter().zip([
+    assert_eq!(
+        shm_files(&prefix),
+        0,
+        "the test removed its shared-memory files"
+    );
+    let rej = r["rejections"].as_array().expect("rejections");
+    assert_eq!(rej.len(), 3, "{rej:?}");
+    for (got, (what, msg)) in rej.iter().zip([
         ("nan pose", "not finite"),
         ("unknown body", "unknown body"),
         ("wrong window", "request for window 5, expected 0"),
@@ -576,7 +589,11 @@ fn free_mode_over_iceoryx2_paced_to_real_time_publishes_results_and_takes_comman
     );
     let r = result(&out.join("peer.out"));
     shm_cleanup(&prefix);
-    assert_eq!(shm_files(&prefix), 0, "shared-memory files removed");
+    assert_eq!(
+        shm_files(&prefix),
+        0,
+        "the test removed its shared-memory files"
+    );
     let line = text
         .lines()
         .find(|l| l.starts_with("windows "))

@@ -112,6 +112,19 @@ fn run(args: Args) -> Result<(), Box<dyn std::error::Error>> {
     {
         return Err(format!("--max-age {a}: expected a positive time [s]").into());
     }
+    for (name, v) in [
+        ("--duration", args.duration),
+        ("--idle-timeout", args.idle_timeout),
+    ] {
+        if let Some(v) = v
+            && (v.is_nan() || v <= 0.0)
+        {
+            return Err(format!("{name} {v}: expected a positive time [s]").into());
+        }
+    }
+    if !(args.linger.is_finite() && args.linger >= 0.0) {
+        return Err(format!("--linger {}: expected a time ≥ 0 [s]", args.linger).into());
+    }
     let scene = Scene::load(&args.scene)?;
     let mut ex = Exchange::new(&scene)?;
     ex.frame_id = args.frame_id.clone();

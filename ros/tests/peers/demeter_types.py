@@ -132,6 +132,8 @@ class CouplingStep(IdlStruct, typename=rostype("demeter_msgs", "CouplingStep")):
     header: Header = field(default_factory=Header)
     seq: types.uint64 = 0
     window: types.uint64 = 0
+    status: types.uint8 = 0
+    message: str = ""
     bodies: types.sequence[BodyCoupling] = field(default_factory=list)
     belts: types.sequence[BeltSpeed] = field(default_factory=list)
 

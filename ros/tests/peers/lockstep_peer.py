@@ -102,21 +102,26 @@ if a.bad:
         ("not a unit quaternion", request(w, q=(0.0, 0.0, 0.5, 0.5))),
         ("wrong window", request(w + 7)),
     ]
-    for what, m in tests:
+    for k, (what, m) in enumerate(tests):
         req_w.write(m)
-        got = None
+        reply = counted = None
         t_end = time.time() + 5
-        while got is None and time.time() < t_end:
-            for s in st_r.take(N=100):
-                if isinstance(s, SimStatus) and s.level == 2 and s.message:
-                    got = s
+        while (reply is None or counted is None) and time.time() < t_end:
             for r in rep_r.take(N=100):
-                if isinstance(r, CouplingStep):
-                    rejections.append({"what": what, "error": f"got a reply for window {r.window}"})
+                if isinstance(r, CouplingStep) and r.window == m.window:
+                    reply = r
+            for s in st_r.take(N=100):
+                # the status that counts this rejection
+                if isinstance(s, SimStatus) and s.inputs_rejected >= k + 1 and counted is None:
+                    counted = s
             time.sleep(0.002)
         rejections.append({
-            "what": what, "message": got.message if got else None,
-            "rejected": got.inputs_rejected if got else None, "window": got.window if got else None,
+            "what": what,
+            "status": reply.status if reply else None,
+            "message": reply.message if reply else None,
+            "rejected": counted.inputs_rejected if counted else None,
+            "level": counted.level if counted else None,
+            "window": counted.window if counted else None,
         })
 
 sent, replies, latencies = [], [], []
@@ -137,6 +142,9 @@ for w in range(start, start + a.windows):
             if not isinstance(r, CouplingStep):
                 continue
             if r.window == w and got is None:
+                if r.status != 0:
+                    emit({"error": f"window {w} refused: {r.message}"})
+                    raise SystemExit(1)
                 got = r
             elif r.window < w:
                 duplicated += 1  # a late answer to a resent request
