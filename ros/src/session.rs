@@ -184,7 +184,6 @@ mod tests {
     use crate::shm::{packet_to_step, step_to_packet};
     use demeter::scene::Scene;
     use demeter_msgs::BodyCoupling;
-    use demeter_msgs::shm::CouplingPacket;
 
     fn session() -> Lockstep {
         let scene = Scene::from_str(include_str!("../tests/scenes/plate_bed.toml"), "plate_bed")
