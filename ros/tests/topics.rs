@@ -3,10 +3,10 @@
 //! (`mcap-ros2-support`). The peers are in `tests/peers/`.
 //!
 //! **Network rule.** Every DDS test runs the node and its peers inside a private network
-//! namespace with only loopback up (`unshare -n`), both sides bound to loopback, each test
-//! on its own domain id; a machine where `unshare -n` is not allowed fails these tests
-//! rather than run DDS on a real network. iceoryx2 tests use their own prefix and remove
-//! their shared-memory files afterwards.
+//! namespace with only loopback up (`unshare -rn`, or `unshare -n` as root where user
+//! namespaces are off), both sides bound to loopback, each test on its own domain id; a
+//! machine where neither is allowed fails these tests rather than run DDS on a real network.
+//! iceoryx2 tests use their own prefix and remove their shared-memory files afterwards.
 
 use demeter::scene::Scene;
 use demeter_msgs::std_types::geometry_msgs::{Point, Pose, Twist, Vector3};
@@ -43,6 +43,23 @@ fn out_dir(test: &str) -> PathBuf {
     d
 }
 
+/// `unshare` flags for a private network namespace: `-rn` (a user namespace too, so that
+/// the tests run without root where unprivileged user namespaces are allowed), else `-n`
+/// (root).
+fn netns_flags() -> &'static [&'static str] {
+    static FLAGS: std::sync::OnceLock<&'static [&'static str]> = std::sync::OnceLock::new();
+    FLAGS.get_or_init(|| {
+        let ok = |f: &[&str]| {
+            Command::new("unshare")
+                .args(f)
+                .arg("true")
+                .status()
+                .is_ok_and(|s| s.success())
+        };
+        if ok(&["-rn"]) { &["-rn"] } else { &["-n"] }
+    })
+}
+
 /// Runs `script` (bash) in a fresh network namespace with only `lo` up, with `NODE`, `PY`,
 /// `PEERS`, `SCENES`, `OUT`, `ROS_DOMAIN_ID` and `CYCLONEDDS_URI` set. Panics when the
 /// namespace cannot be made (the DDS tests never run outside one) or the script fails.
@@ -54,7 +71,8 @@ fn in_netns(domain: u16, out: &Path, script: &str) -> String {
          cd \"$PEERS\"\n{script}"
     );
     let o = Command::new("unshare")
-        .args(["-n", "bash", "-c", &full])
+        .args(netns_flags())
+        .args(["bash", "-c", &full])
         .env("NODE", env!("CARGO_BIN_EXE_demeter-ros"))
         .env("PY", python())
         .env("PEERS", &peers)
