@@ -19,11 +19,11 @@ RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --locked
 
 step "Python environment for the FMU and topic-level tests (PyPI packages, in target/pyvenv)"
 # fmpy imports the FMUs; cyclonedds and iceoryx2 are the ROS 2 / shared-memory peers;
-# mcap-ros2-support reads the recordings back
-if [ ! -x target/pyvenv/bin/python ] || ! target/pyvenv/bin/python -c "import fmpy, cyclonedds, iceoryx2, mcap_ros2" 2>/dev/null; then
+# mcap-ros2-support and rosbags read the recordings back
+if [ ! -x target/pyvenv/bin/python ] || ! target/pyvenv/bin/python -c "import fmpy, cyclonedds, iceoryx2, mcap_ros2, rosbags" 2>/dev/null; then
   python3 -m venv target/pyvenv
   target/pyvenv/bin/pip install --quiet --disable-pip-version-check \
-    "fmpy==0.3.32" "cyclonedds==11.0.1" "iceoryx2==0.10.0" "mcap-ros2-support==0.6.0"
+    "fmpy==0.3.32" "cyclonedds==11.0.1" "iceoryx2==0.10.0" "mcap-ros2-support==0.6.0" "rosbags==0.11.9"
 fi
 export DEMETER_PYTHON="$PWD/target/pyvenv/bin/python"
 

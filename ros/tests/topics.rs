@@ -487,6 +487,12 @@ fn a_recording_reads_back_with_an_independent_reader_equal_to_what_was_published
             "{t}: every message compared"
         );
     }
+    // the second reader (rosbags) decodes the same messages
+    for (t, x) in r["rosbags"].as_object().expect("rosbags report") {
+        assert_eq!(x["mismatched"], 0, "rosbags, {t}: {x}");
+        assert_eq!(x["compared"], r["topics"][t]["compared"], "rosbags, {t}: {x}");
+    }
+    assert_eq!(r["rosbags"].as_object().map(|o| o.len()), Some(4));
     assert_eq!(r["sample_contacts"], 36, "the comparison saw the contacts");
     // particles every 10 windows: 16 bytes (x y z radius, float32) per particle
     assert_eq!(r["clouds"], 6);

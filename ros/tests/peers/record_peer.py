@@ -87,10 +87,44 @@ for m in read_ros2_messages(a.mcap):
 
 first = recorded["/demeter/contact_forces"].get(min(recorded["/demeter/contact_forces"], default=None))
 sample = plain(first) if first is not None else {}
+# a second independent reader: rosbags (the pure-Python rosbag2 reader), which builds its
+# types from the same embedded definitions
+from pathlib import Path
+
+from rosbags.highlevel import AnyReader
+
+
+def plain_rb(x):
+    """A rosbags message as nested plain values (its constants and type tag left out)."""
+    if dataclasses.is_dataclass(x):
+        return {f.name: plain_rb(getattr(x, f.name)) for f in dataclasses.fields(x)
+                if not f.name.isupper() and not f.name.startswith("__")}
+    if isinstance(x, (list, tuple)):
+        return [plain_rb(v) for v in x]
+    return x
+
+
+rosbags_read = {t: {} for t in topics}
+with AnyReader([Path(a.mcap)]) as reader:
+    for con, _, raw in reader.messages():
+        if con.topic in rosbags_read and con.topic != "/clock":
+            m = reader.deserialize(raw, con.msgtype)
+            rosbags_read[con.topic][key(con.topic, m)] = m
+report_rb = {}
+for t in topics:
+    if t == "/clock":
+        continue
+    dds, rb = received[t], rosbags_read[t]
+    common = set(dds) & set(rb)
+    report_rb[t] = {
+        "read": len(rb), "compared": len(common),
+        "mismatched": sum(plain(dds[k]) != plain_rb(rb[k]) for k in common),
+    }
+
 clouds = [m for m in read_ros2_messages(a.mcap) if m.channel.topic == "/demeter/particles"]
 cloud = clouds[0].ros_msg if clouds else None
 report = {
-    "schemas": sorted(schemas), "topics": {},
+    "schemas": sorted(schemas), "topics": {}, "rosbags": report_rb,
     "clouds": len(clouds),
     "cloud_width": cloud.width if cloud else None,
     "cloud_bytes": len(cloud.data) if cloud else None,
