@@ -490,7 +490,10 @@ fn a_recording_reads_back_with_an_independent_reader_equal_to_what_was_published
     // the second reader (rosbags) decodes the same messages
     for (t, x) in r["rosbags"].as_object().expect("rosbags report") {
         assert_eq!(x["mismatched"], 0, "rosbags, {t}: {x}");
-        assert_eq!(x["compared"], r["topics"][t]["compared"], "rosbags, {t}: {x}");
+        assert_eq!(
+            x["compared"], r["topics"][t]["compared"],
+            "rosbags, {t}: {x}"
+        );
     }
     assert_eq!(r["rosbags"].as_object().map(|o| o.len()), Some(4));
     assert_eq!(r["sample_contacts"], 36, "the comparison saw the contacts");
