@@ -105,6 +105,14 @@ fn with(c: *mut c_void, call: &str, f: impl FnOnce(&mut Component) -> Fmi2Status
     }
 }
 
+/// OK, or the error logged as `call: error` and ERROR.
+fn done(r: Result<(), ModelError>, comp: &mut Component, call: &str) -> Fmi2Status {
+    match r {
+        Ok(()) => OK,
+        Err(e) => fail(comp, call, e),
+    }
+}
+
 fn fail(comp: &mut Component, call: &str, e: ModelError) -> Fmi2Status {
     comp.log.fmi2(ERROR, &format!("{call}: {e}"));
     ERROR
@@ -234,10 +242,7 @@ pub unsafe extern "C" fn fmi2SetupExperiment(
     _stop_time: c_double,
 ) -> Fmi2Status {
     with(c, "fmi2SetupExperiment", |comp| {
-        match comp.inst.setup(start_time) {
-            Ok(()) => OK,
-            Err(e) => fail(comp, "fmi2SetupExperiment", e),
-        }
+        done(comp.inst.setup(start_time), comp, "fmi2SetupExperiment")
     })
 }
 
@@ -248,10 +253,11 @@ pub unsafe extern "C" fn fmi2SetupExperiment(
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2EnterInitializationMode(c: *mut c_void) -> Fmi2Status {
     with(c, "fmi2EnterInitializationMode", |comp| {
-        match comp.inst.enter_initialization() {
-            Ok(()) => OK,
-            Err(e) => fail(comp, "fmi2EnterInitializationMode", e),
-        }
+        done(
+            comp.inst.enter_initialization(),
+            comp,
+            "fmi2EnterInitializationMode",
+        )
     })
 }
 
@@ -262,10 +268,11 @@ pub unsafe extern "C" fn fmi2EnterInitializationMode(c: *mut c_void) -> Fmi2Stat
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2ExitInitializationMode(c: *mut c_void) -> Fmi2Status {
     with(c, "fmi2ExitInitializationMode", |comp| {
-        match comp.inst.exit_initialization() {
-            Ok(()) => OK,
-            Err(e) => fail(comp, "fmi2ExitInitializationMode", e),
-        }
+        done(
+            comp.inst.exit_initialization(),
+            comp,
+            "fmi2ExitInitializationMode",
+        )
     })
 }
 
@@ -275,9 +282,8 @@ pub unsafe extern "C" fn fmi2ExitInitializationMode(c: *mut c_void) -> Fmi2Statu
 /// FMI 2.0 argument rules.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2Terminate(c: *mut c_void) -> Fmi2Status {
-    with(c, "fmi2Terminate", |comp| match comp.inst.terminate() {
-        Ok(()) => OK,
-        Err(e) => fail(comp, "fmi2Terminate", e),
+    with(c, "fmi2Terminate", |comp| {
+        done(comp.inst.terminate(), comp, "fmi2Terminate")
     })
 }
 
@@ -287,9 +293,8 @@ pub unsafe extern "C" fn fmi2Terminate(c: *mut c_void) -> Fmi2Status {
 /// FMI 2.0 argument rules.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi2Reset(c: *mut c_void) -> Fmi2Status {
-    with(c, "fmi2Reset", |comp| match comp.inst.reset() {
-        Ok(()) => OK,
-        Err(e) => fail(comp, "fmi2Reset", e),
+    with(c, "fmi2Reset", |comp| {
+        done(comp.inst.reset(), comp, "fmi2Reset")
     })
 }
 

@@ -67,6 +67,14 @@ fn with(c: *mut c_void, call: &str, f: impl FnOnce(&mut Component) -> Fmi3Status
     }
 }
 
+/// OK, or the error logged as `call: error` and ERROR.
+fn done(r: Result<(), ModelError>, comp: &mut Component, call: &str) -> Fmi3Status {
+    match r {
+        Ok(()) => OK,
+        Err(e) => fail(comp, call, e),
+    }
+}
+
 fn fail(comp: &mut Component, call: &str, e: ModelError) -> Fmi3Status {
     comp.log
         .emit(ERROR, "logStatusError", &format!("{call}: {e}"));
@@ -284,14 +292,13 @@ pub unsafe extern "C" fn fmi3EnterInitializationMode(
     _stop_time: f64,
 ) -> Fmi3Status {
     with(c, "fmi3EnterInitializationMode", |comp| {
-        match comp
-            .inst
-            .setup(start_time)
-            .and_then(|()| comp.inst.enter_initialization())
-        {
-            Ok(()) => OK,
-            Err(e) => fail(comp, "fmi3EnterInitializationMode", e),
-        }
+        done(
+            comp.inst
+                .setup(start_time)
+                .and_then(|()| comp.inst.enter_initialization()),
+            comp,
+            "fmi3EnterInitializationMode",
+        )
     })
 }
 
@@ -302,10 +309,11 @@ pub unsafe extern "C" fn fmi3EnterInitializationMode(
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi3ExitInitializationMode(c: *mut c_void) -> Fmi3Status {
     with(c, "fmi3ExitInitializationMode", |comp| {
-        match comp.inst.exit_initialization() {
-            Ok(()) => OK,
-            Err(e) => fail(comp, "fmi3ExitInitializationMode", e),
-        }
+        done(
+            comp.inst.exit_initialization(),
+            comp,
+            "fmi3ExitInitializationMode",
+        )
     })
 }
 
@@ -337,9 +345,8 @@ pub unsafe extern "C" fn fmi3EnterStepMode(c: *mut c_void) -> Fmi3Status {
 /// FMI 3.0 argument rules.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi3Terminate(c: *mut c_void) -> Fmi3Status {
-    with(c, "fmi3Terminate", |comp| match comp.inst.terminate() {
-        Ok(()) => OK,
-        Err(e) => fail(comp, "fmi3Terminate", e),
+    with(c, "fmi3Terminate", |comp| {
+        done(comp.inst.terminate(), comp, "fmi3Terminate")
     })
 }
 
@@ -349,9 +356,8 @@ pub unsafe extern "C" fn fmi3Terminate(c: *mut c_void) -> Fmi3Status {
 /// FMI 3.0 argument rules.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn fmi3Reset(c: *mut c_void) -> Fmi3Status {
-    with(c, "fmi3Reset", |comp| match comp.inst.reset() {
-        Ok(()) => OK,
-        Err(e) => fail(comp, "fmi3Reset", e),
+    with(c, "fmi3Reset", |comp| {
+        done(comp.inst.reset(), comp, "fmi3Reset")
     })
 }
 

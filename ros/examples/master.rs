@@ -35,6 +35,23 @@ fn command(window: u64) -> ([f64; 3], [f64; 3]) {
     )
 }
 
+/// The request for window `w` with the plate's commanded pose and twist.
+fn plate_request(w: u64) -> CouplingStep {
+    let (p, v) = command(w);
+    let mut b = BodyCoupling {
+        body: "plate".into(),
+        ..BodyCoupling::default()
+    };
+    (b.pose.position.x, b.pose.position.y, b.pose.position.z) = (p[0], p[1], p[2]);
+    (b.twist.linear.x, b.twist.linear.y, b.twist.linear.z) = (v[0], v[1], v[2]);
+    CouplingStep {
+        seq: w,
+        window: w,
+        bodies: vec![b],
+        ..CouplingStep::default()
+    }
+}
+
 fn qos(depth: usize) -> QosProfile {
     QosProfile::publisher_default()
         .reliability(Reliability::Reliable {
@@ -119,19 +136,7 @@ fn lockstep_dds(windows: u64) -> Result<(), Box<dyn std::error::Error>> {
     let mut events = Events::with_capacity(4);
     let mut rtt = Vec::new();
     for w in 0..windows {
-        let (p, v) = command(w);
-        let mut b = BodyCoupling {
-            body: "plate".into(),
-            ..BodyCoupling::default()
-        };
-        (b.pose.position.x, b.pose.position.y, b.pose.position.z) = (p[0], p[1], p[2]);
-        (b.twist.linear.x, b.twist.linear.y, b.twist.linear.z) = (v[0], v[1], v[2]);
-        let req = CouplingStep {
-            seq: w,
-            window: w,
-            bodies: vec![b],
-            ..CouplingStep::default()
-        };
+        let req = plate_request(w);
         let t = Instant::now();
         requests.publish(req.clone())?;
         let mut last_send = t;
@@ -242,19 +247,7 @@ fn inprocess(scene: &str, windows: u64) -> Result<(), Box<dyn std::error::Error>
     let mut s = demeter_ros::session::Lockstep::new(demeter_ros::exchange::Exchange::new(&scene)?);
     let mut rtt = Vec::new();
     for w in 0..windows {
-        let (p, v) = command(w);
-        let mut b = BodyCoupling {
-            body: "plate".into(),
-            ..BodyCoupling::default()
-        };
-        (b.pose.position.x, b.pose.position.y, b.pose.position.z) = (p[0], p[1], p[2]);
-        (b.twist.linear.x, b.twist.linear.y, b.twist.linear.z) = (v[0], v[1], v[2]);
-        let req = CouplingStep {
-            seq: w,
-            window: w,
-            bodies: vec![b],
-            ..CouplingStep::default()
-        };
+        let req = plate_request(w);
         let t = Instant::now();
         let out = s.handle(&req);
         rtt.push(t.elapsed().as_secs_f64());

@@ -30,7 +30,7 @@
 use crate::exchange::{Exchange, header};
 use crate::monitor::StreamMonitor;
 use crate::record::{Channel, RecordError, Recorder};
-use crate::session::{Inputs, Lockstep, Outcome};
+use crate::session::{Inputs, Lockstep, Mode, Outcome, RunOptions, Summary};
 use demeter::coupling::BodyKind;
 use demeter_msgs::std_types::geometry_msgs::{PoseStamped, TwistStamped, WrenchStamped};
 use demeter_msgs::std_types::rosgraph_msgs::Clock;
@@ -48,8 +48,6 @@ use ros2_client::{
 use serde::Serialize;
 use serde::de::DeserializeOwned;
 use std::net::IpAddr;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 /// Error setting up or running the node.
@@ -87,80 +85,6 @@ pub fn parse_domain(v: Option<&str>) -> Result<u16, DdsError> {
             _ => Err(DdsError::Domain(s.to_string())),
         },
     }
-}
-
-/// How the node runs.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Mode {
-    /// on its own, as fast as it can or paced to real time
-    Free,
-    /// one window per master request
-    Lockstep,
-}
-
-/// Options of a run (both transports).
-#[derive(Clone, Debug)]
-pub struct RunOptions {
-    /// free or lockstep
-    pub mode: Mode,
-    /// stop after this many windows
-    pub windows: Option<u64>,
-    /// stop at this simulation time [s] (free mode; default: the scene's duration)
-    pub duration: Option<f64>,
-    /// free mode: keep simulation time behind wall-clock time
-    pub realtime: bool,
-    /// free mode: follow an external `/clock` instead of publishing one
-    pub external_clock: bool,
-    /// publish the particles every this many windows (0: never)
-    pub cloud_every: u64,
-    /// free mode: publish a status every this many windows
-    pub status_every: u64,
-    /// pace contact arrays to this many bytes per second (0: unpaced)
-    pub contact_rate: f64,
-    /// free mode: inputs older than this behind the simulation are ignored [s]
-    pub max_age: f64,
-    /// lockstep: give up after this long without a request (None: wait forever) [s]
-    pub idle_timeout: Option<f64>,
-    /// set by a signal handler to stop the run
-    pub stop: Arc<AtomicBool>,
-    /// how long the node stays up after the run so that messages in flight arrive
-    pub linger: Duration,
-}
-
-impl Default for RunOptions {
-    fn default() -> Self {
-        RunOptions {
-            mode: Mode::Free,
-            windows: None,
-            duration: None,
-            realtime: false,
-            external_clock: false,
-            cloud_every: 10,
-            status_every: 10,
-            contact_rate: 0.0,
-            max_age: f64::INFINITY,
-            idle_timeout: None,
-            stop: Arc::new(AtomicBool::new(false)),
-            linger: Duration::from_millis(500),
-        }
-    }
-}
-
-/// What a run did.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct Summary {
-    /// windows stepped
-    pub windows: u64,
-    /// simulation time at the end [s]
-    pub sim_time: f64,
-    /// wall-clock seconds
-    pub wall: f64,
-    /// digest of the final state ([`Exchange::digest`])
-    pub digest: u64,
-    /// messages recorded
-    pub recorded: u64,
-    /// inputs
-    pub inputs: Inputs,
 }
 
 fn reliable(depth: usize) -> QosProfile {
@@ -205,7 +129,15 @@ fn qos_yaml(q: &QosProfile) -> String {
 fn ros_name(topic: &str) -> Result<Name, DdsError> {
     let (ns, base) = topic.rsplit_once('/').unwrap_or(("", topic));
     let ns = if ns.is_empty() { "/" } else { ns };
-    Name::new(ns, base).map_err(|e| DdsError::Name(topic.to_string(), format!("{e:?}")))
+    Name::new(ns, base).map_err(|e| {
+        DdsError::Name(
+            topic.to_string(),
+            format!(
+                "not a valid ROS 2 name ({e:?}); body names must be letters, digits and '_', \
+                 starting with a letter"
+            ),
+        )
+    })
 }
 
 fn wall_ns() -> u64 {
@@ -228,7 +160,8 @@ pub struct DdsNode {
     reply: Out<CouplingStep>,
     contacts: Out<ContactForceArray>,
     status: Out<SimStatus>,
-    clock: Out<Clock>,
+    /// `/clock` when the node owns time (None with an external clock)
+    clock: Option<Out<Clock>>,
     cloud: Out<PointCloud2>,
     wrench: Vec<Out<WrenchStamped>>,
     requests: Subscription<CouplingStep>,
@@ -291,44 +224,44 @@ impl DdsNode {
             Some(p) => Some(Recorder::create(p)?),
             None => None,
         };
+        fn topic<M: RosMessage>(
+            node: &mut Node,
+            name: &str,
+            qos: &QosProfile,
+        ) -> Result<ros2_client::dds::rustdds::Topic, DdsError> {
+            node.create_topic(
+                &ros_name(name)?,
+                MessageTypeName::new(M::PACKAGE, M::NAME),
+                qos,
+            )
+            .map_err(|e| DdsError::Create(format!("{e:?}")))
+        }
         fn out<M: RosMessage>(
             node: &mut Node,
             rec: &mut Option<Recorder>,
-            topic: &str,
+            name: &str,
             qos: QosProfile,
         ) -> Result<Out<M>, DdsError> {
-            let t = node
-                .create_topic(
-                    &ros_name(topic)?,
-                    MessageTypeName::new(M::PACKAGE, M::NAME),
-                    &qos,
-                )
-                .map_err(|e| DdsError::Create(format!("{e:?}")))?;
+            let t = topic::<M>(node, name, &qos)?;
             let publisher = node
                 .create_publisher::<M>(&t, Some(qos.clone()))
                 .map_err(|e| DdsError::Create(format!("{e:?}")))?;
             let channel = match rec {
-                Some(r) => Some(r.channel::<M>(topic, &qos_yaml(&qos))?),
+                Some(r) => Some(r.channel::<M>(name, &qos_yaml(&qos))?),
                 None => None,
             };
             Ok(Out {
                 publisher,
                 channel,
-                topic: topic.to_string(),
+                topic: name.to_string(),
             })
         }
         fn sub<M: RosMessage + DeserializeOwned + 'static>(
             node: &mut Node,
-            topic: &str,
+            name: &str,
             qos: QosProfile,
         ) -> Result<Subscription<M>, DdsError> {
-            let t = node
-                .create_topic(
-                    &ros_name(topic)?,
-                    MessageTypeName::new(M::PACKAGE, M::NAME),
-                    &qos,
-                )
-                .map_err(|e| DdsError::Create(format!("{e:?}")))?;
+            let t = topic::<M>(node, name, &qos)?;
             node.create_subscription::<M>(&t, Some(qos))
                 .map_err(|e| DdsError::Create(format!("{e:?}")))
         }
@@ -364,20 +297,12 @@ impl DdsNode {
                 false => None,
             });
         }
+        // the node owns time unless told to follow an external clock
         let (clock, ext_clock) = if external_clock {
-            // a clock publisher is still created (never used) so that the struct is uniform
-            let c = out(
-                &mut node,
-                &mut None,
-                "/demeter/own_clock_unused",
-                best_effort(1),
-            )?;
-            (c, Some(sub(&mut node, topics::CLOCK, best_effort(1))?))
+            (None, Some(sub(&mut node, topics::CLOCK, best_effort(1))?))
         } else {
-            (
-                out(&mut node, &mut recorder, topics::CLOCK, best_effort(1))?,
-                None,
-            )
+            let c = out(&mut node, &mut recorder, topics::CLOCK, best_effort(1))?;
+            (Some(c), None)
         };
         let requests = sub(&mut node, topics::STEP_REQUEST, reliable(100))?;
         Ok(DdsNode {
@@ -486,8 +411,8 @@ impl DdsNode {
         if opts.cloud_every > 0 && ex.window.is_multiple_of(opts.cloud_every) {
             Self::send(rec, failed, &self.cloud, ex.cloud(), stamp)?;
         }
-        if self.ext_clock.is_none() {
-            Self::send(rec, failed, &self.clock, Clock { clock: stamp }, stamp)?;
+        if let Some(c) = &self.clock {
+            Self::send(rec, failed, c, Clock { clock: stamp }, stamp)?;
         }
         Ok(())
     }
@@ -564,19 +489,7 @@ impl DdsNode {
         let mut announced = Instant::now() - Duration::from_secs(10);
         let t0 = Instant::now();
         loop {
-            if opts.stop.load(Ordering::Relaxed)
-                || opts.windows.is_some_and(|n| session.exchange.window >= n)
-            {
-                break;
-            }
-            if opts
-                .idle_timeout
-                .is_some_and(|t| idle.elapsed().as_secs_f64() > t)
-            {
-                session.inputs.event(
-                    SimStatus::ERROR,
-                    "no step request within the idle timeout; stopping".into(),
-                );
+            if opts.lockstep_done(&mut session, idle) {
                 break;
             }
             // while waiting, a status every second tells a master the node is up
@@ -662,7 +575,6 @@ impl DdsNode {
         let mut monitor = StreamMonitor::default();
         let mut ext_time = f64::NEG_INFINITY;
         let h = ex.window_seconds();
-        let end = opts.duration.unwrap_or(f64::INFINITY);
         let t0 = Instant::now();
         // last commanded twist per body (a pose command moves with it)
         let mut twists: Vec<Option<BodyCoupling>> = vec![None; ex.body_names().len()];
@@ -672,10 +584,7 @@ impl DdsNode {
         self.publish_status(s)?;
         let mut announced = Instant::now();
         loop {
-            if opts.stop.load(Ordering::Relaxed)
-                || opts.windows.is_some_and(|n| ex.window >= n)
-                || ex.sim.time() + 0.5 * h > end
-            {
+            if opts.free_done(&ex) {
                 break;
             }
             let now = ex.sim.time();

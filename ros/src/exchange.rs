@@ -131,7 +131,7 @@ pub fn header(t: f64, frame_id: &str) -> Header {
 
 impl Exchange {
     /// Builds the world of `scene`. The window is the scene's `[coupling] substeps` DEM
-    /// steps (one step without bodies); contact logging is turned on.
+    /// steps (one step without bodies); the contact log is on between windows.
     pub fn new(scene: &Scene) -> Result<Self, ExchangeError> {
         let mut sim = scene.build()?;
         sim.set_contact_log(true);
@@ -310,8 +310,16 @@ impl Exchange {
     }
 
     /// Advances one coupling window. On an instability the world keeps its last good state.
+    /// Only the window's last step logs its wall contacts: the published contacts are those
+    /// of the window's end, so the earlier substeps need not pay for the list.
     pub fn step_window(&mut self) -> Result<(), StepError> {
-        self.sim.run_steps(self.substeps)?;
+        if self.substeps > 1 {
+            self.sim.set_contact_log(false);
+            let early = self.sim.run_steps(self.substeps - 1);
+            self.sim.set_contact_log(true);
+            early?;
+        }
+        self.sim.run_steps(1)?;
         self.window += 1;
         Ok(())
     }

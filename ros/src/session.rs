@@ -9,6 +9,9 @@
 use crate::exchange::{Exchange, Reject};
 use crate::monitor::{Arrival, StreamMonitor};
 use demeter_msgs::{CouplingStep, SimStatus};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
 
 /// Counters of the inputs a node received, for its status messages.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -175,6 +178,109 @@ impl Lockstep {
         let mut s = self.exchange.status(seq, SimStatus::LOCKSTEP);
         self.inputs.fill(&mut s);
         s
+    }
+}
+
+/// How the node runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mode {
+    /// on its own, as fast as it can or paced to real time
+    Free,
+    /// one window per master request
+    Lockstep,
+}
+
+/// Options of a run (both transports).
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    /// free or lockstep
+    pub mode: Mode,
+    /// stop after this many windows
+    pub windows: Option<u64>,
+    /// stop at this simulation time [s] (free mode; default: the scene's duration)
+    pub duration: Option<f64>,
+    /// free mode: keep simulation time behind wall-clock time
+    pub realtime: bool,
+    /// free mode: follow an external `/clock` instead of publishing one
+    pub external_clock: bool,
+    /// publish the particles every this many windows (0: never)
+    pub cloud_every: u64,
+    /// free mode: publish a status every this many windows
+    pub status_every: u64,
+    /// pace contact arrays to this many bytes per second (0: unpaced)
+    pub contact_rate: f64,
+    /// free mode: inputs older than this behind the simulation are ignored [s]
+    pub max_age: f64,
+    /// lockstep: give up after this long without a request (None: wait forever) [s]
+    pub idle_timeout: Option<f64>,
+    /// set by a signal handler to stop the run
+    pub stop: Arc<AtomicBool>,
+    /// how long the node stays up after the run so that messages in flight arrive
+    pub linger: Duration,
+}
+
+impl Default for RunOptions {
+    fn default() -> Self {
+        RunOptions {
+            mode: Mode::Free,
+            windows: None,
+            duration: None,
+            realtime: false,
+            external_clock: false,
+            cloud_every: 10,
+            status_every: 10,
+            contact_rate: 0.0,
+            max_age: f64::INFINITY,
+            idle_timeout: None,
+            stop: Arc::new(AtomicBool::new(false)),
+            linger: Duration::from_millis(500),
+        }
+    }
+}
+
+/// What a run did.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Summary {
+    /// windows stepped
+    pub windows: u64,
+    /// simulation time at the end [s]
+    pub sim_time: f64,
+    /// wall-clock seconds
+    pub wall: f64,
+    /// digest of the final state ([`Exchange::digest`])
+    pub digest: u64,
+    /// messages recorded
+    pub recorded: u64,
+    /// inputs
+    pub inputs: Inputs,
+}
+
+impl RunOptions {
+    /// Free mode: true when a signal, the window count or the duration ends the run.
+    pub fn free_done(&self, ex: &Exchange) -> bool {
+        self.stop.load(Ordering::Relaxed)
+            || self.windows.is_some_and(|n| ex.window >= n)
+            || ex.sim.time() + 0.5 * ex.window_seconds() > self.duration.unwrap_or(f64::INFINITY)
+    }
+
+    /// Lockstep: true when a signal or the window count ends the run, or when no request
+    /// came since `last_request` within the idle timeout (recorded as an ERROR event).
+    pub fn lockstep_done(&self, session: &mut Lockstep, last_request: Instant) -> bool {
+        if self.stop.load(Ordering::Relaxed)
+            || self.windows.is_some_and(|n| session.exchange.window >= n)
+        {
+            return true;
+        }
+        let idle = self
+            .idle_timeout
+            .is_some_and(|t| last_request.elapsed().as_secs_f64() > t);
+        if idle {
+            session.inputs.event(
+                SimStatus::ERROR,
+                "no step request within the idle timeout; stopping".into(),
+            );
+        }
+        idle
     }
 }
 

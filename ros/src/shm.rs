@@ -13,10 +13,9 @@
 //! sleeps 100 µs between polls after 2 ms without one (pure busy-spinning made the p99
 //! latency worse on shared cores, `../shared/notes/iceoryx2.md`).
 
-use crate::dds::{Mode, RunOptions, Summary};
 use crate::exchange::{Exchange, Reject, header};
 use crate::monitor::StreamMonitor;
-use crate::session::{Inputs, Lockstep, Outcome};
+use crate::session::{Inputs, Lockstep, Mode, Outcome, RunOptions, Summary};
 use demeter_msgs::shm::{
     BeltPacket, BodyPacket, CouplingPacket, MAX_BELTS, MAX_BODIES, SUBSCRIBER_BUFFER, name_bytes,
     name_str,
@@ -24,7 +23,6 @@ use demeter_msgs::shm::{
 use demeter_msgs::std_types::geometry_msgs::{Point, Pose, Quaternion, Twist, Vector3, Wrench};
 use demeter_msgs::{BeltSpeed, BodyCoupling, CouplingStep, SimStatus, topics};
 use iceoryx2::prelude::*;
-use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
 /// Error of the shared-memory transport.
@@ -159,7 +157,12 @@ pub fn step_to_packet(s: &CouplingStep) -> CouplingPacket {
 /// The iceoryx2 configuration with `prefix` for every shared-memory file of the run.
 pub fn config(prefix: &str) -> Result<iceoryx2::config::Config, ShmError> {
     let mut c = iceoryx2::config::Config::default();
-    c.global.prefix = FileName::new(prefix.as_bytes()).map_err(err)?;
+    c.global.prefix = FileName::new(prefix.as_bytes()).map_err(|e| {
+        ShmError::Create(format!(
+            "--shm-prefix \"{prefix}\" is not a valid file-name prefix ({e:?}): use letters, \
+             digits, '_', '-' and '.'"
+        ))
+    })?;
     Ok(c)
 }
 
@@ -222,19 +225,7 @@ fn lockstep(
     let mut idle = Idle(Instant::now());
     let mut last = Instant::now();
     loop {
-        if opts.stop.load(Ordering::Relaxed)
-            || opts.windows.is_some_and(|n| session.exchange.window >= n)
-        {
-            break;
-        }
-        if opts
-            .idle_timeout
-            .is_some_and(|t| last.elapsed().as_secs_f64() > t)
-        {
-            session.inputs.event(
-                SimStatus::ERROR,
-                "no step request within the idle timeout; stopping".into(),
-            );
+        if opts.lockstep_done(&mut session, last) {
             break;
         }
         let Some(active) = server.receive().map_err(err)? else {
@@ -312,17 +303,12 @@ fn free(
         .map_err(err)?;
     let mut inputs = Inputs::default();
     let mut monitor = StreamMonitor::default();
-    let h = ex.window_seconds();
-    let end = opts.duration.unwrap_or(f64::INFINITY);
     let t0 = Instant::now();
     let mut seq = 0u64;
     // a rejected command is reported once, in the next result
     let mut refused: Option<String> = None;
     loop {
-        if opts.stop.load(Ordering::Relaxed)
-            || opts.windows.is_some_and(|n| ex.window >= n)
-            || ex.sim.time() + 0.5 * h > end
-        {
+        if opts.free_done(&ex) {
             break;
         }
         while let Some(sample) = subscriber.receive().map_err(err)? {

@@ -60,57 +60,53 @@ fn netns_flags() -> &'static [&'static str] {
     })
 }
 
-/// Runs `script` (bash) in a fresh network namespace with only `lo` up, with `NODE`, `PY`,
-/// `PEERS`, `SCENES`, `OUT`, `ROS_DOMAIN_ID` and `CYCLONEDDS_URI` set. Panics when the
-/// namespace cannot be made (the DDS tests never run outside one) or the script fails.
-fn in_netns(domain: u16, out: &Path, script: &str) -> String {
-    let peers = root().join("tests/peers");
-    let full = format!(
-        "set -e\nip link set lo up\n\
-         if ip -o addr | grep -v ' lo ' | grep -q inet; then echo 'namespace has more than lo' >&2; exit 99; fi\n\
-         cd \"$PEERS\"\n{script}"
-    );
-    let o = Command::new("unshare")
-        .args(netns_flags())
-        .args(["bash", "-c", &full])
-        .env("NODE", env!("CARGO_BIN_EXE_demeter-ros"))
-        .env("PY", python())
-        .env("PEERS", &peers)
-        .env("SCENES", root().join("tests/scenes"))
-        .env("OUT", out)
-        .env("ROS_DOMAIN_ID", domain.to_string())
-        .env(
-            "CYCLONEDDS_URI",
-            format!("file://{}", peers.join("cyclonedds.xml").display()),
-        )
-        .output()
-        .expect("unshare: the DDS tests need util-linux's unshare and the right to make a network namespace (root)");
-    let text = format!(
-        "--- stdout\n{}\n--- stderr\n{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    );
-    assert!(
-        o.status.success(),
-        "test script failed ({}):\n{text}",
-        o.status
-    );
-    text
+/// Where a test script runs.
+enum Net<'a> {
+    /// a fresh network namespace with only `lo` up, DDS on this domain (the DDS tests never
+    /// run outside one)
+    Private(u16),
+    /// the host, with this iceoryx2 prefix (no DDS in the script)
+    Host(&'a str),
 }
 
-/// Runs `script` (bash) on the host (no DDS in it: iceoryx2 only).
-fn on_host(out: &Path, prefix: &str, script: &str) -> String {
+/// Runs `script` (bash, from the peers' folder) with `NODE`, `PY`, `PEERS`, `SCENES` and
+/// `OUT` set, plus `ROS_DOMAIN_ID` and `CYCLONEDDS_URI` in a private namespace or `PREFIX`
+/// on the host; returns its output. Panics when the namespace cannot be made or the script
+/// fails.
+fn run_script(net: Net, out: &Path, script: &str) -> String {
     let peers = root().join("tests/peers");
-    let o = Command::new("bash")
-        .args(["-c", &format!("set -e\ncd \"$PEERS\"\n{script}")])
+    let mut cmd = match net {
+        Net::Private(domain) => {
+            let full = format!(
+                "set -e\nip link set lo up\n\
+                 if ip -o addr | grep -v ' lo ' | grep -q inet; then echo 'namespace has more than lo' >&2; exit 99; fi\n\
+                 cd \"$PEERS\"\n{script}"
+            );
+            let mut c = Command::new("unshare");
+            c.args(netns_flags())
+                .args(["bash", "-c", &full])
+                .env("ROS_DOMAIN_ID", domain.to_string())
+                .env(
+                    "CYCLONEDDS_URI",
+                    format!("file://{}", peers.join("cyclonedds.xml").display()),
+                );
+            c
+        }
+        Net::Host(prefix) => {
+            let mut c = Command::new("bash");
+            c.args(["-c", &format!("set -e\ncd \"$PEERS\"\n{script}")])
+                .env("PREFIX", prefix);
+            c
+        }
+    };
+    let o = cmd
         .env("NODE", env!("CARGO_BIN_EXE_demeter-ros"))
         .env("PY", python())
         .env("PEERS", &peers)
         .env("SCENES", root().join("tests/scenes"))
         .env("OUT", out)
-        .env("PREFIX", prefix)
         .output()
-        .expect("bash");
+        .expect("bash and util-linux's unshare (the DDS tests need the right to make a network namespace)");
     let text = format!(
         "--- stdout\n{}\n--- stderr\n{}",
         String::from_utf8_lossy(&o.stdout),
@@ -136,16 +132,43 @@ fn result(file: &Path) -> Value {
     v
 }
 
-/// The node's summary line (`windows … digest …`) from a script's output.
-fn node_summary(text: &str) -> (u64, String) {
-    let line = text
-        .lines()
-        .find(|l| l.starts_with("windows "))
-        .unwrap_or_else(|| panic!("no node summary in:\n{text}"));
-    let w: Vec<&str> = line.split_whitespace().collect();
-    let windows = w[1].parse().expect("window count");
-    let digest = w[w.iter().position(|x| *x == "digest").expect("digest") + 1].to_string();
-    (windows, digest)
+/// The node's summary line (`windows N sim_time T wall W digest D …`).
+#[derive(Debug)]
+struct NodeSummary {
+    windows: u64,
+    sim_time: f64,
+    wall: f64,
+    digest: String,
+}
+
+/// Every node summary in a script's output, in order.
+fn node_summaries(text: &str) -> Vec<NodeSummary> {
+    text.lines()
+        .filter(|l| l.starts_with("windows "))
+        .map(|line| {
+            let w: Vec<&str> = line.split_whitespace().collect();
+            let after = |key: &str| {
+                w.iter()
+                    .position(|x| *x == key)
+                    .and_then(|i| w.get(i + 1))
+                    .copied()
+                    .unwrap_or_else(|| panic!("no {key} in the node summary: {line}"))
+            };
+            NodeSummary {
+                windows: after("windows").parse().expect("window count"),
+                sim_time: after("sim_time").parse().expect("simulation time"),
+                wall: after("wall").parse().expect("wall time"),
+                digest: after("digest").to_string(),
+            }
+        })
+        .collect()
+}
+
+/// The one node summary of a script's output.
+fn node_summary(text: &str) -> NodeSummary {
+    let mut all = node_summaries(text);
+    assert_eq!(all.len(), 1, "one node summary expected in:\n{text}");
+    all.remove(0)
 }
 
 fn f(v: &Value) -> f64 {
@@ -235,8 +258,8 @@ fn windows_in_order(replies: &[Value], start: u64) {
 #[test]
 fn contact_arrays_sum_to_the_published_wrench_and_to_the_engine_forces() {
     let out = out_dir("contacts");
-    let text = in_netns(
-        31,
+    let text = run_script(
+        Net::Private(31),
         &out,
         "\"$PY\" contacts_peer.py --windows 100 > \"$OUT/peer.out\" &\nP=$!\n\
          \"$NODE\" \"$SCENES/plate_bed.toml\" --windows 100 --wait-subscribers 1\nwait $P",
@@ -288,8 +311,8 @@ fn contact_arrays_sum_to_the_published_wrench_and_to_the_engine_forces() {
 #[test]
 fn lockstep_over_dds_steps_100_windows_once_each_and_matches_an_in_process_run() {
     let out = out_dir("lockstep");
-    let text = in_netns(
-        32,
+    let text = run_script(
+        Net::Private(32),
         &out,
         "\"$NODE\" \"$SCENES/plate_bed.toml\" --mode lockstep --windows 100 --idle-timeout 60 &\nN=$!\n\
          \"$PY\" lockstep_peer.py --windows 100 > \"$OUT/peer.out\"\nwait $N",
@@ -299,7 +322,9 @@ fn lockstep_over_dds_steps_100_windows_once_each_and_matches_an_in_process_run()
     assert_eq!(replies.len(), 100);
     windows_in_order(replies, 0);
     assert_eq!(r["missed"], 0);
-    let (windows, digest) = node_summary(&text);
+    let NodeSummary {
+        windows, digest, ..
+    } = node_summary(&text);
     assert_eq!(windows, 100, "the node stepped exactly 100 windows");
     let mut session = Lockstep::new(Exchange::new(&scene("plate_bed.toml")).expect("exchange"));
     let mine = replay(r["sent"].as_array().expect("sent"), replies, &mut session);
@@ -315,8 +340,8 @@ fn lockstep_over_dds_steps_100_windows_once_each_and_matches_an_in_process_run()
 #[test]
 fn a_dead_peer_and_malformed_commands_leave_the_node_running_and_the_state_unchanged() {
     let out = out_dir("robust");
-    let text = in_netns(
-        33,
+    let text = run_script(
+        Net::Private(33),
         &out,
         "\"$NODE\" \"$SCENES/plate_bed.toml\" --mode lockstep --windows 50 --idle-timeout 60 &\nN=$!\n\
          \"$PY\" lockstep_peer.py --windows 50 --die-after 20 > \"$OUT/a.out\" || echo \"peer A exit $?\"\n\
@@ -354,7 +379,9 @@ fn a_dead_peer_and_malformed_commands_leave_the_node_running_and_the_state_uncha
     }
     let replies_b = b["replies"].as_array().expect("replies");
     windows_in_order(replies_b, 20);
-    let (windows, digest) = node_summary(&text);
+    let NodeSummary {
+        windows, digest, ..
+    } = node_summary(&text);
     assert_eq!(windows, 50);
     // peer A died after its 20th reply; it printed each accepted command as it went
     let mut session = Lockstep::new(Exchange::new(&scene("plate_bed.toml")).expect("exchange"));
@@ -414,9 +441,9 @@ fn lockstep_over_iceoryx2_matches_the_in_process_run_and_rejects_bad_requests() 
     let out = out_dir("shm");
     let prefix = format!("dmt{}_", std::process::id());
     shm_cleanup(&prefix);
-    let text = on_host(
+    let text = run_script(
+        Net::Host(&prefix),
         &out,
-        &prefix,
         "\"$NODE\" \"$SCENES/plate_bed.toml\" --transport shm --shm-prefix \"$PREFIX\" --mode lockstep --windows 100 --idle-timeout 60 &\nN=$!\n\
          \"$PY\" shm_peer.py --windows 100 --prefix \"$PREFIX\" --bad > \"$OUT/peer.out\"\nwait $N",
     );
@@ -446,7 +473,9 @@ fn lockstep_over_iceoryx2_matches_the_in_process_run_and_rejects_bad_requests() 
     assert_eq!(replies.len(), 100);
     windows_in_order(replies, 0);
     assert_eq!(r["missed"], 0);
-    let (windows, digest) = node_summary(&text);
+    let NodeSummary {
+        windows, digest, ..
+    } = node_summary(&text);
     assert_eq!(windows, 100);
     let mut session = Lockstep::new(Exchange::new(&scene("plate_bed.toml")).expect("exchange"));
     let mine = replay(r["sent"].as_array().expect("sent"), replies, &mut session);
@@ -461,8 +490,8 @@ fn lockstep_over_iceoryx2_matches_the_in_process_run_and_rejects_bad_requests() 
 #[test]
 fn a_recording_reads_back_with_an_independent_reader_equal_to_what_was_published() {
     let out = out_dir("record");
-    in_netns(
-        34,
+    run_script(
+        Net::Private(34),
         &out,
         "\"$PY\" record_peer.py --mcap \"$OUT/run.mcap\" --windows 60 > \"$OUT/peer.out\" &\nP=$!\n\
          \"$NODE\" \"$SCENES/plate_bed.toml\" --windows 60 --status-every 5 --wait-subscribers 1 --record \"$OUT/run.mcap\"\nwait $P",
@@ -519,8 +548,8 @@ fn a_recording_reads_back_with_an_independent_reader_equal_to_what_was_published
 #[test]
 fn a_burst_of_1000_large_contact_arrays_arrives_whole_and_a_lossy_reader_sees_its_loss() {
     let out = out_dir("burst");
-    let text = in_netns(
-        35,
+    let text = run_script(
+        Net::Private(35),
         &out,
         "for run in 0 32 lossy; do\n\
          if [ $run = lossy ]; then rate=0; flag=--lossy; else rate=$run; flag=; fi\n\
@@ -528,14 +557,8 @@ fn a_burst_of_1000_large_contact_arrays_arrives_whole_and_a_lossy_reader_sees_it
          \"$NODE\" \"$SCENES/bed.toml\" --windows 1000 --cloud-every 0 --wait-subscribers 1 --contact-rate $rate --linger 1\n\
          wait $P\ndone",
     );
-    let walls: Vec<f64> = text
-        .lines()
-        .filter(|l| l.starts_with("windows "))
-        .map(|l| {
-            let w: Vec<&str> = l.split_whitespace().collect();
-            w[5].parse().unwrap_or(f64::NAN)
-        })
-        .collect();
+    let walls: Vec<f64> = node_summaries(&text).iter().map(|n| n.wall).collect();
+    assert_eq!(walls.len(), 3, "three node runs");
     for (k, run) in ["0", "32", "lossy"].iter().enumerate() {
         let r = result(&out.join(format!("peer_{run}.out")));
         assert_eq!(r["published"], 1000);
@@ -561,7 +584,7 @@ fn a_burst_of_1000_large_contact_arrays_arrives_whole_and_a_lossy_reader_sees_it
             "burst {run} (contact rate MB/s; lossy = best-effort reader keeping 1): 1000 arrays of \
              1024 contacts (73.8 kB) published at {:.0}/s; received {rx}, lost {lost}, found by \
              sequence number {found}; Python peer decoded {:.0}/s",
-            1000.0 / walls.get(k).copied().unwrap_or(f64::NAN),
+            1000.0 / walls[k],
             r["receive_rate_hz"].as_f64().unwrap_or(f64::NAN)
         );
     }
@@ -570,8 +593,8 @@ fn a_burst_of_1000_large_contact_arrays_arrives_whole_and_a_lossy_reader_sees_it
 #[test]
 fn free_mode_follows_an_external_clock_and_takes_standard_pose_commands() {
     let out = out_dir("free");
-    let text = in_netns(
-        36,
+    let text = run_script(
+        Net::Private(36),
         &out,
         "\"$NODE\" \"$SCENES/plate_bed.toml\" --external-clock --windows 20 --status-every 1 --max-age 0.001 &\nN=$!\n\
          \"$PY\" free_peer.py > \"$OUT/peer.out\"\nwait $N",
@@ -598,8 +621,7 @@ fn free_mode_follows_an_external_clock_and_takes_standard_pose_commands() {
     // pose and twist apply together when they arrive within one window, else one by one
     let n = r["received"].as_u64().unwrap_or(0);
     assert!((1..=2).contains(&n), "commands applied: {n}");
-    let (windows, _) = node_summary(&text);
-    assert_eq!(windows, 20);
+    assert_eq!(node_summary(&text).windows, 20);
 }
 
 #[test]
@@ -607,9 +629,9 @@ fn free_mode_over_iceoryx2_paced_to_real_time_publishes_results_and_takes_comman
     let out = out_dir("shm_free");
     let prefix = format!("dmf{}_", std::process::id());
     shm_cleanup(&prefix);
-    let text = on_host(
+    let text = run_script(
+        Net::Host(&prefix),
         &out,
-        &prefix,
         "\"$PY\" shm_free_peer.py --prefix \"$PREFIX\" --windows 2000 > \"$OUT/peer.out\" &\nP=$!\n\
          sleep 1\n\
          \"$NODE\" \"$SCENES/plate_bed.toml\" --transport shm --shm-prefix \"$PREFIX\" --windows 2000 --duration 1 --realtime\nwait $P",
@@ -621,19 +643,12 @@ fn free_mode_over_iceoryx2_paced_to_real_time_publishes_results_and_takes_comman
         0,
         "the test removed its shared-memory files"
     );
-    let line = text
-        .lines()
-        .find(|l| l.starts_with("windows "))
-        .unwrap_or_default();
-    let w: Vec<&str> = line.split_whitespace().collect();
-    let (sim, wall): (f64, f64) = (
-        w[3].parse().unwrap_or(f64::NAN),
-        w[5].parse().unwrap_or(f64::NAN),
-    );
-    assert_eq!(w[1], "2000");
+    let n = node_summary(&text);
+    let (sim, wall) = (n.sim_time, n.wall);
+    assert_eq!(n.windows, 2000);
     assert!(
         wall >= sim,
-        "--realtime keeps simulation time behind the wall clock: {line}"
+        "--realtime keeps simulation time behind the wall clock: {n:?}"
     );
     assert!(r["received"].as_u64().unwrap_or(0) > 100, "{r}");
     assert_eq!(r["z_before"], -0.005);

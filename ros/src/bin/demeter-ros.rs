@@ -3,8 +3,9 @@
 
 use clap::{Parser, ValueEnum};
 use demeter::scene::Scene;
-use demeter_ros::dds::{DdsNode, Mode, RunOptions, domain_from_env};
+use demeter_ros::dds::{DdsNode, domain_from_env};
 use demeter_ros::exchange::Exchange;
+use demeter_ros::session::{Mode, RunOptions};
 use std::net::IpAddr;
 use std::path::PathBuf;
 use std::process::ExitCode;

@@ -26,26 +26,28 @@ status = DataReader(dp, Topic(dp, "rt/demeter/status", SimStatus), qos=qos_relia
 print("peer ready", flush=True)
 
 arrays, wrenches, last_window = {}, {}, 0
-deadline = time.time() + a.timeout
-while time.time() < deadline:
-    for m in contacts.take(N=100):
+
+
+def drain(n):
+    """Takes what has arrived, keyed by stamp."""
+    for m in contacts.take(N=n):
         if isinstance(m, ContactForceArray):
             arrays[(m.header.stamp.sec, m.header.stamp.nanosec)] = m
-    for m in wrench.take(N=100):
+    for m in wrench.take(N=n):
         if isinstance(m, WrenchStamped):
             wrenches[(m.header.stamp.sec, m.header.stamp.nanosec)] = m
+
+
+deadline = time.time() + a.timeout
+while time.time() < deadline:
+    drain(100)
     for m in status.take(N=100):
         if isinstance(m, SimStatus):
             last_window = max(last_window, m.window)
     if last_window >= a.windows and len(arrays) and time.time() > deadline - a.timeout + 1:
         # the node finished: take what is still in flight, then stop
         time.sleep(0.3)
-        for m in contacts.take(N=1000):
-            if isinstance(m, ContactForceArray):
-                arrays[(m.header.stamp.sec, m.header.stamp.nanosec)] = m
-        for m in wrench.take(N=1000):
-            if isinstance(m, WrenchStamped):
-                wrenches[(m.header.stamp.sec, m.header.stamp.nanosec)] = m
+        drain(1000)
         break
     time.sleep(0.005)
 

@@ -8,7 +8,7 @@ import time
 import iceoryx2 as iox2
 
 from demeter_types import emit
-from shm_packets import SUBSCRIBER_BUFFER, CouplingPacket, name
+from shm_packets import node as shm_node, SUBSCRIBER_BUFFER, CouplingPacket, name
 
 ap = argparse.ArgumentParser()
 ap.add_argument("--prefix", required=True)
@@ -16,9 +16,7 @@ ap.add_argument("--windows", type=int, required=True)
 ap.add_argument("--timeout", type=float, default=60.0)
 a = ap.parse_args()
 
-cfg = iox2.config.default()
-cfg.global_cfg.prefix = iox2.FileName.new(a.prefix)
-node = iox2.NodeBuilder.new().config(cfg).create(iox2.ServiceType.Ipc)
+node = shm_node(a.prefix)
 deadline = time.time() + a.timeout
 
 

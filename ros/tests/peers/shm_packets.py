@@ -2,6 +2,8 @@
 
 import ctypes
 
+import iceoryx2 as iox2
+
 NAME_LEN, MAX_BODIES, MAX_BELTS, MESSAGE_LEN = 32, 8, 8, 128
 SUBSCRIBER_BUFFER = 256  # demeter_msgs::shm::SUBSCRIBER_BUFFER
 
@@ -52,3 +54,10 @@ def name(s):
 
 def text(arr):
     return bytes(arr).split(b"\0")[0].decode()
+
+
+def node(prefix):
+    """An iceoryx2 node whose files carry `prefix` (each test its own)."""
+    cfg = iox2.config.default()
+    cfg.global_cfg.prefix = iox2.FileName.new(prefix)
+    return iox2.NodeBuilder.new().config(cfg).create(iox2.ServiceType.Ipc)

@@ -12,7 +12,7 @@ import time
 import iceoryx2 as iox2
 
 from demeter_types import bits, emit
-from shm_packets import CouplingPacket, name, text
+from shm_packets import node as shm_node, CouplingPacket, name, text
 from motion import command
 
 
@@ -24,9 +24,7 @@ ap.add_argument("--bad", action="store_true")
 ap.add_argument("--timeout", type=float, default=60.0)
 a = ap.parse_args()
 
-cfg = iox2.config.default()
-cfg.global_cfg.prefix = iox2.FileName.new(a.prefix)
-node = iox2.NodeBuilder.new().config(cfg).create(iox2.ServiceType.Ipc)
+node = shm_node(a.prefix)
 deadline = time.time() + a.timeout
 service = None
 while service is None:
