@@ -23,6 +23,7 @@ pub mod clump;
 pub mod contact;
 pub mod cosim;
 pub mod coupling;
+pub mod digest;
 pub mod distribution;
 pub mod flow;
 pub mod forces;

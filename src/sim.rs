@@ -554,6 +554,11 @@ impl Simulation {
         dispatch!(self, w => build(w))
     }
 
+    /// A bit-exact digest of the state (see [`crate::digest`]).
+    pub fn state_digest(&self) -> u64 {
+        dispatch!(self, w => crate::digest::world_digest(w))
+    }
+
     /// Writes the state as a checkpoint; `fingerprint` identifies the scene.
     pub fn save_checkpoint(
         &self,
