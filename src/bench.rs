@@ -7,10 +7,10 @@
 //! poured from a random loose packing and settled (once; the settled state is cached); larger N
 //! tiles the settled footprint in x and y. Measured single-threaded.
 
+use crate::math::Space;
+use crate::pipeline::Simulation;
+use crate::pipeline::World;
 use crate::scene::{Scene, SceneError};
-use crate::sim::Simulation;
-use crate::space::Space;
-use crate::world::World;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -194,14 +194,14 @@ fn tile(sim: &mut Simulation, tx: usize, ty: usize) {
                 let shift =
                     nalgebra::Vector3::new(ix as f64 * FOOTPRINT, iy as f64 * FOOTPRINT, 0.0);
                 for i in 0..src.len() {
-                    out.push(crate::particles::ParticleDesc {
+                    out.push(crate::data::ParticleDesc {
                         position: src.position[i] + shift,
                         velocity: src.velocity[i],
                         angular_velocity: src.angular_velocity[i],
                         radius: src.radius[i],
                         mass: src.mass[i],
                         inertia: 1.0 / src.inv_inertia[i],
-                        material: crate::material::MaterialId(src.material[i]),
+                        material: crate::data::MaterialId(src.material[i]),
                     });
                 }
             }
@@ -209,7 +209,7 @@ fn tile(sim: &mut Simulation, tx: usize, ty: usize) {
         w.state.particles = out;
         w.config.domain.hi.x = tx as f64 * FOOTPRINT;
         w.config.domain.hi.y = ty as f64 * FOOTPRINT;
-        w.state.neighbors = crate::neighbor::NeighborList::new(w.state.neighbors.skin);
+        w.state.neighbors = crate::collision::NeighborList::new(w.state.neighbors.skin);
         w.state.initialised = false;
     }
 }

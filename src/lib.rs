@@ -18,30 +18,18 @@
 #![allow(rustdoc::broken_intra_doc_links)]
 
 pub mod bench;
-pub mod bruise;
-pub mod clump;
+pub mod collision;
 pub mod contact;
-pub mod cosim;
 pub mod coupling;
-pub mod digest;
-pub mod distribution;
-pub mod flow;
-pub mod forces;
+pub mod data;
+pub mod features;
 pub mod geometry;
-pub mod integrator;
-pub mod material;
-pub mod neighbor;
-pub mod output;
-pub mod packing;
-pub mod particles;
+pub mod io;
+pub mod math;
+pub mod pipeline;
 pub mod scene;
-pub mod sim;
-pub mod space;
 pub mod study;
-pub mod timestep;
 pub mod walls;
-pub mod wet;
-pub mod world;
 
-pub use space::{Planar, Space, Spatial};
-pub use world::World;
+pub use math::{Planar, Space, Spatial};
+pub use pipeline::{Simulation, World};

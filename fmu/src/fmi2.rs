@@ -621,7 +621,7 @@ pub unsafe extern "C" fn fmi2DoStep(
 ) -> Fmi2Status {
     with(c, "fmi2DoStep", |comp| match comp.inst.do_step(t, h) {
         Ok(()) => OK,
-        Err(e @ ModelError::CoSim(demeter::cosim::CoSimError::StepMismatch { .. })) => {
+        Err(e @ ModelError::CoSim(demeter::coupling::CoSimError::StepMismatch { .. })) => {
             // the step can be repeated with a step that fits
             comp.log.fmi2(DISCARD, &format!("fmi2DoStep: {e}"));
             DISCARD

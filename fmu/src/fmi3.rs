@@ -532,7 +532,7 @@ pub unsafe extern "C" fn fmi3DoStep(
     with(c, "fmi3DoStep", |comp| {
         let status = match comp.inst.do_step(t, h) {
             Ok(()) => OK,
-            Err(e @ ModelError::CoSim(demeter::cosim::CoSimError::StepMismatch { .. })) => {
+            Err(e @ ModelError::CoSim(demeter::coupling::CoSimError::StepMismatch { .. })) => {
                 comp.log
                     .emit(DISCARD, "logStatusDiscard", &format!("fmi3DoStep: {e}"));
                 DISCARD

@@ -2,7 +2,7 @@
 //! library, the model behind them, the generated `modelDescription.xml` and the packager.
 //!
 //! * [`model`]: the plain-Rust model: state machine, value references, the scene from the
-//!   resource folder, [`demeter::cosim::CoupledWorld`] doing the steps;
+//!   resource folder, [`demeter::coupling::CoupledWorld`] doing the steps;
 //! * [`fmi2`], [`fmi3`]: the C entry points, thin shells (argument checks, panic guard, status
 //!   mapping, logging through the importer's callback);
 //! * [`xml`]: `modelDescription.xml` from the scene's port table;

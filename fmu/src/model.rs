@@ -4,9 +4,9 @@
 //! location, the parameter values set before initialisation, the FMI state machine and, once
 //! initialised, the [`CoupledWorld`]. Value references: 0 is the string parameter `scene` (the
 //! scene file, relative to `resources/`); `1 + i` is port `i` of the scene's `[cosim]`
-//! interface (see [`demeter::cosim`]).
+//! interface (see [`demeter::coupling`]).
 
-use demeter::cosim::{Causality, CoSimError, CoupledWorld, Port};
+use demeter::coupling::{Causality, CoSimError, CoupledWorld, Port};
 use demeter::scene::Scene;
 use std::path::{Component, Path, PathBuf};
 
@@ -324,6 +324,6 @@ pub fn load(resources: &Path, file: &str) -> Result<(Scene, Vec<Port>), ModelErr
     let rel = check_scene_name(file)?;
     let path = resources.join(rel);
     let scene = Scene::load(&path).map_err(|e| ModelError::Scene(e.to_string()))?;
-    let ports = demeter::cosim::ports(&scene).map_err(|e| ModelError::Scene(e.to_string()))?;
+    let ports = demeter::coupling::ports(&scene).map_err(|e| ModelError::Scene(e.to_string()))?;
     Ok((scene, ports))
 }

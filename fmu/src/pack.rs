@@ -74,7 +74,7 @@ pub fn build_fmu(
 ) -> Result<(), PackError> {
     let text = std::fs::read_to_string(scene_path).map_err(io(scene_path))?;
     let scene = Scene::load(scene_path).map_err(|e| PackError::Scene(e.to_string()))?;
-    let ports = demeter::cosim::ports(&scene).map_err(|e| PackError::Scene(e.to_string()))?;
+    let ports = demeter::coupling::ports(&scene).map_err(|e| PackError::Scene(e.to_string()))?;
     if ports.is_empty() {
         return Err(PackError::Scene(format!(
             "{}: the scene declares no [cosim] inputs, outputs or parameters",

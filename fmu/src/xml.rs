@@ -3,7 +3,7 @@
 //! parameter (value reference 0) and, for FMI 3, the independent variable `time`.
 
 use crate::model::{DEFAULT_SCENE_FILE, VR_SCENE};
-use demeter::cosim::{Causality, Port};
+use demeter::coupling::{Causality, Port};
 use std::fmt::Write;
 
 /// Value reference of FMI 3's independent variable `time`.

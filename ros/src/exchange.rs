@@ -5,9 +5,9 @@
 //! move these values; an in-process run through [`Exchange`] gives bit-identical results.
 
 use demeter::coupling::BodyKind;
+use demeter::pipeline::Simulation;
+use demeter::pipeline::StepError;
 use demeter::scene::{Scene, SceneError};
-use demeter::sim::Simulation;
-use demeter::world::StepError;
 use demeter_msgs::std_types::geometry_msgs::{
     Point, Pose, Quaternion, Twist, Vector3, Wrench, WrenchStamped,
 };

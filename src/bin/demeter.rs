@@ -11,10 +11,10 @@
 
 use clap::{Parser, Subcommand};
 use demeter::bench::{BenchError, BenchOptions};
-use demeter::output::{EnergyCsv, OutputError, VtkSeries};
+use demeter::io::{EnergyCsv, OutputError, VtkSeries};
+use demeter::pipeline::{CheckpointError, Simulation};
+use demeter::pipeline::{InstabilityReport, StepError};
 use demeter::scene::{DEFAULT_SCENE, DtSpec, Scene, SceneError};
-use demeter::sim::{CheckpointError, Simulation};
-use demeter::world::{InstabilityReport, StepError};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::fs::File;
 use std::io::{BufWriter, IsTerminal, Write};
@@ -468,7 +468,7 @@ fn run(
     }
 
     if sim.bruising().is_on() {
-        demeter::output::write_bruise_csv(&dir.join("bruise.csv"), &sim)?;
+        demeter::io::write_bruise_csv(&dir.join("bruise.csv"), &sim)?;
     }
     if !quiet {
         summary(&sim, start, secs, rows, frames, &final_path);
@@ -792,7 +792,7 @@ fn bench(n: usize, steps: u64, cache: PathBuf, threads: usize) -> Result<(), Cli
 }
 
 fn study(what: StudyCommand) -> Result<(), CliError> {
-    use demeter::integrator::Integrator;
+    use demeter::pipeline::Integrator;
     use demeter::study::{self, Law, Variant, cases::Case, scene_study};
     match what {
         StudyCommand::Accuracy {

@@ -17,8 +17,8 @@
 //! undamped half period equals the Hertz contact time at the case's impact speed.
 
 use super::{Law, StudyError, Variant, VariantResult, max_relative_error};
+use crate::pipeline::Simulation;
 use crate::scene::Scene;
-use crate::sim::Simulation;
 use std::time::Instant;
 
 /// The reference cases.

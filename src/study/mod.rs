@@ -14,7 +14,7 @@ pub mod order;
 pub mod scene_study;
 pub mod stability;
 
-use crate::integrator::Integrator;
+use crate::pipeline::Integrator;
 use serde::Serialize;
 
 /// The contact law of a variant.

@@ -12,7 +12,7 @@
 use super::cases::Case;
 use super::stability::StabilityCase;
 use super::{StudyError, Variant};
-use crate::integrator::Integrator;
+use crate::pipeline::Integrator;
 
 /// Least-squares slope of log y against log x.
 pub fn log_slope(points: &[(f64, f64)]) -> f64 {

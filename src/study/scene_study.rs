@@ -8,12 +8,12 @@
 //! * `front x [m]` — the largest particle x at the end (the runout of a flow along x),
 //! * `<plane> mass flow [kg/s]` — through each measurement plane over the last quarter,
 //! * `bruise energy [J]` and `bruise volume [m3]` — the energy the fruit's impacts absorbed and
-//!   the bruise volume it made, for scenes with `[bruising]` (see [`crate::bruise`]).
+//!   the bruise volume it made, for scenes with `[bruising]` (see [`crate::features`]).
 //!
 //! [`advise`] picks the cheapest variant whose error stays under a tolerance.
 
 use super::{Law, StudyError, Variant, VariantResult, max_relative_error};
-use crate::integrator::Integrator;
+use crate::pipeline::Integrator;
 use crate::scene::{DtSpec, Scene};
 use std::time::Instant;
 
@@ -77,7 +77,7 @@ pub fn linear_equivalent(scene: &Scene) -> Option<(f64, f64)> {
         .min_by(|a, b| a.1.total_cmp(b.1))?;
     let mat = sim
         .materials()
-        .get(crate::material::MaterialId(f.material[i]))?;
+        .get(crate::data::MaterialId(f.material[i]))?;
     let m_eff = 0.5 * f.mass[i];
     let kn = m_eff * (std::f64::consts::PI / tc).powi(2);
     let nu = mat.poisson_ratio;

@@ -14,14 +14,14 @@
 //!   size; the others keep it bounded below `2/ω`.
 //!
 //! A run *diverges* when the guard trips (overlap, non-finite state) or the energy the numerics
-//! created exceeds the run's energy scale ([`crate::world::EnergyLedger`]) within a fixed
+//! created exceeds the run's energy scale ([`crate::pipeline::EnergyLedger`]) within a fixed
 //! simulated time (60 critical steps' worth of the case's time scale). The limit is found by
 //! bisection to 0.1 %.
 
 use super::StudyError;
-use crate::integrator::Integrator;
+use crate::pipeline::Integrator;
+use crate::pipeline::Simulation;
 use crate::scene::Scene;
-use crate::sim::Simulation;
 
 /// Cases of the stability study.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -55,7 +55,7 @@ impl StabilityCase {
             StabilityCase::TwoDiscs => super::cases::Case::TwoDiscs
                 .scene_text(
                     &super::Variant {
-                        integrator: crate::integrator::Integrator::CentralDifference,
+                        integrator: crate::pipeline::Integrator::CentralDifference,
                         ..super::Variant::DEFAULT
                     },
                     None,

@@ -4,8 +4,8 @@
 // units are written in brackets (`[m/s]`), not intra-doc links
 #![allow(rustdoc::broken_intra_doc_links)]
 
+use demeter::pipeline::Simulation;
 use demeter::scene::{BuildInfo, Scene, SceneError};
-use demeter::sim::Simulation;
 
 /// The seed's numerical model (Cundall & Strack 1979): two discs between two closing walls.
 pub const SEED_SCENE: &str = include_str!("../../scenes/cundall_strack_two_discs.toml");

@@ -3,7 +3,7 @@
 //! restitution. The rigid plane of tests 2–3 is a plane wall of E = 1e20 Pa, so E* equals the
 //! sphere's E/(1−ν²) to 1 part in 1e9.
 
-use demeter::sim::Simulation;
+use demeter::pipeline::Simulation;
 use demeter_tests::{HertzImpact, build, e_star, rel_err, sphere_mass};
 
 /// What one impact run measured.

@@ -2,7 +2,7 @@
 //! momentum (so the members never push on each other), and a pear that comes to rest on a
 //! floor carrying exactly its weight.
 
-use demeter::sim::Simulation;
+use demeter::pipeline::Simulation;
 use demeter_tests::{build, rel_err};
 
 fn scene(clumps: &str, gravity: f64, walls: &str) -> String {
@@ -27,7 +27,7 @@ friction = 0.5
     )
 }
 
-fn world(sim: &Simulation) -> &demeter::world::World<demeter::space::Spatial> {
+fn world(sim: &Simulation) -> &demeter::pipeline::World<demeter::math::Spatial> {
     match sim {
         Simulation::Spatial(w) => w,
         Simulation::Planar(_) => panic!("3-D scene"),

@@ -8,7 +8,7 @@ const SCENE: &str = include_str!("../../scenes/conveyor_transfer.toml");
 #[test]
 fn conveyor_carries_material_at_belt_speed_and_passes_the_feed_rate_at_the_transfer() {
     let (mut sim, info) = build(SCENE, "conveyor_transfer.toml");
-    let crossed = |sim: &demeter::sim::Simulation| {
+    let crossed = |sim: &demeter::pipeline::Simulation| {
         sim.plane_crossings()
             .iter()
             .find(|(n, _)| n == "transfer")

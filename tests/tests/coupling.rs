@@ -1,7 +1,7 @@
 //! Coupling to rapier3d bodies: momentum balance per window, weight carried through a bed,
 //! contacts counted once, determinism and checkpoint/resume with rapier's state, bad input.
 
-use demeter::sim::Simulation;
+use demeter::pipeline::Simulation;
 use demeter_tests::{build, try_build};
 use nalgebra::Vector3;
 

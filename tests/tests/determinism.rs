@@ -1,7 +1,7 @@
 //! Determinism: a scene is a pure function of its text. Two builds give bit-identical runs, and
 //! a checkpoint round-trip continues a run bit for bit (DESIGN §5.9).
 
-use demeter::sim::{CheckpointError, ParticleFrame, Simulation};
+use demeter::pipeline::{CheckpointError, ParticleFrame, Simulation};
 use demeter_tests::{build, parse};
 
 /// 300 frictional Hertz spheres poured into a box: exercises the random packing (seeded),
@@ -251,7 +251,7 @@ fn two_thread_runs_are_bit_identical_and_match_the_serial_run() {
     // steps, before granular chaos amplifies the regrouped round-off
     // the stability study's compressed bed: 8 × 8 × 8 Hertz spheres, all in contact at t = 0
     let bed = &demeter::study::stability::StabilityCase::DenseBed
-        .scene_text(demeter::integrator::Integrator::VelocityVerlet, None);
+        .scene_text(demeter::pipeline::Integrator::VelocityVerlet, None);
     let (mut a, _) = build(
         &bed.replacen("[simulation]", "[simulation]\nthreads = 2", 1),
         "bed2.toml",

@@ -18,8 +18,11 @@ fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
 }
 
-/// (case name, scene path, text edits applied to the scene file: (from, to))
-fn cases() -> Vec<(String, PathBuf, Vec<(&'static str, &'static str)>)> {
+/// Text edits applied to a scene file: (from, to).
+type Edits = Vec<(&'static str, &'static str)>;
+
+/// (case name, scene path, edits)
+fn cases() -> Vec<(String, PathBuf, Edits)> {
     let mut out = Vec::new();
     let mut files: Vec<PathBuf> = Vec::new();
     for dir in ["scenes", "tests/scenes/digest"] {
@@ -37,7 +40,7 @@ fn cases() -> Vec<(String, PathBuf, Vec<(&'static str, &'static str)>)> {
         out.push((name, f, vec![]));
     }
     let s = |n: &str| root().join("scenes").join(n);
-    let variants: [(&str, &str, Vec<(&'static str, &'static str)>); 8] = [
+    let variants: [(&str, &str, Edits); 8] = [
         (
             "default+threads2",
             "default.toml",
@@ -185,13 +188,13 @@ fn the_digest_sees_a_one_ulp_change() {
     sim.run_steps(2000).unwrap();
     let d0 = sim.state_digest();
     let mut other = sim.clone();
-    if let demeter::sim::Simulation::Spatial(w) = &mut other {
+    if let demeter::pipeline::Simulation::Spatial(w) = &mut other {
         let v = &mut w.state.particles.velocity[17];
         v.x = f64::from_bits(v.x.to_bits() + 1);
     }
     assert_ne!(other.state_digest(), d0, "velocity ulp");
     let mut other = sim.clone();
-    if let demeter::sim::Simulation::Spatial(w) = &mut other {
+    if let demeter::pipeline::Simulation::Spatial(w) = &mut other {
         let h = w
             .state
             .neighbors

@@ -2,8 +2,8 @@
 //! damping): a symplectic scheme (velocity Verlet) keeps kinetic + elastic energy bounded, the
 //! textbook explicit Euler pumps energy in (its amplification factor |1 + iωΔt| > 1).
 
-use demeter::integrator::Integrator;
-use demeter::world::StepError;
+use demeter::pipeline::Integrator;
+use demeter::pipeline::StepError;
 use demeter_tests::{SplitMix64, build, toml_vec};
 
 const N_SIDE: usize = 6; // 216 spheres
@@ -69,7 +69,7 @@ fn verlet_energy_error(dt_fraction: f64, t_end: f64) -> (f64, f64, f64) {
         &gas_scene(Integrator::VelocityVerlet, dt_fraction),
         "gas_vv.toml",
     );
-    let e = |s: &demeter::sim::Simulation| s.kinetic_energy() + s.elastic_energy();
+    let e = |s: &demeter::pipeline::Simulation| s.kinetic_energy() + s.elastic_energy();
     // no sphere touches another or a wall at t = 0 (gaps ≥ 0.6 mm), so E0 is kinetic only; the
     // elastic energy is not asked of the fresh simulation (see the last test)
     let e0 = sim.kinetic_energy();
@@ -136,7 +136,7 @@ fn velocity_verlet_energy_error_shrinks_at_second_order_with_the_step() {
 #[test]
 fn explicit_euler_pumps_energy_into_the_same_gas() {
     let (mut sim, info) = build(&gas_scene(Integrator::ExplicitEuler, 0.2), "gas_euler.toml");
-    let e = |s: &demeter::sim::Simulation| s.kinetic_energy() + s.elastic_energy();
+    let e = |s: &demeter::pipeline::Simulation| s.kinetic_energy() + s.elastic_energy();
     let e0 = sim.kinetic_energy(); // no contact at t = 0, as above
     let mut hi = e0;
     let mut tripped = None;

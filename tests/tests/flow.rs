@@ -129,7 +129,7 @@ fn mass_rate_pours_the_requested_mass_within_one_particle() {
 #[test]
 fn flow_columns_appear_in_the_csv_header() {
     let (sim, _) = build(&chute("rate = 500.0"), "chute.toml");
-    let h = demeter::output::csv_header(&sim);
+    let h = demeter::io::csv_header(&sim);
     for col in [
         "front_x_m",
         "particles_in_model",

@@ -1,7 +1,7 @@
 //! Fruit that bruises: the apple drop of the physics notes against Hertz theory, the absorbed
 //! energy of a viscoelastic impact against the kinetic energy lost, bruise volumes.
 
-use demeter::bruise::{Fruit, Partner};
+use demeter::features::{Fruit, Partner};
 use demeter_tests::{HertzImpact, build, e_star, rel_err, sphere_mass};
 
 /// An apple (R 40 mm, E 3 MPa, ν 0.35, ρ 840) dropped from 0.3 m onto a steel plate: it starts

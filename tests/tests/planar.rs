@@ -1,6 +1,6 @@
 //! 2-D (planar) worlds: discs settling on a floor under gravity, and periodic boundaries.
 
-use demeter::sim::Simulation;
+use demeter::pipeline::Simulation;
 use demeter_tests::{build, rel_err};
 
 const SETTLE: &str = r#"

@@ -3,9 +3,9 @@
 //! K = 0.002 N/m, central difference. The three springs in series give ω_max = √(3K/m) = 20 rad/s,
 //! so the critical step is 2/ω_max = 0.100 s.
 
+use demeter::pipeline::Simulation;
+use demeter::pipeline::StepError;
 use demeter::scene::SceneError;
-use demeter::sim::Simulation;
-use demeter::world::StepError;
 use demeter_tests::{SEED_SCENE, build, rel_err, replace_once, try_build};
 
 const K: f64 = 0.002;

@@ -1,6 +1,6 @@
 //! The speed/accuracy and stability studies (`demeter study`).
 
-use demeter::integrator::Integrator;
+use demeter::pipeline::Integrator;
 use demeter::study::order::{hertz_order, smooth_order};
 use demeter::study::stability::{StabilityCase, oscillator_energy_ratio, stability_limit};
 use demeter::study::{Law, Variant, scene_study};

@@ -1,7 +1,7 @@
 //! Wet and cohesive material (issue 4).
 
 use demeter::contact::AdhesionKind;
-use demeter::sim::Simulation;
+use demeter::pipeline::Simulation;
 use demeter::{Spatial, World};
 use demeter_tests::{build, replace_once};
 use nalgebra::Vector3;
@@ -516,14 +516,14 @@ fn rattling_box_2d() -> String {
 fn liquid_drift(text: &str, name: &str) -> (f64, usize, (usize, usize)) {
     fn run<S: demeter::Space>(w: &mut World<S>, steps: u64) -> (f64, usize, (usize, usize)) {
         w.initialise();
-        let (free0, held0) = demeter::wet::liquid_budget(w);
+        let (free0, held0) = demeter::features::liquid_budget(w);
         let total0 = free0 + held0;
         assert!(total0 > 0.0);
         let (mut worst, mut ruptures, mut most) = (0.0f64, 0usize, (0usize, 0usize));
         let mut before = w.state.neighbors.bridge_count();
         for _ in 0..steps {
             w.step().unwrap();
-            let (free, held) = demeter::wet::liquid_budget(w);
+            let (free, held) = demeter::features::liquid_budget(w);
             worst = worst.max((free + held - total0).abs() / total0);
             let now = w.state.neighbors.bridge_count();
             // a lower bound: net losses of bridges between two steps
@@ -588,7 +588,7 @@ fn wet_run_resumes_from_a_checkpoint_bit_for_bit() {
         .unwrap();
     resumed.run_steps(n).unwrap();
     let (a, b) = (state_hash(&straight), state_hash(&resumed));
-    let liquid = |s: &mut Simulation| demeter::wet::liquid_budget(spatial(s));
+    let liquid = |s: &mut Simulation| demeter::features::liquid_budget(spatial(s));
     println!(
         "checkpoint of {} bytes at step {n}; hashes {a:#018x} / {b:#018x}; liquid {:?} / {:?}",
         bytes.len(),
@@ -693,7 +693,7 @@ fn poured_wet_heap_stands_steeper_than_the_dry_heap() {
         assert_eq!(poured, 150, "the source could not pour all its grains");
         if preset == "wet" {
             // poured grains carry the material's liquid: 15 % of their solid volume
-            let (free, held) = demeter::wet::liquid_budget(w);
+            let (free, held) = demeter::features::liquid_budget(w);
             let want: f64 = p.mass.iter().map(|m| 0.15 * m / 2600.0).sum();
             let bridges = w.state.neighbors.bridge_count();
             println!(
@@ -786,7 +786,7 @@ fn wet_flow_down_the_30_degree_decline_runs_out_shorter_than_the_dry_flow() {
 
 #[test]
 fn presets_hold_the_seed_parameter_sets_and_map_them_onto_the_pairs() {
-    use demeter::wet::{DRY, WET};
+    use demeter::features::{DRY, WET};
     // exactly as the slide lists them
     assert_eq!(
         (
@@ -842,7 +842,7 @@ fn presets_hold_the_seed_parameter_sets_and_map_them_onto_the_pairs() {
     assert!((gg.bridge_force - four_pi * 0.5 * 15.0).abs() < 1e-12);
     assert!((gw.bridge_force - four_pi * 0.5 * 2.0 * 15.0).abs() < 1e-12);
     assert_eq!(gg.rupture_factor, 1.0);
-    let m = w.materials.get(demeter::material::MaterialId(0)).unwrap();
+    let m = w.materials.get(demeter::data::MaterialId(0)).unwrap();
     assert_eq!(m.adhesion.water_content, 0.15);
 
     // the dry preset: the dry friction pairs and the adhesion-free kernel
@@ -966,7 +966,7 @@ fn bridge_viscous_force_resists_the_normal_motion_as_pitois_gives_it() {
 #[test]
 fn particle_wall_cohesion_pulls_off_at_the_ratchet_value() {
     // particle–boundary cohesion: boundary factor 0.2 → k = 2e5 J/m³ on (grain, plate)
-    let k = 0.2 * demeter::wet::COHESION_FACTOR_SCALE;
+    let k = 0.2 * demeter::features::COHESION_FACTOR_SCALE;
     let (mut sim, _) = build(
         &probe_scene("boundary_cohesion_factor = 0.2\nratchet = true", true, 0.0),
         "probe_wall_coh.toml",

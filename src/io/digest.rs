@@ -7,8 +7,8 @@
 //! particles and of the order of the neighbour list, so it survives internal reorganisation:
 //! refactors are checked with it (`tests/tests/digests.rs`).
 
-use crate::space::{Linear, Space};
-use crate::world::World;
+use crate::math::{Linear, Space};
+use crate::pipeline::World;
 
 /// 64-bit FNV-1a over a stream of words.
 #[derive(Clone, Copy, Debug)]

@@ -13,10 +13,10 @@
 //! ```
 
 use super::{Scene, SceneError};
-use crate::clump::{ClumpBody, ClumpTemplate};
-use crate::material::{MaterialId, MaterialSet};
-use crate::particles::{ParticleDesc, ParticleSet};
-use crate::space::Space;
+use crate::data::{ClumpBody, ClumpTemplate};
+use crate::data::{MaterialId, MaterialSet};
+use crate::data::{ParticleDesc, ParticleSet};
+use crate::math::Space;
 use nalgebra::{UnitQuaternion, Vector3};
 use serde::Deserialize;
 
@@ -61,7 +61,7 @@ impl Scene {
         if S::DIM != 3 {
             return Err(self.err("clumps", "clumps need a 3-D scene"));
         }
-        if f.simulation.integrator == Some(crate::integrator::Integrator::ExplicitEuler) {
+        if f.simulation.integrator == Some(crate::pipeline::Integrator::ExplicitEuler) {
             return Err(self.err(
                 "simulation.integrator",
                 "clumps need central_difference, velocity_verlet or symplectic_euler",

@@ -22,11 +22,11 @@
 //! `dt = "auto"` takes [`DEFAULT_SAFETY_FRACTION`] of the critical step
 //! ([`ADHESIVE_SAFETY_FRACTION`] in a scene with adhesive pairs).
 
+use crate::collision::{NeighborList, rebuild};
 use crate::contact::{NormalKind, TangentialKind};
-use crate::material::PairParams;
-use crate::neighbor::{NeighborList, rebuild};
-use crate::space::{Linear, Space};
-use crate::world::World;
+use crate::data::PairParams;
+use crate::math::{Linear, Space};
+use crate::pipeline::World;
 
 /// Fraction of the critical step that `dt = "auto"` uses: 0.2, EDEM's recommendation of 20 % of
 /// the Rayleigh time for dense packs, applied to both laws.
@@ -128,7 +128,7 @@ fn assembly_bound<S: Space>(
         for k in list.offsets[i] as usize..list.offsets[i + 1] as usize {
             let j = list.partner[k] as usize;
             let mut d = parts.position[j] - parts.position[i];
-            crate::neighbor::min_image::<S>(&mut d, &periods);
+            crate::collision::min_image::<S>(&mut d, &periods);
             let rs = parts.radius[i] + parts.radius[j];
             let dist = d.norm2().sqrt();
             if dist <= rs * (1.0 + tol) {
@@ -242,7 +242,7 @@ pub fn critical_step<S: Space>(w: &World<S>) -> CriticalStep {
             // Rayleigh time of the smallest particle
             let mut tr = f64::INFINITY;
             for i in 0..n {
-                if let Some(m) = w.materials.get(crate::material::MaterialId(p.material[i])) {
+                if let Some(m) = w.materials.get(crate::data::MaterialId(p.material[i])) {
                     let g = m.shear_modulus();
                     let t = std::f64::consts::PI * p.radius[i] * (m.density / g).sqrt()
                         / (0.1631 * m.poisson_ratio + 0.8766);

@@ -7,7 +7,7 @@
 //!    ([`crate::walls::Motion::Driven`]); over the window each wall moves with its
 //!    start-of-window velocity;
 //! 2. the DEM substeps sum, on each wall, the impulse the particles receive from it, weighted
-//!    exactly as the integrator applies it ([`crate::integrator::Integrator::kick_weights`]),
+//!    exactly as the integrator applies it ([`crate::pipeline::Integrator::kick_weights`]),
 //!    so the particles' momentum change through a body equals minus the body's impulse;
 //! 3. end: the mean force and torque (about the centre of mass) over the window are written
 //!    into rapier as user forces (reset first: rapier keeps user forces between steps) and

@@ -5,8 +5,8 @@
 //! O(1), so placing N particles is O(N). Obstacles (particles already in the model near the
 //! region) block placements like placed particles do.
 
-use crate::distribution::SizeDistribution;
-use crate::space::{Linear, Space};
+use crate::data::SizeDistribution;
+use crate::math::{Linear, Space};
 use rand::RngExt;
 
 /// Largest number of grid cells a packer allocates.

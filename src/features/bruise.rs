@@ -27,13 +27,13 @@
 //! The observer runs only in scenes that declare `[bruising]`, after each force evaluation,
 //! and does not change the dynamics.
 
+use crate::collision::NeighborList;
+use crate::collision::min_image;
 use crate::contact::NormalLaw;
-use crate::forces::ThreadBuffers;
-use crate::material::MaterialPairTable;
-use crate::neighbor::NeighborList;
-use crate::neighbor::min_image;
-use crate::particles::ParticleSet;
-use crate::space::{Linear, Space};
+use crate::data::MaterialPairTable;
+use crate::data::ParticleSet;
+use crate::math::{Linear, Space};
+use crate::pipeline::ThreadBuffers;
 use crate::walls::WallSet;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -228,7 +228,7 @@ pub fn observe<S: Space, N: NormalLaw>(
         s.energy += energy;
     };
     // one contact: normal force as the kernel computes it, its non-elastic part's power
-    let contact = |pp: &crate::material::PairParams,
+    let contact = |pp: &crate::data::PairParams,
                    delta: f64,
                    r_eff: f64,
                    m_eff: f64,

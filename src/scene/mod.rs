@@ -5,42 +5,36 @@
 //! `scenes/x.toml:12:1: particles[0].radius: must be > 0 (got -0.001 m)`.
 //! See `scenes/*.toml` for documented examples of every section.
 
+use crate::collision::Domain;
 use crate::contact::{
     AdhesionKind, ContactModel, Damping, NormalKind, RollingKind, TangentialKind,
 };
-use crate::integrator::Integrator;
-use crate::material::{Adhesion, Material, MaterialId, MaterialSet, PairOverride};
-use crate::neighbor::Domain;
-use crate::particles::{ParticleDesc, ParticleSet, mass_and_inertia};
-use crate::sim::Simulation;
-use crate::space::{Linear, Planar, Space, Spatial};
-use crate::timestep::{
+use crate::data::{Adhesion, Material, MaterialId, MaterialSet, PairOverride};
+use crate::data::{ParticleDesc, ParticleSet, mass_and_inertia};
+use crate::math::{Linear, Planar, Space, Spatial};
+use crate::pipeline::Integrator;
+use crate::pipeline::Simulation;
+use crate::pipeline::{
     ADHESIVE_SAFETY_FRACTION, CriticalStep, DEFAULT_SAFETY_FRACTION, critical_step,
 };
-#[path = "scene_bodies.rs"]
-mod bodies_section;
-pub use bodies_section::{
-    BodySection, ColliderSection, CouplingSection, JointSection, MotorSection,
-};
-#[path = "scene_clumps.rs"]
-mod clumps_section;
-pub use clumps_section::ClumpSection;
-#[path = "scene_flow.rs"]
-mod flow_section;
-#[path = "scene_walls.rs"]
-mod walls_section;
-use crate::world::{GuardConfig, SimConfig, World};
-pub use flow_section::{DeleteSection, InsertSection, MeasureSection};
+mod bodies;
+pub use bodies::{BodySection, ColliderSection, CouplingSection, JointSection, MotorSection};
+mod clumps;
+pub use clumps::ClumpSection;
+mod flow;
+mod walls;
+use crate::pipeline::{GuardConfig, SimConfig, World};
+pub use flow::{DeleteSection, InsertSection, MeasureSection};
 use rand::{RngExt, SeedableRng};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
-pub use walls_section::{
+pub use walls::{
     BoxWall, ConeWall, CylinderWall, DiscWall, InclineWall, MeshWall, MotionSection, PlaneWall,
     RectWall, RotationSection, SegmentWall, WallCommon, WallKind, WallSection,
 };
 
 /// The scene `demeter run` uses when no file is given: spheres poured into a box.
-pub const DEFAULT_SCENE: &str = include_str!("../scenes/default.toml");
+pub const DEFAULT_SCENE: &str = include_str!("../../scenes/default.toml");
 
 /// Largest number of particles one `[[particles]]` group may create (the neighbour list uses
 /// 32-bit slots, and a typo such as an extra zero should not exhaust the memory).
@@ -210,7 +204,7 @@ pub struct ContactSection {
 /// `[[materials]]`
 ///
 /// With `preset = "wet"` or `"dry"` the seed's parameter set fills every key it holds (see
-/// [`crate::wet`]); keys given beside the preset replace its values.
+/// [`crate::features`]); keys given beside the preset replace its values.
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MaterialSection {
@@ -360,7 +354,7 @@ pub struct RandomParticles {
     /// uniform radius range [min, max] [m]
     pub radius_range: Option<[f64; 2]>,
     /// size distribution (uniform, normal, lognormal, sieve)
-    pub distribution: Option<crate::distribution::DistributionSection>,
+    pub distribution: Option<crate::data::DistributionSection>,
     /// lower corner of the region [m]
     pub min: Vec<f64>,
     /// upper corner of the region [m]
@@ -521,11 +515,11 @@ pub struct SceneFile {
     pub joints: Vec<JointSection>,
     /// `[bruising]`: which materials are fruit and how they bruise
     pub bruising: Option<BruisingSection>,
-    /// `[cosim]`: the co-simulation interface (see [`crate::cosim`])
+    /// `[cosim]`: the co-simulation interface (see [`crate::coupling`])
     pub cosim: Option<CosimSection>,
 }
 
-/// `[cosim]`: names of the scene's inputs, outputs and parameters (see [`crate::cosim`]).
+/// `[cosim]`: names of the scene's inputs, outputs and parameters (see [`crate::coupling`]).
 #[derive(Clone, Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CosimSection {
@@ -540,7 +534,7 @@ pub struct CosimSection {
     pub parameters: Vec<String>,
 }
 
-/// `[bruising]`: impacts and bruise volumes of fruit (see [`crate::bruise`]).
+/// `[bruising]`: impacts and bruise volumes of fruit (see [`crate::features`]).
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct BruisingSection {
@@ -803,9 +797,9 @@ impl Scene {
         prefix: &str,
         radius: Option<f64>,
         radius_range: Option<[f64; 2]>,
-        distribution: &Option<crate::distribution::DistributionSection>,
-    ) -> Result<crate::distribution::SizeDistribution, SceneError> {
-        use crate::distribution::SizeDistribution;
+        distribution: &Option<crate::data::DistributionSection>,
+    ) -> Result<crate::data::SizeDistribution, SceneError> {
+        use crate::data::SizeDistribution;
         let k = |x: &str| format!("{prefix}{x}");
         Ok(match (radius, radius_range, distribution) {
             (Some(r), None, None) => SizeDistribution::Mono(self.positive(&k("radius"), r, "m")?),
@@ -889,7 +883,7 @@ impl Scene {
         &self,
         i: usize,
         m: &MaterialSection,
-        preset: Option<crate::wet::SeedParameters>,
+        preset: Option<crate::features::SeedParameters>,
     ) -> Result<(Adhesion, BoundaryValues), SceneError> {
         let k = |s: &str| format!("materials[{i}].{s}");
         let nonneg = |key: &str, v: Option<f64>, unit: &str| -> Result<Option<f64>, SceneError> {
@@ -921,7 +915,7 @@ impl Scene {
             " J/m³",
         )?;
         a.cohesion_energy_density = density
-            .or(factor.map(crate::wet::cohesion_energy_density_of_factor))
+            .or(factor.map(crate::features::cohesion_energy_density_of_factor))
             .unwrap_or(0.0);
         a.ratchet = m.ratchet.or(preset.map(|p| p.ratchet)).unwrap_or(false);
         b.cohesion_energy_density = nonneg(
@@ -930,7 +924,7 @@ impl Scene {
                 .or(preset.and_then(|p| p.boundary_cohesion_factor)),
             "",
         )?
-        .map(crate::wet::cohesion_energy_density_of_factor);
+        .map(crate::features::cohesion_energy_density_of_factor);
         b.friction = nonneg(
             "boundary_friction",
             m.boundary_friction.or(preset.map(|p| p.boundary_friction)),
@@ -1013,7 +1007,7 @@ impl Scene {
         let mu = nonneg("liquid_viscosity", m.liquid_viscosity, " Pa·s")?;
         let phi = m
             .bridge_fraction
-            .unwrap_or(crate::material::DEFAULT_BRIDGE_FRACTION);
+            .unwrap_or(crate::data::DEFAULT_BRIDGE_FRACTION);
         if !(phi.is_finite() && phi > 0.0 && phi <= 0.5) {
             return Err(self.err(
                 k("bridge_fraction"),
@@ -1207,7 +1201,7 @@ impl Scene {
             let rho = self.positive(&k("density"), m.density, "kg/m³")?;
             let preset = match m.preset.as_deref() {
                 None => None,
-                Some(name) => Some(crate::wet::preset(name).ok_or_else(|| {
+                Some(name) => Some(crate::features::preset(name).ok_or_else(|| {
                     self.err(
                         k("preset"),
                         format!("must be \"wet\" or \"dry\" (got \"{name}\")"),
@@ -1239,26 +1233,23 @@ impl Scene {
                 (None, _) => 0.0,
             };
             let coh = self.range(&k("cohesion"), m.cohesion, 0.0, f64::MAX, "[0, ∞) N")?;
-            let mu_r =
-                match (m.rolling_friction, m.rotational_damping) {
-                    (Some(_), Some(_)) => {
-                        return Err(self.err(
-                            k("rotational_damping"),
-                            "give rolling_friction or rotational_damping, not both",
-                        ));
-                    }
-                    (Some(r), None) => {
-                        self.range(&k("rolling_friction"), r, 0.0, f64::MAX, "[0, ∞)")?
-                    }
-                    (None, d) => {
-                        match d.or(preset.map(|p| p.rotational_damping)) {
-                            Some(d) => crate::wet::rolling_friction_of_rotational_damping(
-                                self.range(&k("rotational_damping"), d, 0.0, f64::MAX, "[0, ∞)")?,
-                            ),
-                            None => 0.0,
-                        }
-                    }
-                };
+            let mu_r = match (m.rolling_friction, m.rotational_damping) {
+                (Some(_), Some(_)) => {
+                    return Err(self.err(
+                        k("rotational_damping"),
+                        "give rolling_friction or rotational_damping, not both",
+                    ));
+                }
+                (Some(r), None) => {
+                    self.range(&k("rolling_friction"), r, 0.0, f64::MAX, "[0, ∞)")?
+                }
+                (None, d) => match d.or(preset.map(|p| p.rotational_damping)) {
+                    Some(d) => crate::features::rolling_friction_of_rotational_damping(
+                        self.range(&k("rotational_damping"), d, 0.0, f64::MAX, "[0, ∞)")?,
+                    ),
+                    None => 0.0,
+                },
+            };
             let (adhesion, boundary) = self.material_adhesion(i, m, preset)?;
             boundary_values.push(boundary);
             mats.insert(Material {
@@ -1492,7 +1483,7 @@ impl Scene {
         // material; they come first, so a [[pairs]] entry of the same pair wins
         let mut all_overrides = self.boundary_overrides(&mats, &boundary_values, &walls)?;
         all_overrides.extend(overrides);
-        let table = crate::material::MaterialPairTable::build(&mats, &all_overrides, &model);
+        let table = crate::data::MaterialPairTable::build(&mats, &all_overrides, &model);
         model.adhesion = match adhesion_key {
             "wet_cohesive" => AdhesionKind::WetCohesive,
             "none" => {
@@ -1523,7 +1514,7 @@ impl Scene {
                 world.state.neighbors.skin = 0.4 * r;
             }
         }
-        let reach = crate::wet::prepare(&mut world);
+        let reach = crate::features::prepare(&mut world);
         for k in 0..S::DIM {
             let dom = &world.config.domain;
             if reach > 0.0 && dom.periodic[k] {
@@ -1553,7 +1544,7 @@ impl Scene {
                         .0,
                 );
             }
-            world.bruising = crate::bruise::BruiseConfig {
+            world.bruising = crate::features::BruiseConfig {
                 materials: ids,
                 susceptibility: self.positive(
                     "bruising.susceptibility",
@@ -1862,7 +1853,7 @@ impl Scene {
                         ),
                     ));
                 }
-                let placed = crate::packing::random_packing::<S>(lo, hi, *count as usize, &dist, rng)
+                let placed = crate::features::random_packing::<S>(lo, hi, *count as usize, &dist, rng)
                     .map_err(|placed| {
                         self.err(
                             k("count"),
@@ -1891,4 +1882,4 @@ impl Scene {
     }
 }
 
-pub use crate::packing::random_packing;
+pub use crate::features::random_packing;

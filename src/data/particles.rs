@@ -3,8 +3,8 @@
 //! Every per-particle quantity is one `Vec`, indexed by the particle's slot. Hot loops take the
 //! columns as slices. A particle's stable identity across reordering and checkpoints is its `id`.
 
-use crate::material::MaterialId;
-use crate::space::{Linear, Space};
+use crate::data::MaterialId;
+use crate::math::{Linear, Space};
 use serde::{Deserialize, Serialize};
 
 /// A particle handed to [`ParticleSet::push`] (the API edge; the set stores columns).

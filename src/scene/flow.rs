@@ -1,5 +1,5 @@
 //! `[[inserts]]`, `[[deletes]]` and `[[measure]]` sections of a scene file: pouring sources,
-//! deletion regions and measurement planes (see [`crate::flow`]).
+//! deletion regions and measurement planes (see [`crate::features`]).
 //!
 //! ```toml
 //! [[inserts]]
@@ -30,9 +30,9 @@
 
 use super::Scene;
 use super::SceneError;
-use crate::flow::{DeleteSpec, FlowConfig, InsertSpec, PlaneSpec, Rate};
-use crate::material::MaterialSet;
-use crate::space::{Linear, Space};
+use crate::data::MaterialSet;
+use crate::features::{DeleteSpec, FlowConfig, InsertSpec, PlaneSpec, Rate};
+use crate::math::{Linear, Space};
 use serde::Deserialize;
 
 /// `[[inserts]]`: a pouring source.
@@ -52,7 +52,7 @@ pub struct InsertSection {
     /// uniform radius range [min, max] [m]
     pub radius_range: Option<[f64; 2]>,
     /// size distribution
-    pub distribution: Option<crate::distribution::DistributionSection>,
+    pub distribution: Option<crate::data::DistributionSection>,
     /// particles per second [1/s]
     pub rate: Option<f64>,
     /// kilograms per second [kg/s]
@@ -150,8 +150,7 @@ impl Scene {
                 Rate::Particles(r) => r * (stop - start),
                 Rate::Mass(r) => {
                     let (r0, _) = sizes.bounds();
-                    let (m0, _) =
-                        crate::particles::mass_and_inertia(S::DIM, r0, density, thickness);
+                    let (m0, _) = crate::data::mass_and_inertia(S::DIM, r0, density, thickness);
                     r * (stop - start) / m0
                 }
             };

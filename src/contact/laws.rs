@@ -17,11 +17,11 @@
 //! The repulsive normal force is never attractive (it is limited to ≥ 0; adhesion adds its
 //! attraction separately), and the damping calibration
 //! accounts for that limit, so a binary collision returns the input restitution exactly.
-//! The hot loop ([`crate::forces`]) is generic over the two parts, so a scene pays only for the
+//! The hot loop ([`crate::pipeline`]) is generic over the two parts, so a scene pays only for the
 //! parts it turns on.
 
-use crate::material::PairParams;
-use crate::space::Linear;
+use crate::data::PairParams;
+use crate::math::Linear;
 use serde::{Deserialize, Serialize};
 
 /// Which normal law a scene uses.

@@ -36,7 +36,7 @@
 //! std::fs::remove_dir_all(&dir).unwrap();
 //! ```
 
-use crate::sim::{ParticleFrame, Simulation, WallFrame};
+use crate::pipeline::{ParticleFrame, Simulation, WallFrame};
 use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
@@ -335,7 +335,7 @@ fn num(x: f64) -> String {
 /// The CSV header for a simulation: fixed columns (energies, contacts, the runout front and
 /// mean x of the particles), then `<wall>_fx_N,<wall>_fy_N,<wall>_fz_N` for each wall in handle
 /// order, then the flow columns of [`Simulation::flow_columns`], for an adhesive scene the
-/// liquid columns of [`crate::wet::csv_columns`], the rigid bodies' columns of
+/// liquid columns of [`crate::features::csv_columns`], the rigid bodies' columns of
 /// [`Simulation::body_columns`] and the bruise columns of [`Simulation::bruise_columns`].
 pub fn csv_header(sim: &Simulation) -> Vec<String> {
     let mut h: Vec<String> = [
@@ -360,7 +360,7 @@ pub fn csv_header(sim: &Simulation) -> Vec<String> {
     for (name, _) in sim.flow_columns() {
         h.push(name);
     }
-    for (name, _) in crate::wet::csv_columns(sim)
+    for (name, _) in crate::features::csv_columns(sim)
         .into_iter()
         .chain(sim.body_columns())
         .chain(sim.bruise_columns())
@@ -488,7 +488,7 @@ impl EnergyCsv {
         for (_, v) in sim.flow_columns() {
             row.push(num(v));
         }
-        for (_, v) in crate::wet::csv_columns(sim)
+        for (_, v) in crate::features::csv_columns(sim)
             .into_iter()
             .chain(sim.body_columns())
             .chain(sim.bruise_columns())
@@ -506,7 +506,7 @@ impl EnergyCsv {
 
 /// Writes `bruise.csv`: one row per fruit with its impacts, absorbed energy [J], bruise
 /// volume [m³], largest peak force [N] and Hertz peak pressure [Pa], and whether its bruise
-/// exceeds the scene's significant volume (see [`crate::bruise`]).
+/// exceeds the scene's significant volume (see [`crate::features`]).
 pub fn write_bruise_csv(path: &Path, sim: &Simulation) -> Result<(), OutputError> {
     let cfg = sim.bruising();
     let csv_err = |source: csv::Error| OutputError::Csv {
@@ -526,8 +526,8 @@ pub fn write_bruise_csv(path: &Path, sim: &Simulation) -> Result<(), OutputError
     .map_err(csv_err)?;
     for f in sim.bruise_report() {
         let name = match f.fruit {
-            crate::bruise::Fruit::Particle(id) => format!("particle {id}"),
-            crate::bruise::Fruit::Clump(c) => format!("clump {c}"),
+            crate::features::Fruit::Particle(id) => format!("particle {id}"),
+            crate::features::Fruit::Clump(c) => format!("clump {c}"),
         };
         w.write_record([
             name,

@@ -16,8 +16,8 @@
 //! `C = αm`, `C* = αI` is applied inside its kick in Cundall's centred form
 //! `v_{n+½} = [v_{n−½}(1 − αΔt/2) + (F/m)Δt] / (1 + αΔt/2)`; the other schemes take it as a force.
 
-use crate::particles::ParticleSet;
-use crate::space::{Linear, Space};
+use crate::data::ParticleSet;
+use crate::math::{Linear, Space};
 use serde::{Deserialize, Serialize};
 
 /// The time-integration scheme of a scene.

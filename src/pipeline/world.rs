@@ -5,18 +5,18 @@
 //! [`DemPipeline`] that holds only scratch and stage timings. [`World::step`] advances one time
 //! step through the stages of [`Stage`], in that order.
 
+use crate::collision::{Domain, GridScratch, NeighborList, rebuild};
 use crate::contact::{
     AdhesionKind, ConstantTorque, ContactModel, ElasticPlasticSpring, HertzNormal, LinearNormal,
     NoAdhesion, NoFriction, NoRolling, NormalKind, RollingKind, ShearSpring, TangentialKind,
     WetCohesive,
 };
-use crate::flow::{FlowConfig, FlowState, Tally};
-use crate::forces::{ContactStats, contact_forces, elastic_energy};
-use crate::integrator::Integrator;
-use crate::material::{MaterialPairTable, MaterialSet};
-use crate::neighbor::{Domain, GridScratch, NeighborList, rebuild};
-use crate::particles::ParticleSet;
-use crate::space::{Linear, Space};
+use crate::data::ParticleSet;
+use crate::data::{MaterialPairTable, MaterialSet};
+use crate::features::{FlowConfig, FlowState, Tally};
+use crate::math::{Linear, Space};
+use crate::pipeline::Integrator;
+use crate::pipeline::{ContactStats, contact_forces, elastic_energy};
 use crate::walls::WallSet;
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
@@ -153,7 +153,7 @@ pub struct WorldState<S: Space> {
     pub flow: FlowState,
     /// rigid multi-sphere bodies (3-D); their members are particles tagged in `particles.body`
     #[serde(default)]
-    pub clumps: Vec<crate::clump::ClumpBody>,
+    pub clumps: Vec<crate::data::ClumpBody>,
     /// force [N] and torque about the centre of mass [N·m] on each clump at the last force
     /// evaluation
     #[serde(default)]
@@ -163,7 +163,7 @@ pub struct WorldState<S: Space> {
     pub machine: Option<crate::coupling::Machine>,
     /// impacts and bruise records of fruit (scenes with `[bruising]`)
     #[serde(default)]
-    pub bruise: crate::bruise::BruiseState,
+    pub bruise: crate::features::BruiseState,
 }
 
 impl<S: Space> WorldState<S> {
@@ -425,7 +425,7 @@ pub struct DemPipeline<S: Space> {
     /// smallest radius [m], cached (radii do not change during a run)
     min_radius: Option<f64>,
     /// per-thread force accumulators of the parallel contact loop
-    thread_buffers: crate::forces::ThreadBuffers<S>,
+    thread_buffers: crate::pipeline::ThreadBuffers<S>,
 }
 
 impl<S: Space> Default for DemPipeline<S> {
@@ -462,7 +462,7 @@ pub struct World<S: Space> {
     /// pouring sources, deletion regions and measurement planes of the scene
     pub flow: FlowConfig<S>,
     /// which materials are fruit and how they bruise (off unless the scene has `[bruising]`)
-    pub bruising: crate::bruise::BruiseConfig,
+    pub bruising: crate::features::BruiseConfig,
     snapshot: Option<WorldState<S>>,
 }
 
@@ -470,7 +470,7 @@ impl<S: Space> World<S> {
     /// Assembles a world; the material pair table is computed here.
     pub fn new(
         materials: MaterialSet,
-        overrides: &[crate::material::PairOverride],
+        overrides: &[crate::data::PairOverride],
         contact: ContactModel,
         config: SimConfig<S>,
         particles: ParticleSet<S>,
@@ -500,12 +500,12 @@ impl<S: Space> World<S> {
                 clumps: Vec::new(),
                 clump_loads: Vec::new(),
                 machine: None,
-                bruise: crate::bruise::BruiseState::default(),
+                bruise: crate::features::BruiseState::default(),
             },
             dt_critical: f64::INFINITY,
             pipeline: DemPipeline::default(),
             flow: FlowConfig::default(),
-            bruising: crate::bruise::BruiseConfig::default(),
+            bruising: crate::features::BruiseConfig::default(),
             snapshot: None,
         }
     }
@@ -608,7 +608,7 @@ impl<S: Space> World<S> {
         }
     }
 
-    /// Impacts of fruit in the last force evaluation at time `t` [s] (see [`crate::bruise`]).
+    /// Impacts of fruit in the last force evaluation at time `t` [s] (see [`crate::features`]).
     fn observe_impacts(&mut self, predicted: bool, t: f64) {
         let periods = self.config.domain.periods();
         let per = self.config.domain.any_periodic().then_some(&periods);
@@ -617,7 +617,7 @@ impl<S: Space> World<S> {
         let st = &mut self.state;
         macro_rules! go {
             ($n:expr) => {
-                crate::bruise::observe::<S, _>(
+                crate::features::observe::<S, _>(
                     $n,
                     &self.bruising,
                     &mut st.bruise,
@@ -731,7 +731,7 @@ impl<S: Space> World<S> {
             p.side = p
                 .position
                 .iter()
-                .map(|&x| crate::flow::sides(&cfg.planes, x))
+                .map(|&x| crate::features::sides(&cfg.planes, x))
                 .collect();
         }
         fs.started = true;
@@ -740,7 +740,7 @@ impl<S: Space> World<S> {
     /// The flow stage: counts plane crossings, removes what left the model through an outlet
     /// or into a deletion region, and pours in what the sources owe by now.
     fn flow_stage(&mut self) {
-        use crate::flow::{Rate, in_box, sides, target};
+        use crate::features::{Rate, in_box, sides, target};
         let cfg = &self.flow;
         let n = self.state.particles.len();
         // slots leaving the model, in increasing order (no allocation while none leaves)
@@ -853,11 +853,11 @@ impl<S: Space> World<S> {
             );
             let mut short = 0u64;
             let walls = &self.state.walls;
-            let mut packer = crate::packing::Packer::<S>::new(spec.min, spec.max, rmax, &blockers);
+            let mut packer = crate::features::Packer::<S>::new(spec.min, spec.max, rmax, &blockers);
             while (count as u64) < spec.limit {
                 let r = spec.sizes.sample(&mut rng);
                 let (m, inertia) =
-                    crate::particles::mass_and_inertia(S::DIM, r, spec.density, spec.thickness);
+                    crate::data::mass_and_inertia(S::DIM, r, spec.density, spec.thickness);
                 let more = match spec.rate {
                     Rate::Particles(_) => (count as f64) < goal,
                     Rate::Mass(_) => mass + m <= goal,
@@ -884,14 +884,14 @@ impl<S: Space> World<S> {
             let mut ke = 0.0;
             for &(x, r, m, inertia) in &placed {
                 let p = &mut self.state.particles;
-                let slot = p.push(crate::particles::ParticleDesc {
+                let slot = p.push(crate::data::ParticleDesc {
                     position: x,
                     velocity: spec.velocity,
                     angular_velocity: S::A::zero(),
                     radius: r,
                     mass: m,
                     inertia,
-                    material: crate::material::MaterialId(spec.material),
+                    material: crate::data::MaterialId(spec.material),
                 });
                 p.force[slot] = g * m;
                 if !cfg.planes.is_empty() {
@@ -905,7 +905,7 @@ impl<S: Space> World<S> {
                     // content × solid volume
                     let a = self
                         .materials
-                        .get(crate::material::MaterialId(spec.material))
+                        .get(crate::data::MaterialId(spec.material))
                         .map(|m| m.adhesion)
                         .unwrap_or_default();
                     p.liquid.push(if a.wet() {

@@ -16,9 +16,9 @@
 //! ```
 
 use super::{PATH_MARK, PATH_START, Scene, SceneError, tagged};
+use crate::data::MaterialSet;
 use crate::geometry;
-use crate::material::MaterialSet;
-use crate::space::Space;
+use crate::math::Space;
 use crate::walls::{Motion, Shape, Side, WallError, WallSet};
 use nalgebra::Vector3;
 use serde::Deserialize;

@@ -1,9 +1,9 @@
 //! [`Simulation`]: a world of either dimension behind one type, for the CLI, outputs and the
 //! outer shells (FMU, ROS node), plus checkpoints.
 
-use crate::space::{Planar, Space, Spatial};
-use crate::timestep::{CriticalStep, critical_step};
-use crate::world::{Stage, StepError, World, WorldState};
+use crate::math::{Planar, Space, Spatial};
+use crate::pipeline::{CriticalStep, critical_step};
+use crate::pipeline::{Stage, StepError, World, WorldState};
 use serde::{Deserialize, Serialize};
 use std::io::{Read, Write};
 
@@ -119,12 +119,12 @@ impl Simulation {
     }
 
     /// The materials of the scene.
-    pub fn materials(&self) -> &crate::material::MaterialSet {
+    pub fn materials(&self) -> &crate::data::MaterialSet {
         dispatch!(self, w => &w.materials)
     }
 
     /// The integration scheme.
-    pub fn integrator(&self) -> crate::integrator::Integrator {
+    pub fn integrator(&self) -> crate::pipeline::Integrator {
         dispatch!(self, w => w.config.integrator)
     }
 
@@ -189,7 +189,7 @@ impl Simulation {
     }
 
     /// Energy created by the numerics so far and the run's energy scale [J]
-    /// (see [`crate::world::EnergyLedger`]).
+    /// (see [`crate::pipeline::EnergyLedger`]).
     pub fn energy_excess(&mut self) -> (f64, f64) {
         dispatch!(self, w => w.energy_excess())
     }
@@ -281,7 +281,7 @@ impl Simulation {
     }
 
     /// Per-fruit bruise figures, open impacts included (empty without `[bruising]`).
-    pub fn bruise_report(&self) -> Vec<crate::bruise::FruitReport> {
+    pub fn bruise_report(&self) -> Vec<crate::features::FruitReport> {
         dispatch!(self, w => w.state.bruise.report(&w.bruising))
     }
 
@@ -289,15 +289,15 @@ impl Simulation {
     pub fn impacts(
         &self,
     ) -> &[(
-        crate::bruise::Fruit,
-        crate::bruise::Partner,
-        crate::bruise::Impact,
+        crate::features::Fruit,
+        crate::features::Partner,
+        crate::features::Impact,
     )] {
         dispatch!(self, w => &w.state.bruise.log)
     }
 
     /// The bruising settings (off without `[bruising]`).
-    pub fn bruising(&self) -> &crate::bruise::BruiseConfig {
+    pub fn bruising(&self) -> &crate::features::BruiseConfig {
         dispatch!(self, w => &w.bruising)
     }
 
@@ -402,7 +402,7 @@ impl Simulation {
     }
 
     /// The flow ledger (inserted, deleted, through measurement planes).
-    pub fn flow_state(&self) -> crate::flow::FlowState {
+    pub fn flow_state(&self) -> crate::features::FlowState {
         dispatch!(self, w => w.state.flow.clone())
     }
 
@@ -450,7 +450,8 @@ impl Simulation {
                     w.state.particles.mass.iter().sum(),
                 ),
             ];
-            let tally = |v: &[crate::flow::Tally], k: usize| v.get(k).copied().unwrap_or_default();
+            let tally =
+                |v: &[crate::features::Tally], k: usize| v.get(k).copied().unwrap_or_default();
             for (k, s) in cfg.inserts.iter().enumerate() {
                 let t = tally(&fs.inserted, k);
                 out.push((format!("{}_inserted_count", s.name), t.count as f64));
@@ -554,9 +555,9 @@ impl Simulation {
         dispatch!(self, w => build(w))
     }
 
-    /// A bit-exact digest of the state (see [`crate::digest`]).
+    /// A bit-exact digest of the state (see [`crate::io`]).
     pub fn state_digest(&self) -> u64 {
-        dispatch!(self, w => crate::digest::world_digest(w))
+        dispatch!(self, w => crate::io::world_digest(w))
     }
 
     /// Writes the state as a checkpoint; `fingerprint` identifies the scene.

@@ -37,8 +37,8 @@ use super::{Scene, SceneError};
 use crate::coupling::{
     BodyDef, BodyKind, ColliderDef, ColliderShape, JointDef, JointKind, Machine, MotorDef,
 };
+use crate::data::MaterialSet;
 use crate::geometry;
-use crate::material::MaterialSet;
 use crate::walls::WallSet;
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use serde::Deserialize;

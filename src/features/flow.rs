@@ -15,8 +15,8 @@
 //! `initial + inserted = in model + deleted + removed` holds as integers at every step (and for
 //! the masses up to the round-off of summing them in another order).
 
-use crate::distribution::SizeDistribution;
-use crate::space::{Linear, Space};
+use crate::data::SizeDistribution;
+use crate::math::{Linear, Space};
 use serde::{Deserialize, Serialize};
 
 /// Pouring rate.

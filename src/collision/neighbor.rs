@@ -14,8 +14,8 @@
 //! listed while it lasts; with `reach = 0` the list is the dry one.
 
 use crate::contact::Bond;
-use crate::particles::ParticleSet;
-use crate::space::{Linear, Space};
+use crate::data::ParticleSet;
+use crate::math::{Linear, Space};
 use crate::walls::WallSet;
 use serde::{Deserialize, Serialize};
 
@@ -185,7 +185,7 @@ impl<S: Space> NeighborList<S> {
 
     /// Drops the rows, partners and wall candidates of the particles whose `keep` entry is false
     /// and renumbers the rest, keeping every remaining pair's history (after
-    /// [`crate::particles::ParticleSet::retain`] with the same mask).
+    /// [`crate::data::ParticleSet::retain`] with the same mask).
     pub fn compact(&mut self, keep: &[bool]) {
         let n = self.offsets.len().saturating_sub(1);
         if !self.valid || keep.len() != n {
@@ -625,9 +625,9 @@ pub fn rebuild<S: Space>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::material::MaterialId;
-    use crate::particles::ParticleDesc;
-    use crate::space::Spatial;
+    use crate::data::MaterialId;
+    use crate::data::ParticleDesc;
+    use crate::math::Spatial;
     use nalgebra::Vector3;
     use rand::{RngExt, SeedableRng};
 

@@ -18,7 +18,7 @@
 //! surface velocity makes a wall act as a conveyor belt without moving it.
 
 use crate::geometry::TriMesh;
-use crate::space::Space;
+use crate::math::Space;
 use nalgebra::{Unit, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
@@ -1523,7 +1523,7 @@ mod tests {
         set.candidates(&[x], &[r], 0.0, &mut pairs);
         let mut hits = Vec::new();
         let mut scratch = Vec::new();
-        set.resolve::<crate::space::Spatial>(
+        set.resolve::<crate::math::Spatial>(
             &pairs,
             &[x],
             &[r],

@@ -9,11 +9,11 @@
 //! they are applied afterwards in row order, so the budget is updated serially and the same
 //! way for any thread count.
 
+use crate::collision::{NeighborList, min_image};
 use crate::contact::{AdhesionLaw, Bond, NormalLaw, RollingLaw, TangentialLaw};
-use crate::material::MaterialPairTable;
-use crate::neighbor::{NeighborList, min_image};
-use crate::particles::ParticleSet;
-use crate::space::{Linear, Space};
+use crate::data::MaterialPairTable;
+use crate::data::ParticleSet;
+use crate::math::{Linear, Space};
 use crate::walls::{Claim, WallContact, WallHit, WallSet};
 
 /// What the kernel saw in one evaluation.

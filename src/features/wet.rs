@@ -20,11 +20,11 @@
 //! | equivalent sphere size ratio | coarse-graining ratio K: capillary force × K (see [`crate::contact::WetCohesive`]) |
 //!
 //! What the slide does not give has documented defaults: contact angle 0 (a wetting liquid),
-//! no liquid viscosity, a bridge fraction of [`crate::material::DEFAULT_BRIDGE_FRACTION`].
+//! no liquid viscosity, a bridge fraction of [`crate::data::DEFAULT_BRIDGE_FRACTION`].
 
 use crate::contact::AdhesionKind;
-use crate::space::Space;
-use crate::world::World;
+use crate::math::Space;
+use crate::pipeline::World;
 
 /// Cohesion energy density of a cohesion factor of 1 [J/m³]: the seed's factor range 0–0.25
 /// then spans 0–0.25 MJ/m³. The seed's program gives the factor no unit; this scale is our
@@ -157,7 +157,7 @@ pub fn prepare<S: Space>(world: &mut World<S>) -> f64 {
         let (a, rho) = mats[spec.material as usize];
         if a.wet() {
             let (_, r1) = spec.sizes.bounds();
-            let (m, _) = crate::particles::mass_and_inertia(S::DIM, r1, rho, spec.thickness);
+            let (m, _) = crate::data::mass_and_inertia(S::DIM, r1, rho, spec.thickness);
             l_max = l_max.max(a.water_content * solid_volume(m, rho));
         }
     }
@@ -183,7 +183,7 @@ pub fn liquid_budget<S: Space>(world: &World<S>) -> (f64, f64) {
 /// The wet columns of `energy.csv` for an adhesive simulation (none for a dry one, so a dry
 /// scene's file is unchanged): `liquid_bridges` and `wall_bridges` (counts),
 /// `free_liquid_m3` and `bridge_liquid_m3` (the liquid budget [m³]).
-pub fn csv_columns(sim: &crate::sim::Simulation) -> Vec<(String, f64)> {
+pub fn csv_columns(sim: &crate::pipeline::Simulation) -> Vec<(String, f64)> {
     fn get<S: Space>(w: &World<S>) -> Vec<(String, f64)> {
         if w.contact.adhesion == AdhesionKind::None {
             return Vec::new();
@@ -198,7 +198,7 @@ pub fn csv_columns(sim: &crate::sim::Simulation) -> Vec<(String, f64)> {
         ]
     }
     match sim {
-        crate::sim::Simulation::Planar(w) => get(w),
-        crate::sim::Simulation::Spatial(w) => get(w),
+        crate::pipeline::Simulation::Planar(w) => get(w),
+        crate::pipeline::Simulation::Spatial(w) => get(w),
     }
 }

@@ -25,7 +25,7 @@
 //! | `<plane>.mass_flow` | output | kg/s | mass through a measurement plane over the last communication step |
 //! | `<plane>.mass` | output | kg | mass through it since the start |
 //! | `particles.count`, `energy.kinetic`, `time` | output | –, J, s | |
-//! | `bruise.share`, `bruise.volume`, `bruise.max_volume` | output | –, m³, m³ | see [`crate::bruise`] |
+//! | `bruise.share`, `bruise.volume`, `bruise.max_volume` | output | –, m³, m³ | see [`crate::features`] |
 //! | `<material>.youngs_modulus`, `.friction`, `.restitution`, `.density` | parameter | Pa, –, –, kg/m³ | |
 //! | `<insert>.mass_rate`, `<insert>.rate` | parameter | kg/s, 1/s | feed rate |
 //! | `simulation.dt_fraction` | parameter | – | fraction of the critical step for `dt = "auto"` |
@@ -36,9 +36,9 @@
 //! tolerance would add a step whenever the importer's H carries round-off). Otherwise [`CoupledWorld::advance`] refuses the step: the
 //! component never silently changes its time base.
 
+use crate::pipeline::Simulation;
+use crate::pipeline::StepError;
 use crate::scene::{Scene, SceneError};
-use crate::sim::Simulation;
-use crate::world::StepError;
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
 type V3 = Vector3<f64>;
@@ -395,7 +395,7 @@ pub fn ports(scene: &Scene) -> Result<Vec<Port>, SceneError> {
                             ParamTarget::DtFraction,
                             f.simulation
                                 .dt_fraction
-                                .unwrap_or(crate::timestep::DEFAULT_SAFETY_FRACTION),
+                                .unwrap_or(crate::pipeline::DEFAULT_SAFETY_FRACTION),
                         )
                     } else if let Some(m) = f.materials.iter().position(|m| m.name == thing) {
                         let ms = &f.materials[m];

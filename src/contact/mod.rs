@@ -1,0 +1,5 @@
+//! Contact laws, composed from parts (normal, damping, tangential, rolling, adhesion).
+
+mod laws;
+
+pub use laws::*;

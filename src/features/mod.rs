@@ -1,0 +1,11 @@
+//! Optional physics a scene turns on: flow (insert, delete, measure), packings, wet bookkeeping, bruising.
+
+mod bruise;
+mod flow;
+mod packing;
+mod wet;
+
+pub use bruise::*;
+pub use flow::*;
+pub use packing::*;
+pub use wet::*;

@@ -1,0 +1,7 @@
+//! Outputs: VTK and CSV frames, state digests.
+
+mod digest;
+mod output;
+
+pub use digest::*;
+pub use output::*;

@@ -1,0 +1,5 @@
+//! Space: vectors of either dimension (2-D discs, 3-D spheres), periodic images.
+
+mod space;
+
+pub use space::*;

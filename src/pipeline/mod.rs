@@ -1,0 +1,13 @@
+//! The DEM pipeline: the world, its step and stages, the force kernel, integrators, guard and time step.
+
+mod forces;
+mod integrator;
+mod sim;
+mod timestep;
+mod world;
+
+pub use forces::*;
+pub use integrator::*;
+pub use sim::*;
+pub use timestep::*;
+pub use world::*;

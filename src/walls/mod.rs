@@ -1,0 +1,5 @@
+//! Walls: the wall set, its shapes and motions.
+
+mod set;
+
+pub use set::*;
