@@ -139,9 +139,9 @@ pub fn state_bytes_per_particle<S: Space>(w: &World<S>) -> f64 {
     let l = &w.state.neighbors;
     let list = l.offsets.capacity() * 4
         + l.partner.capacity() * 4
-        + l.history.capacity() * v
+        + l.history.allocated_bytes()
         + l.wall_pairs.capacity() * 8
-        + l.wall_history.capacity() * v;
+        + l.wall_history.allocated_bytes();
     (cols + list) as f64 / p.len().max(1) as f64
 }
 

@@ -13,7 +13,7 @@
 //! `r + reach + skin` of a wall), so a bridge, which ruptures at a gap below `reach`, stays
 //! listed while it lasts; with `reach = 0` the list is the dry one.
 
-use crate::contact::Bond;
+use crate::contact::{Bond, ContactHistory, HistoryLayout};
 use crate::data::ParticleSet;
 use crate::math::{Linear, Space};
 use crate::walls::WallSet;
@@ -71,28 +71,12 @@ pub struct NeighborList<S: Space> {
     pub offsets: Vec<u32>,
     /// partner slot j > i of each pair
     pub partner: Vec<u32>,
-    /// shear spring displacement of each pair [m] (zero when not touching)
-    pub history: Vec<S::V>,
+    /// contact history of each pair (shear spring, rolling spring, bond, normal-law state)
+    pub history: ContactHistory<S>,
     /// particle–wall candidates: (particle slot, wall primitive), sorted
     pub wall_pairs: Vec<(u32, u32)>,
-    /// shear spring displacement of each particle–wall pair [m]
-    pub wall_history: Vec<S::V>,
-    /// rolling-spring moment of each pair [N·m], kept only when the rolling law needs it
-    pub roll_history: Vec<S::A>,
-    /// rolling-spring moment of each particle–wall pair [N·m], likewise
-    pub wall_roll_history: Vec<S::A>,
-    /// true when the rolling-history columns are kept (a scene pays for them only then)
-    pub keeps_roll_history: bool,
-    /// adhesive state (liquid bridge, largest overlap) of each pair, kept only when the scene
-    /// is adhesive
-    #[serde(default)]
-    pub bonds: Vec<Bond>,
-    /// adhesive state of each particle–wall pair, likewise
-    #[serde(default)]
-    pub wall_bonds: Vec<Bond>,
-    /// true when the bond columns are kept
-    #[serde(default)]
-    pub keeps_bonds: bool,
+    /// contact history of each particle–wall pair, likewise
+    pub wall_history: ContactHistory<S>,
     /// extra interaction range beyond touching [m]: the largest rupture distance of a liquid
     /// bridge (0 without bridges)
     #[serde(default)]
@@ -113,21 +97,22 @@ impl<S: Space> NeighborList<S> {
         Self {
             offsets: vec![0],
             partner: Vec::new(),
-            history: Vec::new(),
+            history: ContactHistory::default(),
             wall_pairs: Vec::new(),
-            wall_history: Vec::new(),
-            roll_history: Vec::new(),
-            wall_roll_history: Vec::new(),
-            keeps_roll_history: false,
-            bonds: Vec::new(),
-            wall_bonds: Vec::new(),
-            keeps_bonds: false,
+            wall_history: ContactHistory::default(),
             reach: 0.0,
             skin,
             travelled: 0.0,
             builds: 0,
             valid: false,
         }
+    }
+
+    /// Sets the history columns kept (from the contact law, see
+    /// [`crate::contact::ContactModel::history_layout`]).
+    pub fn set_history_layout(&mut self, layout: HistoryLayout) {
+        self.history.set_layout(layout);
+        self.wall_history.set_layout(layout);
     }
 
     /// True when the list must be rebuilt before the next force evaluation.
@@ -142,14 +127,14 @@ impl<S: Space> NeighborList<S> {
     /// column [m³] (empty: nothing to do).
     pub fn release_bonds(&mut self, keep: &[bool], liquid: &mut [f64]) {
         let n = self.offsets.len().saturating_sub(1);
-        if !self.keeps_bonds || liquid.len() != n || keep.len() != n {
+        if !self.history.layout().bond || liquid.len() != n || keep.len() != n {
             return;
         }
-        if self.bonds.len() == self.partner.len() {
+        if self.history.bond.len() == self.partner.len() {
             for i in 0..n {
                 for k in self.offsets[i] as usize..self.offsets[i + 1] as usize {
                     let j = self.partner[k] as usize;
-                    let b = &mut self.bonds[k];
+                    let b = &mut self.history.bond[k];
                     if b.liquid > 0.0 && !(keep[i] && keep[j]) {
                         liquid[i] += 0.5 * b.liquid;
                         liquid[j] += 0.5 * b.liquid;
@@ -158,8 +143,8 @@ impl<S: Space> NeighborList<S> {
                 }
             }
         }
-        if self.wall_bonds.len() == self.wall_pairs.len() {
-            for (b, &(i, _)) in self.wall_bonds.iter_mut().zip(&self.wall_pairs) {
+        if self.wall_history.bond.len() == self.wall_pairs.len() {
+            for (b, &(i, _)) in self.wall_history.bond.iter_mut().zip(&self.wall_pairs) {
                 if b.liquid > 0.0 && !keep[i as usize] {
                     liquid[i as usize] += b.liquid;
                     *b = Bond::default();
@@ -170,9 +155,10 @@ impl<S: Space> NeighborList<S> {
 
     /// Total liquid held in bridges [m³] (particle pairs and particle–wall pairs).
     pub fn bridge_liquid(&self) -> f64 {
-        self.bonds
+        self.history
+            .bond
             .iter()
-            .chain(&self.wall_bonds)
+            .chain(&self.wall_history.bond)
             .map(|b| b.liquid)
             .sum()
     }
@@ -180,7 +166,7 @@ impl<S: Space> NeighborList<S> {
     /// Number of liquid bridges (particle pairs, particle–wall pairs).
     pub fn bridge_count(&self) -> (usize, usize) {
         let count = |v: &[Bond]| v.iter().filter(|b| b.liquid > 0.0).count();
-        (count(&self.bonds), count(&self.wall_bonds))
+        (count(&self.history.bond), count(&self.wall_history.bond))
     }
 
     /// Drops the rows, partners and wall candidates of the particles whose `keep` entry is false
@@ -192,8 +178,6 @@ impl<S: Space> NeighborList<S> {
             self.valid = false;
             return;
         }
-        let bonds = self.keeps_bonds && self.bonds.len() == self.partner.len();
-        let mut new_bonds = Vec::new();
         let mut new_slot = vec![u32::MAX; n];
         let mut next = 0u32;
         for (i, &k) in keep.iter().enumerate() {
@@ -202,10 +186,9 @@ impl<S: Space> NeighborList<S> {
                 next += 1;
             }
         }
-        let roll = self.keeps_roll_history && self.roll_history.len() == self.partner.len();
         let mut offsets = Vec::with_capacity(next as usize + 1);
         offsets.push(0u32);
-        let (mut partner, mut history, mut roll_history) = (Vec::new(), Vec::new(), Vec::new());
+        let (mut partner, mut kept) = (Vec::new(), Vec::new());
         for i in 0..n {
             if !keep[i] {
                 continue;
@@ -214,52 +197,24 @@ impl<S: Space> NeighborList<S> {
                 let j = self.partner[k] as usize;
                 if keep[j] {
                     partner.push(new_slot[j]);
-                    history.push(self.history[k]);
-                    if roll {
-                        roll_history.push(self.roll_history[k]);
-                    }
-                    if bonds {
-                        new_bonds.push(self.bonds[k]);
-                    }
+                    kept.push(k);
                 }
             }
             offsets.push(partner.len() as u32);
         }
         self.offsets = offsets;
         self.partner = partner;
-        self.history = history;
-        if roll {
-            self.roll_history = roll_history;
-        }
-        if bonds {
-            self.bonds = new_bonds;
-        }
-        let wbonds = self.keeps_bonds && self.wall_bonds.len() == self.wall_pairs.len();
-        let mut new_wall_bonds = Vec::new();
-        let wroll =
-            self.keeps_roll_history && self.wall_roll_history.len() == self.wall_pairs.len();
+        self.history = self.history.select(&kept);
         let mut pairs = Vec::new();
-        let (mut wh, mut wr) = (Vec::new(), Vec::new());
+        kept.clear();
         for (k, &(i, pi)) in self.wall_pairs.iter().enumerate() {
             if keep[i as usize] {
                 pairs.push((new_slot[i as usize], pi));
-                wh.push(self.wall_history[k]);
-                if wroll {
-                    wr.push(self.wall_roll_history[k]);
-                }
-                if wbonds {
-                    new_wall_bonds.push(self.wall_bonds[k]);
-                }
+                kept.push(k);
             }
         }
         self.wall_pairs = pairs;
-        self.wall_history = wh;
-        if wroll {
-            self.wall_roll_history = wr;
-        }
-        if wbonds {
-            self.wall_bonds = new_wall_bonds;
-        }
+        self.wall_history = self.wall_history.select(&kept);
     }
 
     /// Gives `count` particles appended to the set empty rows, and asks for a rebuild (which
@@ -545,49 +500,12 @@ pub fn rebuild<S: Space>(
             source.push(found);
         }
     }
-    list.history = source
-        .iter()
-        .map(|s| match *s {
-            Some((k, flip)) => {
-                let h = list.history[k];
-                if flip { -h } else { h }
-            }
-            None => S::V::zero(),
-        })
-        .collect();
-    if list.keeps_bonds {
-        let carried = list.bonds.len() == list.partner.len();
-        list.bonds = source
-            .iter()
-            .map(|s| match *s {
-                Some((k, _)) if carried => list.bonds[k],
-                _ => Bond::default(),
-            })
-            .collect();
-    }
-    if list.keeps_roll_history {
-        let carried = list.roll_history.len() == list.partner.len();
-        list.roll_history = source
-            .iter()
-            .map(|s| match *s {
-                Some((k, flip)) if carried => {
-                    let h = list.roll_history[k];
-                    if flip { -h } else { h }
-                }
-                _ => S::A::zero(),
-            })
-            .collect();
-    }
+    list.history = list.history.carried(&source);
     std::mem::swap(&mut list.offsets, &mut scratch.new_offsets);
     std::mem::swap(&mut list.partner, &mut scratch.new_partner);
     // 7. wall candidates
     let mut wall_pairs = Vec::with_capacity(list.wall_pairs.len());
-    let mut wall_hist = Vec::with_capacity(list.wall_pairs.len());
-    let mut wall_roll = Vec::new();
-    let mut wall_bonds = Vec::new();
-    let roll_carried =
-        list.keeps_roll_history && list.wall_roll_history.len() == list.wall_pairs.len();
-    let bonds_carried = list.keeps_bonds && list.wall_bonds.len() == list.wall_pairs.len();
+    let mut wall_source = Vec::with_capacity(list.wall_pairs.len());
     scratch.pos3.clear();
     scratch.pos3.extend(pos.iter().map(|&x| S::to_3(x)));
     walls.candidates(&scratch.pos3, rad, skin, &mut scratch.wall_found);
@@ -599,24 +517,10 @@ pub fn rebuild<S: Space>(
             None
         };
         wall_pairs.push((i, pi));
-        wall_hist.push(found.map_or(S::V::zero(), |p| list.wall_history[p]));
-        if list.keeps_roll_history {
-            wall_roll.push(match found {
-                Some(p) if roll_carried => list.wall_roll_history[p],
-                _ => S::A::zero(),
-            });
-        }
-        if list.keeps_bonds {
-            wall_bonds.push(match found {
-                Some(p) if bonds_carried => list.wall_bonds[p],
-                _ => Bond::default(),
-            });
-        }
+        wall_source.push(found.map(|k| (k, false)));
     }
     list.wall_pairs = wall_pairs;
-    list.wall_history = wall_hist;
-    list.wall_roll_history = wall_roll;
-    list.wall_bonds = wall_bonds;
+    list.wall_history = list.wall_history.carried(&wall_source);
     list.travelled = 0.0;
     list.builds += 1;
     list.valid = true;
@@ -732,7 +636,7 @@ mod tests {
         for i in 0..p.len() {
             for k in l.offsets[i] as usize..l.offsets[i + 1] as usize {
                 let j = l.partner[k] as usize;
-                l.history[k] = tag(p.id[i], p.id[j]);
+                l.history.shear[k] = tag(p.id[i], p.id[j]);
             }
         }
         let before = l.pairs();
@@ -751,7 +655,7 @@ mod tests {
             moved |= p.id[i] != i as u64;
             for k in l.offsets[i] as usize..l.offsets[i + 1] as usize {
                 let j = l.partner[k] as usize;
-                assert_eq!(l.history[k], tag(p.id[i], p.id[j]));
+                assert_eq!(l.history.shear[k], tag(p.id[i], p.id[j]));
             }
         }
         assert!(moved, "the cell sort should have reordered the particles");
@@ -761,7 +665,11 @@ mod tests {
     fn released_bridges_give_their_liquid_back_and_survivors_keep_theirs() {
         let mut p = cloud(200, 4, 6.0);
         let mut l = NeighborList::new(0.3);
-        l.keeps_bonds = true;
+        l.set_history_layout(crate::contact::HistoryLayout {
+            shear: true,
+            bond: true,
+            ..Default::default()
+        });
         let domain = Domain::<Spatial> {
             lo: Vector3::zeros(),
             hi: Vector3::new(6.0, 6.0, 6.0),
@@ -777,7 +685,7 @@ mod tests {
         );
         assert!(l.pairs() > 50);
         // a bridge of 1 m³ on every pair, 1 m³ free liquid per particle
-        for b in &mut l.bonds {
+        for b in &mut l.history.bond {
             b.liquid = 1.0;
         }
         let mut liquid = vec![1.0; p.len()];
@@ -791,12 +699,12 @@ mod tests {
         for i in 0..p.len() {
             for k in l.offsets[i] as usize..l.offsets[i + 1] as usize {
                 let j = l.partner[k] as usize;
-                assert_eq!(l.bonds[k].liquid > 0.0, keep[i] && keep[j]);
+                assert_eq!(l.history.bond[k].liquid > 0.0, keep[i] && keep[j]);
             }
         }
         let kept_bridges = l.bridge_count().0;
         l.compact(&keep);
-        assert_eq!(l.bonds.len(), l.partner.len());
+        assert_eq!(l.history.bond.len(), l.partner.len());
         assert_eq!(l.bridge_count().0, kept_bridges);
     }
 }

@@ -29,8 +29,8 @@
 
 use crate::collision::NeighborList;
 use crate::collision::min_image;
+use crate::contact::MaterialPairTable;
 use crate::contact::NormalLaw;
-use crate::data::MaterialPairTable;
 use crate::data::ParticleSet;
 use crate::math::{Linear, Space};
 use crate::pipeline::ThreadBuffers;
@@ -228,16 +228,16 @@ pub fn observe<S: Space, N: NormalLaw>(
         s.energy += energy;
     };
     // one contact: normal force as the kernel computes it, its non-elastic part's power
-    let contact = |pp: &crate::data::PairParams,
+    let contact = |pp: &crate::contact::PairParams,
                    delta: f64,
                    r_eff: f64,
                    m_eff: f64,
                    vn: f64,
-                   vn_damp: f64|
+                   vn_damp: f64,
+                   hist: f64|
      -> (f64, f64, f64) {
-        let (fel, kn, _) = normal.elastic(pp, delta, r_eff);
-        let cn = pp.eta * (m_eff * kn).sqrt() + pp.beta * kn;
-        let fnm = (fel + cn * vn_damp).max(0.0);
+        let nf = crate::contact::normal_force(normal, pp, delta, r_eff, m_eff, vn_damp, hist);
+        let (fnm, fel) = (nf.force, nf.elastic);
         let a2 = r_eff * delta;
         // Hertz's pressure belongs to the elastic field: from the elastic part of the force
         // (the dashpot's share is not a contact stress and would diverge as δ → 0)
@@ -246,7 +246,13 @@ pub fn observe<S: Space, N: NormalLaw>(
         } else {
             0.0
         };
-        (fnm, p0, (fnm - fel) * vn * dt)
+        let mut absorbed = (fnm - fel) * vn * dt;
+        // a plastic normal law dissipates part of the elastic force's work on loading
+        let plastic = normal.plastic_fraction(pp, delta, hist);
+        if plastic > 0.0 {
+            absorbed += plastic * fel * vn * dt;
+        }
+        (fnm, p0, absorbed)
     };
     for i in 0..p.len() {
         let (a, b) = (list.offsets[i] as usize, list.offsets[i + 1] as usize);
@@ -279,7 +285,8 @@ pub fn observe<S: Space, N: NormalLaw>(
             let vn = (p.velocity[i] - p.velocity[j]).inner(nrm);
             let vn_damp = (vd[i] - vd[j]).inner(nrm);
             let pp = table.get(p.material[i], p.material[j]);
-            let (f, p0, w) = contact(pp, delta, r_eff, m_eff, vn, vn_damp);
+            let hn = list.history.normal.get(k).copied().unwrap_or(0.0);
+            let (f, p0, w) = contact(pp, delta, r_eff, m_eff, vn, vn_damp, hn);
             let ci = cfg
                 .compliance
                 .get(p.material[i] as usize)
@@ -314,7 +321,11 @@ pub fn observe<S: Space, N: NormalLaw>(
         let vn = (p.velocity[i] - S::from_3(h.surface_velocity)).inner(nrm);
         let vn_damp = (vd[i] - S::from_3(h.body_velocity)).inner(nrm);
         let pp = table.get(p.material[i], wall.material);
-        let (f, p0, w) = contact(pp, h.delta, h.r_eff, p.mass[i], vn, vn_damp);
+        let hn = (list.wall_history.normal)
+            .get(h.entry as usize)
+            .copied()
+            .unwrap_or(0.0);
+        let (f, p0, w) = contact(pp, h.delta, h.r_eff, p.mass[i], vn, vn_damp, hn);
         add((x, Partner::Wall(h.wall)), f, p0, w);
     }
     // merge into the open impacts; close the ones not seen in this evaluation

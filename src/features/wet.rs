@@ -131,7 +131,6 @@ pub fn prepare<S: Space>(world: &mut World<S>) -> f64 {
         return 0.0;
     }
     let st = &mut world.state;
-    st.neighbors.keeps_bonds = true;
     let mats: Vec<_> = world
         .materials
         .iter()

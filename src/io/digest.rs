@@ -113,9 +113,12 @@ fn contact_entries<S: Space>(w: &World<S>) -> Vec<Entry> {
     let push = |out: &mut Vec<Entry>,
                 key: (u64, u64),
                 sign: f64,
-                sh: S::V,
-                ro: Option<S::A>,
-                b: Option<crate::contact::Bond>| {
+                (sh, ro, b, nh): (
+        S::V,
+        Option<S::A>,
+        Option<crate::contact::Bond>,
+        Option<f64>,
+    )| {
         let mut words = Vec::new();
         let mut any = sh != S::V::zero();
         for x in v3(S::to_3(sh)) {
@@ -132,9 +135,21 @@ fn contact_entries<S: Space>(w: &World<S>) -> Vec<Entry> {
             words.push(b.liquid.to_bits());
             words.push(b.max_overlap.to_bits());
         }
+        if let Some(x) = nh {
+            any |= x != 0.0;
+            words.push(x.to_bits());
+        }
         if any {
             out.push((key, words));
         }
+    };
+    let record = |h: &crate::contact::ContactHistory<S>, k: usize| {
+        (
+            h.shear.get(k).copied().unwrap_or(S::V::zero()),
+            h.rolling.get(k).copied(),
+            h.bond.get(k).copied(),
+            h.normal.get(k).copied(),
+        )
     };
     if l.valid {
         for i in 0..l.offsets.len().saturating_sub(1) {
@@ -142,18 +157,12 @@ fn contact_entries<S: Space>(w: &World<S>) -> Vec<Entry> {
                 let j = l.partner[k] as usize;
                 let (a, b) = (p.id[i], p.id[j]);
                 let (key, sign) = if a < b { ((a, b), 1.0) } else { ((b, a), -1.0) };
-                let sh = l.history.get(k).copied().unwrap_or(S::V::zero());
-                let ro = l.roll_history.get(k).copied();
-                let bo = l.bonds.get(k).copied();
-                push(&mut out, key, sign, sh, ro, bo);
+                push(&mut out, key, sign, record(&l.history, k));
             }
         }
         for (e, &(i, prim)) in l.wall_pairs.iter().enumerate() {
             let key = (p.id[i as usize], u64::MAX - prim as u64);
-            let sh = l.wall_history.get(e).copied().unwrap_or(S::V::zero());
-            let ro = l.wall_roll_history.get(e).copied();
-            let bo = l.wall_bonds.get(e).copied();
-            push(&mut out, key, 1.0, sh, ro, bo);
+            push(&mut out, key, 1.0, record(&l.wall_history, e));
         }
     }
     out.sort();

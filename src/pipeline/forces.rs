@@ -10,8 +10,10 @@
 //! way for any thread count.
 
 use crate::collision::{NeighborList, min_image};
-use crate::contact::{AdhesionLaw, Bond, NormalLaw, RollingLaw, TangentialLaw};
-use crate::data::MaterialPairTable;
+use crate::contact::{
+    AdhesionLaw, Bond, HistoryBlock, Law, MaterialPairTable, NormalLaw, RollingLaw, Spare,
+    TangentialLaw, Touch,
+};
 use crate::data::ParticleSet;
 use crate::math::{Linear, Space};
 use crate::walls::{Claim, WallContact, WallHit, WallSet};
@@ -58,11 +60,21 @@ enum BondEvent {
     Rupture { i: u32, j: u32, liquid: f64 },
 }
 
-/// What one block of rows saw: contacts, largest overlap ratio and its pair, adhesion power [W].
-type RowStats = (u32, f64, (u32, u32), f64);
+/// What one block of rows saw.
+#[derive(Clone, Copy, Debug, Default)]
+struct RowStats {
+    /// touching pairs
+    contacts: u32,
+    /// largest overlap ratio δ / min(r_i, r_j) [-]
+    max_ratio: f64,
+    /// the pair (slots) with the largest overlap ratio
+    max_pair: (u32, u32),
+    /// power of the adhesive forces [W]
+    adhesion_power: f64,
+}
 
 /// Pair forces of the neighbour-list rows `rows` into `force`/`torque` (indexed by slot);
-/// `hist` is the history of those rows (starting at `offsets[rows.start]`).
+/// `hist` is the history block of those rows.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn pair_rows<
@@ -73,13 +85,11 @@ fn pair_rows<
     A: AdhesionLaw,
     const PERIODIC: bool,
 >(
-    (normal, tangential, rolling, adhesion): (N, T, R, A),
+    law: &Law<N, T, R, A>,
     c: &Cols<'_, S>,
     offsets: &[u32],
     partner: &[u32],
-    hist: &mut [S::V],
-    roll: &mut [S::A],
-    bonds: &mut [Bond],
+    mut hist: HistoryBlock<'_, S>,
     events: &mut Vec<BondEvent>,
     rows: std::ops::Range<usize>,
     force: &mut [S::V],
@@ -90,11 +100,8 @@ fn pair_rows<
 ) -> RowStats {
     let (pos, vel, vpred, omg, rad, mass, mat) =
         (c.pos, c.vel, c.vpred, c.omg, c.rad, c.mass, c.mat);
-    let k0 = offsets[rows.start] as usize;
-    let mut max_ratio = 0.0f64;
-    let mut max_pair = (0u32, 0u32);
-    let mut contacts = 0u32;
-    let mut adhesion_power = 0.0f64;
+    let mut spare = Spare::<S>::default();
+    let mut stats = RowStats::default();
     for i in rows {
         let (a, b) = (offsets[i] as usize, offsets[i + 1] as usize);
         if a == b {
@@ -109,8 +116,8 @@ fn pair_rows<
         let mati = mat[i];
         let mut fi = S::V::zero();
         let mut ti = S::A::zero();
-        for k in a..b {
-            let j = partner[k] as usize;
+        for (k, &j) in (a..b).zip(&partner[a..b]) {
+            let j = j as usize;
             let mut d = pos[j] - xi;
             if PERIODIC {
                 min_image::<S>(&mut d, periods);
@@ -119,121 +126,142 @@ fn pair_rows<
             let rsum = ri + rj;
             let dist2 = d.norm2();
             if dist2 >= rsum * rsum {
-                // a separated pair forgets its shear spring (written only when set, so the
-                // cache lines of the many non-touching candidates stay clean)
-                if T::ACTIVE && hist[k - k0] != S::V::zero() {
-                    hist[k - k0] = S::V::zero();
-                }
-                if R::HISTORY {
-                    roll[k - k0] = S::A::zero();
-                }
-                if A::ACTIVE {
-                    let b = &mut bonds[k - k0];
-                    if b.max_overlap != 0.0 {
-                        b.max_overlap = 0.0;
-                    }
-                    if b.liquid > 0.0 {
-                        let pp = table.get(mati, mat[j]);
-                        let dist = dist2.sqrt();
-                        let nrm = d * (1.0 / dist);
-                        let r_eff = ri * rj / rsum;
-                        let vn = (vpi - vpred[j]).inner(nrm);
-                        match adhesion.bridged(pp, dist - rsum, r_eff, vn, b) {
-                            Some(fa) => {
-                                let f = nrm * fa;
-                                fi += f;
-                                force[j] -= f;
-                                adhesion_power += fa * (vi - vel[j]).inner(nrm);
-                            }
-                            None => {
-                                events.push(BondEvent::Rupture {
-                                    i: i as u32,
-                                    j: j as u32,
-                                    liquid: b.liquid,
-                                });
-                                *b = Bond::default();
-                            }
-                        }
-                    }
+                let h = hist.entry(law, k, &mut spare);
+                if let Some(fa) = separated(law, h, (i, j), d, dist2, rsum, c, table, events) {
+                    let nrm = d * (1.0 / dist2.sqrt());
+                    let f = nrm * fa;
+                    fi += f;
+                    force[j] -= f;
+                    stats.adhesion_power += fa * (vi - vel[j]).inner(nrm);
                 }
                 continue;
             }
-            contacts += 1;
+            stats.contacts += 1;
             let dist = dist2.sqrt();
             let inv_d = 1.0 / dist;
             let nrm = d * inv_d; // from i to j
             let delta = rsum - dist;
             let rmin = ri.min(rj);
-            if delta > max_ratio * rmin {
-                max_ratio = delta / rmin;
-                max_pair = (i as u32, j as u32);
+            if delta > stats.max_ratio * rmin {
+                stats.max_ratio = delta / rmin;
+                stats.max_pair = (i as u32, j as u32);
             }
             let pp = table.get(mati, mat[j]);
             let mj = mass[j];
             // R* = ri rj/(ri + rj) and m* = mi mj/(mi + mj) with one division
             let q = 1.0 / (rsum * (mi + mj));
             let r_eff = ri * rj * (mi + mj) * q;
-            let m_eff = mi * mj * rsum * q;
             let (ai, aj) = (ri - 0.5 * delta, rj - 0.5 * delta);
-            // relative velocity of i's contact point with respect to j's
-            let vrel = vi - vel[j] + S::cross_av(wi * ai + omg[j] * aj, nrm);
-            let vn = vrel.inner(nrm); // > 0 approaching
-            let vn_damp = (vpi - vpred[j]).inner(nrm);
-            let (fel, kn, sqrt_rd) = normal.elastic(pp, delta, r_eff);
-            let visc = pp.eta * (m_eff * kn).sqrt();
-            let cn = visc + pp.beta * kn;
-            let fnm = (fel + cn * vn_damp).max(0.0);
-            let mut f = nrm * (-fnm);
+            let touch = Touch::<S> {
+                normal: nrm,
+                delta,
+                r_eff,
+                r_adhesion: r_eff,
+                m_eff: mi * mj * rsum * q,
+                i_eff: if R::ACTIVE {
+                    1.0 / (c.iinv[i] + c.iinv[j])
+                } else {
+                    0.0
+                },
+                // relative velocity of i's contact point with respect to j's
+                v_rel: vi - vel[j] + S::cross_av(wi * ai + omg[j] * aj, nrm),
+                vn_damp: (vpi - vpred[j]).inner(nrm),
+                w_roll: if R::ACTIVE {
+                    S::roll_part(wi - omg[j], nrm)
+                } else {
+                    S::A::zero()
+                },
+            };
+            let h = hist.entry(law, k, &mut spare);
+            if A::ACTIVE
+                && h.bond.liquid == 0.0
+                && pp.bridge_force > 0.0
+                && !c.liquid.is_empty()
+                && (c.liquid[i] > 0.0 || c.liquid[j] > 0.0)
+            {
+                events.push(BondEvent::Form {
+                    k: k as u32,
+                    i: i as u32,
+                    j: j as u32,
+                });
+            }
+            let out = law.touching(pp, &touch, h, dt);
             if A::ACTIVE {
-                let b = &mut bonds[k - k0];
-                if b.liquid == 0.0
-                    && pp.bridge_force > 0.0
-                    && !c.liquid.is_empty()
-                    && (c.liquid[i] > 0.0 || c.liquid[j] > 0.0)
-                {
-                    events.push(BondEvent::Form {
-                        k: k as u32,
-                        i: i as u32,
-                        j: j as u32,
-                    });
-                }
-                let fa = adhesion.touching(pp, delta, r_eff, b);
-                f += nrm * fa;
-                adhesion_power += fa * vn;
+                stats.adhesion_power += out.adhesion * out.vn;
             }
             if T::ACTIVE {
-                let vt = vrel - nrm * vn;
-                let kt = normal.shear_stiffness(pp, sqrt_rd);
-                // η √(m* k_t) = η √(m* k_n) √(k_t/k_n), the ratio being a pair constant
-                let ct = visc * pp.sqrt_kt_kn + pp.beta * kt;
-                let ft = tangential.force(pp, kt, ct, fnm, vt, nrm, &mut hist[k - k0], dt);
-                f += ft;
-                let tq = S::cross_vv(nrm, ft);
+                let tq = S::cross_vv(nrm, out.tangential);
                 ti += tq * ai;
                 torque[j] += tq * aj;
             }
             if R::ACTIVE {
-                let w_roll = S::roll_part(wi - omg[j], nrm);
-                let i_eff = 1.0 / (c.iinv[i] + c.iinv[j]);
-                let mut spare = S::A::zero();
-                let h = if R::HISTORY {
-                    let h = &mut roll[k - k0];
-                    *h = S::roll_part(*h, nrm);
-                    h
-                } else {
-                    &mut spare
-                };
-                let mr = rolling.torque(pp.rolling_friction, fnm, kn, r_eff, w_roll, i_eff, h, dt);
-                ti += mr;
-                torque[j] -= mr;
+                ti += out.rolling;
+                torque[j] -= out.rolling;
             }
-            fi += f;
-            force[j] -= f;
+            fi += out.force;
+            force[j] -= out.force;
         }
         force[i] += fi;
         torque[i] += ti;
     }
-    (contacts, max_ratio, max_pair, adhesion_power)
+    stats
+}
+
+/// A candidate pair (i, j) that does not touch, at offset `d` (from i to j, squared length
+/// `dist2` [m²], radii summing to `rsum` [m]): forgets the contact's history and, for a liquid
+/// bridge, returns its attractive force [N] along `d` (or records its rupture in `events`).
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn separated<S: Space, N: NormalLaw, T: TangentialLaw, R: RollingLaw, A: AdhesionLaw>(
+    law: &Law<N, T, R, A>,
+    h: crate::contact::HistoryMut<'_, S>,
+    (i, j): (usize, usize),
+    d: S::V,
+    dist2: f64,
+    rsum: f64,
+    c: &Cols<'_, S>,
+    table: &MaterialPairTable,
+    events: &mut Vec<BondEvent>,
+) -> Option<f64> {
+    // a separated pair forgets its history (written only when set, so the cache lines of the
+    // many non-touching candidates stay clean)
+    if T::ACTIVE && *h.shear != S::V::zero() {
+        *h.shear = S::V::zero();
+    }
+    if R::HISTORY {
+        *h.rolling = S::A::zero();
+    }
+    if N::HISTORY && *h.normal != 0.0 {
+        *h.normal = 0.0;
+    }
+    if !A::ACTIVE {
+        return None;
+    }
+    let b = h.bond;
+    if b.max_overlap != 0.0 {
+        b.max_overlap = 0.0;
+    }
+    if b.liquid <= 0.0 {
+        return None;
+    }
+    let pp = table.get(c.mat[i], c.mat[j]);
+    let (ri, rj) = (c.rad[i], c.rad[j]);
+    let dist = dist2.sqrt();
+    let nrm = d * (1.0 / dist);
+    let r_eff = ri * rj / rsum;
+    let vn = (c.vpred[i] - c.vpred[j]).inner(nrm);
+    match law.adhesion.bridged(pp, dist - rsum, r_eff, vn, b) {
+        Some(fa) => Some(fa),
+        None => {
+            events.push(BondEvent::Rupture {
+                i: i as u32,
+                j: j as u32,
+                liquid: b.liquid,
+            });
+            *b = Bond::default();
+            None
+        }
+    }
 }
 
 /// Per-thread accumulators of the parallel pair loop (pipeline scratch).
@@ -337,7 +365,7 @@ pub fn contact_forces<
     A: AdhesionLaw,
     const PERIODIC: bool,
 >(
-    (normal, tangential, rolling, adhesion): (N, T, R, A),
+    law: Law<N, T, R, A>,
     p: &mut ParticleSet<S>,
     vn_eval: Option<&[S::V]>,
     list: &mut NeighborList<S>,
@@ -363,26 +391,20 @@ pub fn contact_forces<
     };
     let (offsets, partner) = (&list.offsets, &list.partner);
     let threads = threads.clamp(1, 64).min(n.max(1));
-    let laws = (normal, tangential, rolling, adhesion);
     if A::ACTIVE {
         buffers.events.resize_with(threads, Vec::new);
         for e in &mut buffers.events {
             e.clear();
         }
-        if list.bonds.len() != partner.len() {
-            list.bonds.resize(partner.len(), Bond::default());
-        }
     }
-    let (contacts, mut max_ratio, mut max_pair, mut adhesion_power) = if threads == 1 {
+    let stats = if threads == 1 {
         let mut spare = Vec::new();
         pair_rows::<S, N, T, R, A, PERIODIC>(
-            laws,
+            &law,
             &cols,
             offsets,
             partner,
-            &mut list.history,
-            &mut list.roll_history,
-            &mut list.bonds,
+            list.history.block(),
             buffers.events.first_mut().unwrap_or(&mut spare),
             0..n,
             &mut p.force,
@@ -406,47 +428,17 @@ pub fn contact_forces<
         bounds.push(n);
         buffers.force.resize_with(threads, Vec::new);
         buffers.torque.resize_with(threads, Vec::new);
-        // split the history into the blocks' contiguous ranges
-        let mut hist_blocks: Vec<&mut [S::V]> = Vec::with_capacity(threads);
-        let mut rest: &mut [S::V] = &mut list.history;
-        for t in 0..threads {
-            let len = (offsets[bounds[t + 1]] - offsets[bounds[t]]) as usize;
-            let (head, tail) = std::mem::take(&mut rest).split_at_mut(len);
-            hist_blocks.push(head);
-            rest = tail;
-        }
-        let mut roll_blocks: Vec<&mut [S::A]> = Vec::with_capacity(threads);
-        let mut rest_r: &mut [S::A] = &mut list.roll_history;
-        for t in 0..threads {
-            let len = if R::HISTORY {
-                (offsets[bounds[t + 1]] - offsets[bounds[t]]) as usize
-            } else {
-                0
-            };
-            let (head, tail) = std::mem::take(&mut rest_r).split_at_mut(len);
-            roll_blocks.push(head);
-            rest_r = tail;
-        }
-        let mut bond_blocks: Vec<&mut [Bond]> = Vec::with_capacity(threads);
-        let mut rest_b: &mut [Bond] = &mut list.bonds;
-        for t in 0..threads {
-            let len = if A::ACTIVE {
-                (offsets[bounds[t + 1]] - offsets[bounds[t]]) as usize
-            } else {
-                0
-            };
-            let (head, tail) = std::mem::take(&mut rest_b).split_at_mut(len);
-            bond_blocks.push(head);
-            rest_b = tail;
-        }
+        // the history in the blocks' contiguous ranges
+        let lens: Vec<usize> = (0..threads)
+            .map(|t| (offsets[bounds[t + 1]] - offsets[bounds[t]]) as usize)
+            .collect();
+        let hist_blocks = list.history.blocks(&lens);
         buffers.events.resize_with(threads, Vec::new);
-        let mut results: Vec<RowStats> = vec![(0, 0.0, (0, 0), 0.0); threads];
-        let cols_ref = &cols;
+        let mut results: Vec<RowStats> = vec![RowStats::default(); threads];
+        let (cols_ref, law_ref) = (&cols, &law);
         rayon::scope(|s| {
-            for (((((((hist, roll), bond), ev), fbuf), tbuf), res), t) in hist_blocks
+            for (((((hist, ev), fbuf), tbuf), res), t) in hist_blocks
                 .into_iter()
-                .zip(roll_blocks)
-                .zip(bond_blocks)
                 .zip(buffers.events.iter_mut())
                 .zip(buffers.force.iter_mut())
                 .zip(buffers.torque.iter_mut())
@@ -460,8 +452,8 @@ pub fn contact_forces<
                     tbuf.clear();
                     tbuf.resize(n, S::A::zero());
                     *res = pair_rows::<S, N, T, R, A, PERIODIC>(
-                        laws, cols_ref, offsets, partner, hist, roll, bond, ev, rows, fbuf, tbuf,
-                        table, periods, dt,
+                        law_ref, cols_ref, offsets, partner, hist, ev, rows, fbuf, tbuf, table,
+                        periods, dt,
                     );
                 });
             }
@@ -474,23 +466,29 @@ pub fn contact_forces<
                 *q += *b;
             }
         }
-        let mut agg = (0u32, 0.0f64, (0u32, 0u32), 0.0f64);
+        let mut agg = RowStats::default();
         for r in results {
-            agg.0 += r.0;
-            if r.1 > agg.1 {
-                agg.1 = r.1;
-                agg.2 = r.2;
+            agg.contacts += r.contacts;
+            if r.max_ratio > agg.max_ratio {
+                agg.max_ratio = r.max_ratio;
+                agg.max_pair = r.max_pair;
             }
-            agg.3 += r.3;
+            agg.adhesion_power += r.adhesion_power;
         }
         agg
     };
+    let (contacts, mut max_ratio, mut max_pair, mut adhesion_power) = (
+        stats.contacts,
+        stats.max_ratio,
+        stats.max_pair,
+        stats.adhesion_power,
+    );
     let reach = list.reach;
     if A::ACTIVE && !p.liquid.is_empty() {
         for ev in &buffers.events {
             apply_bond_events(
                 ev,
-                &mut list.bonds,
+                &mut list.history.bond,
                 &mut p.liquid,
                 &p.material,
                 table,
@@ -527,12 +525,8 @@ pub fn contact_forces<
         buffers.reach_radius.clear();
         buffers.reach_radius.extend(rad.iter().map(|r| r + reach));
     }
-    if A::ACTIVE && list.wall_bonds.len() != list.wall_pairs.len() {
-        list.wall_bonds
-            .resize(list.wall_pairs.len(), Bond::default());
-    }
     {
-        let wh = &list.wall_history;
+        let wh = &list.wall_history.shear;
         let touching = |e: usize| T::ACTIVE && wh[e] != S::V::zero();
         walls.resolve::<S>(
             &list.wall_pairs,
@@ -555,50 +549,35 @@ pub fn contact_forces<
         buffers.hits.len() as u32
     };
     let mut wall_power = 0.0f64;
+    let wh = &mut list.wall_history;
     // history hand-over first (a released mesh entry's spring moves to the new contact)
     for h in &buffers.hits {
         if h.inherit != u32::MAX {
-            let (e, j) = (h.entry as usize, h.inherit as usize);
-            if T::ACTIVE {
-                list.wall_history[e] = list.wall_history[j];
-                list.wall_history[j] = S::V::zero();
-            }
-            if R::HISTORY {
-                list.wall_roll_history[e] = list.wall_roll_history[j];
-                list.wall_roll_history[j] = S::A::zero();
-            }
-            if A::ACTIVE {
-                list.wall_bonds[e] = list.wall_bonds[j];
-                list.wall_bonds[j] = Bond::default();
-            }
+            wh.hand_over(h.inherit as usize, h.entry as usize);
         }
     }
     // entries without a contact lose their history (a bridge's liquid goes back to its particle)
-    if T::ACTIVE || R::HISTORY || A::ACTIVE {
+    if T::ACTIVE || R::HISTORY || A::ACTIVE || N::HISTORY {
         let mut next = buffers.hits.iter().map(|h| h.entry as usize).peekable();
         for e in 0..list.wall_pairs.len() {
             if next.peek() == Some(&e) {
                 next.next();
                 continue;
             }
-            if T::ACTIVE {
-                list.wall_history[e] = S::V::zero();
-            }
-            if R::HISTORY {
-                list.wall_roll_history[e] = S::A::zero();
-            }
             if A::ACTIVE {
-                let b = &mut list.wall_bonds[e];
+                let b = &wh.bond[e];
                 if b.liquid > 0.0 {
                     let i = list.wall_pairs[e].0 as usize;
                     if let Some(l) = liquid.get_mut(i) {
                         *l += b.liquid;
                     }
                 }
-                *b = Bond::default();
             }
+            wh.forget(e);
         }
     }
+    let mut spare = Spare::<S>::default();
+    let mut block = wh.block();
     for h in &buffers.hits {
         let k = h.entry as usize;
         let i = h.particle as usize;
@@ -606,20 +585,24 @@ pub fn contact_forces<
         let wall = &mut walls.walls[h.wall as usize];
         let nrm = S::from_3(h.normal); // from particle to wall
         let delta = if widened { h.delta - reach } else { h.delta };
+        let hist = block.entry(&law, k, &mut spare);
         if A::ACTIVE && delta <= 0.0 {
             // within a bridge's reach, not touching
             if T::ACTIVE {
-                list.wall_history[k] = S::V::zero();
+                *hist.shear = S::V::zero();
             }
             if R::HISTORY {
-                list.wall_roll_history[k] = S::A::zero();
+                *hist.rolling = S::A::zero();
             }
-            let b = &mut list.wall_bonds[k];
+            if N::HISTORY {
+                *hist.normal = 0.0;
+            }
+            let b = hist.bond;
             b.max_overlap = 0.0;
             if b.liquid > 0.0 {
                 let pp = table.get(mat[i], wall.material);
                 let vn = (vpred[i] - S::from_3(h.body_velocity)).inner(nrm);
-                match adhesion.bridged(pp, -delta, ri, vn, b) {
+                match law.adhesion.bridged(pp, -delta, ri, vn, b) {
                     Some(fa) => {
                         let f = nrm * fa;
                         force[i] += f;
@@ -656,53 +639,44 @@ pub fn contact_forces<
         let ai = ri - delta;
         // the wall's material at the contact moves with the wall and its surface (a belt)
         let v_wall = S::from_3(h.surface_velocity);
-        let vrel = vel[i] - v_wall + S::cross_av(omg[i] * ai, nrm);
-        let vn = vrel.inner(nrm);
-        let vn_damp = (vpred[i] - S::from_3(h.body_velocity)).inner(nrm);
-        let (fel, kn, sqrt_rd) = normal.elastic(pp, delta, h.r_eff);
-        let m_eff = mass[i];
-        let visc = pp.eta * (m_eff * kn).sqrt();
-        let cn = visc + pp.beta * kn;
-        let fnm = (fel + cn * vn_damp).max(0.0);
-        let mut f = nrm * (-fnm);
-        if A::ACTIVE {
-            let b = &mut list.wall_bonds[k];
-            if b.liquid == 0.0 && pp.bridge_force > 0.0 && liquid.get(i).is_some_and(|&l| l > 0.0) {
-                // a wall brings no liquid: the bridge draws the fraction φ of the particle's
-                let take =
-                    (pp.bridge_fraction * liquid[i]).min(volume_cap(reach, pp.rupture_factor));
-                if take > 0.0 {
-                    liquid[i] -= take;
-                    b.liquid = take;
-                }
+        let touch = Touch::<S> {
+            normal: nrm,
+            delta,
+            r_eff: h.r_eff,
+            r_adhesion: ri,
+            m_eff: mass[i],
+            i_eff: if R::ACTIVE { 1.0 / p_iinv[i] } else { 0.0 },
+            v_rel: vel[i] - v_wall + S::cross_av(omg[i] * ai, nrm),
+            vn_damp: (vpred[i] - S::from_3(h.body_velocity)).inner(nrm),
+            w_roll: if R::ACTIVE {
+                S::roll_part(omg[i], nrm)
+            } else {
+                S::A::zero()
+            },
+        };
+        if A::ACTIVE
+            && hist.bond.liquid == 0.0
+            && pp.bridge_force > 0.0
+            && liquid.get(i).is_some_and(|&l| l > 0.0)
+        {
+            // a wall brings no liquid: the bridge draws the fraction φ of the particle's
+            let take = (pp.bridge_fraction * liquid[i]).min(volume_cap(reach, pp.rupture_factor));
+            if take > 0.0 {
+                liquid[i] -= take;
+                hist.bond.liquid = take;
             }
-            let fa = adhesion.touching(pp, delta, ri, b);
-            f += nrm * fa;
-            adhesion_power += fa * vn;
         }
-        let mut couple = S::A::zero();
+        let out = law.touching(pp, &touch, hist, dt);
+        if A::ACTIVE {
+            adhesion_power += out.adhesion * out.vn;
+        }
         if T::ACTIVE {
-            let vt = vrel - nrm * vn;
-            let kt = normal.shear_stiffness(pp, sqrt_rd);
-            let ct = visc * pp.sqrt_kt_kn + pp.beta * kt;
-            let ft = tangential.force(pp, kt, ct, fnm, vt, nrm, &mut list.wall_history[k], dt);
-            f += ft;
-            torque[i] += S::cross_vv(nrm, ft) * ai;
+            torque[i] += S::cross_vv(nrm, out.tangential) * ai;
         }
         if R::ACTIVE {
-            let w_roll = S::roll_part(omg[i], nrm);
-            let i_eff = 1.0 / p_iinv[i];
-            let mut spare = S::A::zero();
-            let hr = if R::HISTORY {
-                let hr = &mut list.wall_roll_history[k];
-                *hr = S::roll_part(*hr, nrm);
-                hr
-            } else {
-                &mut spare
-            };
-            couple = rolling.torque(pp.rolling_friction, fnm, kn, h.r_eff, w_roll, i_eff, hr, dt);
-            torque[i] += couple;
+            torque[i] += out.rolling;
         }
+        let f = out.force;
         force[i] += f;
         let f3 = S::to_3(f);
         wall.force -= f3;
@@ -715,7 +689,7 @@ pub fn contact_forces<
                 overlap: delta,
             });
         }
-        wall.torque -= (h.point - wall.pose.center()).cross(&f3) + S::ang_to_3(couple);
+        wall.torque -= (h.point - wall.pose.center()).cross(&f3) + S::ang_to_3(out.rolling);
         wall_power += f.inner(v_wall);
     }
     walls.contact_log = log;
@@ -727,9 +701,10 @@ pub fn contact_forces<
     st
 }
 
-/// Elastic energy stored in all contacts [J]: normal spring plus shear spring `½ k_t |ξ|²`.
-pub fn elastic_energy<S: Space, N: NormalLaw>(
-    normal: N,
+/// Elastic energy stored in all contacts [J]: the normal law's recoverable energy plus the
+/// shear spring's `½ k_t |ξ|²` ([`Law::stored_energy`]).
+pub fn elastic_energy<S: Space, N: NormalLaw, T: TangentialLaw, R: RollingLaw, A: AdhesionLaw>(
+    law: &Law<N, T, R, A>,
     p: &ParticleSet<S>,
     list: &NeighborList<S>,
     walls: &WallSet,
@@ -737,6 +712,9 @@ pub fn elastic_energy<S: Space, N: NormalLaw>(
     periods: &[f64; 3],
     periodic: bool,
 ) -> f64 {
+    let normal_hist = |h: &crate::contact::ContactHistory<S>, k: usize| {
+        if N::HISTORY { h.normal[k] } else { 0.0 }
+    };
     let mut e = 0.0;
     for i in 0..p.len() {
         for k in list.offsets[i] as usize..list.offsets[i + 1] as usize {
@@ -751,9 +729,10 @@ pub fn elastic_energy<S: Space, N: NormalLaw>(
                 let pp = table.get(p.material[i], p.material[j]);
                 let r_eff = p.radius[i] * p.radius[j] / rsum;
                 let delta = rsum - dist;
-                e += normal.energy(pp, delta, r_eff);
-                let (_, _, s) = normal.elastic(pp, delta, r_eff);
-                e += 0.5 * normal.shear_stiffness(pp, s) * list.history[k].norm2();
+                let hn = normal_hist(&list.history, k);
+                let (en, et) = law.stored_energy(pp, delta, r_eff, hn, list.history.shear[k]);
+                e += en;
+                e += et;
             }
         }
     }
@@ -771,9 +750,11 @@ pub fn elastic_energy<S: Space, N: NormalLaw>(
         let i = h.particle as usize;
         let r = h.r_eff;
         let pp = table.get(p.material[i], walls.walls[h.wall as usize].material);
-        e += normal.energy(pp, h.delta, r);
-        let (_, _, s) = normal.elastic(pp, h.delta, r);
-        e += 0.5 * normal.shear_stiffness(pp, s) * list.wall_history[h.entry as usize].norm2();
+        let k = h.entry as usize;
+        let hn = normal_hist(&list.wall_history, k);
+        let (en, et) = law.stored_energy(pp, h.delta, r, hn, list.wall_history.shear[k]);
+        e += en;
+        e += et;
     }
     e
 }

@@ -93,7 +93,7 @@ pub enum CheckpointError {
     },
 }
 
-const MAGIC: &[u8; 8] = b"DEMETER1";
+const MAGIC: &[u8; 8] = b"DEMETER2";
 
 #[derive(Serialize, Deserialize)]
 #[serde(bound = "")]
@@ -606,6 +606,12 @@ impl Simulation {
             c.state
                 .validate(w.materials.len())
                 .map_err(CheckpointError::Format)?;
+            if c.state.neighbors.history.layout() != w.contact.history_layout() {
+                return Err(CheckpointError::Format(
+                    "the checkpoint's contact history does not match the scene's contact law"
+                        .into(),
+                ));
+            }
             let (f, cfg) = (&c.state.flow, &w.flow);
             let (ni, nd, np) = (cfg.inserts.len(), cfg.deletes.len(), cfg.planes.len());
             let flow_ok = !f.started

@@ -23,8 +23,10 @@
 //! ([`ADHESIVE_SAFETY_FRACTION`] in a scene with adhesive pairs).
 
 use crate::collision::{NeighborList, rebuild};
-use crate::contact::{NormalKind, TangentialKind};
-use crate::data::PairParams;
+use crate::contact::PairParams;
+use crate::contact::{
+    AdhesionLaw, Law, LawVisitor, NormalKind, NormalLaw, RollingLaw, TangentialKind, TangentialLaw,
+};
 use crate::math::{Linear, Space};
 use crate::pipeline::World;
 
@@ -177,6 +179,21 @@ fn assembly_bound<S: Space>(
     (w2, contacts)
 }
 
+/// [`assembly_bound`] with the stiffnesses of the scene's law ([`Law::stiffness_bound`]).
+struct LawBound<'a, S: Space>(&'a World<S>);
+
+impl<S: Space> LawVisitor for LawBound<'_, S> {
+    type Output = (f64, usize);
+    fn visit<N: NormalLaw, T: TangentialLaw, R: RollingLaw, A: AdhesionLaw>(
+        self,
+        law: Law<N, T, R, A>,
+    ) -> (f64, usize) {
+        assembly_bound(self.0, |pp, delta, r_eff| {
+            law.stiffness_bound(pp, delta, r_eff)
+        })
+    }
+}
+
 /// Factor by which contact damping lowers the central-difference limit of an oscillator:
 /// `Δt < (2/ω)(√(1+ζ²) − ζ)` for damping ratio ζ (Belytschko, Liu & Moran 2000, §6.3).
 pub fn damping_factor(zeta: f64) -> f64 {
@@ -215,10 +232,21 @@ pub fn critical_step<S: Space>(w: &World<S>) -> CriticalStep {
     let eta_max = w.pairs.entries().iter().map(|e| e.eta).fold(0.0, f64::max);
     let beta_max = w.pairs.entries().iter().map(|e| e.beta).fold(0.0, f64::max);
     let factor = |omega: f64| damping_factor(0.5 * eta_max + 0.5 * beta_max * omega);
+    // the contacts present, each with the law's largest stiffnesses
+    let (assembly, contacts) = w.contact.dispatch(LawBound(w));
     match w.contact.normal {
-        NormalKind::Linear { kn, ks } => {
+        NormalKind::Linear { kn, ks } | NormalKind::WaltonBraun { kn, ks } => {
             let ks = if shear_on { ks } else { 0.0 };
-            let (assembly, contacts) = assembly_bound(w, |_, _, _| (kn, ks));
+            // the stiffest branch of any pair (Walton–Braun: the unloading stiffness)
+            let kn = match w.contact.normal {
+                NormalKind::WaltonBraun { .. } => w
+                    .pairs
+                    .entries()
+                    .iter()
+                    .map(|e| e.kn_unload)
+                    .fold(kn, f64::max),
+                _ => kn,
+            };
             let (a, b) = rows(kn, ks, ml, il, rl, Some((ml, il, rl)));
             let mut single = a.max(b);
             if !wall_mats.is_empty() {
@@ -253,11 +281,6 @@ pub fn critical_step<S: Space>(w: &World<S>) -> CriticalStep {
             out.dt = tr;
             out.method = "Rayleigh time";
             // compressed contacts present now: Gershgorin with the tangent stiffnesses
-            let (assembly, contacts) = assembly_bound(w, |pp, delta, r_eff| {
-                let s = (r_eff * delta).sqrt();
-                let kt = if shear_on { 8.0 * pp.g_star * s } else { 0.0 };
-                (2.0 * pp.e_star * s, kt)
-            });
             out.contacts = contacts;
             if assembly > 0.0 {
                 let f = factor(assembly.sqrt());

@@ -7,12 +7,11 @@
 
 use crate::collision::{Domain, GridScratch, NeighborList, rebuild};
 use crate::contact::{
-    AdhesionKind, ConstantTorque, ContactModel, ElasticPlasticSpring, HertzNormal, LinearNormal,
-    NoAdhesion, NoFriction, NoRolling, NormalKind, RollingKind, ShearSpring, TangentialKind,
-    WetCohesive,
+    AdhesionLaw, ContactModel, Law, LawVisitor, MaterialPairTable, NormalLaw, NormalVisitor,
+    RollingLaw, TangentialLaw,
 };
+use crate::data::MaterialSet;
 use crate::data::ParticleSet;
-use crate::data::{MaterialPairTable, MaterialSet};
 use crate::features::{FlowConfig, FlowState, Tally};
 use crate::math::{Linear, Space};
 use crate::pipeline::Integrator;
@@ -200,22 +199,19 @@ impl<S: Space> WorldState<S> {
                 return Err("neighbour list offsets do not match the particles".into());
             }
             if l.offsets.last().copied().unwrap_or(0) as usize != l.partner.len()
-                || l.history.len() != l.partner.len()
                 || l.partner.iter().any(|&j| j as usize >= n)
             {
                 return Err("neighbour list partners out of range".into());
             }
-            if l.keeps_roll_history
-                && (l.roll_history.len() != l.partner.len()
-                    || l.wall_roll_history.len() != l.wall_pairs.len())
-            {
-                return Err("rolling history does not match the neighbour list".into());
+            l.history.validate(l.partner.len())?;
+            l.wall_history.validate(l.wall_pairs.len())?;
+            if l.history.layout() != l.wall_history.layout() {
+                return Err("pair and wall contact histories have different layouts".into());
             }
             let prims = self.walls.prims.len();
-            if l.wall_history.len() != l.wall_pairs.len()
-                || l.wall_pairs
-                    .iter()
-                    .any(|&(i, pi)| pi as usize >= prims || i as usize >= n)
+            if l.wall_pairs
+                .iter()
+                .any(|&(i, pi)| pi as usize >= prims || i as usize >= n)
                 || l.wall_pairs.windows(2).any(|w| w[0] >= w[1])
             {
                 return Err("wall candidate list out of range".into());
@@ -229,13 +225,6 @@ impl<S: Space> WorldState<S> {
         }
         if !p.liquid.is_empty() && p.liquid.len() != n {
             return Err("liquid column does not match the particles".into());
-        }
-        if l.valid
-            && l.keeps_bonds
-            && ((!l.bonds.is_empty() && l.bonds.len() != l.partner.len())
-                || (!l.wall_bonds.is_empty() && l.wall_bonds.len() != l.wall_pairs.len()))
-        {
-            return Err("bond columns do not match the neighbour list".into());
         }
         if self.clump_loads.len() != self.clumps.len() {
             return Err("clump loads do not match the clumps".into());
@@ -488,7 +477,7 @@ impl<S: Space> World<S> {
                 walls,
                 neighbors: {
                     let mut l = NeighborList::new(skin);
-                    l.keeps_roll_history = contact.rolling == RollingKind::ElasticPlasticSpring;
+                    l.set_history_layout(contact.history_layout());
                     l
                 },
                 time: 0.0,
@@ -546,97 +535,99 @@ impl<S: Space> World<S> {
         let ev = predicted.then_some(&self.pipeline.vel_eval[..]);
         let threads = self.config.threads;
         let bufs = &mut self.pipeline.thread_buffers;
-        macro_rules! go_a {
-            ($n:expr, $t:expr, $r:expr, $a:expr) => {
-                if periodic {
-                    contact_forces::<S, _, _, _, _, true>(
-                        ($n, $t, $r, $a),
-                        p,
-                        ev,
-                        l,
-                        w,
-                        tb,
-                        &periods,
-                        dt,
-                        threads,
-                        bufs,
-                    )
+        struct Forces<'a, S: Space> {
+            p: &'a mut ParticleSet<S>,
+            ev: Option<&'a [S::V]>,
+            l: &'a mut NeighborList<S>,
+            w: &'a mut WallSet,
+            tb: &'a MaterialPairTable,
+            periods: [f64; 3],
+            periodic: bool,
+            dt: f64,
+            threads: usize,
+            bufs: &'a mut crate::pipeline::ThreadBuffers<S>,
+        }
+        impl<S: Space> LawVisitor for Forces<'_, S> {
+            type Output = ContactStats;
+            fn visit<N: NormalLaw, T: TangentialLaw, R: RollingLaw, A: AdhesionLaw>(
+                self,
+                law: Law<N, T, R, A>,
+            ) -> ContactStats {
+                let f = if self.periodic {
+                    contact_forces::<S, N, T, R, A, true>
                 } else {
-                    contact_forces::<S, _, _, _, _, false>(
-                        ($n, $t, $r, $a),
-                        p,
-                        ev,
-                        l,
-                        w,
-                        tb,
-                        &periods,
-                        dt,
-                        threads,
-                        bufs,
-                    )
-                }
-            };
-        }
-        macro_rules! go {
-            ($n:expr, $t:expr, $r:expr) => {
-                match self.contact.adhesion {
-                    AdhesionKind::None => go_a!($n, $t, $r, NoAdhesion),
-                    AdhesionKind::WetCohesive => go_a!($n, $t, $r, WetCohesive),
-                }
-            };
-        }
-        macro_rules! with_rolling {
-            ($n:expr, $t:expr) => {
-                match self.contact.rolling {
-                    RollingKind::None => go!($n, $t, NoRolling),
-                    RollingKind::ConstantTorque => go!($n, $t, ConstantTorque),
-                    RollingKind::ElasticPlasticSpring => go!($n, $t, ElasticPlasticSpring),
-                }
-            };
-        }
-        match (self.contact.normal, self.contact.tangential) {
-            (NormalKind::Linear { .. }, TangentialKind::None) => {
-                with_rolling!(LinearNormal, NoFriction)
-            }
-            (NormalKind::Linear { .. }, TangentialKind::Spring) => {
-                with_rolling!(LinearNormal, ShearSpring)
-            }
-            (NormalKind::Hertz, TangentialKind::None) => with_rolling!(HertzNormal, NoFriction),
-            (NormalKind::Hertz, TangentialKind::Spring) => {
-                with_rolling!(HertzNormal, ShearSpring)
+                    contact_forces::<S, N, T, R, A, false>
+                };
+                f(
+                    law,
+                    self.p,
+                    self.ev,
+                    self.l,
+                    self.w,
+                    self.tb,
+                    &self.periods,
+                    self.dt,
+                    self.threads,
+                    self.bufs,
+                )
             }
         }
+        self.contact.dispatch(Forces {
+            p,
+            ev,
+            l,
+            w,
+            tb,
+            periods,
+            periodic,
+            dt,
+            threads,
+            bufs,
+        })
     }
 
     /// Impacts of fruit in the last force evaluation at time `t` [s] (see [`crate::features`]).
     fn observe_impacts(&mut self, predicted: bool, t: f64) {
         let periods = self.config.domain.periods();
         let per = self.config.domain.any_periodic().then_some(&periods);
+        struct Observe<'a, S: Space> {
+            world: &'a World<S>,
+            bruise: &'a mut crate::features::BruiseState,
+            ev: Option<&'a [S::V]>,
+            per: Option<&'a [f64; 3]>,
+            t: f64,
+        }
+        impl<S: Space> NormalVisitor for Observe<'_, S> {
+            type Output = ();
+            fn visit<N: NormalLaw>(self, normal: N) {
+                let (w, st) = (self.world, &self.world.state);
+                crate::features::observe::<S, N>(
+                    normal,
+                    &w.bruising,
+                    self.bruise,
+                    &st.particles,
+                    self.ev,
+                    &st.neighbors,
+                    &w.pipeline.thread_buffers,
+                    &st.walls,
+                    &w.pairs,
+                    self.per,
+                    self.t,
+                    w.config.dt,
+                )
+            }
+        }
+        let mut bruise = std::mem::take(&mut self.state.bruise);
         let ev = (predicted && self.pipeline.vel_eval.len() == self.state.particles.len())
             .then_some(&self.pipeline.vel_eval[..]);
-        let st = &mut self.state;
-        macro_rules! go {
-            ($n:expr) => {
-                crate::features::observe::<S, _>(
-                    $n,
-                    &self.bruising,
-                    &mut st.bruise,
-                    &st.particles,
-                    ev,
-                    &st.neighbors,
-                    &self.pipeline.thread_buffers,
-                    &st.walls,
-                    &self.pairs,
-                    per,
-                    t,
-                    self.config.dt,
-                )
-            };
-        }
-        match self.contact.normal {
-            NormalKind::Linear { .. } => go!(LinearNormal),
-            NormalKind::Hertz => go!(HertzNormal),
-        }
+        self.contact.dispatch_normal(Observe {
+            world: self,
+            bruise: &mut bruise,
+            ev,
+            per,
+            t,
+        });
+        self.state.bruise = bruise;
     }
 
     /// Evaluates the contact forces at the current state without advancing time (rebuilding
@@ -1306,27 +1297,26 @@ impl<S: Space> World<S> {
         }
         let periods = self.config.domain.periods();
         let periodic = self.config.domain.any_periodic();
-        let st = &self.state;
-        match self.contact.normal {
-            NormalKind::Linear { .. } => elastic_energy(
-                LinearNormal,
-                &st.particles,
-                &st.neighbors,
-                &st.walls,
-                &self.pairs,
-                &periods,
-                periodic,
-            ),
-            NormalKind::Hertz => elastic_energy(
-                HertzNormal,
-                &st.particles,
-                &st.neighbors,
-                &st.walls,
-                &self.pairs,
-                &periods,
-                periodic,
-            ),
+        struct Energy<'a, S: Space>(&'a World<S>, [f64; 3], bool);
+        impl<S: Space> LawVisitor for Energy<'_, S> {
+            type Output = f64;
+            fn visit<N: NormalLaw, T: TangentialLaw, R: RollingLaw, A: AdhesionLaw>(
+                self,
+                law: Law<N, T, R, A>,
+            ) -> f64 {
+                let (w, st) = (self.0, &self.0.state);
+                elastic_energy(
+                    &law,
+                    &st.particles,
+                    &st.neighbors,
+                    &st.walls,
+                    &w.pairs,
+                    &self.1,
+                    self.2,
+                )
+            }
         }
+        self.contact.dispatch(Energy(self, periods, periodic))
     }
 
     /// Gravitational potential energy −Σ m g·x [J].

@@ -1483,7 +1483,7 @@ impl Scene {
         // material; they come first, so a [[pairs]] entry of the same pair wins
         let mut all_overrides = self.boundary_overrides(&mats, &boundary_values, &walls)?;
         all_overrides.extend(overrides);
-        let table = crate::data::MaterialPairTable::build(&mats, &all_overrides, &model);
+        let table = crate::contact::MaterialPairTable::build(&mats, &all_overrides, &model);
         model.adhesion = match adhesion_key {
             "wet_cohesive" => AdhesionKind::WetCohesive,
             "none" => {

@@ -199,6 +199,7 @@ fn the_digest_sees_a_one_ulp_change() {
             .state
             .neighbors
             .history
+            .shear
             .iter_mut()
             .find(|h| h.norm_squared() > 0.0)
             .expect("a touching pair after 2000 steps");
