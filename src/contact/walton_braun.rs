@@ -15,6 +15,11 @@
 //! `K_2 = K_1 / e²` and the law needs no dashpot (its viscous damping η is 0). The energy the
 //! contact gives back is `½ K_2 (δ − δ_0)²`; the rest of the work of loading is dissipated
 //! plastically. The critical step uses the stiffer branch, `K_2`.
+//!
+//! Below δ_max the law is elastic and, without a dashpot, undamped: a resting packing keeps
+//! vibrating on its unloading branches (and a contact that touches the dent's floor loses its
+//! friction cap). Scenes that must come to rest add contact damping (`damping = "stiffness"`,
+//! `C = βK`) or global damping.
 
 use super::{Elastic, NormalLaw, PairParams};
 

@@ -182,7 +182,8 @@ pub struct DomainSection {
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ContactSection {
-    /// "hertz" or "linear"
+    /// "hertz", "linear" or "walton_braun" (elasto-plastic: loading stiffness `kn`, unloading
+    /// `kn / e²` from each pair's restitution)
     pub normal: String,
     /// "spring" (default) or "none"
     pub tangential: Option<String>,
@@ -1065,6 +1066,32 @@ impl Scene {
         Ok(out)
     }
 
+    /// `kn` (loading stiffness) and `ks` of a spring law [N/m], checked.
+    fn spring_stiffnesses(
+        &self,
+        c: &ContactSection,
+        tangential: TangentialKind,
+        law: &str,
+    ) -> Result<(f64, f64), SceneError> {
+        let kn =
+            c.kn.ok_or_else(|| self.err("contact.kn", format!("required by {law} [N/m]")))?;
+        let kn = self.positive("contact.kn", kn, "N/m")?;
+        let ks = match (c.ks, tangential) {
+            (Some(ks), _) if ks.is_finite() && ks >= 0.0 => ks,
+            (Some(ks), _) => {
+                return Err(self.err("contact.ks", format!("must be ≥ 0 (got {ks} N/m)")));
+            }
+            (None, TangentialKind::None) => 0.0,
+            (None, TangentialKind::Spring) => {
+                return Err(self.err(
+                    "contact.ks",
+                    format!("required by {law} with tangential = \"spring\" [N/m]"),
+                ));
+            }
+        };
+        Ok((kn, ks))
+    }
+
     fn build_world<S: Space>(&self) -> Result<(World<S>, BuildInfo), SceneError> {
         let f = &self.file;
         let sim = &f.simulation;
@@ -1114,10 +1141,14 @@ impl Scene {
                 };
                 NormalKind::Linear { kn, ks }
             }
+            "walton_braun" => {
+                let (kn, ks) = self.spring_stiffnesses(c, tangential, "the Walton–Braun law")?;
+                NormalKind::WaltonBraun { kn, ks }
+            }
             o => {
                 return Err(self.err(
                     "contact.normal",
-                    format!("must be \"hertz\" or \"linear\" (got \"{o}\")"),
+                    format!("must be \"hertz\", \"linear\" or \"walton_braun\" (got \"{o}\")"),
                 ));
             }
         };
