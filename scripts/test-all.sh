@@ -14,6 +14,14 @@ cargo fmt --all -- --check
 step "cargo clippy (warnings are errors)"
 cargo clippy --workspace --all-targets --locked -- -D warnings
 
+step "demeter-fmu builds the engine without the CLI's dependencies"
+# the FMU is loaded by other tools: it must not compile clap, indicatif or plotters (feature `cli`)
+fmu_tree=$(cargo tree -p demeter-fmu -e normal --locked)
+if grep -E '\b(clap|indicatif|plotters)\b' <<<"$fmu_tree"; then
+  echo "demeter-fmu depends on a CLI crate (above): depend on demeter with default-features = false" >&2
+  exit 1
+fi
+
 step "cargo doc (warnings are errors)"
 RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --locked
 

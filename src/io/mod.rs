@@ -1,7 +1,11 @@
-//! Outputs: VTK and CSV frames, state digests.
+//! Outputs: CSV time series, VTK frames (feature `cli`), state digests.
 
 mod digest;
 mod output;
+#[cfg(feature = "cli")]
+mod vtk;
 
 pub use digest::*;
 pub use output::*;
+#[cfg(feature = "cli")]
+pub use vtk::*;

@@ -1,0 +1,141 @@
+//! What the studies write (feature `cli`): the CSVs and charts of an accuracy study and the
+//! stability study with its charts.
+
+use super::{StudyError, VariantResult, chart, stability, write_results_csv};
+use crate::pipeline::Integrator;
+
+/// Writes the outputs of an accuracy study into `dir`: `results.csv` (every variant and
+/// observable), `points.csv` (cost, error, Pareto flag) and the chart `accuracy.png` /
+/// `accuracy.svg` of error against wall time with the Pareto front. Diverged variants (infinite
+/// error) are kept in the CSVs and left out of the chart.
+pub fn write_accuracy_outputs(
+    results: &[VariantResult],
+    title: &str,
+    dir: &std::path::Path,
+    size: (u32, u32),
+) -> Result<chart::ChartOutcome, StudyError> {
+    std::fs::create_dir_all(dir)?;
+    write_results_csv(results, &dir.join("results.csv"))?;
+    let points: Vec<chart::StudyPoint> = results
+        .iter()
+        .map(|r| chart::StudyPoint {
+            label: r.variant.label(),
+            group: format!("{} {}", r.variant.integrator.name(), r.variant.law.name()),
+            cost: r.wall_seconds,
+            // an exact result would vanish on the log axis: floor at f64 round-off
+            error: r.error.max(1e-16),
+        })
+        .collect();
+    chart::write_points_csv(&points, &dir.join("points.csv"))
+        .map_err(|e| StudyError::Chart(e.to_string()))?;
+    let finite: Vec<chart::StudyPoint> =
+        points.into_iter().filter(|p| p.error.is_finite()).collect();
+    if finite.is_empty() {
+        return Err(StudyError::Chart("every variant diverged".into()));
+    }
+    chart::error_cost_chart(
+        &finite,
+        title,
+        "wall time [s]",
+        "largest relative error [-]",
+        &dir.join("accuracy.png"),
+        &dir.join("accuracy.svg"),
+        size,
+    )
+    .map_err(|e| StudyError::Chart(e.to_string()))
+}
+
+/// Result of [`stability_study`]: the largest stable dt/dt_crit per case and scheme
+/// (`None`: unstable at every step).
+#[derive(Clone, Debug)]
+pub struct StabilityReport {
+    /// (case, scheme, limit, engine critical step [s])
+    pub limits: Vec<(stability::StabilityCase, Integrator, Option<f64>, f64)>,
+}
+
+impl std::fmt::Display for StabilityReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(
+            f,
+            "largest stable step, as a multiple of the engine's critical step:"
+        )?;
+        for (case, integ, lim, crit) in &self.limits {
+            match lim {
+                Some(l) => writeln!(
+                    f,
+                    "  {:10} {:20} {:.3} × {:.4e} s = {:.4e} s",
+                    case.name(),
+                    integ.name(),
+                    l,
+                    crit,
+                    l * crit
+                )?,
+                None => writeln!(
+                    f,
+                    "  {:10} {:20} none: unstable at every step (energy × (1 + (ωΔt)²) per step)",
+                    case.name(),
+                    integ.name()
+                )?,
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The stability study: limits by bisection on the two-disc example and the dense bed, and the
+/// charts `stability_<case>.png/.svg` of energy growth against dt/dt_crit (`ratios`), written
+/// into `dir` with `limits.csv`.
+pub fn stability_study(
+    dir: &std::path::Path,
+    ratios: &[f64],
+    size: (u32, u32),
+) -> Result<StabilityReport, StudyError> {
+    use stability::StabilityCase;
+    use std::io::Write;
+    std::fs::create_dir_all(dir)?;
+    let mut limits = Vec::new();
+    let mut csv = std::io::BufWriter::new(std::fs::File::create(dir.join("limits.csv"))?);
+    writeln!(csv, "case,integrator,limit_over_dt_crit,dt_crit_s")?;
+    for case in [StabilityCase::TwoDiscs, StabilityCase::DenseBed] {
+        let crit = case.critical_step()?;
+        let mut series = Vec::new();
+        for integ in Integrator::ALL {
+            let lim = stability::stability_limit(case, integ)?;
+            writeln!(
+                csv,
+                "{},{},{},{:e}",
+                case.name(),
+                integ.name(),
+                lim.map_or("none".to_string(), |l| format!("{l}")),
+                crit
+            )?;
+            limits.push((case, integ, lim, crit));
+            let pts = stability::growth_series(case, integ, ratios)?
+                .into_iter()
+                // a diverged run is drawn at the top of the axis
+                .map(|(r, g)| (r, if g.is_finite() { g.max(1e-16) } else { 1e6 }))
+                .collect();
+            series.push(chart::Series {
+                name: integ.name().to_string(),
+                points: pts,
+            });
+        }
+        let opts = chart::LineChartOptions {
+            title: format!("energy created by the numerics, {}", case.name()),
+            x_label: "dt / dt_crit [-]".into(),
+            y_label: "created energy / energy scale [-]".into(),
+            log_x: true,
+            log_y: true,
+            size,
+            markers: vec![(1.0, "dt = dt_crit".into())],
+        };
+        chart::line_chart(
+            &series,
+            &opts,
+            &dir.join(format!("stability_{}.png", case.name())),
+            &dir.join(format!("stability_{}.svg", case.name())),
+        )
+        .map_err(|e| StudyError::Chart(e.to_string()))?;
+    }
+    Ok(StabilityReport { limits })
+}
