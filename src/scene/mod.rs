@@ -5,27 +5,29 @@
 //! `scenes/x.toml:12:1: particles[0].radius: must be > 0 (got -0.001 m)`.
 //! See `scenes/*.toml` for documented examples of every section.
 
-use crate::collision::Domain;
 use crate::contact::{
     AdhesionKind, ContactModel, Damping, NormalKind, RollingKind, TangentialKind,
 };
-use crate::data::{Adhesion, Material, MaterialId, MaterialSet, PairOverride};
+use crate::data::{Adhesion, MaterialId, MaterialSet, PairOverride};
 use crate::data::{ParticleDesc, ParticleSet, mass_and_inertia};
 use crate::math::{Linear, Planar, Space, Spatial};
+use crate::pipeline::CriticalStep;
 use crate::pipeline::Integrator;
 use crate::pipeline::Simulation;
-use crate::pipeline::{
-    ADHESIVE_SAFETY_FRACTION, CriticalStep, DEFAULT_SAFETY_FRACTION, critical_step,
-};
 mod bodies;
+mod bruising;
 pub use bodies::{BodySection, ColliderSection, CouplingSection, JointSection, MotorSection};
 mod clumps;
 pub use clumps::ClumpSection;
+mod domain;
 mod flow;
+mod materials;
+mod particles;
+mod simulation;
 mod walls;
-use crate::pipeline::{GuardConfig, SimConfig, World};
+use crate::pipeline::World;
 pub use flow::{DeleteSection, InsertSection, MeasureSection};
-use rand::{RngExt, SeedableRng};
+use rand::RngExt;
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 pub use walls::{
@@ -1171,99 +1173,7 @@ impl Scene {
             adhesion: AdhesionKind::None,
         };
         // materials
-        if f.materials.is_empty() {
-            return Err(self.err("materials", "at least one material is required"));
-        }
-        let mut mats = MaterialSet::default();
-        let mut boundary_values = Vec::with_capacity(f.materials.len());
-        for (i, m) in f.materials.iter().enumerate() {
-            let k = |s: &str| format!("materials[{i}].{s}");
-            if mats.find(&m.name).is_some() {
-                return Err(self.err(
-                    k("name"),
-                    format!("material \"{}\" is defined twice", m.name),
-                ));
-            }
-            let e = match (m.youngs_modulus, normal) {
-                (Some(e), _) => self.positive(&k("youngs_modulus"), e, "Pa")?,
-                (None, NormalKind::Hertz) => {
-                    return Err(self.err(k("youngs_modulus"), "required by the Hertz law [Pa]"));
-                }
-                (None, _) => 1.0,
-            };
-            let nu = self.range(
-                &k("poisson_ratio"),
-                m.poisson_ratio.unwrap_or(0.3),
-                -0.999,
-                0.5,
-                "(-1, 0.5]",
-            )?;
-            let rho = self.positive(&k("density"), m.density, "kg/m³")?;
-            let preset = match m.preset.as_deref() {
-                None => None,
-                Some(name) => Some(crate::features::preset(name).ok_or_else(|| {
-                    self.err(
-                        k("preset"),
-                        format!("must be \"wet\" or \"dry\" (got \"{name}\")"),
-                    )
-                })?),
-            };
-            let e_rest = match (m.restitution.or(preset.map(|p| p.restitution)), damping) {
-                (Some(r), _) => {
-                    if !(r.is_finite() && r > 0.0 && r <= 1.0) {
-                        return Err(
-                            self.err(k("restitution"), format!("must be in (0, 1] (got {r})"))
-                        );
-                    }
-                    r
-                }
-                (None, Damping::Restitution) => {
-                    return Err(self.err(k("restitution"), "required by damping = \"restitution\""));
-                }
-                (None, _) => 1.0,
-            };
-            let mu = match (
-                m.friction.or(preset.map(|p| p.particle_friction)),
-                tangential,
-            ) {
-                (Some(mu), _) => self.range(&k("friction"), mu, 0.0, f64::MAX, "[0, ∞)")?,
-                (None, TangentialKind::Spring) => {
-                    return Err(self.err(k("friction"), "required by tangential = \"spring\""));
-                }
-                (None, _) => 0.0,
-            };
-            let coh = self.range(&k("cohesion"), m.cohesion, 0.0, f64::MAX, "[0, ∞) N")?;
-            let mu_r = match (m.rolling_friction, m.rotational_damping) {
-                (Some(_), Some(_)) => {
-                    return Err(self.err(
-                        k("rotational_damping"),
-                        "give rolling_friction or rotational_damping, not both",
-                    ));
-                }
-                (Some(r), None) => {
-                    self.range(&k("rolling_friction"), r, 0.0, f64::MAX, "[0, ∞)")?
-                }
-                (None, d) => match d.or(preset.map(|p| p.rotational_damping)) {
-                    Some(d) => crate::features::rolling_friction_of_rotational_damping(
-                        self.range(&k("rotational_damping"), d, 0.0, f64::MAX, "[0, ∞)")?,
-                    ),
-                    None => 0.0,
-                },
-            };
-            let (adhesion, boundary) = self.material_adhesion(i, m, preset)?;
-            boundary_values.push(boundary);
-            mats.insert(Material {
-                name: m.name.clone(),
-                youngs_modulus: e,
-                poisson_ratio: nu,
-                density: rho,
-                restitution: e_rest,
-                friction: mu,
-                cohesion: coh,
-                rolling_friction: mu_r,
-                adhesion,
-            });
-        }
+        let (mats, boundary_values) = self.build_materials(normal, tangential, damping)?;
         let mut overrides = Vec::new();
         for (i, p) in f.pairs.iter().enumerate() {
             let k = |s: &str| format!("pairs[{i}].{s}");
@@ -1308,26 +1218,8 @@ impl Scene {
             });
         }
         // particles
-        let thickness = match sim.thickness {
-            Some(t) => {
-                if S::DIM == 3 {
-                    return Err(self.err("simulation.thickness", "only used by 2-D scenes"));
-                }
-                self.positive("simulation.thickness", t, "m")?
-            }
-            None => 1.0,
-        };
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(sim.seed);
-        let mut particles = ParticleSet::<S>::default();
-        let mut group_end = Vec::with_capacity(f.particles.len());
-        for (gi, group) in f.particles.iter().enumerate() {
-            self.add_group(gi, group, &mats, thickness, &mut rng, &mut particles)?;
-            group_end.push(particles.len());
-        }
-        let clumps = self.build_clumps::<S>(&mats, &mut particles)?;
-        if !clumps.is_empty() {
-            group_end.push(particles.len());
-        }
+        let thickness = self.thickness::<S>()?;
+        let (particles, clumps, group_end) = self.build_particles::<S>(&mats, thickness)?;
         // walls
         let mut warnings = Vec::new();
         let mut walls = self.build_walls::<S>(&mats, &mut warnings)?;
@@ -1337,75 +1229,9 @@ impl Scene {
             S::to_3(self.opt_vector::<S>("simulation.gravity", &sim.gravity)?),
             &mut walls,
         )?;
-        // every particle starts on the particle side of every wall plane (a box's planes are
-        // infinite: a particle outside the box would meet a huge overlap at the first step)
-        for pe in &walls.prims {
-            for i in 0..particles.len() {
-                let x = walls.walls[pe.wall as usize]
-                    .pose
-                    .to_body(S::to_3(particles.position[i]));
-                let dist = walls.closest(&pe.prim, x).distance;
-                if dist < 0.0 {
-                    let g = group_end.iter().position(|&e| i < e).unwrap_or(0);
-                    let x = S::to_3(particles.position[i]);
-                    // the groups' particles come first, then the clumps' members
-                    let key = if g < f.particles.len() {
-                        format!("particles[{g}]")
-                    } else {
-                        "clumps".to_string()
-                    };
-                    return Err(self.err(
-                        key,
-                        format!(
-                            "a particle at ({:.6}, {:.6}, {:.6}) m starts outside wall \"{}\" (walls[{}])",
-                            x.x,
-                            x.y,
-                            x.z,
-                            walls.walls[pe.wall as usize].name,
-                            pe.wall
-                        ),
-                    ));
-                }
-            }
-        }
-        // domain
-        let mut domain = Domain::<S> {
-            lo: S::V::zero(),
-            hi: S::V::zero(),
-            periodic: [false; 3],
-        };
-        if let Some(d) = &f.domain {
-            domain.lo = self.vector::<S>("domain.min", &d.min)?;
-            domain.hi = self.vector::<S>("domain.max", &d.max)?;
-            for k in 0..S::DIM {
-                if S::get(&domain.hi, k) <= S::get(&domain.lo, k) {
-                    return Err(self.err("domain.max", "must exceed domain.min on every axis"));
-                }
-            }
-            for a in &d.periodic {
-                let k = match a.as_str() {
-                    "x" => 0,
-                    "y" => 1,
-                    "z" if S::DIM == 3 => 2,
-                    o => {
-                        return Err(self.err(
-                            "domain.periodic",
-                            format!("unknown axis \"{o}\" for a {}-D scene", S::DIM),
-                        ));
-                    }
-                };
-                domain.periodic[k] = true;
-            }
-        }
-        for (key, v) in [
-            ("output.vtk_interval", f.output.vtk_interval),
-            ("output.csv_interval", f.output.csv_interval),
-            ("output.checkpoint_interval", f.output.checkpoint_interval),
-        ] {
-            if let Some(v) = v {
-                self.positive(key, v, "s")?;
-            }
-        }
+        self.check_start_inside_walls(&particles, &walls, &group_end)?;
+        let domain = self.build_domain::<S>()?;
+        self.check_output_intervals()?;
         let particles_rmin = particles.min_radius().unwrap_or(f64::INFINITY);
         let rmin = particles.min_radius().unwrap_or(1.0);
         let rmax = particles.max_radius().unwrap_or(1.0);
@@ -1413,72 +1239,8 @@ impl Scene {
             Some(s) => self.positive("simulation.skin", s, "m")?,
             None => 0.4 * rmin,
         };
-        for k in 0..S::DIM {
-            if domain.periodic[k] {
-                let l = S::get(&domain.hi, k) - S::get(&domain.lo, k);
-                if l < 2.0 * (2.0 * rmax + skin) {
-                    return Err(self.err(
-                        "domain.periodic",
-                        format!(
-                            "the periodic length {l} m along axis {k} must be at least twice the neighbour cut-off {} m",
-                            2.0 * rmax + skin
-                        ),
-                    ));
-                }
-            }
-        }
-        let gravity = self.opt_vector::<S>("simulation.gravity", &sim.gravity)?;
-        if !(sim.global_damping.is_finite() && sim.global_damping >= 0.0) {
-            return Err(self.err(
-                "simulation.global_damping",
-                format!("must be ≥ 0 (got {} 1/s)", sim.global_damping),
-            ));
-        }
-        self.range(
-            "simulation.local_damping",
-            sim.local_damping,
-            0.0,
-            0.999,
-            "[0, 1)",
-        )?;
-        let g = &f.guard;
-        let defaults = GuardConfig::default();
-        let guard = GuardConfig {
-            max_overlap_ratio: self.positive(
-                "guard.max_overlap_ratio",
-                g.max_overlap_ratio.unwrap_or(defaults.max_overlap_ratio),
-                "",
-            )?,
-            max_step_displacement_ratio: self.positive(
-                "guard.max_step_displacement_ratio",
-                g.max_step_displacement_ratio
-                    .unwrap_or(defaults.max_step_displacement_ratio),
-                "",
-            )?,
-            snapshot_interval: g.snapshot_interval.unwrap_or(defaults.snapshot_interval),
-            max_energy_growth: self.positive(
-                "guard.max_energy_growth",
-                g.max_energy_growth.unwrap_or(defaults.max_energy_growth),
-                "",
-            )?,
-        };
-        let config = SimConfig {
-            dt: 0.0,
-            integrator: sim.integrator.unwrap_or(Integrator::VelocityVerlet),
-            gravity,
-            global_damping: sim.global_damping,
-            local_damping: sim.local_damping,
-            domain,
-            sort_particles: sim.sort_particles,
-            guard,
-            threads: match sim.threads {
-                Some(0) => {
-                    return Err(self.err("simulation.threads", "must be ≥ 1"));
-                }
-                Some(t) => t as usize,
-                None => 1,
-            },
-        };
+        self.check_periodic_cutoff(&domain, rmax, skin)?;
+        let config = self.sim_config(domain)?;
         // the boundary values of the materials become pair values against every wall
         // material; they come first, so a [[pairs]] entry of the same pair wins
         let mut all_overrides = self.boundary_overrides(&mats, &boundary_values, &walls)?;
@@ -1500,139 +1262,14 @@ impl Scene {
         };
         let mut world = World::new(mats, &all_overrides, model, config, particles, walls, skin);
         world.flow = self.build_flow::<S>(&world.materials, thickness, 0.0)?;
-        if sim.skin.is_none() {
-            // the default skin follows the smallest particle, poured ones included (a scene
-            // that only pours would otherwise get the 1 m fallback radius)
-            let poured = world
-                .flow
-                .inserts
-                .iter()
-                .map(|s| s.sizes.bounds().0)
-                .fold(f64::INFINITY, f64::min);
-            let r = particles_rmin.min(poured);
-            if r.is_finite() {
-                world.state.neighbors.skin = 0.4 * r;
-            }
-        }
+        self.default_skin(&mut world, particles_rmin);
         let reach = crate::features::prepare(&mut world);
-        for k in 0..S::DIM {
-            let dom = &world.config.domain;
-            if reach > 0.0 && dom.periodic[k] {
-                let l = S::get(&dom.hi, k) - S::get(&dom.lo, k);
-                if l < 2.0 * (2.0 * rmax + skin + reach) {
-                    return Err(self.err(
-                        "domain.periodic",
-                        format!(
-                            "the periodic length {l} m along axis {k} must be at least twice the neighbour cut-off with the liquid bridges' reach, {} m",
-                            2.0 * rmax + skin + reach
-                        ),
-                    ));
-                }
-            }
-        }
+        self.check_periodic_reach(&world, rmax, skin, reach)?;
         world.state.clump_loads = vec![[nalgebra::Vector3::zeros(); 2]; clumps.len()];
         world.state.clumps = clumps;
         world.state.machine = machine;
-        if let Some(b) = &f.bruising {
-            if b.materials.is_empty() {
-                return Err(self.err("bruising.materials", "name at least one fruit material"));
-            }
-            let mut ids = Vec::new();
-            for (i, m) in b.materials.iter().enumerate() {
-                ids.push(
-                    self.material_id(&world.materials, &format!("bruising.materials[{i}]"), m)?
-                        .0,
-                );
-            }
-            world.bruising = crate::features::BruiseConfig {
-                materials: ids,
-                susceptibility: self.positive(
-                    "bruising.susceptibility",
-                    b.susceptibility.unwrap_or(3e-6),
-                    "m³/J",
-                )?,
-                failure_stress: self.positive(
-                    "bruising.failure_stress",
-                    b.failure_stress.unwrap_or(2.9e5),
-                    "Pa",
-                )?,
-                significant_volume: self.positive(
-                    "bruising.significant_volume",
-                    b.significant_volume.unwrap_or(5e-7),
-                    "m³",
-                )?,
-                compliance: world
-                    .materials
-                    .iter()
-                    .map(|m| (1.0 - m.poisson_ratio * m.poisson_ratio) / m.youngs_modulus)
-                    .collect(),
-            };
-        }
-        // time step: poured particles count as if present (the smallest size of each source,
-        // at the top of its region, with its initial velocity)
-        let crit = if world.flow.inserts.is_empty() {
-            critical_step(&world)
-        } else {
-            let mut probe = world.clone();
-            for spec in &world.flow.inserts {
-                let (r0, _) = spec.sizes.bounds();
-                let (m, inertia) = mass_and_inertia(S::DIM, r0, spec.density, spec.thickness);
-                probe.state.particles.push(ParticleDesc {
-                    position: spec.max,
-                    velocity: spec.velocity,
-                    angular_velocity: S::A::zero(),
-                    radius: r0,
-                    mass: m,
-                    inertia,
-                    material: MaterialId(spec.material),
-                });
-            }
-            critical_step(&probe)
-        };
-        let frac = match sim.dt_fraction {
-            Some(fr) => {
-                if matches!(sim.dt, DtSpec::Fixed(_)) {
-                    return Err(self.err("simulation.dt_fraction", "only used with dt = \"auto\""));
-                }
-                self.range("simulation.dt_fraction", fr, 1e-6, 1.0, "(0, 1]")?
-            }
-            None if world.pairs.any_adhesive() => ADHESIVE_SAFETY_FRACTION,
-            None => DEFAULT_SAFETY_FRACTION,
-        };
-        let (dt, overridden) = match sim.dt {
-            DtSpec::Auto => {
-                if !crit.dt.is_finite() {
-                    return Err(self.err(
-                        "simulation.dt",
-                        "\"auto\" needs at least one particle to estimate a critical step; give dt in seconds",
-                    ));
-                }
-                (frac * crit.dt, false)
-            }
-            DtSpec::Fixed(dt) => {
-                self.positive("simulation.dt", dt, "s")?;
-                if dt > crit.dt {
-                    if !sim.allow_unstable_dt {
-                        return Err(self.err(
-                            "simulation.dt",
-                            format!(
-                                "{dt:.4e} s exceeds the {crit}; use a smaller dt, dt = \"auto\", or set simulation.allow_unstable_dt = true to run anyway (the guard will stop a diverging run)"
-                            ),
-                        ));
-                    }
-                    (dt, true)
-                } else {
-                    (dt, false)
-                }
-            }
-        };
-        world.config.dt = dt;
-        world.dt_critical = crit.dt;
-        for (spec, sec) in world.flow.inserts.iter_mut().zip(&f.inserts) {
-            if sec.interval.is_none() {
-                spec.interval = 100.0 * dt;
-            }
-        }
+        self.build_bruising(&mut world)?;
+        let (crit, dt, overridden) = self.time_step(&mut world)?;
         Ok((
             world,
             BuildInfo {

@@ -1,0 +1,218 @@
+//! `[simulation]`, `[guard]` and `[output]` of a scene file: the engine's configuration and
+//! the time step.
+
+use super::{DtSpec, Scene, SceneError};
+use crate::collision::Domain;
+use crate::data::{MaterialId, ParticleDesc, mass_and_inertia};
+use crate::math::{Linear, Space};
+use crate::pipeline::{
+    ADHESIVE_SAFETY_FRACTION, CriticalStep, DEFAULT_SAFETY_FRACTION, critical_step,
+};
+use crate::pipeline::{GuardConfig, Integrator, SimConfig, World};
+
+impl Scene {
+    /// `[output]`: the intervals [s], when given, must be positive.
+    pub(super) fn check_output_intervals(&self) -> Result<(), SceneError> {
+        let f = &self.file;
+        for (key, v) in [
+            ("output.vtk_interval", f.output.vtk_interval),
+            ("output.csv_interval", f.output.csv_interval),
+            ("output.checkpoint_interval", f.output.checkpoint_interval),
+        ] {
+            if let Some(v) = v {
+                self.positive(key, v, "s")?;
+            }
+        }
+        Ok(())
+    }
+
+    /// `[guard]`: the limits of the run guard, defaults where not given.
+    pub(super) fn guard_config(&self) -> Result<GuardConfig, SceneError> {
+        let f = &self.file;
+        let g = &f.guard;
+        let defaults = GuardConfig::default();
+        let guard = GuardConfig {
+            max_overlap_ratio: self.positive(
+                "guard.max_overlap_ratio",
+                g.max_overlap_ratio.unwrap_or(defaults.max_overlap_ratio),
+                "",
+            )?,
+            max_step_displacement_ratio: self.positive(
+                "guard.max_step_displacement_ratio",
+                g.max_step_displacement_ratio
+                    .unwrap_or(defaults.max_step_displacement_ratio),
+                "",
+            )?,
+            snapshot_interval: g.snapshot_interval.unwrap_or(defaults.snapshot_interval),
+            max_energy_growth: self.positive(
+                "guard.max_energy_growth",
+                g.max_energy_growth.unwrap_or(defaults.max_energy_growth),
+                "",
+            )?,
+        };
+        Ok(guard)
+    }
+
+    /// `[simulation]` (gravity [m/s²], damping, integrator, threads) and `[guard]` as the engine's
+    /// configuration in `domain`; the time step is set later (see [`Scene::time_step`]).
+    pub(super) fn sim_config<S: Space>(
+        &self,
+        domain: Domain<S>,
+    ) -> Result<SimConfig<S>, SceneError> {
+        let f = &self.file;
+        let sim = &f.simulation;
+        let gravity = self.opt_vector::<S>("simulation.gravity", &sim.gravity)?;
+        if !(sim.global_damping.is_finite() && sim.global_damping >= 0.0) {
+            return Err(self.err(
+                "simulation.global_damping",
+                format!("must be ≥ 0 (got {} 1/s)", sim.global_damping),
+            ));
+        }
+        self.range(
+            "simulation.local_damping",
+            sim.local_damping,
+            0.0,
+            0.999,
+            "[0, 1)",
+        )?;
+        let guard = self.guard_config()?;
+        let config = SimConfig {
+            dt: 0.0,
+            integrator: sim.integrator.unwrap_or(Integrator::VelocityVerlet),
+            gravity,
+            global_damping: sim.global_damping,
+            local_damping: sim.local_damping,
+            domain,
+            sort_particles: sim.sort_particles,
+            guard,
+            threads: match sim.threads {
+                Some(0) => {
+                    return Err(self.err("simulation.threads", "must be ≥ 1"));
+                }
+                Some(t) => t as usize,
+                None => 1,
+            },
+        };
+        Ok(config)
+    }
+
+    /// Without `simulation.skin`, the skin is 0.4 of the smallest radius [m] of the particles
+    /// (`particles_rmin`) and of the poured ones.
+    pub(super) fn default_skin<S: Space>(&self, world: &mut World<S>, particles_rmin: f64) {
+        let sim = &self.file.simulation;
+        if sim.skin.is_none() {
+            // the default skin follows the smallest particle, poured ones included (a scene
+            // that only pours would otherwise get the 1 m fallback radius)
+            let poured = world
+                .flow
+                .inserts
+                .iter()
+                .map(|s| s.sizes.bounds().0)
+                .fold(f64::INFINITY, f64::min);
+            let r = particles_rmin.min(poured);
+            if r.is_finite() {
+                world.state.neighbors.skin = 0.4 * r;
+            }
+        }
+    }
+
+    /// The critical step of `world`, poured particles counted as if present (the smallest size
+    /// of each source, at the top of its region, with its initial velocity).
+    pub(super) fn critical_step_with_pours<S: Space>(world: &World<S>) -> CriticalStep {
+        if world.flow.inserts.is_empty() {
+            critical_step(&world)
+        } else {
+            let mut probe = world.clone();
+            for spec in &world.flow.inserts {
+                let (r0, _) = spec.sizes.bounds();
+                let (m, inertia) = mass_and_inertia(S::DIM, r0, spec.density, spec.thickness);
+                probe.state.particles.push(ParticleDesc {
+                    position: spec.max,
+                    velocity: spec.velocity,
+                    angular_velocity: S::A::zero(),
+                    radius: r0,
+                    mass: m,
+                    inertia,
+                    material: MaterialId(spec.material),
+                });
+            }
+            critical_step(&probe)
+        }
+    }
+
+    /// `simulation.dt_fraction`: the fraction of the critical step `dt = "auto"` takes [-]
+    /// (default: the adhesive or the plain safety fraction).
+    pub(super) fn dt_fraction<S: Space>(&self, world: &World<S>) -> Result<f64, SceneError> {
+        let sim = &self.file.simulation;
+        let frac = match sim.dt_fraction {
+            Some(fr) => {
+                if matches!(sim.dt, DtSpec::Fixed(_)) {
+                    return Err(self.err("simulation.dt_fraction", "only used with dt = \"auto\""));
+                }
+                self.range("simulation.dt_fraction", fr, 1e-6, 1.0, "(0, 1]")?
+            }
+            None if world.pairs.any_adhesive() => ADHESIVE_SAFETY_FRACTION,
+            None => DEFAULT_SAFETY_FRACTION,
+        };
+        Ok(frac)
+    }
+
+    /// `simulation.dt`: the time step [s] and whether it exceeds the critical step `crit` (allowed
+    /// only with `simulation.allow_unstable_dt`); `frac` is the fraction `"auto"` takes [-].
+    pub(super) fn choose_dt(
+        &self,
+        crit: &CriticalStep,
+        frac: f64,
+    ) -> Result<(f64, bool), SceneError> {
+        let sim = &self.file.simulation;
+        let (dt, overridden) = match sim.dt {
+            DtSpec::Auto => {
+                if !crit.dt.is_finite() {
+                    return Err(self.err(
+                        "simulation.dt",
+                        "\"auto\" needs at least one particle to estimate a critical step; give dt in seconds",
+                    ));
+                }
+                (frac * crit.dt, false)
+            }
+            DtSpec::Fixed(dt) => {
+                self.positive("simulation.dt", dt, "s")?;
+                if dt > crit.dt {
+                    if !sim.allow_unstable_dt {
+                        return Err(self.err(
+                            "simulation.dt",
+                            format!(
+                                "{dt:.4e} s exceeds the {crit}; use a smaller dt, dt = \"auto\", or set simulation.allow_unstable_dt = true to run anyway (the guard will stop a diverging run)"
+                            ),
+                        ));
+                    }
+                    (dt, true)
+                } else {
+                    (dt, false)
+                }
+            }
+        };
+        Ok((dt, overridden))
+    }
+
+    /// The time step: `dt` [s] from `simulation.dt` against the critical step, set on `world`
+    /// with the default interval of the pouring sources (100 steps); returns the critical step,
+    /// `dt` [s] and whether `dt` exceeds the critical step.
+    pub(super) fn time_step<S: Space>(
+        &self,
+        world: &mut World<S>,
+    ) -> Result<(CriticalStep, f64, bool), SceneError> {
+        let f = &self.file;
+        let crit = Scene::critical_step_with_pours(world);
+        let frac = self.dt_fraction(world)?;
+        let (dt, overridden) = self.choose_dt(&crit, frac)?;
+        world.config.dt = dt;
+        world.dt_critical = crit.dt;
+        for (spec, sec) in world.flow.inserts.iter_mut().zip(&f.inserts) {
+            if sec.interval.is_none() {
+                spec.interval = 100.0 * dt;
+            }
+        }
+        Ok((crit, dt, overridden))
+    }
+}
