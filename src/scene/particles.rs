@@ -1,11 +1,12 @@
 //! `[[particles]]` and `[[clumps]]` placed in the scene, and the check that they start inside
 //! the walls.
 
-use super::{Scene, SceneError};
+use super::{CsvParticles, LatticeParticles, ListParticles, ParticleSection, RandomParticles};
+use super::{MAX_GROUP_PARTICLES, Scene, SceneError};
 use crate::data::{ClumpBody, MaterialSet, ParticleSet};
-use crate::math::Space;
+use crate::math::{Linear, Space};
 use crate::walls::WallSet;
-use rand::SeedableRng;
+use rand::{RngExt, SeedableRng};
 
 impl Scene {
     /// `simulation.thickness` of a 2-D scene [m] (1 m when not given; refused in 3-D).
@@ -86,6 +87,264 @@ impl Scene {
                     ));
                 }
             }
+        }
+        Ok(())
+    }
+
+    /// Adds the particles of group `gi` (`particles[gi]`) to `out`; the random draws (lattice
+    /// jitter, random packing) come from `rng`.
+    fn add_group<S: Space>(
+        &self,
+        gi: usize,
+        group: &ParticleSection,
+        mats: &MaterialSet,
+        thickness: f64,
+        rng: &mut rand_chacha::ChaCha8Rng,
+        out: &mut ParticleSet<S>,
+    ) -> Result<(), SceneError> {
+        match group {
+            ParticleSection::List(g) => self.list_group(gi, g, mats, thickness, out),
+            ParticleSection::Csv(g) => self.csv_group(gi, g, mats, thickness, out),
+            ParticleSection::Lattice(g) => self.lattice_group(gi, g, mats, thickness, rng, out),
+            ParticleSection::Random(g) => self.random_group(gi, g, mats, thickness, rng, out),
+        }
+    }
+
+    /// `[[particles]]` of `type = "list"`: each entry's position [m], radius [m], velocity [m/s]
+    /// and spin [rad/s].
+    fn list_group<S: Space>(
+        &self,
+        gi: usize,
+        group: &ListParticles,
+        mats: &MaterialSet,
+        thickness: f64,
+        out: &mut ParticleSet<S>,
+    ) -> Result<(), SceneError> {
+        let k = |s: &str| format!("particles[{gi}].{s}");
+        let ListParticles { material, entries } = group;
+        let mat = self.material_id(mats, &k("material"), material)?;
+        for (pi, e) in entries.iter().enumerate() {
+            let key = k(&format!("entries[{pi}]"));
+            let pos = self.vector::<S>(&format!("{key}.position"), &e.position)?;
+            let vel = self.opt_vector::<S>(&format!("{key}.velocity"), &e.velocity)?;
+            let om = self.angular::<S>(&format!("{key}.angular_velocity"), &e.angular_velocity)?;
+            self.push_particle(
+                &key, mats, mat, thickness, pos, e.radius, vel, om, e.mass, out,
+            )?;
+        }
+        Ok(())
+    }
+
+    /// `[[particles]]` of `type = "csv"`: one particle per row (position [m], radius [m], then
+    /// optionally velocity [m/s] and spin [rad/s]).
+    fn csv_group<S: Space>(
+        &self,
+        gi: usize,
+        group: &CsvParticles,
+        mats: &MaterialSet,
+        thickness: f64,
+        out: &mut ParticleSet<S>,
+    ) -> Result<(), SceneError> {
+        let k = |s: &str| format!("particles[{gi}].{s}");
+        let CsvParticles { material, file } = group;
+        let mat = self.material_id(mats, &k("material"), material)?;
+        let (path, rows) = self.numeric_csv(&k("file"), file)?;
+        let d = S::DIM;
+        let before = out.len();
+        for (line, vals) in rows {
+            let na = if d == 2 { 1 } else { 3 };
+            if ![d + 1, 2 * d + 1, 2 * d + 1 + na].contains(&vals.len()) {
+                return Err(self.err(
+                    k("file"),
+                    format!(
+                        "{} line {}: expected {} (position, radius), {} (+ velocity) or {} (+ spin) columns, got {}",
+                        path.display(),
+                        line,
+                        d + 1,
+                        2 * d + 1,
+                        2 * d + 1 + na,
+                        vals.len()
+                    ),
+                ));
+            }
+            let key = format!("{}[line {}]", k("file"), line);
+            let pos = self.vector::<S>(&key, &vals[..d])?;
+            let vel = if vals.len() > d + 1 {
+                self.vector::<S>(&key, &vals[d + 1..2 * d + 1])?
+            } else {
+                S::V::zero()
+            };
+            let om = if vals.len() > 2 * d + 1 {
+                self.angular::<S>(&key, &Some(vals[2 * d + 1..].to_vec()))?
+            } else {
+                S::A::zero()
+            };
+            self.push_particle(&key, mats, mat, thickness, pos, vals[d], vel, om, None, out)?;
+        }
+        if out.len() == before {
+            return Err(self.err(
+                k("file"),
+                format!("{}: no particles in the file", path.display()),
+            ));
+        }
+        Ok(())
+    }
+
+    /// `[[particles]]` of `type = "lattice"`: a regular grid from `origin` [m] at `spacing` [m]
+    /// (default one diameter), each coordinate jittered by up to `jitter` [m].
+    fn lattice_group<S: Space>(
+        &self,
+        gi: usize,
+        group: &LatticeParticles,
+        mats: &MaterialSet,
+        thickness: f64,
+        rng: &mut rand_chacha::ChaCha8Rng,
+        out: &mut ParticleSet<S>,
+    ) -> Result<(), SceneError> {
+        let k = |s: &str| format!("particles[{gi}].{s}");
+        let LatticeParticles {
+            material,
+            radius,
+            origin,
+            count,
+            spacing,
+            velocity,
+            jitter,
+        } = group;
+        let mat = self.material_id(mats, &k("material"), material)?;
+        let r = self.positive(&k("radius"), *radius, "m")?;
+        let o = self.vector::<S>(&k("origin"), origin)?;
+        let v = self.opt_vector::<S>(&k("velocity"), velocity)?;
+        if count.len() != S::DIM {
+            return Err(self.err(
+                k("count"),
+                format!("expected {} counts (got {})", S::DIM, count.len()),
+            ));
+        }
+        let a = match spacing {
+            Some(s) => self.positive(&k("spacing"), *s, "m")?,
+            None => 2.0 * r,
+        };
+        let jit = match jitter {
+            Some(j) => self.range(&k("jitter"), *j, 0.0, 0.5 * a, "[0, spacing/2] m")?,
+            None => 0.0,
+        };
+        let nz = if S::DIM == 3 { count[2] } else { 1 };
+        let total = count[0] as u64 * count[1] as u64 * nz as u64;
+        if total > MAX_GROUP_PARTICLES {
+            return Err(self.err(
+                k("count"),
+                format!(
+                    "{total} particles in one lattice exceed the limit of {MAX_GROUP_PARTICLES}"
+                ),
+            ));
+        }
+        for iz in 0..nz {
+            for iy in 0..count[1] {
+                for ix in 0..count[0] {
+                    let idx = [ix, iy, iz];
+                    let mut p = o;
+                    for (d, &q) in idx.iter().enumerate().take(S::DIM) {
+                        let j = if jit > 0.0 {
+                            rng.random_range(-jit..=jit)
+                        } else {
+                            0.0
+                        };
+                        *S::get_mut(&mut p, d) += q as f64 * a + j;
+                    }
+                    self.push_particle(
+                        &k("lattice"),
+                        mats,
+                        mat,
+                        thickness,
+                        p,
+                        r,
+                        v,
+                        S::A::zero(),
+                        None,
+                        out,
+                    )?;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// `[[particles]]` of `type = "random"`: `count` non-overlapping particles drawn in the region
+    /// `min`..`max` [m], refused beyond a dense packing.
+    fn random_group<S: Space>(
+        &self,
+        gi: usize,
+        group: &RandomParticles,
+        mats: &MaterialSet,
+        thickness: f64,
+        rng: &mut rand_chacha::ChaCha8Rng,
+        out: &mut ParticleSet<S>,
+    ) -> Result<(), SceneError> {
+        let k = |s: &str| format!("particles[{gi}].{s}");
+        let RandomParticles {
+            material,
+            count,
+            radius,
+            radius_range,
+            distribution,
+            min,
+            max,
+            velocity,
+        } = group;
+        let mat = self.material_id(mats, &k("material"), material)?;
+        let dist = self.sizes::<S>(&k(""), *radius, *radius_range, distribution)?;
+        let (r0, _) = dist.bounds();
+        let lo = self.vector::<S>(&k("min"), min)?;
+        let hi = self.vector::<S>(&k("max"), max)?;
+        let v = self.opt_vector::<S>(&k("velocity"), velocity)?;
+        if *count as u64 > MAX_GROUP_PARTICLES {
+            return Err(self.err(
+                k("count"),
+                format!("{count} particles in one group exceed the limit of {MAX_GROUP_PARTICLES}"),
+            ));
+        }
+        // more than a dense packing holds cannot be placed: refuse before trying
+        let mut volume = 1.0;
+        for d in 0..S::DIM {
+            volume *= (S::get(&hi, d) - S::get(&lo, d)).max(0.0);
+        }
+        let (unit, fill) = if S::DIM == 3 {
+            (4.0 / 3.0 * std::f64::consts::PI * r0.powi(3), 0.74)
+        } else {
+            (std::f64::consts::PI * r0 * r0, 0.907)
+        };
+        if *count as f64 > fill * volume / unit {
+            return Err(self.err(
+                k("count"),
+                format!(
+                    "{count} particles of radius ≥ {r0} m cannot fit in the region (a dense packing holds at most {:.0})",
+                    fill * volume / unit
+                ),
+            ));
+        }
+        let placed = crate::features::random_packing::<S>(lo, hi, *count as usize, &dist, rng)
+            .map_err(|placed| {
+                self.err(
+                    k("count"),
+                    format!(
+                        "only {placed} of {count} non-overlapping particles fit in the region after many attempts; enlarge the region or lower the count"
+                    ),
+                )
+            })?;
+        for (p, r) in placed {
+            self.push_particle(
+                &k("random"),
+                mats,
+                mat,
+                thickness,
+                p,
+                r,
+                v,
+                S::A::zero(),
+                None,
+                out,
+            )?;
         }
         Ok(())
     }
