@@ -523,214 +523,16 @@ impl Scene {
                 Some(v) => self.v3::<S>(&k("surface_velocity"), v)?,
                 None => V3::zeros(),
             };
-            let in_plane = |n: V3| -> Result<(), SceneError> {
-                if sv.dot(&n).abs() > 1e-9 * sv.norm() {
-                    Err(self.err(
-                        k("surface_velocity"),
-                        "must lie in the plane (perpendicular to the normal)",
-                    ))
-                } else {
-                    Ok(())
-                }
-            };
             let shape = match &w.kind {
-                WallKind::Plane(p) => {
-                    let n = self.nonzero::<S>(&k("normal"), &p.normal)?;
-                    in_plane(n.normalize())?;
-                    Shape::Plane {
-                        point: self.v3::<S>(&k("point"), &p.point)?,
-                        normal: n,
-                    }
-                }
-                WallKind::Box(b) => {
-                    let lo = self.v3::<S>(&k("min"), &b.min)?;
-                    let hi = self.v3::<S>(&k("max"), &b.max)?;
-                    if (0..S::DIM).any(|d| hi[d] <= lo[d]) {
-                        return Err(self.err(k("max"), "must exceed min on every axis"));
-                    }
-                    Shape::Box {
-                        min: lo,
-                        max: hi,
-                        dim: S::DIM,
-                    }
-                }
-                WallKind::Incline(p) => {
-                    let a = self.range(&k("angle"), p.angle, 0.0, 89.999, "[0°, 90°)")?;
-                    let (sn, cs) = a.to_radians().sin_cos();
-                    // descending along +axis d: normal = sinθ·e_d + cosθ·e_up
-                    let (axis, sign) = match p.downhill.as_deref().unwrap_or("+x") {
-                        "+x" | "x" => (0, 1.0),
-                        "-x" => (0, -1.0),
-                        "+y" | "y" if S::DIM == 3 => (1, 1.0),
-                        "-y" if S::DIM == 3 => (1, -1.0),
-                        o => {
-                            return Err(self.err(
-                                k("downhill"),
-                                format!(
-                                    "must be one of {} (got \"{o}\")",
-                                    if S::DIM == 3 {
-                                        "+x, -x, +y, -y"
-                                    } else {
-                                        "+x, -x"
-                                    }
-                                ),
-                            ));
-                        }
-                    };
-                    let mut n = V3::zeros();
-                    n[axis] = sign * sn;
-                    n[S::DIM - 1] = cs;
-                    in_plane(n)?;
-                    Shape::Plane {
-                        point: self.v3::<S>(&k("point"), &p.point)?,
-                        normal: n,
-                    }
-                }
-                WallKind::Rect(r) => {
-                    self.only_3d::<S>(&k("kind"), "rect")?;
-                    let u = self.nonzero::<S>(&k("edge_u"), &r.edge_u)?;
-                    let v = self.nonzero::<S>(&k("edge_v"), &r.edge_v)?;
-                    if u.dot(&v).abs() > 1e-9 * u.norm() * v.norm() {
-                        return Err(self.err(k("edge_v"), "must be perpendicular to edge_u"));
-                    }
-                    Shape::Rect {
-                        corner: self.v3::<S>(&k("corner"), &r.corner)?,
-                        edge_u: u,
-                        edge_v: Some(v),
-                    }
-                }
-                WallKind::Segment(s) => {
-                    if S::DIM != 2 {
-                        return Err(self.err(
-                            k("kind"),
-                            "kind \"segment\" is for 2-D scenes (use \"rect\" in 3-D)",
-                        ));
-                    }
-                    let a = self.v3::<S>(&k("from"), &s.from)?;
-                    let b = self.v3::<S>(&k("to"), &s.to)?;
-                    if (b - a).norm() == 0.0 {
-                        return Err(self.err(k("to"), "must differ from `from`"));
-                    }
-                    Shape::Rect {
-                        corner: a,
-                        edge_u: b - a,
-                        edge_v: None,
-                    }
-                }
-                WallKind::Cylinder(cy) => {
-                    let base = self.v3::<S>(&k("base"), &cy.base)?;
-                    let r = self.positive(&k("radius"), cy.radius, "m")?;
-                    let axis = match (&cy.axis, S::DIM) {
-                        (Some(a), 3) => self.nonzero::<S>(&k("axis"), a)?,
-                        (None, 3) => {
-                            return Err(self.err(
-                                k("axis"),
-                                "missing: the vector from the base to the top [m]",
-                            ));
-                        }
-                        (Some(_), _) => {
-                            return Err(self.err(
-                                k("axis"),
-                                "a 2-D cylinder is a circle about z: leave axis out",
-                            ));
-                        }
-                        (None, _) => V3::z() * 2.0, // spans z = 0 with room either side
-                    };
-                    let base = if S::DIM == 2 { base - V3::z() } else { base };
-                    let h = axis.norm();
-                    Shape::Revolved {
-                        origin: base,
-                        axis,
-                        a: [r, 0.0],
-                        b: [r, h],
-                        side: self.side(&k("side"), &cy.side)?,
-                    }
-                }
-                WallKind::Cone(co) => {
-                    self.only_3d::<S>(&k("kind"), "cone")?;
-                    let base = self.v3::<S>(&k("base"), &co.base)?;
-                    let axis = self.nonzero::<S>(&k("axis"), &co.axis)?;
-                    let r0 =
-                        self.range(&k("radius_base"), co.radius_base, 0.0, f64::MAX, "[0, ∞) m")?;
-                    let r1 =
-                        self.range(&k("radius_top"), co.radius_top, 0.0, f64::MAX, "[0, ∞) m")?;
-                    if r0 == r1 {
-                        return Err(self.err(
-                            k("radius_top"),
-                            "equals radius_base: use kind = \"cylinder\"",
-                        ));
-                    }
-                    Shape::Revolved {
-                        origin: base,
-                        axis,
-                        a: [r0, 0.0],
-                        b: [r1, axis.norm()],
-                        side: self.side(&k("side"), &co.side)?,
-                    }
-                }
-                WallKind::Disc(di) => {
-                    self.only_3d::<S>(&k("kind"), "disc")?;
-                    let center = self.v3::<S>(&k("center"), &di.center)?;
-                    let n = self.nonzero::<S>(&k("normal"), &di.normal)?;
-                    let r = self.positive(&k("radius"), di.radius, "m")?;
-                    let ri = match di.inner_radius {
-                        Some(x) => self.range(
-                            &k("inner_radius"),
-                            x,
-                            0.0,
-                            r * (1.0 - 1e-9),
-                            "[0, radius) m",
-                        )?,
-                        None => 0.0,
-                    };
-                    Shape::Revolved {
-                        origin: center,
-                        axis: n,
-                        a: [ri, 0.0],
-                        b: [r, 0.0],
-                        side: Side::Both,
-                    }
-                }
-                WallKind::Mesh(me) => {
-                    self.only_3d::<S>(&k("kind"), "mesh")?;
-                    let scale = me.scale.unwrap_or(1.0);
-                    let path = self.relative(&me.file);
-                    let (mut mesh, report) = geometry::load(&path, scale).map_err(|e| {
-                        let key = if matches!(e, geometry::MeshError::InvalidScale { .. }) {
-                            k("scale")
-                        } else {
-                            k("file")
-                        };
-                        self.err(key, e.to_string())
-                    })?;
-                    if let Some(o) = &me.offset {
-                        let o = self.v3::<S>(&k("offset"), o)?;
-                        for v in &mut mesh.vertices {
-                            for d in 0..3 {
-                                v[d] += o[d];
-                            }
-                        }
-                    }
-                    if report.degenerate_skipped > 0 {
-                        warnings.push(format!(
-                            "{}: {}: skipped {} degenerate triangle(s) of {}",
-                            self.path.display(),
-                            k("file"),
-                            report.degenerate_skipped,
-                            path.display()
-                        ));
-                    }
-                    if mesh.triangles.is_empty() {
-                        return Err(self.err(
-                            k("file"),
-                            format!(
-                                "{}: no triangles left after removing degenerate ones",
-                                path.display()
-                            ),
-                        ));
-                    }
-                    Shape::Mesh(mesh)
-                }
+                WallKind::Plane(p) => self.plane_wall::<S>(i, p, sv)?,
+                WallKind::Box(b) => self.box_wall::<S>(i, b)?,
+                WallKind::Incline(p) => self.incline_wall::<S>(i, p, sv)?,
+                WallKind::Rect(r) => self.rect_wall::<S>(i, r)?,
+                WallKind::Segment(s) => self.segment_wall::<S>(i, s)?,
+                WallKind::Cylinder(cy) => self.cylinder_wall::<S>(i, cy)?,
+                WallKind::Cone(co) => self.cone_wall::<S>(i, co)?,
+                WallKind::Disc(di) => self.disc_wall::<S>(i, di)?,
+                WallKind::Mesh(me) => self.mesh_wall::<S>(i, me, warnings)?,
             };
             let nm = c.name.clone().unwrap_or(format!("wall{i}"));
             walls.insert(&nm, m.0, shape, motion, sv).map_err(|e| {
@@ -743,5 +545,250 @@ impl Scene {
             })?;
         }
         Ok(walls)
+    }
+
+    /// The surface velocity `sv` [m/s] of wall `i` must lie in the plane of normal `n`.
+    fn in_plane(&self, i: usize, sv: V3, n: V3) -> Result<(), SceneError> {
+        let k = |s: &str| format!("walls[{i}].{s}");
+        if sv.dot(&n).abs() > 1e-9 * sv.norm() {
+            Err(self.err(
+                k("surface_velocity"),
+                "must lie in the plane (perpendicular to the normal)",
+            ))
+        } else {
+            Ok(())
+        }
+    }
+
+    /// `kind = "plane"`: an infinite plane through `point` [m] with `normal`.
+    fn plane_wall<S: Space>(&self, i: usize, p: &PlaneWall, sv: V3) -> Result<Shape, SceneError> {
+        let k = |s: &str| format!("walls[{i}].{s}");
+        let n = self.nonzero::<S>(&k("normal"), &p.normal)?;
+        self.in_plane(i, sv, n.normalize())?;
+        Ok(Shape::Plane {
+            point: self.v3::<S>(&k("point"), &p.point)?,
+            normal: n,
+        })
+    }
+
+    /// `kind = "box"`: the inside of the box `min`..`max` [m].
+    fn box_wall<S: Space>(&self, i: usize, b: &BoxWall) -> Result<Shape, SceneError> {
+        let k = |s: &str| format!("walls[{i}].{s}");
+        let lo = self.v3::<S>(&k("min"), &b.min)?;
+        let hi = self.v3::<S>(&k("max"), &b.max)?;
+        if (0..S::DIM).any(|d| hi[d] <= lo[d]) {
+            return Err(self.err(k("max"), "must exceed min on every axis"));
+        }
+        Ok(Shape::Box {
+            min: lo,
+            max: hi,
+            dim: S::DIM,
+        })
+    }
+
+    /// `kind = "incline"`: a plane through `point` [m] tilted by `angle` [°], descending along `downhill`.
+    fn incline_wall<S: Space>(
+        &self,
+        i: usize,
+        p: &InclineWall,
+        sv: V3,
+    ) -> Result<Shape, SceneError> {
+        let k = |s: &str| format!("walls[{i}].{s}");
+        let a = self.range(&k("angle"), p.angle, 0.0, 89.999, "[0°, 90°)")?;
+        let (sn, cs) = a.to_radians().sin_cos();
+        // descending along +axis d: normal = sinθ·e_d + cosθ·e_up
+        let (axis, sign) = match p.downhill.as_deref().unwrap_or("+x") {
+            "+x" | "x" => (0, 1.0),
+            "-x" => (0, -1.0),
+            "+y" | "y" if S::DIM == 3 => (1, 1.0),
+            "-y" if S::DIM == 3 => (1, -1.0),
+            o => {
+                return Err(self.err(
+                    k("downhill"),
+                    format!(
+                        "must be one of {} (got \"{o}\")",
+                        if S::DIM == 3 {
+                            "+x, -x, +y, -y"
+                        } else {
+                            "+x, -x"
+                        }
+                    ),
+                ));
+            }
+        };
+        let mut n = V3::zeros();
+        n[axis] = sign * sn;
+        n[S::DIM - 1] = cs;
+        self.in_plane(i, sv, n)?;
+        Ok(Shape::Plane {
+            point: self.v3::<S>(&k("point"), &p.point)?,
+            normal: n,
+        })
+    }
+
+    /// `kind = "rect"` (3-D): the rectangle at `corner` [m] with perpendicular edges `edge_u`, `edge_v` [m].
+    fn rect_wall<S: Space>(&self, i: usize, r: &RectWall) -> Result<Shape, SceneError> {
+        let k = |s: &str| format!("walls[{i}].{s}");
+        self.only_3d::<S>(&k("kind"), "rect")?;
+        let u = self.nonzero::<S>(&k("edge_u"), &r.edge_u)?;
+        let v = self.nonzero::<S>(&k("edge_v"), &r.edge_v)?;
+        if u.dot(&v).abs() > 1e-9 * u.norm() * v.norm() {
+            return Err(self.err(k("edge_v"), "must be perpendicular to edge_u"));
+        }
+        Ok(Shape::Rect {
+            corner: self.v3::<S>(&k("corner"), &r.corner)?,
+            edge_u: u,
+            edge_v: Some(v),
+        })
+    }
+
+    /// `kind = "segment"` (2-D): the segment `from`..`to` [m].
+    fn segment_wall<S: Space>(&self, i: usize, s: &SegmentWall) -> Result<Shape, SceneError> {
+        let k = |s: &str| format!("walls[{i}].{s}");
+        if S::DIM != 2 {
+            return Err(self.err(
+                k("kind"),
+                "kind \"segment\" is for 2-D scenes (use \"rect\" in 3-D)",
+            ));
+        }
+        let a = self.v3::<S>(&k("from"), &s.from)?;
+        let b = self.v3::<S>(&k("to"), &s.to)?;
+        if (b - a).norm() == 0.0 {
+            return Err(self.err(k("to"), "must differ from `from`"));
+        }
+        Ok(Shape::Rect {
+            corner: a,
+            edge_u: b - a,
+            edge_v: None,
+        })
+    }
+
+    /// `kind = "cylinder"`: a cylinder of `radius` [m] on `base` along `axis` [m] (in 2-D a circle about z).
+    fn cylinder_wall<S: Space>(&self, i: usize, cy: &CylinderWall) -> Result<Shape, SceneError> {
+        let k = |s: &str| format!("walls[{i}].{s}");
+        let base = self.v3::<S>(&k("base"), &cy.base)?;
+        let r = self.positive(&k("radius"), cy.radius, "m")?;
+        let axis = match (&cy.axis, S::DIM) {
+            (Some(a), 3) => self.nonzero::<S>(&k("axis"), a)?,
+            (None, 3) => {
+                return Err(self.err(
+                    k("axis"),
+                    "missing: the vector from the base to the top [m]",
+                ));
+            }
+            (Some(_), _) => {
+                return Err(self.err(
+                    k("axis"),
+                    "a 2-D cylinder is a circle about z: leave axis out",
+                ));
+            }
+            (None, _) => V3::z() * 2.0, // spans z = 0 with room either side
+        };
+        let base = if S::DIM == 2 { base - V3::z() } else { base };
+        let h = axis.norm();
+        Ok(Shape::Revolved {
+            origin: base,
+            axis,
+            a: [r, 0.0],
+            b: [r, h],
+            side: self.side(&k("side"), &cy.side)?,
+        })
+    }
+
+    /// `kind = "cone"` (3-D): a cone frustum on `base` along `axis` [m] from `radius_base` to `radius_top` [m].
+    fn cone_wall<S: Space>(&self, i: usize, co: &ConeWall) -> Result<Shape, SceneError> {
+        let k = |s: &str| format!("walls[{i}].{s}");
+        self.only_3d::<S>(&k("kind"), "cone")?;
+        let base = self.v3::<S>(&k("base"), &co.base)?;
+        let axis = self.nonzero::<S>(&k("axis"), &co.axis)?;
+        let r0 = self.range(&k("radius_base"), co.radius_base, 0.0, f64::MAX, "[0, ∞) m")?;
+        let r1 = self.range(&k("radius_top"), co.radius_top, 0.0, f64::MAX, "[0, ∞) m")?;
+        if r0 == r1 {
+            return Err(self.err(
+                k("radius_top"),
+                "equals radius_base: use kind = \"cylinder\"",
+            ));
+        }
+        Ok(Shape::Revolved {
+            origin: base,
+            axis,
+            a: [r0, 0.0],
+            b: [r1, axis.norm()],
+            side: self.side(&k("side"), &co.side)?,
+        })
+    }
+
+    /// `kind = "disc"` (3-D): a disc (or annulus from `inner_radius`) of `radius` [m] at `center` [m] facing `normal`.
+    fn disc_wall<S: Space>(&self, i: usize, di: &DiscWall) -> Result<Shape, SceneError> {
+        let k = |s: &str| format!("walls[{i}].{s}");
+        self.only_3d::<S>(&k("kind"), "disc")?;
+        let center = self.v3::<S>(&k("center"), &di.center)?;
+        let n = self.nonzero::<S>(&k("normal"), &di.normal)?;
+        let r = self.positive(&k("radius"), di.radius, "m")?;
+        let ri = match di.inner_radius {
+            Some(x) => self.range(
+                &k("inner_radius"),
+                x,
+                0.0,
+                r * (1.0 - 1e-9),
+                "[0, radius) m",
+            )?,
+            None => 0.0,
+        };
+        Ok(Shape::Revolved {
+            origin: center,
+            axis: n,
+            a: [ri, 0.0],
+            b: [r, 0.0],
+            side: Side::Both,
+        })
+    }
+
+    /// `kind = "mesh"` (3-D): a triangle mesh from `file`, scaled and offset [m]; skipped degenerate triangles go to `warnings`.
+    fn mesh_wall<S: Space>(
+        &self,
+        i: usize,
+        me: &MeshWall,
+        warnings: &mut Vec<String>,
+    ) -> Result<Shape, SceneError> {
+        let k = |s: &str| format!("walls[{i}].{s}");
+        self.only_3d::<S>(&k("kind"), "mesh")?;
+        let scale = me.scale.unwrap_or(1.0);
+        let path = self.relative(&me.file);
+        let (mut mesh, report) = geometry::load(&path, scale).map_err(|e| {
+            let key = if matches!(e, geometry::MeshError::InvalidScale { .. }) {
+                k("scale")
+            } else {
+                k("file")
+            };
+            self.err(key, e.to_string())
+        })?;
+        if let Some(o) = &me.offset {
+            let o = self.v3::<S>(&k("offset"), o)?;
+            for v in &mut mesh.vertices {
+                for d in 0..3 {
+                    v[d] += o[d];
+                }
+            }
+        }
+        if report.degenerate_skipped > 0 {
+            warnings.push(format!(
+                "{}: {}: skipped {} degenerate triangle(s) of {}",
+                self.path.display(),
+                k("file"),
+                report.degenerate_skipped,
+                path.display()
+            ));
+        }
+        if mesh.triangles.is_empty() {
+            return Err(self.err(
+                k("file"),
+                format!(
+                    "{}: no triangles left after removing degenerate ones",
+                    path.display()
+                ),
+            ));
+        }
+        Ok(Shape::Mesh(mesh))
     }
 }
