@@ -313,43 +313,6 @@ impl Scene {
             Some(v) => self.v3::<S>(&k("velocity"), v)?,
             None => V3::zeros(),
         };
-        let axis_of = |key: &str, a: &Option<Vec<f64>>| -> Result<V3, SceneError> {
-            match a {
-                None => Ok(V3::z()),
-                Some(a) if S::DIM == 2 => {
-                    // a 2-D scene rotates about z: accept [w] or [0, 0, ±1]
-                    let z = match a.as_slice() {
-                        [z] => *z,
-                        [x, y, z] if *x == 0.0 && *y == 0.0 => *z,
-                        _ => {
-                            return Err(
-                                self.err(key, "a 2-D scene rotates about z: give [1] or [0, 0, 1]")
-                            );
-                        }
-                    };
-                    if z == 0.0 || !z.is_finite() {
-                        return Err(self.err(key, "must not be zero"));
-                    }
-                    Ok(V3::z() * z.signum())
-                }
-                Some(a) => {
-                    if a.len() != 3 || a.iter().any(|x| !x.is_finite()) {
-                        return Err(self.err(key, "expected 3 finite components"));
-                    }
-                    let v = V3::new(a[0], a[1], a[2]);
-                    if v.norm() == 0.0 {
-                        return Err(self.err(key, "must not be the zero vector"));
-                    }
-                    Ok(v.normalize())
-                }
-            }
-        };
-        let pivot_of = |key: &str, p: &Option<Vec<f64>>| -> Result<V3, SceneError> {
-            match p {
-                Some(p) => self.v3::<S>(key, p),
-                None => Ok(V3::zeros()),
-            }
-        };
         match (&c.rotation, &c.motion) {
             (Some(_), Some(_)) => Err(self.err(
                 k("motion"),
@@ -361,109 +324,177 @@ impl Scene {
                 omega: V3::zeros(),
                 pivot: V3::zeros(),
             }),
-            (Some(r), None) => {
-                let axis = axis_of(&k("rotation.axis"), &r.axis)?;
-                let w = match (r.omega, r.rpm) {
-                    (Some(w), None) => w,
-                    (None, Some(rpm)) => rpm * std::f64::consts::TAU / 60.0,
+            (Some(r), None) => self.rotation_motion::<S>(i, r, velocity),
+            (None, Some(m)) => self.table_motion::<S>(i, m, velocity),
+        }
+    }
+
+    /// A rotation axis (unit vector; +z when not given; in 2-D `[w]` or `[0, 0, ±1]`).
+    fn rotation_axis<S: Space>(&self, key: &str, a: &Option<Vec<f64>>) -> Result<V3, SceneError> {
+        match a {
+            None => Ok(V3::z()),
+            Some(a) if S::DIM == 2 => {
+                // a 2-D scene rotates about z: accept [w] or [0, 0, ±1]
+                let z = match a.as_slice() {
+                    [z] => *z,
+                    [x, y, z] if *x == 0.0 && *y == 0.0 => *z,
                     _ => {
-                        return Err(self.err(
-                            k("rotation"),
-                            "give exactly one of omega [rad/s] and rpm [rev/min]",
-                        ));
-                    }
-                };
-                if !w.is_finite() {
-                    return Err(self.err(k("rotation.omega"), "must be finite"));
-                }
-                Ok(Motion::Steady {
-                    velocity,
-                    omega: axis * w,
-                    pivot: pivot_of(&k("rotation.pivot"), &r.pivot)?,
-                })
-            }
-            (None, Some(m)) => {
-                if velocity.norm() > 0.0 {
-                    return Err(self.err(
-                        k("velocity"),
-                        "a wall with a motion table takes its velocity from the table",
-                    ));
-                }
-                let axis = axis_of(&k("motion.axis"), &m.axis)?;
-                let pivot = pivot_of(&k("motion.pivot"), &m.pivot)?;
-                let (times, disp, angle) = match (&m.file, &m.times) {
-                    (Some(_), Some(_)) => {
                         return Err(
-                            self.err(k("motion.file"), "give either file or times, not both")
+                            self.err(key, "a 2-D scene rotates about z: give [1] or [0, 0, 1]")
                         );
                     }
-                    (None, None) => {
-                        return Err(self.err(
-                            k("motion"),
-                            "needs times (with displacement and/or angle) or a file",
-                        ));
-                    }
-                    (Some(file), None) => self.motion_file::<S>(&k("motion.file"), file)?,
-                    (None, Some(times)) => {
-                        let n = times.len();
-                        let disp = match &m.displacement {
-                            Some(d) => {
-                                if d.len() != n {
-                                    return Err(self.err(
-                                        k("motion.displacement"),
-                                        format!("has {} rows but times has {n}", d.len()),
-                                    ));
-                                }
-                                d.iter()
-                                    .enumerate()
-                                    .map(|(j, v)| {
-                                        self.v3::<S>(&k(&format!("motion.displacement[{j}]")), v)
-                                    })
-                                    .collect::<Result<Vec<_>, _>>()?
-                            }
-                            None => vec![V3::zeros(); n],
-                        };
-                        let angle = match &m.angle {
-                            Some(a) => {
-                                if a.len() != n {
-                                    return Err(self.err(
-                                        k("motion.angle"),
-                                        format!("has {} values but times has {n}", a.len()),
-                                    ));
-                                }
-                                a.iter().map(|d| d.to_radians()).collect()
-                            }
-                            None => vec![0.0; n],
-                        };
-                        (times.clone(), disp, angle)
-                    }
                 };
-                if times.is_empty() {
-                    return Err(self.err(k("motion.times"), "needs at least one row"));
+                if z == 0.0 || !z.is_finite() {
+                    return Err(self.err(key, "must not be zero"));
                 }
-                if times.iter().any(|t| !t.is_finite()) || angle.iter().any(|a| !a.is_finite()) {
-                    return Err(self.err(k("motion.times"), "times and angles must be finite"));
+                Ok(V3::z() * z.signum())
+            }
+            Some(a) => {
+                if a.len() != 3 || a.iter().any(|x| !x.is_finite()) {
+                    return Err(self.err(key, "expected 3 finite components"));
                 }
-                if let Some(j) = times.windows(2).position(|w| w[1] <= w[0]) {
-                    return Err(self.err(
-                        k("motion.times"),
-                        format!(
-                            "must increase strictly (row {} at {} s follows {} s)",
-                            j + 1,
-                            times[j + 1],
-                            times[j]
-                        ),
-                    ));
+                let v = V3::new(a[0], a[1], a[2]);
+                if v.norm() == 0.0 {
+                    return Err(self.err(key, "must not be the zero vector"));
                 }
-                Ok(Motion::Table {
-                    times,
-                    displacement: disp,
-                    angle,
-                    axis,
-                    pivot,
-                })
+                Ok(v.normalize())
             }
         }
+    }
+
+    /// A rotation pivot [m] (the origin when not given).
+    fn pivot<S: Space>(&self, key: &str, p: &Option<Vec<f64>>) -> Result<V3, SceneError> {
+        match p {
+            Some(p) => self.v3::<S>(key, p),
+            None => Ok(V3::zeros()),
+        }
+    }
+
+    /// `rotation`: steady rotation of wall `i` at `omega` [rad/s] or `rpm` [rev/min] about its
+    /// axis through the pivot [m], with the wall's `velocity` [m/s].
+    fn rotation_motion<S: Space>(
+        &self,
+        i: usize,
+        r: &RotationSection,
+        velocity: V3,
+    ) -> Result<Motion, SceneError> {
+        let k = |s: &str| format!("walls[{i}].{s}");
+        let axis = self.rotation_axis::<S>(&k("rotation.axis"), &r.axis)?;
+        let w = match (r.omega, r.rpm) {
+            (Some(w), None) => w,
+            (None, Some(rpm)) => rpm * std::f64::consts::TAU / 60.0,
+            _ => {
+                return Err(self.err(
+                    k("rotation"),
+                    "give exactly one of omega [rad/s] and rpm [rev/min]",
+                ));
+            }
+        };
+        if !w.is_finite() {
+            return Err(self.err(k("rotation.omega"), "must be finite"));
+        }
+        Ok(Motion::Steady {
+            velocity,
+            omega: axis * w,
+            pivot: self.pivot::<S>(&k("rotation.pivot"), &r.pivot)?,
+        })
+    }
+
+    /// `motion`: wall `i` following a table of times [s], displacements [m] and angles [°]
+    /// (inline or from a file) about its axis through the pivot [m].
+    fn table_motion<S: Space>(
+        &self,
+        i: usize,
+        m: &MotionSection,
+        velocity: V3,
+    ) -> Result<Motion, SceneError> {
+        let k = |s: &str| format!("walls[{i}].{s}");
+        if velocity.norm() > 0.0 {
+            return Err(self.err(
+                k("velocity"),
+                "a wall with a motion table takes its velocity from the table",
+            ));
+        }
+        let axis = self.rotation_axis::<S>(&k("motion.axis"), &m.axis)?;
+        let pivot = self.pivot::<S>(&k("motion.pivot"), &m.pivot)?;
+        let (times, disp, angle) = match (&m.file, &m.times) {
+            (Some(_), Some(_)) => {
+                return Err(self.err(k("motion.file"), "give either file or times, not both"));
+            }
+            (None, None) => {
+                return Err(self.err(
+                    k("motion"),
+                    "needs times (with displacement and/or angle) or a file",
+                ));
+            }
+            (Some(file), None) => self.motion_file::<S>(&k("motion.file"), file)?,
+            (None, Some(times)) => self.motion_rows::<S>(i, m, times)?,
+        };
+        if times.is_empty() {
+            return Err(self.err(k("motion.times"), "needs at least one row"));
+        }
+        if times.iter().any(|t| !t.is_finite()) || angle.iter().any(|a| !a.is_finite()) {
+            return Err(self.err(k("motion.times"), "times and angles must be finite"));
+        }
+        if let Some(j) = times.windows(2).position(|w| w[1] <= w[0]) {
+            return Err(self.err(
+                k("motion.times"),
+                format!(
+                    "must increase strictly (row {} at {} s follows {} s)",
+                    j + 1,
+                    times[j + 1],
+                    times[j]
+                ),
+            ));
+        }
+        Ok(Motion::Table {
+            times,
+            displacement: disp,
+            angle,
+            axis,
+            pivot,
+        })
+    }
+
+    /// The rows of an inline motion table of wall `i`: `times` [s], `displacement` [m] (zero
+    /// when not given) and `angle` [°, returned in rad] (zero when not given).
+    #[allow(clippy::type_complexity)]
+    fn motion_rows<S: Space>(
+        &self,
+        i: usize,
+        m: &MotionSection,
+        times: &[f64],
+    ) -> Result<(Vec<f64>, Vec<V3>, Vec<f64>), SceneError> {
+        let k = |s: &str| format!("walls[{i}].{s}");
+        let n = times.len();
+        let disp = match &m.displacement {
+            Some(d) => {
+                if d.len() != n {
+                    return Err(self.err(
+                        k("motion.displacement"),
+                        format!("has {} rows but times has {n}", d.len()),
+                    ));
+                }
+                d.iter()
+                    .enumerate()
+                    .map(|(j, v)| self.v3::<S>(&k(&format!("motion.displacement[{j}]")), v))
+                    .collect::<Result<Vec<_>, _>>()?
+            }
+            None => vec![V3::zeros(); n],
+        };
+        let angle = match &m.angle {
+            Some(a) => {
+                if a.len() != n {
+                    return Err(self.err(
+                        k("motion.angle"),
+                        format!("has {} values but times has {n}", a.len()),
+                    ));
+                }
+                a.iter().map(|d| d.to_radians()).collect()
+            }
+            None => vec![0.0; n],
+        };
+        Ok((times.to_vec(), disp, angle))
     }
 
     /// Reads a motion-table CSV: t, dx, dy[, dz][, angle_deg]; a header line is skipped.
