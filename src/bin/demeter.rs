@@ -14,7 +14,7 @@ use demeter::bench::{BenchError, BenchOptions};
 use demeter::io::{EnergyCsv, OutputError, VtkSeries};
 use demeter::pipeline::{CheckpointError, Simulation};
 use demeter::pipeline::{InstabilityReport, StepError};
-use demeter::scene::{DEFAULT_SCENE, DtSpec, Scene, SceneError};
+use demeter::scene::{BuildInfo, DEFAULT_SCENE, DtSpec, Scene, SceneError};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::fs::File;
 use std::io::{BufWriter, IsTerminal, Write};
@@ -300,14 +300,117 @@ fn dt_line(sim_dt: &DtSpec, dt: f64, crit: f64, overridden: bool) -> String {
     format!("dt {dt:.4e} s ({how}{ratio}){flag}")
 }
 
-fn run(
-    scene_path: Option<&Path>,
-    out: Option<PathBuf>,
-    resume: Option<PathBuf>,
-    quiet: bool,
-) -> Result<(), Failure> {
-    let scene = load_scene(scene_path)?;
-    let (mut sim, info) = scene.build_with_info()?;
+/// The run's length and output intervals, in steps.
+struct Intervals {
+    /// steps of the run
+    total: u64,
+    /// steps between VTK frames (none without `output.vtk_interval`)
+    vtk_every: Option<u64>,
+    /// steps between CSV rows (default: a hundredth of the run)
+    csv_every: u64,
+    /// steps between checkpoints (none without `output.checkpoint_interval`)
+    ckpt_every: Option<u64>,
+}
+
+impl Intervals {
+    /// The intervals of `scene` run with time step `dt` [s].
+    fn of(scene: &Scene, dt: f64) -> Result<Intervals, SceneError> {
+        let fsim = &scene.file.simulation;
+        let total = ((fsim.duration / dt).round() as u64).max(1);
+        let o = &scene.file.output;
+        let vtk_every = interval_steps(scene, "output.vtk_interval", o.vtk_interval, dt)?;
+        let csv_every = interval_steps(
+            scene,
+            "output.csv_interval",
+            Some(o.csv_interval.unwrap_or(fsim.duration / 100.0)),
+            dt,
+        )?
+        .unwrap_or(1);
+        let ckpt_every = interval_steps(
+            scene,
+            "output.checkpoint_interval",
+            o.checkpoint_interval,
+            dt,
+        )?;
+        Ok(Intervals {
+            total,
+            vtk_every,
+            csv_every,
+            ckpt_every,
+        })
+    }
+}
+
+/// Loads the checkpoint `ck` of `scene` into `sim`.
+fn resume_from(sim: &mut Simulation, scene: &Scene, ck: &Path) -> Result<(), CliError> {
+    let mut f = File::open(ck).map_err(io_err(ck))?;
+    sim.load_checkpoint(&mut f, scene.fingerprint)
+        .map_err(|source| CliError::Checkpoint {
+            path: ck.to_path_buf(),
+            source,
+        })
+}
+
+/// The CSV series at `csv_path` and, with `vtk_every`, the VTK series in `dir`: new, or on a
+/// resume continued from the simulated time `t_keep` [s].
+fn open_outputs(
+    resume: bool,
+    csv_path: &Path,
+    dir: &Path,
+    sim: &Simulation,
+    t_keep: f64,
+    vtk_every: Option<u64>,
+) -> Result<(EnergyCsv, Option<VtkSeries>), OutputError> {
+    Ok(if resume {
+        (
+            EnergyCsv::resume(csv_path, sim, t_keep)?,
+            match vtk_every {
+                Some(_) => Some(VtkSeries::resume(dir, t_keep)?),
+                None => None,
+            },
+        )
+    } else {
+        (
+            EnergyCsv::create(csv_path, sim)?,
+            match vtk_every {
+                Some(_) => Some(VtkSeries::create(dir)?),
+                None => None,
+            },
+        )
+    })
+}
+
+/// The progress bar of a run of `total` steps from step `start` (hidden when `quiet` or when
+/// stderr is not a terminal).
+fn progress_bar(quiet: bool, total: u64, start: u64) -> ProgressBar {
+    if quiet || !std::io::stderr().is_terminal() {
+        ProgressBar::hidden()
+    } else {
+        let pb = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
+        if let Ok(style) = ProgressStyle::with_template(
+            "{bar:40.cyan/blue} {pos}/{len} steps, t = {msg} s [{elapsed_precise} < {eta_precise}]",
+        ) {
+            pb.set_style(style);
+        }
+        pb.set_position(start);
+        pb
+    }
+}
+
+/// Warns of every pouring source that could not place all the particles it owed.
+fn warn_shortfalls(sim: &Simulation) {
+    for (name, short) in sim.insert_shortfalls() {
+        if short > 0 {
+            eprintln!(
+                "warning: insert \"{name}\" could not place {short} particle(s) it owed at its last event: its region is full (enlarge it, lower the rate or start later)"
+            );
+        }
+    }
+}
+
+/// The scene's warnings, and unless `quiet` its size, critical step and time step; warns when
+/// the time step exceeds the critical step.
+fn announce(scene: &Scene, sim: &Simulation, info: &BuildInfo, quiet: bool) {
     for w in &info.warnings {
         eprintln!("warning: {w}");
     }
@@ -332,32 +435,34 @@ fn run(
             info.critical.dt
         );
     }
-    let total = ((fsim.duration / dt).round() as u64).max(1);
-    let o = &scene.file.output;
-    let vtk_every = interval_steps(&scene, "output.vtk_interval", o.vtk_interval, dt)?;
-    let csv_every = interval_steps(
-        &scene,
-        "output.csv_interval",
-        Some(o.csv_interval.unwrap_or(fsim.duration / 100.0)),
-        dt,
-    )?
-    .unwrap_or(1);
-    let ckpt_every = interval_steps(
-        &scene,
-        "output.checkpoint_interval",
-        o.checkpoint_interval,
-        dt,
-    )?;
+}
+
+fn run(
+    scene_path: Option<&Path>,
+    out: Option<PathBuf>,
+    resume: Option<PathBuf>,
+    quiet: bool,
+) -> Result<(), Failure> {
+    let scene = load_scene(scene_path)?;
+    let (mut sim, info) = scene.build_with_info()?;
+    announce(&scene, &sim, &info, quiet);
+    let say = |s: &str| {
+        if !quiet {
+            println!("{s}");
+        }
+    };
+    let dt = info.dt;
+    let Intervals {
+        total,
+        vtk_every,
+        csv_every,
+        ckpt_every,
+    } = Intervals::of(&scene, dt)?;
     let dir = out.unwrap_or_else(|| scene.output_dir());
     std::fs::create_dir_all(&dir).map_err(io_err(&dir))?;
 
     if let Some(ck) = &resume {
-        let mut f = File::open(ck).map_err(io_err(ck))?;
-        sim.load_checkpoint(&mut f, scene.fingerprint)
-            .map_err(|source| CliError::Checkpoint {
-                path: ck.clone(),
-                source,
-            })?;
+        resume_from(&mut sim, &scene, ck)?;
         say(&format!(
             "resumed from {} at step {} (t = {:.6e} s)",
             ck.display(),
@@ -371,23 +476,8 @@ fn run(
     // (the state is the same), so fresh and resumed runs share one code path.
     let t_keep = sim.time();
     let csv_path = dir.join("energy.csv");
-    let (mut csv, mut vtk) = if resume.is_some() {
-        (
-            EnergyCsv::resume(&csv_path, &sim, t_keep)?,
-            match vtk_every {
-                Some(_) => Some(VtkSeries::resume(&dir, t_keep)?),
-                None => None,
-            },
-        )
-    } else {
-        (
-            EnergyCsv::create(&csv_path, &sim)?,
-            match vtk_every {
-                Some(_) => Some(VtkSeries::create(&dir)?),
-                None => None,
-            },
-        )
-    };
+    let (mut csv, mut vtk) =
+        open_outputs(resume.is_some(), &csv_path, &dir, &sim, t_keep, vtk_every)?;
     say(&format!(
         "{total} steps to t = {:.6e} s; output in {} (csv every {csv_every} steps{}{})",
         total as f64 * dt,
@@ -396,18 +486,7 @@ fn run(
         ckpt_every.map_or(String::new(), |n| format!(", checkpoint every {n}")),
     ));
 
-    let pb = if quiet || !std::io::stderr().is_terminal() {
-        ProgressBar::hidden()
-    } else {
-        let pb = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
-        if let Ok(style) = ProgressStyle::with_template(
-            "{bar:40.cyan/blue} {pos}/{len} steps, t = {msg} s [{elapsed_precise} < {eta_precise}]",
-        ) {
-            pb.set_style(style);
-        }
-        pb.set_position(start);
-        pb
-    };
+    let pb = progress_bar(quiet, total, start);
 
     let mut frames = 0usize;
     let mut rows = 0usize;
@@ -459,13 +538,7 @@ fn run(
     csv.flush()?;
     let final_path = dir.join("final.ckpt");
     write_checkpoint(&sim, scene.fingerprint, &final_path)?;
-    for (name, short) in sim.insert_shortfalls() {
-        if short > 0 {
-            eprintln!(
-                "warning: insert \"{name}\" could not place {short} particle(s) it owed at its last event: its region is full (enlarge it, lower the rate or start later)"
-            );
-        }
-    }
+    warn_shortfalls(&sim);
 
     if sim.bruising().is_on() {
         demeter::io::write_bruise_csv(&dir.join("bruise.csv"), &sim)?;
@@ -568,24 +641,9 @@ fn summary(sim: &Simulation, start: u64, secs: f64, rows: usize, frames: usize, 
     );
 }
 
-fn check(path: &Path) -> Result<(), CliError> {
-    let scene = Scene::load(path)?;
-    let (sim, info) = scene.build_with_info()?;
-    for w in &info.warnings {
-        eprintln!("warning: {w}");
-    }
+/// `demeter check`: the materials, the contact law and the adhesion of each adhesive material.
+fn print_materials(scene: &Scene, sim: &Simulation) {
     let f = &scene.file;
-    println!(
-        "scene {} (fingerprint {:016x})",
-        path.display(),
-        scene.fingerprint
-    );
-    println!(
-        "dimension: {} ({})",
-        sim.dim(),
-        if sim.dim() == 2 { "discs" } else { "spheres" }
-    );
-    println!("particles: {}", sim.particle_count());
     let mats: Vec<_> = sim.materials().iter().cloned().collect();
     println!("materials:");
     let hertz = f.contact.normal == "hertz";
@@ -633,8 +691,11 @@ fn check(path: &Path) -> Result<(), CliError> {
             );
         }
     }
-    let integrator = sim.integrator().name();
-    println!("integrator: {integrator}");
+}
+
+/// `demeter check`: each wall with its kind, motion and belt.
+fn print_walls(scene: &Scene, sim: &Simulation) {
+    let f = &scene.file;
     let walls = sim.wall_forces();
     if walls.is_empty() {
         println!("walls: none");
@@ -673,6 +734,30 @@ fn check(path: &Path) -> Result<(), CliError> {
             println!("  {name} ({kind}{motion}{belt})");
         }
     }
+}
+
+fn check(path: &Path) -> Result<(), CliError> {
+    let scene = Scene::load(path)?;
+    let (sim, info) = scene.build_with_info()?;
+    for w in &info.warnings {
+        eprintln!("warning: {w}");
+    }
+    let f = &scene.file;
+    println!(
+        "scene {} (fingerprint {:016x})",
+        path.display(),
+        scene.fingerprint
+    );
+    println!(
+        "dimension: {} ({})",
+        sim.dim(),
+        if sim.dim() == 2 { "discs" } else { "spheres" }
+    );
+    println!("particles: {}", sim.particle_count());
+    print_materials(&scene, &sim);
+    let integrator = sim.integrator().name();
+    println!("integrator: {integrator}");
+    print_walls(&scene, &sim);
     let periodic = f
         .domain
         .as_ref()
@@ -791,9 +876,158 @@ fn bench(n: usize, steps: u64, cache: PathBuf, threads: usize) -> Result<(), Cli
     Ok(())
 }
 
-fn study(what: StudyCommand) -> Result<(), CliError> {
+/// `demeter study accuracy`: the error–cost sweep on a reference case or a scene, its CSVs and chart.
+fn study_accuracy(
+    target: String,
+    out: Option<PathBuf>,
+    quick: bool,
+    duration: Option<f64>,
+    observables: Vec<String>,
+) -> Result<(), CliError> {
     use demeter::pipeline::Integrator;
     use demeter::study::{self, Law, Variant, cases::Case, scene_study};
+    let (fractions, softenings): (&[f64], &[f64]) = if quick {
+        (&[0.1, 0.4, 1.0], &[1.0, 0.01])
+    } else {
+        (&[0.025, 0.05, 0.1, 0.2, 0.4, 0.7, 1.0], &[1.0, 0.1, 0.01])
+    };
+    let size = if quick { (640, 480) } else { (1200, 800) };
+    let dir = out.unwrap_or_else(|| PathBuf::from("out/study").join(&target));
+    let (results, title) = if let Some(case) = Case::from_name(&target) {
+        let integs: &[Integrator] = if case == Case::TwoDiscs {
+            &[
+                Integrator::CentralDifference,
+                Integrator::VelocityVerlet,
+                Integrator::SymplecticEuler,
+                Integrator::ExplicitEuler,
+            ]
+        } else {
+            &[
+                Integrator::VelocityVerlet,
+                Integrator::SymplecticEuler,
+                Integrator::ExplicitEuler,
+            ]
+        };
+        let variants = Variant::sweep(fractions, integs, case.laws(), softenings);
+        let mut results = Vec::new();
+        for v in &variants {
+            results.push(case.run(v, 3)?);
+        }
+        (results, format!("{}: error against cost", case.name()))
+    } else {
+        let scene = Scene::load(Path::new(&target))?;
+        let d = duration.unwrap_or(scene.file.simulation.duration);
+        let variants = Variant::sweep(
+            fractions,
+            &[Integrator::VelocityVerlet, Integrator::SymplecticEuler],
+            &[Law::Hertz, Law::Linear],
+            softenings,
+        );
+        (
+            scene_study::study_observables(&scene, &variants, d, &observables)?,
+            format!("{}: error against cost", scene.name()),
+        )
+    };
+    let outcome = study::write_accuracy_outputs(&results, &title, &dir, size)?;
+    println!("{:<48} {:>11} {:>11}", "variant", "wall [s]", "error [-]");
+    for r in &results {
+        println!(
+            "{:<48} {:>11.3e} {:>11.3e}",
+            r.variant.label(),
+            r.wall_seconds,
+            r.error
+        );
+    }
+    println!(
+        "wrote {}/results.csv, points.csv, accuracy.png, accuracy.svg",
+        dir.display()
+    );
+    if !outcome.png_has_text {
+        eprintln!(
+            "warning: no TrueType font found: the PNG has no text (the SVG has); set DEMETER_FONT"
+        );
+    }
+    Ok(())
+}
+
+/// `demeter study stability`: the largest stable step of each integrator and the energy-growth charts.
+fn study_stability(out: Option<PathBuf>, quick: bool) -> Result<(), CliError> {
+    use demeter::study;
+    let dir = out.unwrap_or_else(|| PathBuf::from("out/study/stability"));
+    let ratios: Vec<f64> = if quick {
+        vec![0.1, 0.5, 0.9, 1.1, 2.0]
+    } else {
+        vec![
+            0.05, 0.1, 0.2, 0.4, 0.6, 0.8, 0.9, 0.95, 1.05, 1.2, 1.5, 2.0, 3.0, 4.0,
+        ]
+    };
+    let size = if quick { (640, 480) } else { (1200, 800) };
+    let report = study::stability_study(&dir, &ratios, size)?;
+    print!("{report}");
+    println!(
+        "wrote {}/limits.csv and stability_*.png/.svg",
+        dir.display()
+    );
+    Ok(())
+}
+
+/// `demeter study order`: the measured convergence order of each integrator.
+fn study_order() -> Result<(), CliError> {
+    use demeter::pipeline::Integrator;
+    use demeter::study;
+    println!(
+        "{:20} {:>14} {:>16} {:>18}",
+        "integrator", "smooth order", "Hertz F_max order", "Hertz t_c order"
+    );
+    for integ in Integrator::ALL {
+        let s = study::order::smooth_order(integ)?;
+        let (f, t) = study::order::hertz_order(integ)?;
+        println!("{:20} {:>14.3} {:>16.3} {:>18.3}", integ.name(), s, f, t);
+    }
+    Ok(())
+}
+
+/// `demeter study advise`: the cheapest variant of a scene under the error `tol`.
+fn study_advise(
+    scene: PathBuf,
+    tol: f64,
+    duration: Option<f64>,
+    observables: Vec<String>,
+) -> Result<(), CliError> {
+    use demeter::pipeline::Integrator;
+    use demeter::study::{Law, Variant, scene_study};
+    if !(tol.is_finite() && tol > 0.0) {
+        return Err(CliError::Usage(format!("--tol must be > 0 (got {tol})")));
+    }
+    let sc = Scene::load(&scene)?;
+    let d = duration.unwrap_or(sc.file.simulation.duration);
+    let variants = Variant::sweep(
+        &[0.1, 0.2, 0.4, 0.7, 1.0],
+        &[Integrator::VelocityVerlet, Integrator::SymplecticEuler],
+        &[Law::Hertz, Law::Linear],
+        &[1.0, 0.1, 0.01],
+    );
+    let results = scene_study::study_observables(&sc, &variants, d, &observables)?;
+    match scene_study::advise(&results, tol) {
+        Some(r) => {
+            println!(
+                "cheapest variant with error < {tol}: {} (error {:.3e}, {:.3e} s wall)",
+                r.variant.label(),
+                r.error,
+                r.wall_seconds
+            );
+            println!(
+                "paste into the scene:\n{}",
+                scene_study::fragment(&sc, &r.variant)
+            );
+            Ok(())
+        }
+        None => Err(CliError::Usage(format!(
+            "no variant keeps the error under {tol}; the reference itself is the fine-step run (velocity Verlet at 0.05 of the critical step)"
+        ))),
+    }
+}
+fn study(what: StudyCommand) -> Result<(), CliError> {
     match what {
         StudyCommand::Accuracy {
             target,
@@ -801,136 +1035,14 @@ fn study(what: StudyCommand) -> Result<(), CliError> {
             quick,
             duration,
             observables,
-        } => {
-            let (fractions, softenings): (&[f64], &[f64]) = if quick {
-                (&[0.1, 0.4, 1.0], &[1.0, 0.01])
-            } else {
-                (&[0.025, 0.05, 0.1, 0.2, 0.4, 0.7, 1.0], &[1.0, 0.1, 0.01])
-            };
-            let size = if quick { (640, 480) } else { (1200, 800) };
-            let dir = out.unwrap_or_else(|| PathBuf::from("out/study").join(&target));
-            let (results, title) = if let Some(case) = Case::from_name(&target) {
-                let integs: &[Integrator] = if case == Case::TwoDiscs {
-                    &[
-                        Integrator::CentralDifference,
-                        Integrator::VelocityVerlet,
-                        Integrator::SymplecticEuler,
-                        Integrator::ExplicitEuler,
-                    ]
-                } else {
-                    &[
-                        Integrator::VelocityVerlet,
-                        Integrator::SymplecticEuler,
-                        Integrator::ExplicitEuler,
-                    ]
-                };
-                let variants = Variant::sweep(fractions, integs, case.laws(), softenings);
-                let mut results = Vec::new();
-                for v in &variants {
-                    results.push(case.run(v, 3)?);
-                }
-                (results, format!("{}: error against cost", case.name()))
-            } else {
-                let scene = Scene::load(Path::new(&target))?;
-                let d = duration.unwrap_or(scene.file.simulation.duration);
-                let variants = Variant::sweep(
-                    fractions,
-                    &[Integrator::VelocityVerlet, Integrator::SymplecticEuler],
-                    &[Law::Hertz, Law::Linear],
-                    softenings,
-                );
-                (
-                    scene_study::study_observables(&scene, &variants, d, &observables)?,
-                    format!("{}: error against cost", scene.name()),
-                )
-            };
-            let outcome = study::write_accuracy_outputs(&results, &title, &dir, size)?;
-            println!("{:<48} {:>11} {:>11}", "variant", "wall [s]", "error [-]");
-            for r in &results {
-                println!(
-                    "{:<48} {:>11.3e} {:>11.3e}",
-                    r.variant.label(),
-                    r.wall_seconds,
-                    r.error
-                );
-            }
-            println!(
-                "wrote {}/results.csv, points.csv, accuracy.png, accuracy.svg",
-                dir.display()
-            );
-            if !outcome.png_has_text {
-                eprintln!(
-                    "warning: no TrueType font found: the PNG has no text (the SVG has); set DEMETER_FONT"
-                );
-            }
-            Ok(())
-        }
-        StudyCommand::Stability { out, quick } => {
-            let dir = out.unwrap_or_else(|| PathBuf::from("out/study/stability"));
-            let ratios: Vec<f64> = if quick {
-                vec![0.1, 0.5, 0.9, 1.1, 2.0]
-            } else {
-                vec![
-                    0.05, 0.1, 0.2, 0.4, 0.6, 0.8, 0.9, 0.95, 1.05, 1.2, 1.5, 2.0, 3.0, 4.0,
-                ]
-            };
-            let size = if quick { (640, 480) } else { (1200, 800) };
-            let report = study::stability_study(&dir, &ratios, size)?;
-            print!("{report}");
-            println!(
-                "wrote {}/limits.csv and stability_*.png/.svg",
-                dir.display()
-            );
-            Ok(())
-        }
-        StudyCommand::Order => {
-            println!(
-                "{:20} {:>14} {:>16} {:>18}",
-                "integrator", "smooth order", "Hertz F_max order", "Hertz t_c order"
-            );
-            for integ in Integrator::ALL {
-                let s = study::order::smooth_order(integ)?;
-                let (f, t) = study::order::hertz_order(integ)?;
-                println!("{:20} {:>14.3} {:>16.3} {:>18.3}", integ.name(), s, f, t);
-            }
-            Ok(())
-        }
+        } => study_accuracy(target, out, quick, duration, observables),
+        StudyCommand::Stability { out, quick } => study_stability(out, quick),
+        StudyCommand::Order => study_order(),
         StudyCommand::Advise {
             scene,
             tol,
             duration,
             observables,
-        } => {
-            if !(tol.is_finite() && tol > 0.0) {
-                return Err(CliError::Usage(format!("--tol must be > 0 (got {tol})")));
-            }
-            let sc = Scene::load(&scene)?;
-            let d = duration.unwrap_or(sc.file.simulation.duration);
-            let variants = Variant::sweep(
-                &[0.1, 0.2, 0.4, 0.7, 1.0],
-                &[Integrator::VelocityVerlet, Integrator::SymplecticEuler],
-                &[Law::Hertz, Law::Linear],
-                &[1.0, 0.1, 0.01],
-            );
-            let results = scene_study::study_observables(&sc, &variants, d, &observables)?;
-            match scene_study::advise(&results, tol) {
-                Some(r) => {
-                    println!(
-                        "cheapest variant with error < {tol}: {} (error {:.3e}, {:.3e} s wall)",
-                        r.variant.label(),
-                        r.error,
-                        r.wall_seconds
-                    );
-                    println!(
-                        "paste into the scene:\n{}",
-                        scene_study::fragment(&sc, &r.variant)
-                    );
-                    Ok(())
-                }
-                None => Err(CliError::Usage(format!(
-                    "no variant keeps the error under {tol}; the reference itself is the fine-step run (velocity Verlet at 0.05 of the critical step)"
-                ))),
-            }
-        }
+        } => study_advise(scene, tol, duration, observables),
     }
 }

@@ -183,17 +183,6 @@ pub fn ports(scene: &Scene) -> Result<Vec<Port>, SceneError> {
         return Ok(Vec::new());
     };
     let mut out: Vec<Port> = Vec::new();
-    let body = |name: &str| f.bodies.iter().position(|b| b.name == name);
-    let plane = |name: &str| {
-        f.measure
-            .iter()
-            .position(|m| m.name.as_deref() == Some(name))
-    };
-    let wall = |name: &str| {
-        f.walls
-            .iter()
-            .position(|w| w.common.name.as_deref() == Some(name))
-    };
     let lists: [(&str, &Vec<String>, Causality); 3] = [
         ("cosim.inputs", &c.inputs, Causality::Input),
         ("cosim.outputs", &c.outputs, Causality::Output),
@@ -206,245 +195,29 @@ pub fn ports(scene: &Scene) -> Result<Vec<Port>, SceneError> {
             let (thing, what) = full
                 .rsplit_once('.')
                 .ok_or_else(|| bad("expected <name>.<quantity>".into()))?;
-            let mut push =
-                |suffix: &str, unit: &'static str, q: Quantity, start: f64, d: String| {
-                    let name = if suffix.is_empty() {
-                        full.clone()
-                    } else {
-                        format!("{full}.{suffix}")
-                    };
-                    out.push(Port {
-                        name,
-                        causality,
-                        unit,
-                        quantity: q,
-                        start,
-                        description: d,
-                    });
-                };
+            let mut decl = Decl {
+                scene,
+                key: &k,
+                full,
+                thing,
+                what,
+                causality,
+                out: &mut out,
+            };
             match (causality, what) {
-                (Causality::Input, "belt_speed") => {
-                    // a body's colliders with a belt, or a scene wall with one
-                    let mut dirs = Vec::new();
-                    let mut speed = 0.0;
-                    if let Some(b) = body(thing) {
-                        for c in &f.bodies[b].colliders {
-                            if let Some(v) = &c.surface_velocity {
-                                let v =
-                                    V3::from_iterator(v.iter().copied().chain([0.0; 3]).take(3));
-                                if v.norm() > 0.0 {
-                                    speed = v.norm();
-                                    dirs.push(v / v.norm());
-                                }
-                            }
-                        }
-                    } else if let Some(w) = wall(thing)
-                        && let Some(v) = &f.walls[w].common.surface_velocity
-                    {
-                        let v = V3::from_iterator(v.iter().copied().chain([0.0; 3]).take(3));
-                        if v.norm() > 0.0 {
-                            speed = v.norm();
-                            dirs.push(v / v.norm());
-                        }
-                    }
-                    if dirs.is_empty() {
-                        return Err(bad(
-                            "no body or wall of that name with a surface_velocity".into()
-                        ));
-                    }
-                    push(
-                        "",
-                        "m/s",
-                        Quantity::BeltSpeed {
-                            walls: Vec::new(),
-                            directions: dirs,
-                        },
-                        speed,
-                        format!("belt speed of {thing}"),
-                    );
-                }
-                (Causality::Input, "pose" | "velocity") => {
-                    let b = body(thing).ok_or_else(|| bad("no body of that name".into()))?;
-                    if f.bodies[b].kind != "driven" {
-                        return Err(bad("pose and velocity inputs need kind = \"driven\"".into()));
-                    }
-                    let bs = &f.bodies[b];
-                    let rot = bs.rotation.clone().unwrap_or_else(|| vec![0.0; 3]);
-                    let vel = bs.velocity.clone().unwrap_or_else(|| vec![0.0; 3]);
-                    let om = bs.angular_velocity.clone().unwrap_or_else(|| vec![0.0; 3]);
-                    for k in 0..6 {
-                        let (suffix, unit, q, start) = if what == "pose" {
-                            let s = if k < 3 {
-                                bs.position.get(k).copied().unwrap_or(0.0)
-                            } else {
-                                rot.get(k - 3).copied().unwrap_or(0.0).to_radians()
-                            };
-                            (
-                                POSE[k],
-                                if k < 3 { "m" } else { "rad" },
-                                Quantity::BodyPose(b, k),
-                                s,
-                            )
-                        } else {
-                            let s = if k < 3 {
-                                vel.get(k).copied().unwrap_or(0.0)
-                            } else {
-                                om.get(k - 3).copied().unwrap_or(0.0)
-                            };
-                            (
-                                TWIST[k],
-                                if k < 3 { "m/s" } else { "rad/s" },
-                                Quantity::BodyVelocity(b, k),
-                                s,
-                            )
-                        };
-                        push(
-                            suffix,
-                            unit,
-                            q,
-                            start,
-                            format!("{what} of driven body {thing}"),
-                        );
-                    }
-                }
-                (Causality::Input, "motor_velocity") => {
-                    let j = f
-                        .joints
-                        .iter()
-                        .find(|j| j.name == thing)
-                        .ok_or_else(|| bad("no joint of that name".into()))?;
-                    let start = j
-                        .motor
-                        .as_ref()
-                        .and_then(|m| m.target_velocity)
-                        .ok_or_else(|| {
-                            bad("the joint has no motor with a target_velocity".into())
-                        })?;
-                    push(
-                        "",
-                        if j.kind == "prismatic" {
-                            "m/s"
-                        } else {
-                            "rad/s"
-                        },
-                        Quantity::MotorVelocity(thing.to_string()),
-                        start,
-                        format!("motor target velocity of joint {thing}"),
-                    );
-                }
+                (Causality::Input, "belt_speed") => belt_speed_input(&mut decl)?,
+                (Causality::Input, "pose" | "velocity") => driven_body_input(&mut decl)?,
+                (Causality::Input, "motor_velocity") => motor_velocity_input(&mut decl)?,
                 (Causality::Output, "force" | "torque" | "position" | "linear_velocity")
-                    if body(thing).is_some() =>
+                    if decl.body(thing).is_some() =>
                 {
-                    let b = body(thing).unwrap_or(0);
-                    for (k, x) in XYZ.iter().enumerate() {
-                        let (unit, q) = match what {
-                            "force" => ("N", Quantity::BodyForce(b, k)),
-                            "torque" => ("N.m", Quantity::BodyTorque(b, k)),
-                            "position" => ("m", Quantity::BodyPosition(b, k)),
-                            _ => ("m/s", Quantity::BodyLinearVelocity(b, k)),
-                        };
-                        push(x, unit, q, 0.0, format!("{what} of body {thing}"));
-                    }
+                    body_output(&mut decl)?
                 }
-                (Causality::Output, "force") => {
-                    let w =
-                        wall(thing).ok_or_else(|| bad("no body or wall of that name".into()))?;
-                    for (k, x) in XYZ.iter().enumerate() {
-                        push(
-                            x,
-                            "N",
-                            Quantity::WallForce(w, k),
-                            0.0,
-                            format!("particle force on wall {thing}"),
-                        );
-                    }
-                }
-                (Causality::Output, "mass_flow" | "mass") => {
-                    let p = plane(thing)
-                        .ok_or_else(|| bad("no measurement plane of that name".into()))?;
-                    let (unit, q) = if what == "mass_flow" {
-                        ("kg/s", Quantity::MassFlow(p))
-                    } else {
-                        ("kg", Quantity::CrossedMass(p))
-                    };
-                    push("", unit, q, 0.0, format!("{what} through plane {thing}"));
-                }
-                (Causality::Output, _) => {
-                    let (unit, q) = match full.as_str() {
-                        "particles.count" => ("1", Quantity::ParticleCount),
-                        "energy.kinetic" => ("J", Quantity::KineticEnergy),
-                        "simulation.time" => ("s", Quantity::Time),
-                        "bruise.share" => ("1", Quantity::BruisedShare),
-                        "bruise.volume" => ("m3", Quantity::BruiseVolume),
-                        "bruise.max_volume" => ("m3", Quantity::MaxBruiseVolume),
-                        _ => return Err(bad("unknown output".into())),
-                    };
-                    if matches!(
-                        q,
-                        Quantity::BruisedShare | Quantity::BruiseVolume | Quantity::MaxBruiseVolume
-                    ) && f.bruising.is_none()
-                    {
-                        return Err(bad("bruise outputs need [bruising]".into()));
-                    }
-                    push("", unit, q, 0.0, full.clone());
-                }
-                (Causality::Parameter, _) => {
-                    let (unit, target, start) = if full == "simulation.dt_fraction" {
-                        (
-                            "1",
-                            ParamTarget::DtFraction,
-                            f.simulation
-                                .dt_fraction
-                                .unwrap_or(crate::pipeline::DEFAULT_SAFETY_FRACTION),
-                        )
-                    } else if let Some(m) = f.materials.iter().position(|m| m.name == thing) {
-                        let ms = &f.materials[m];
-                        match what {
-                            "youngs_modulus" => (
-                                "Pa",
-                                ParamTarget::Material(m, "youngs_modulus"),
-                                ms.youngs_modulus.unwrap_or(0.0),
-                            ),
-                            "friction" => (
-                                "1",
-                                ParamTarget::Material(m, "friction"),
-                                ms.friction.unwrap_or(0.0),
-                            ),
-                            "restitution" => (
-                                "1",
-                                ParamTarget::Material(m, "restitution"),
-                                ms.restitution.unwrap_or(1.0),
-                            ),
-                            "density" => ("kg/m3", ParamTarget::Material(m, "density"), ms.density),
-                            _ => return Err(bad("unknown material parameter".into())),
-                        }
-                    } else if let Some(s) = f
-                        .inserts
-                        .iter()
-                        .position(|s| s.name.as_deref() == Some(thing))
-                    {
-                        let sec = &f.inserts[s];
-                        match what {
-                            "mass_rate" => (
-                                "kg/s",
-                                ParamTarget::Insert(s, true),
-                                sec.mass_rate
-                                    .ok_or_else(|| bad("the insert has no mass_rate".into()))?,
-                            ),
-                            "rate" => (
-                                "1/s",
-                                ParamTarget::Insert(s, false),
-                                sec.rate
-                                    .ok_or_else(|| bad("the insert has no rate".into()))?,
-                            ),
-                            _ => return Err(bad("unknown insert parameter".into())),
-                        }
-                    } else {
-                        return Err(bad("unknown parameter".into()));
-                    };
-                    push("", unit, Quantity::Parameter(target), start, full.clone());
-                }
-                (Causality::Input, _) => return Err(bad("unknown input".into())),
+                (Causality::Output, "force") => wall_force_output(&mut decl)?,
+                (Causality::Output, "mass_flow" | "mass") => plane_output(&mut decl)?,
+                (Causality::Output, _) => global_output(&mut decl)?,
+                (Causality::Parameter, _) => parameter(&mut decl)?,
+                (Causality::Input, _) => return Err(decl.bad("unknown input".into())),
             }
         }
     }
@@ -454,6 +227,339 @@ pub fn ports(scene: &Scene) -> Result<Vec<Port>, SceneError> {
         }
     }
     Ok(out)
+}
+
+/// One name of `[cosim]` being resolved: `<thing>.<what>`, its key in the scene file and the
+/// port list its ports go to.
+struct Decl<'a> {
+    scene: &'a Scene,
+    /// `cosim.<list>[i]`
+    key: &'a str,
+    /// the declared name
+    full: &'a String,
+    thing: &'a str,
+    what: &'a str,
+    causality: Causality,
+    out: &'a mut Vec<Port>,
+}
+
+impl Decl<'_> {
+    /// The error for this name: `"<name>": <why>`.
+    fn bad(&self, why: String) -> SceneError {
+        let full = self.full;
+        self.scene.err(self.key, format!("\"{full}\": {why}"))
+    }
+
+    /// Adds the port `<name>.<suffix>` (or `<name>` for an empty suffix) in `unit`.
+    fn push(&mut self, suffix: &str, unit: &'static str, q: Quantity, start: f64, d: String) {
+        let full = self.full;
+        let name = if suffix.is_empty() {
+            full.clone()
+        } else {
+            format!("{full}.{suffix}")
+        };
+        self.out.push(Port {
+            name,
+            causality: self.causality,
+            unit,
+            quantity: q,
+            start,
+            description: d,
+        });
+    }
+
+    /// Index of the body `name` in `[[bodies]]`.
+    fn body(&self, name: &str) -> Option<usize> {
+        self.scene.file.bodies.iter().position(|b| b.name == name)
+    }
+
+    /// Index of the measurement plane `name` in `[[measure]]`.
+    fn plane(&self, name: &str) -> Option<usize> {
+        self.scene
+            .file
+            .measure
+            .iter()
+            .position(|m| m.name.as_deref() == Some(name))
+    }
+
+    /// Index of the wall `name` in `[[walls]]`.
+    fn wall(&self, name: &str) -> Option<usize> {
+        self.scene
+            .file
+            .walls
+            .iter()
+            .position(|w| w.common.name.as_deref() == Some(name))
+    }
+}
+
+/// An input `<body or wall>.belt_speed` [m/s]: the belt directions of the body's colliders or of
+/// the wall.
+fn belt_speed_input(decl: &mut Decl<'_>) -> Result<(), SceneError> {
+    let scene = decl.scene;
+    let f = &scene.file;
+    let thing = decl.thing;
+    // a body's colliders with a belt, or a scene wall with one
+    let mut dirs = Vec::new();
+    let mut speed = 0.0;
+    if let Some(b) = decl.body(thing) {
+        for c in &f.bodies[b].colliders {
+            if let Some(v) = &c.surface_velocity {
+                let v = V3::from_iterator(v.iter().copied().chain([0.0; 3]).take(3));
+                if v.norm() > 0.0 {
+                    speed = v.norm();
+                    dirs.push(v / v.norm());
+                }
+            }
+        }
+    } else if let Some(w) = decl.wall(thing)
+        && let Some(v) = &f.walls[w].common.surface_velocity
+    {
+        let v = V3::from_iterator(v.iter().copied().chain([0.0; 3]).take(3));
+        if v.norm() > 0.0 {
+            speed = v.norm();
+            dirs.push(v / v.norm());
+        }
+    }
+    if dirs.is_empty() {
+        return Err(decl.bad("no body or wall of that name with a surface_velocity".into()));
+    }
+    decl.push(
+        "",
+        "m/s",
+        Quantity::BeltSpeed {
+            walls: Vec::new(),
+            directions: dirs,
+        },
+        speed,
+        format!("belt speed of {thing}"),
+    );
+    Ok(())
+}
+
+/// Inputs `<driven body>.pose` [m, rad] or `.velocity` [m/s, rad/s]: six ports each, starting at
+/// the scene's values.
+fn driven_body_input(decl: &mut Decl<'_>) -> Result<(), SceneError> {
+    let scene = decl.scene;
+    let f = &scene.file;
+    let thing = decl.thing;
+    let what = decl.what;
+    let b = decl
+        .body(thing)
+        .ok_or_else(|| decl.bad("no body of that name".into()))?;
+    if f.bodies[b].kind != "driven" {
+        return Err(decl.bad("pose and velocity inputs need kind = \"driven\"".into()));
+    }
+    let bs = &f.bodies[b];
+    let rot = bs.rotation.clone().unwrap_or_else(|| vec![0.0; 3]);
+    let vel = bs.velocity.clone().unwrap_or_else(|| vec![0.0; 3]);
+    let om = bs.angular_velocity.clone().unwrap_or_else(|| vec![0.0; 3]);
+    for k in 0..6 {
+        let (suffix, unit, q, start) = if what == "pose" {
+            let s = if k < 3 {
+                bs.position.get(k).copied().unwrap_or(0.0)
+            } else {
+                rot.get(k - 3).copied().unwrap_or(0.0).to_radians()
+            };
+            (
+                POSE[k],
+                if k < 3 { "m" } else { "rad" },
+                Quantity::BodyPose(b, k),
+                s,
+            )
+        } else {
+            let s = if k < 3 {
+                vel.get(k).copied().unwrap_or(0.0)
+            } else {
+                om.get(k - 3).copied().unwrap_or(0.0)
+            };
+            (
+                TWIST[k],
+                if k < 3 { "m/s" } else { "rad/s" },
+                Quantity::BodyVelocity(b, k),
+                s,
+            )
+        };
+        decl.push(
+            suffix,
+            unit,
+            q,
+            start,
+            format!("{what} of driven body {thing}"),
+        );
+    }
+    Ok(())
+}
+
+/// An input `<joint>.motor_velocity` [rad/s or m/s]: the motor's target velocity.
+fn motor_velocity_input(decl: &mut Decl<'_>) -> Result<(), SceneError> {
+    let scene = decl.scene;
+    let f = &scene.file;
+    let thing = decl.thing;
+    let j = f
+        .joints
+        .iter()
+        .find(|j| j.name == thing)
+        .ok_or_else(|| decl.bad("no joint of that name".into()))?;
+    let start = j
+        .motor
+        .as_ref()
+        .and_then(|m| m.target_velocity)
+        .ok_or_else(|| decl.bad("the joint has no motor with a target_velocity".into()))?;
+    decl.push(
+        "",
+        if j.kind == "prismatic" {
+            "m/s"
+        } else {
+            "rad/s"
+        },
+        Quantity::MotorVelocity(thing.to_string()),
+        start,
+        format!("motor target velocity of joint {thing}"),
+    );
+    Ok(())
+}
+
+/// Outputs `<body>.force` [N], `.torque` [N·m], `.position` [m], `.linear_velocity` [m/s]: three
+/// ports each.
+fn body_output(decl: &mut Decl<'_>) -> Result<(), SceneError> {
+    let thing = decl.thing;
+    let what = decl.what;
+    let b = decl.body(thing).unwrap_or(0);
+    for (k, x) in XYZ.iter().enumerate() {
+        let (unit, q) = match what {
+            "force" => ("N", Quantity::BodyForce(b, k)),
+            "torque" => ("N.m", Quantity::BodyTorque(b, k)),
+            "position" => ("m", Quantity::BodyPosition(b, k)),
+            _ => ("m/s", Quantity::BodyLinearVelocity(b, k)),
+        };
+        decl.push(x, unit, q, 0.0, format!("{what} of body {thing}"));
+    }
+    Ok(())
+}
+
+/// An output `<wall>.force` [N]: the particles' force on a scene wall, three ports.
+fn wall_force_output(decl: &mut Decl<'_>) -> Result<(), SceneError> {
+    let thing = decl.thing;
+    let w = decl
+        .wall(thing)
+        .ok_or_else(|| decl.bad("no body or wall of that name".into()))?;
+    for (k, x) in XYZ.iter().enumerate() {
+        decl.push(
+            x,
+            "N",
+            Quantity::WallForce(w, k),
+            0.0,
+            format!("particle force on wall {thing}"),
+        );
+    }
+    Ok(())
+}
+
+/// Outputs `<plane>.mass_flow` [kg/s] and `<plane>.mass` [kg] of a measurement plane.
+fn plane_output(decl: &mut Decl<'_>) -> Result<(), SceneError> {
+    let thing = decl.thing;
+    let what = decl.what;
+    let p = decl
+        .plane(thing)
+        .ok_or_else(|| decl.bad("no measurement plane of that name".into()))?;
+    let (unit, q) = if what == "mass_flow" {
+        ("kg/s", Quantity::MassFlow(p))
+    } else {
+        ("kg", Quantity::CrossedMass(p))
+    };
+    decl.push("", unit, q, 0.0, format!("{what} through plane {thing}"));
+    Ok(())
+}
+
+/// The whole-scene outputs: particle count, kinetic energy [J], time [s], bruise share and volumes
+/// [m³].
+fn global_output(decl: &mut Decl<'_>) -> Result<(), SceneError> {
+    let scene = decl.scene;
+    let f = &scene.file;
+    let full = decl.full;
+    let (unit, q) = match full.as_str() {
+        "particles.count" => ("1", Quantity::ParticleCount),
+        "energy.kinetic" => ("J", Quantity::KineticEnergy),
+        "simulation.time" => ("s", Quantity::Time),
+        "bruise.share" => ("1", Quantity::BruisedShare),
+        "bruise.volume" => ("m3", Quantity::BruiseVolume),
+        "bruise.max_volume" => ("m3", Quantity::MaxBruiseVolume),
+        _ => return Err(decl.bad("unknown output".into())),
+    };
+    if matches!(
+        q,
+        Quantity::BruisedShare | Quantity::BruiseVolume | Quantity::MaxBruiseVolume
+    ) && f.bruising.is_none()
+    {
+        return Err(decl.bad("bruise outputs need [bruising]".into()));
+    }
+    decl.push("", unit, q, 0.0, full.clone());
+    Ok(())
+}
+
+/// A parameter: `simulation.dt_fraction`, a material's E [Pa], friction, restitution or density
+/// [kg/m³], or an insert's rate [1/s] or mass rate [kg/s].
+fn parameter(decl: &mut Decl<'_>) -> Result<(), SceneError> {
+    let scene = decl.scene;
+    let f = &scene.file;
+    let thing = decl.thing;
+    let what = decl.what;
+    let full = decl.full;
+    let (unit, target, start) = if full == "simulation.dt_fraction" {
+        (
+            "1",
+            ParamTarget::DtFraction,
+            f.simulation
+                .dt_fraction
+                .unwrap_or(crate::pipeline::DEFAULT_SAFETY_FRACTION),
+        )
+    } else if let Some(m) = f.materials.iter().position(|m| m.name == thing) {
+        let ms = &f.materials[m];
+        match what {
+            "youngs_modulus" => (
+                "Pa",
+                ParamTarget::Material(m, "youngs_modulus"),
+                ms.youngs_modulus.unwrap_or(0.0),
+            ),
+            "friction" => (
+                "1",
+                ParamTarget::Material(m, "friction"),
+                ms.friction.unwrap_or(0.0),
+            ),
+            "restitution" => (
+                "1",
+                ParamTarget::Material(m, "restitution"),
+                ms.restitution.unwrap_or(1.0),
+            ),
+            "density" => ("kg/m3", ParamTarget::Material(m, "density"), ms.density),
+            _ => return Err(decl.bad("unknown material parameter".into())),
+        }
+    } else if let Some(s) = f
+        .inserts
+        .iter()
+        .position(|s| s.name.as_deref() == Some(thing))
+    {
+        let sec = &f.inserts[s];
+        match what {
+            "mass_rate" => (
+                "kg/s",
+                ParamTarget::Insert(s, true),
+                sec.mass_rate
+                    .ok_or_else(|| decl.bad("the insert has no mass_rate".into()))?,
+            ),
+            "rate" => (
+                "1/s",
+                ParamTarget::Insert(s, false),
+                sec.rate
+                    .ok_or_else(|| decl.bad("the insert has no rate".into()))?,
+            ),
+            _ => return Err(decl.bad("unknown insert parameter".into())),
+        }
+    } else {
+        return Err(decl.bad("unknown parameter".into()));
+    };
+    decl.push("", unit, Quantity::Parameter(target), start, full.clone());
+    Ok(())
 }
 
 /// A scene's coupled world (DEM + rapier bodies) behind its co-simulation ports, advanced by

@@ -541,172 +541,12 @@ impl Machine {
         world.gravity = to_rp(gravity);
         let mut links = Vec::with_capacity(bodies.len());
         for b in bodies {
-            let builder = match b.kind {
-                BodyKind::Fixed => rp::RigidBodyBuilder::fixed(),
-                BodyKind::Dynamic => rp::RigidBodyBuilder::dynamic(),
-                BodyKind::Kinematic => rp::RigidBodyBuilder::kinematic_velocity_based(),
-                BodyKind::Driven => rp::RigidBodyBuilder::kinematic_position_based(),
-            };
-            let rb = builder
-                .pose(iso_to_rp(&b.pose))
-                .linear_damping(b.linear_damping)
-                .angular_damping(b.angular_damping)
-                .can_sleep(false)
-                .build();
-            let h = world.bodies.insert(rb);
-            let mut made = Vec::with_capacity(b.colliders.len());
-            for (ci, c) in b.colliders.iter().enumerate() {
-                let col = c.rapier(&b.name, ci)?;
-                let ch = world
-                    .colliders
-                    .insert_with_parent(col, h, &mut world.bodies);
-                made.push(ch);
-            }
-            let Some(rb) = world.bodies.get_mut(h) else {
-                return Err(MachineError::Massless(b.name.clone()));
-            };
-            rb.recompute_mass_properties_from_colliders(&world.colliders);
-            if b.kind == BodyKind::Dynamic && (rb.mass().is_nan() || rb.mass() <= 0.0) {
-                return Err(MachineError::Massless(b.name.clone()));
-            }
-            let local_com = from_rp(rb.local_center_of_mass());
-            let com0 = b.pose * nalgebra::Point3::from(local_com);
-            // the velocity of the centre of mass from the origin's
-            let v_com = b.velocity
-                + b.angular_velocity
-                    .cross(&(com0.coords - b.pose.translation.vector));
-            if b.kind != BodyKind::Fixed {
-                rb.set_linvel(to_rp(v_com), true);
-                rb.set_angvel(to_rp(b.angular_velocity), true);
-            }
-            let mut wall_handles = Vec::new();
-            for (ci, (c, ch)) in b.colliders.iter().zip(&made).enumerate() {
-                if !c.touches_particles {
-                    continue;
-                }
-                let Some(col) = world.colliders.get(*ch) else {
-                    continue;
-                };
-                let shape = c.dem_shape(col, &b.pose, &b.name, ci)?;
-                let motion = Motion::Driven {
-                    t0: 0.0,
-                    displacement: V3::zeros(),
-                    rotation: UnitQuaternion::identity(),
-                    velocity: if b.kind == BodyKind::Fixed {
-                        V3::zeros()
-                    } else {
-                        v_com
-                    },
-                    omega: if b.kind == BodyKind::Fixed {
-                        V3::zeros()
-                    } else {
-                        b.angular_velocity
-                    },
-                    pivot: com0.coords,
-                };
-                let sv = b.pose.rotation * (c.offset.rotation * c.surface_velocity);
-                // the wall's reference frame is the world frame at t = 0
-                let wh = walls
-                    .insert(&format!("{}/{ci}", b.name), c.material, shape, motion, sv)
-                    .map_err(|source| MachineError::Wall {
-                        body: b.name.clone(),
-                        source,
-                    })?;
-                wall_handles.push(wh);
-            }
-            links.push(BodyLink {
-                name: b.name.clone(),
-                kind: b.kind,
-                handle: h,
-                walls: wall_handles,
-                local_com,
-                com0: com0.coords,
-                rot0: b.pose.rotation,
-                force: V3::zeros(),
-                torque: V3::zeros(),
-                impulse: V3::zeros(),
-                command: None,
-            });
+            links.push(Self::add_body(&mut world, b, walls)?);
         }
         let mut ground = None;
         let mut jl = Vec::with_capacity(joints.len());
         for j in joints {
-            let bad = |why: &str| MachineError::BadJoint(j.name.clone(), why.to_string());
-            if j.body2 >= bodies.len() || j.body1.is_some_and(|b| b >= bodies.len()) {
-                return Err(bad("names a body that does not exist"));
-            }
-            if j.body1 == Some(j.body2) {
-                return Err(bad("joins a body to itself"));
-            }
-            let (h1, pose1) = match j.body1 {
-                Some(b) => (links[b].handle, bodies[b].pose),
-                None => {
-                    let g = *ground.get_or_insert_with(|| {
-                        world.bodies.insert(rp::RigidBodyBuilder::fixed().build())
-                    });
-                    (g, Isometry3::identity())
-                }
-            };
-            let (h2, pose2) = (links[j.body2].handle, bodies[j.body2].pose);
-            let local = |pose: &Isometry3<f64>, p: V3| {
-                to_rp(
-                    pose.inverse_transform_point(&nalgebra::Point3::from(p))
-                        .coords,
-                )
-            };
-            let local_axis =
-                |pose: &Isometry3<f64>, a: V3| to_rp(pose.rotation.inverse_transform_vector(&a));
-            let (mut g, axis): (rp::GenericJoint, _) = match j.kind {
-                JointKind::Fixed => (rp::FixedJointBuilder::new().build().into(), None),
-                JointKind::Revolute { axis } => (
-                    rp::RevoluteJointBuilder::new(local_axis(&pose1, axis))
-                        .build()
-                        .into(),
-                    Some((axis, rp::JointAxis::AngX)),
-                ),
-                JointKind::Prismatic { axis } => (
-                    rp::PrismaticJointBuilder::new(local_axis(&pose1, axis))
-                        .build()
-                        .into(),
-                    Some((axis, rp::JointAxis::LinX)),
-                ),
-            };
-            g.set_local_anchor1(local(&pose1, j.anchor));
-            g.set_local_anchor2(local(&pose2, j.anchor));
-            if let JointKind::Fixed = j.kind {
-                g.set_local_frame1(rp::Pose::from_parts(
-                    local(&pose1, j.anchor),
-                    quat_to_rp(&(pose1.rotation.inverse() * pose2.rotation)),
-                ));
-                g.set_local_frame2(rp::Pose::from_parts(
-                    local(&pose2, j.anchor),
-                    rp::Rotation::IDENTITY,
-                ));
-            }
-            let free = axis.map(|(a, ax)| {
-                g.set_local_axis1(local_axis(&pose1, a));
-                g.set_local_axis2(local_axis(&pose2, a));
-                ax
-            });
-            if let (Some(ax), Some(m)) = (free, j.motor) {
-                g.set_motor(
-                    ax,
-                    m.target_position,
-                    m.target_velocity,
-                    m.stiffness,
-                    m.damping,
-                );
-                g.set_motor_max_force(ax, m.max_force);
-            }
-            if let (Some(ax), Some(l)) = (free, j.limits) {
-                g.set_limits(ax, l);
-            }
-            let handle = world.impulse_joints.insert(h1, h2, g, true);
-            jl.push(JointLink {
-                name: j.name.clone(),
-                handle,
-                axis: free,
-            });
+            jl.push(Self::add_joint(&mut world, j, bodies, &links, &mut ground)?);
         }
         Ok(Self {
             world,
@@ -714,6 +554,188 @@ impl Machine {
             joints: jl,
             substeps: substeps.max(1),
             windows: 0,
+        })
+    }
+
+    /// Adds body `b` with its colliders to rapier's `world` (velocities set at the centre of
+    /// mass) and the colliders that touch particles to `walls` as driven walls.
+    fn add_body(
+        world: &mut rp::PhysicsWorld,
+        b: &BodyDef,
+        walls: &mut WallSet,
+    ) -> Result<BodyLink, MachineError> {
+        let builder = match b.kind {
+            BodyKind::Fixed => rp::RigidBodyBuilder::fixed(),
+            BodyKind::Dynamic => rp::RigidBodyBuilder::dynamic(),
+            BodyKind::Kinematic => rp::RigidBodyBuilder::kinematic_velocity_based(),
+            BodyKind::Driven => rp::RigidBodyBuilder::kinematic_position_based(),
+        };
+        let rb = builder
+            .pose(iso_to_rp(&b.pose))
+            .linear_damping(b.linear_damping)
+            .angular_damping(b.angular_damping)
+            .can_sleep(false)
+            .build();
+        let h = world.bodies.insert(rb);
+        let mut made = Vec::with_capacity(b.colliders.len());
+        for (ci, c) in b.colliders.iter().enumerate() {
+            let col = c.rapier(&b.name, ci)?;
+            let ch = world
+                .colliders
+                .insert_with_parent(col, h, &mut world.bodies);
+            made.push(ch);
+        }
+        let Some(rb) = world.bodies.get_mut(h) else {
+            return Err(MachineError::Massless(b.name.clone()));
+        };
+        rb.recompute_mass_properties_from_colliders(&world.colliders);
+        if b.kind == BodyKind::Dynamic && (rb.mass().is_nan() || rb.mass() <= 0.0) {
+            return Err(MachineError::Massless(b.name.clone()));
+        }
+        let local_com = from_rp(rb.local_center_of_mass());
+        let com0 = b.pose * nalgebra::Point3::from(local_com);
+        // the velocity of the centre of mass from the origin's
+        let v_com = b.velocity
+            + b.angular_velocity
+                .cross(&(com0.coords - b.pose.translation.vector));
+        if b.kind != BodyKind::Fixed {
+            rb.set_linvel(to_rp(v_com), true);
+            rb.set_angvel(to_rp(b.angular_velocity), true);
+        }
+        let mut wall_handles = Vec::new();
+        for (ci, (c, ch)) in b.colliders.iter().zip(&made).enumerate() {
+            if !c.touches_particles {
+                continue;
+            }
+            let Some(col) = world.colliders.get(*ch) else {
+                continue;
+            };
+            let shape = c.dem_shape(col, &b.pose, &b.name, ci)?;
+            let motion = Motion::Driven {
+                t0: 0.0,
+                displacement: V3::zeros(),
+                rotation: UnitQuaternion::identity(),
+                velocity: if b.kind == BodyKind::Fixed {
+                    V3::zeros()
+                } else {
+                    v_com
+                },
+                omega: if b.kind == BodyKind::Fixed {
+                    V3::zeros()
+                } else {
+                    b.angular_velocity
+                },
+                pivot: com0.coords,
+            };
+            let sv = b.pose.rotation * (c.offset.rotation * c.surface_velocity);
+            // the wall's reference frame is the world frame at t = 0
+            let wh = walls
+                .insert(&format!("{}/{ci}", b.name), c.material, shape, motion, sv)
+                .map_err(|source| MachineError::Wall {
+                    body: b.name.clone(),
+                    source,
+                })?;
+            wall_handles.push(wh);
+        }
+        Ok(BodyLink {
+            name: b.name.clone(),
+            kind: b.kind,
+            handle: h,
+            walls: wall_handles,
+            local_com,
+            com0: com0.coords,
+            rot0: b.pose.rotation,
+            force: V3::zeros(),
+            torque: V3::zeros(),
+            impulse: V3::zeros(),
+            command: None,
+        })
+    }
+
+    /// Adds joint `j` between two of `bodies` (already in `links`; a missing first body is
+    /// the fixed `ground`, created on first use) to rapier's `world`, with its motor and limits.
+    fn add_joint(
+        world: &mut rp::PhysicsWorld,
+        j: &JointDef,
+        bodies: &[BodyDef],
+        links: &[BodyLink],
+        ground: &mut Option<rp::RigidBodyHandle>,
+    ) -> Result<JointLink, MachineError> {
+        let bad = |why: &str| MachineError::BadJoint(j.name.clone(), why.to_string());
+        if j.body2 >= bodies.len() || j.body1.is_some_and(|b| b >= bodies.len()) {
+            return Err(bad("names a body that does not exist"));
+        }
+        if j.body1 == Some(j.body2) {
+            return Err(bad("joins a body to itself"));
+        }
+        let (h1, pose1) = match j.body1 {
+            Some(b) => (links[b].handle, bodies[b].pose),
+            None => {
+                let g = *ground.get_or_insert_with(|| {
+                    world.bodies.insert(rp::RigidBodyBuilder::fixed().build())
+                });
+                (g, Isometry3::identity())
+            }
+        };
+        let (h2, pose2) = (links[j.body2].handle, bodies[j.body2].pose);
+        let local = |pose: &Isometry3<f64>, p: V3| {
+            to_rp(
+                pose.inverse_transform_point(&nalgebra::Point3::from(p))
+                    .coords,
+            )
+        };
+        let local_axis =
+            |pose: &Isometry3<f64>, a: V3| to_rp(pose.rotation.inverse_transform_vector(&a));
+        let (mut g, axis): (rp::GenericJoint, _) = match j.kind {
+            JointKind::Fixed => (rp::FixedJointBuilder::new().build().into(), None),
+            JointKind::Revolute { axis } => (
+                rp::RevoluteJointBuilder::new(local_axis(&pose1, axis))
+                    .build()
+                    .into(),
+                Some((axis, rp::JointAxis::AngX)),
+            ),
+            JointKind::Prismatic { axis } => (
+                rp::PrismaticJointBuilder::new(local_axis(&pose1, axis))
+                    .build()
+                    .into(),
+                Some((axis, rp::JointAxis::LinX)),
+            ),
+        };
+        g.set_local_anchor1(local(&pose1, j.anchor));
+        g.set_local_anchor2(local(&pose2, j.anchor));
+        if let JointKind::Fixed = j.kind {
+            g.set_local_frame1(rp::Pose::from_parts(
+                local(&pose1, j.anchor),
+                quat_to_rp(&(pose1.rotation.inverse() * pose2.rotation)),
+            ));
+            g.set_local_frame2(rp::Pose::from_parts(
+                local(&pose2, j.anchor),
+                rp::Rotation::IDENTITY,
+            ));
+        }
+        let free = axis.map(|(a, ax)| {
+            g.set_local_axis1(local_axis(&pose1, a));
+            g.set_local_axis2(local_axis(&pose2, a));
+            ax
+        });
+        if let (Some(ax), Some(m)) = (free, j.motor) {
+            g.set_motor(
+                ax,
+                m.target_position,
+                m.target_velocity,
+                m.stiffness,
+                m.damping,
+            );
+            g.set_motor_max_force(ax, m.max_force);
+        }
+        if let (Some(ax), Some(l)) = (free, j.limits) {
+            g.set_limits(ax, l);
+        }
+        let handle = world.impulse_joints.insert(h1, h2, g, true);
+        Ok(JointLink {
+            name: j.name.clone(),
+            handle,
+            axis: free,
         })
     }
 

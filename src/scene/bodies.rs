@@ -309,140 +309,164 @@ impl Scene {
         }
         let mut defs = Vec::with_capacity(f.bodies.len());
         for (i, b) in f.bodies.iter().enumerate() {
-            let k = |x: &str| format!("bodies[{i}].{x}");
-            if f.bodies[..i].iter().any(|o| o.name == b.name) || b.name == "world" {
-                return Err(self.err(k("name"), format!("\"{}\" is taken", b.name)));
-            }
-            let kind = match b.kind.as_str() {
-                "fixed" => BodyKind::Fixed,
-                "dynamic" => BodyKind::Dynamic,
-                "kinematic" => BodyKind::Kinematic,
-                "driven" => BodyKind::Driven,
-                o => {
-                    return Err(self.err(
-                        k("kind"),
-                        format!("must be fixed, dynamic, kinematic or driven (got \"{o}\")"),
-                    ));
-                }
-            };
-            if b.colliders.is_empty() {
-                return Err(self.err(k("colliders"), "a body needs at least one collider"));
-            }
-            let mut cols = Vec::with_capacity(b.colliders.len());
-            for (ci, c) in b.colliders.iter().enumerate() {
-                cols.push(self.collider(&format!("bodies[{i}].colliders[{ci}]"), c, mats)?);
-            }
-            let damping = |v: Option<f64>, x: &str| -> Result<f64, SceneError> {
-                let v = v.unwrap_or(0.0);
-                if v.is_finite() && v >= 0.0 {
-                    Ok(v)
-                } else {
-                    Err(self.err(k(x), format!("must be ≥ 0 (got {v} 1/s)")))
-                }
-            };
-            defs.push(BodyDef {
-                name: b.name.clone(),
-                kind,
-                pose: Isometry3::from_parts(
-                    Translation3::from(self.v3_3d(&k("position"), &b.position)?),
-                    self.rotation_deg(&k("rotation"), &b.rotation)?,
-                ),
-                velocity: self.opt_v3_3d(&k("velocity"), &b.velocity)?,
-                angular_velocity: self.opt_v3_3d(&k("angular_velocity"), &b.angular_velocity)?,
-                colliders: cols,
-                linear_damping: damping(b.linear_damping, "linear_damping")?,
-                angular_damping: damping(b.angular_damping, "angular_damping")?,
-            });
-            if kind == BodyKind::Fixed
-                && (defs[i].velocity.norm() > 0.0 || defs[i].angular_velocity.norm() > 0.0)
-            {
-                return Err(self.err(k("velocity"), "a fixed body cannot move; use kinematic"));
-            }
+            defs.push(self.body_def(i, b, mats)?);
         }
         let mut joints = Vec::with_capacity(f.joints.len());
         for (i, j) in f.joints.iter().enumerate() {
-            let k = |x: &str| format!("joints[{i}].{x}");
-            let find = |name: &str| -> Result<Option<usize>, SceneError> {
-                if name == "world" {
-                    return Ok(None);
-                }
-                f.bodies
-                    .iter()
-                    .position(|b| b.name == name)
-                    .map(Some)
-                    .ok_or_else(|| self.err(k("bodies"), format!("no body named \"{name}\"")))
-            };
-            let b1 = find(&j.bodies[0])?;
-            let Some(b2) = find(&j.bodies[1])? else {
-                return Err(self.err(k("bodies"), "the second body cannot be \"world\""));
-            };
-            let axis = || -> Result<V3, SceneError> {
-                let Some(a) = &j.axis else {
-                    return Err(self.err(k("axis"), "missing: this joint needs an axis"));
-                };
-                let a = self.v3_3d(&k("axis"), a)?;
-                if a.norm() == 0.0 {
-                    return Err(self.err(k("axis"), "must not be the zero vector"));
-                }
-                Ok(a.normalize())
-            };
-            let kind = match j.kind.as_str() {
-                "fixed" => JointKind::Fixed,
-                "revolute" => JointKind::Revolute { axis: axis()? },
-                "prismatic" => JointKind::Prismatic { axis: axis()? },
-                o => {
-                    return Err(self.err(
-                        k("kind"),
-                        format!("must be fixed, revolute or prismatic (got \"{o}\")"),
-                    ));
-                }
-            };
-            if j.motor.is_some() && kind == JointKind::Fixed {
-                return Err(self.err(k("motor"), "a fixed joint has no free axis to drive"));
-            }
-            let motor = match &j.motor {
-                None => None,
-                Some(m) => {
-                    let nonneg = |v: Option<f64>, x: &str, d: f64| -> Result<f64, SceneError> {
-                        let v = v.unwrap_or(d);
-                        if v.is_finite() && v >= 0.0 || (x == "max_force" && v == f64::INFINITY) {
-                            Ok(v)
-                        } else {
-                            Err(self
-                                .err(k(&format!("motor.{x}")), format!("must be ≥ 0 (got {v})")))
-                        }
-                    };
-                    let tv = m.target_velocity.unwrap_or(0.0);
-                    let tp = m.target_position.unwrap_or(0.0);
-                    if !(tv.is_finite() && tp.is_finite()) {
-                        return Err(self.err(k("motor"), "targets must be finite"));
-                    }
-                    Some(MotorDef {
-                        target_velocity: tv,
-                        target_position: tp,
-                        stiffness: nonneg(m.stiffness, "stiffness", 0.0)?,
-                        damping: nonneg(m.damping, "damping", 0.0)?,
-                        max_force: nonneg(m.max_force, "max_force", f64::INFINITY)?,
-                    })
-                }
-            };
-            if let Some([a, b]) = j.limits
-                && !(a.is_finite() && b.is_finite() && a <= b)
-            {
-                return Err(self.err(k("limits"), "must be [min, max] with min ≤ max"));
-            }
-            joints.push(JointDef {
-                name: j.name.clone(),
-                kind,
-                body1: b1,
-                body2: b2,
-                anchor: self.v3_3d(&k("anchor"), &j.anchor)?,
-                motor,
-                limits: j.limits,
-            });
+            joints.push(self.joint_def(i, j)?);
         }
         Machine::build(&defs, &joints, gravity, substeps, walls)
             .map(Some)
             .map_err(|e| self.err("bodies", e.to_string()))
+    }
+
+    /// `bodies[i]`: a rigid body with its kind, pose (position [m], rotation [°]), velocities
+    /// [m/s, rad/s], colliders and damping [1/s].
+    fn body_def(
+        &self,
+        i: usize,
+        b: &BodySection,
+        mats: &MaterialSet,
+    ) -> Result<BodyDef, SceneError> {
+        let f = &self.file;
+        let k = |x: &str| format!("bodies[{i}].{x}");
+        if f.bodies[..i].iter().any(|o| o.name == b.name) || b.name == "world" {
+            return Err(self.err(k("name"), format!("\"{}\" is taken", b.name)));
+        }
+        let kind = match b.kind.as_str() {
+            "fixed" => BodyKind::Fixed,
+            "dynamic" => BodyKind::Dynamic,
+            "kinematic" => BodyKind::Kinematic,
+            "driven" => BodyKind::Driven,
+            o => {
+                return Err(self.err(
+                    k("kind"),
+                    format!("must be fixed, dynamic, kinematic or driven (got \"{o}\")"),
+                ));
+            }
+        };
+        if b.colliders.is_empty() {
+            return Err(self.err(k("colliders"), "a body needs at least one collider"));
+        }
+        let mut cols = Vec::with_capacity(b.colliders.len());
+        for (ci, c) in b.colliders.iter().enumerate() {
+            cols.push(self.collider(&format!("bodies[{i}].colliders[{ci}]"), c, mats)?);
+        }
+        let damping = |v: Option<f64>, x: &str| -> Result<f64, SceneError> {
+            let v = v.unwrap_or(0.0);
+            if v.is_finite() && v >= 0.0 {
+                Ok(v)
+            } else {
+                Err(self.err(k(x), format!("must be ≥ 0 (got {v} 1/s)")))
+            }
+        };
+        let def = BodyDef {
+            name: b.name.clone(),
+            kind,
+            pose: Isometry3::from_parts(
+                Translation3::from(self.v3_3d(&k("position"), &b.position)?),
+                self.rotation_deg(&k("rotation"), &b.rotation)?,
+            ),
+            velocity: self.opt_v3_3d(&k("velocity"), &b.velocity)?,
+            angular_velocity: self.opt_v3_3d(&k("angular_velocity"), &b.angular_velocity)?,
+            colliders: cols,
+            linear_damping: damping(b.linear_damping, "linear_damping")?,
+            angular_damping: damping(b.angular_damping, "angular_damping")?,
+        };
+        if kind == BodyKind::Fixed
+            && (def.velocity.norm() > 0.0 || def.angular_velocity.norm() > 0.0)
+        {
+            return Err(self.err(k("velocity"), "a fixed body cannot move; use kinematic"));
+        }
+        Ok(def)
+    }
+
+    /// `joints[i]`: a joint between two bodies (the first may be `"world"`) with its kind,
+    /// axis, anchor [m], motor and limits.
+    fn joint_def(&self, i: usize, j: &JointSection) -> Result<JointDef, SceneError> {
+        let f = &self.file;
+        let k = |x: &str| format!("joints[{i}].{x}");
+        let find = |name: &str| -> Result<Option<usize>, SceneError> {
+            if name == "world" {
+                return Ok(None);
+            }
+            f.bodies
+                .iter()
+                .position(|b| b.name == name)
+                .map(Some)
+                .ok_or_else(|| self.err(k("bodies"), format!("no body named \"{name}\"")))
+        };
+        let b1 = find(&j.bodies[0])?;
+        let Some(b2) = find(&j.bodies[1])? else {
+            return Err(self.err(k("bodies"), "the second body cannot be \"world\""));
+        };
+        let axis = || -> Result<V3, SceneError> {
+            let Some(a) = &j.axis else {
+                return Err(self.err(k("axis"), "missing: this joint needs an axis"));
+            };
+            let a = self.v3_3d(&k("axis"), a)?;
+            if a.norm() == 0.0 {
+                return Err(self.err(k("axis"), "must not be the zero vector"));
+            }
+            Ok(a.normalize())
+        };
+        let kind = match j.kind.as_str() {
+            "fixed" => JointKind::Fixed,
+            "revolute" => JointKind::Revolute { axis: axis()? },
+            "prismatic" => JointKind::Prismatic { axis: axis()? },
+            o => {
+                return Err(self.err(
+                    k("kind"),
+                    format!("must be fixed, revolute or prismatic (got \"{o}\")"),
+                ));
+            }
+        };
+        if j.motor.is_some() && kind == JointKind::Fixed {
+            return Err(self.err(k("motor"), "a fixed joint has no free axis to drive"));
+        }
+        let motor = match &j.motor {
+            None => None,
+            Some(m) => Some(self.motor_def(i, m)?),
+        };
+        if let Some([a, b]) = j.limits
+            && !(a.is_finite() && b.is_finite() && a <= b)
+        {
+            return Err(self.err(k("limits"), "must be [min, max] with min ≤ max"));
+        }
+        Ok(JointDef {
+            name: j.name.clone(),
+            kind,
+            body1: b1,
+            body2: b2,
+            anchor: self.v3_3d(&k("anchor"), &j.anchor)?,
+            motor,
+            limits: j.limits,
+        })
+    }
+
+    /// `joints[i].motor`: target velocity and position, stiffness, damping and force cap
+    /// (unbounded by default).
+    fn motor_def(&self, i: usize, m: &MotorSection) -> Result<MotorDef, SceneError> {
+        let k = |x: &str| format!("joints[{i}].{x}");
+        let nonneg = |v: Option<f64>, x: &str, d: f64| -> Result<f64, SceneError> {
+            let v = v.unwrap_or(d);
+            if v.is_finite() && v >= 0.0 || (x == "max_force" && v == f64::INFINITY) {
+                Ok(v)
+            } else {
+                Err(self.err(k(&format!("motor.{x}")), format!("must be ≥ 0 (got {v})")))
+            }
+        };
+        let tv = m.target_velocity.unwrap_or(0.0);
+        let tp = m.target_position.unwrap_or(0.0);
+        if !(tv.is_finite() && tp.is_finite()) {
+            return Err(self.err(k("motor"), "targets must be finite"));
+        }
+        Ok(MotorDef {
+            target_velocity: tv,
+            target_position: tp,
+            stiffness: nonneg(m.stiffness, "stiffness", 0.0)?,
+            damping: nonneg(m.damping, "damping", 0.0)?,
+            max_force: nonneg(m.max_force, "max_force", f64::INFINITY)?,
+        })
     }
 }

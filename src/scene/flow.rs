@@ -107,83 +107,9 @@ impl Scene {
     ) -> Result<FlowConfig<S>, SceneError> {
         let f = &self.file;
         let mut cfg = FlowConfig::<S>::default();
-        let duration = f.simulation.duration;
         for (i, s) in f.inserts.iter().enumerate() {
-            let k = |x: &str| format!("inserts[{i}].{x}");
-            let m = self.material_id(mats, &k("material"), &s.material)?;
-            let density = mats.get(m).map_or(1.0, |x| x.density);
-            let sizes = self.sizes::<S>(&k(""), s.radius, s.radius_range, &s.distribution)?;
-            let lo = self.vector::<S>(&k("min"), &s.min)?;
-            let hi = self.vector::<S>(&k("max"), &s.max)?;
-            let (_, rmax) = sizes.bounds();
-            for d in 0..S::DIM {
-                if S::get(&hi, d) - S::get(&lo, d) < 2.0 * rmax {
-                    return Err(self.err(
-                        k("max"),
-                        format!(
-                            "the region must be at least one diameter ({:e} m) wide on every axis",
-                            2.0 * rmax
-                        ),
-                    ));
-                }
-            }
-            let rate = match (s.rate, s.mass_rate) {
-                (Some(r), None) => Rate::Particles(self.positive(&k("rate"), r, "1/s")?),
-                (None, Some(r)) => Rate::Mass(self.positive(&k("mass_rate"), r, "kg/s")?),
-                _ => {
-                    return Err(self.err(
-                        k("rate"),
-                        "give exactly one of rate [particles/s] and mass_rate [kg/s]",
-                    ));
-                }
-            };
-            let start = match s.start {
-                Some(t) => self.range(&k("start"), t, 0.0, f64::MAX, "[0, ∞) s")?,
-                None => 0.0,
-            };
-            let stop = match s.stop {
-                Some(t) => self.range(&k("stop"), t, start, f64::MAX, "[start, ∞) s")?,
-                None => duration,
-            };
-            // a typo such as an extra zero in the rate should not exhaust the memory
-            let most = match rate {
-                Rate::Particles(r) => r * (stop - start),
-                Rate::Mass(r) => {
-                    let (r0, _) = sizes.bounds();
-                    let (m0, _) = crate::data::mass_and_inertia(S::DIM, r0, density, thickness);
-                    r * (stop - start) / m0
-                }
-            };
-            let limit = s.count.unwrap_or(u64::MAX);
-            if most.min(limit as f64) > super::MAX_GROUP_PARTICLES as f64 {
-                return Err(self.err(
-                    k("rate"),
-                    format!(
-                        "would pour up to {most:.3e} particles, more than {} (lower the rate, shorten start–stop or set count)",
-                        super::MAX_GROUP_PARTICLES
-                    ),
-                ));
-            }
-            let interval = match s.interval {
-                Some(t) => self.positive(&k("interval"), t, "s")?,
-                None => 100.0 * dt,
-            };
-            cfg.inserts.push(InsertSpec {
-                name: s.name.clone().unwrap_or(format!("insert{i}")),
-                min: lo,
-                max: hi,
-                material: m.0,
-                density,
-                thickness,
-                sizes,
-                velocity: self.opt_vector::<S>(&k("velocity"), &s.velocity)?,
-                rate,
-                start,
-                stop,
-                limit,
-                interval,
-                seed: f.simulation.seed ^ (0xA5A5_0000_0000_0000u64.wrapping_add(i as u64)),
-            });
+            cfg.inserts
+                .push(self.insert_spec::<S>(i, s, mats, thickness, dt)?);
         }
         for (i, s) in f.deletes.iter().enumerate() {
             let k = |x: &str| format!("deletes[{i}].{x}");
@@ -220,5 +146,95 @@ impl Scene {
             });
         }
         Ok(cfg)
+    }
+
+    /// `inserts[i]`: a pouring source (region [m], sizes, rate [1/s] or mass rate [kg/s], start
+    /// and stop [s], interval [s], default 100 `dt`), refused when it could pour more than
+    /// [`super::MAX_GROUP_PARTICLES`].
+    fn insert_spec<S: Space>(
+        &self,
+        i: usize,
+        s: &InsertSection,
+        mats: &MaterialSet,
+        thickness: f64,
+        dt: f64,
+    ) -> Result<InsertSpec<S>, SceneError> {
+        let f = &self.file;
+        let duration = f.simulation.duration;
+        let k = |x: &str| format!("inserts[{i}].{x}");
+        let m = self.material_id(mats, &k("material"), &s.material)?;
+        let density = mats.get(m).map_or(1.0, |x| x.density);
+        let sizes = self.sizes::<S>(&k(""), s.radius, s.radius_range, &s.distribution)?;
+        let lo = self.vector::<S>(&k("min"), &s.min)?;
+        let hi = self.vector::<S>(&k("max"), &s.max)?;
+        let (_, rmax) = sizes.bounds();
+        for d in 0..S::DIM {
+            if S::get(&hi, d) - S::get(&lo, d) < 2.0 * rmax {
+                return Err(self.err(
+                    k("max"),
+                    format!(
+                        "the region must be at least one diameter ({:e} m) wide on every axis",
+                        2.0 * rmax
+                    ),
+                ));
+            }
+        }
+        let rate = match (s.rate, s.mass_rate) {
+            (Some(r), None) => Rate::Particles(self.positive(&k("rate"), r, "1/s")?),
+            (None, Some(r)) => Rate::Mass(self.positive(&k("mass_rate"), r, "kg/s")?),
+            _ => {
+                return Err(self.err(
+                    k("rate"),
+                    "give exactly one of rate [particles/s] and mass_rate [kg/s]",
+                ));
+            }
+        };
+        let start = match s.start {
+            Some(t) => self.range(&k("start"), t, 0.0, f64::MAX, "[0, ∞) s")?,
+            None => 0.0,
+        };
+        let stop = match s.stop {
+            Some(t) => self.range(&k("stop"), t, start, f64::MAX, "[start, ∞) s")?,
+            None => duration,
+        };
+        // a typo such as an extra zero in the rate should not exhaust the memory
+        let most = match rate {
+            Rate::Particles(r) => r * (stop - start),
+            Rate::Mass(r) => {
+                let (r0, _) = sizes.bounds();
+                let (m0, _) = crate::data::mass_and_inertia(S::DIM, r0, density, thickness);
+                r * (stop - start) / m0
+            }
+        };
+        let limit = s.count.unwrap_or(u64::MAX);
+        if most.min(limit as f64) > super::MAX_GROUP_PARTICLES as f64 {
+            return Err(self.err(
+                k("rate"),
+                format!(
+                    "would pour up to {most:.3e} particles, more than {} (lower the rate, shorten start–stop or set count)",
+                    super::MAX_GROUP_PARTICLES
+                ),
+            ));
+        }
+        let interval = match s.interval {
+            Some(t) => self.positive(&k("interval"), t, "s")?,
+            None => 100.0 * dt,
+        };
+        Ok(InsertSpec {
+            name: s.name.clone().unwrap_or(format!("insert{i}")),
+            min: lo,
+            max: hi,
+            material: m.0,
+            density,
+            thickness,
+            sizes,
+            velocity: self.opt_vector::<S>(&k("velocity"), &s.velocity)?,
+            rate,
+            start,
+            stop,
+            limit,
+            interval,
+            seed: f.simulation.seed ^ (0xA5A5_0000_0000_0000u64.wrapping_add(i as u64)),
+        })
     }
 }

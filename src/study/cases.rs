@@ -77,10 +77,16 @@ impl Case {
         };
         let integ = v.integrator.name();
         match self {
-            Case::TwoDiscs => {
-                let k = 0.002 * v.softening;
-                format!(
-                    r#"[simulation]
+            Case::TwoDiscs => Case::two_discs_text(v, &dt_line, allow, integ),
+            _ => self.impact_text(v, &dt_line, allow, integ),
+        }
+    }
+
+    /// Scene text of [`Case::TwoDiscs`]: two discs between two closing walls, linear law.
+    fn two_discs_text(v: &Variant, dt_line: &str, allow: &str, integ: &str) -> String {
+        let k = 0.002 * v.softening;
+        format!(
+            r#"[simulation]
 dimension = 2
 duration = 4.0
 {dt_line}
@@ -119,29 +125,31 @@ point = [0.004, 0.0]
 normal = [-1.0, 0.0]
 velocity = [-1.0e-5, 0.0]
 "#
-                )
+        )
+    }
+
+    /// Scene text of an impact case: a sphere on a plate, Hertz or the equivalent linear law.
+    fn impact_text(self, v: &Variant, dt_line: &str, allow: &str, integ: &str) -> String {
+        let p = self.impact();
+        let e_mod = p.youngs * v.softening;
+        let law = match v.law {
+            Law::Hertz => "normal = \"hertz\"".to_string(),
+            Law::Linear => {
+                let kn = p.linear_stiffness() * v.softening;
+                // K_s/K_n as Mindlin's k_t/k_n = 2(1−ν)/(2−ν) for a rigid plane
+                let ks = kn * 2.0 * (1.0 - p.poisson) / (2.0 - p.poisson);
+                format!("normal = \"linear\"\nkn = {kn:e}\nks = {ks:e}")
             }
-            _ => {
-                let p = self.impact();
-                let e_mod = p.youngs * v.softening;
-                let law = match v.law {
-                    Law::Hertz => "normal = \"hertz\"".to_string(),
-                    Law::Linear => {
-                        let kn = p.linear_stiffness() * v.softening;
-                        // K_s/K_n as Mindlin's k_t/k_n = 2(1−ν)/(2−ν) for a rigid plane
-                        let ks = kn * 2.0 * (1.0 - p.poisson) / (2.0 - p.poisson);
-                        format!("normal = \"linear\"\nkn = {kn:e}\nks = {ks:e}")
-                    }
-                };
-                let tang = if self == Case::ObliqueImpact {
-                    "spring"
-                } else {
-                    "none"
-                };
-                let (vx, vz) = (p.speed * p.angle.sin(), -p.speed * p.angle.cos());
-                let z = p.radius * 1.0001;
-                format!(
-                    r#"[simulation]
+        };
+        let tang = if self == Case::ObliqueImpact {
+            "spring"
+        } else {
+            "none"
+        };
+        let (vx, vz) = (p.speed * p.angle.sin(), -p.speed * p.angle.cos());
+        let z = p.radius * 1.0001;
+        format!(
+            r#"[simulation]
 duration = 1.0
 {dt_line}
 {allow}
@@ -180,14 +188,12 @@ material = "plate"
 point = [0.0, 0.0, 0.0]
 normal = [0.0, 0.0, 1.0]
 "#,
-                    nu = p.poisson,
-                    rho = p.density,
-                    mu = p.friction,
-                    e = p.restitution,
-                    r = p.radius,
-                )
-            }
-        }
+            nu = p.poisson,
+            rho = p.density,
+            mu = p.friction,
+            e = p.restitution,
+            r = p.radius,
+        )
     }
 
     fn impact(self) -> ImpactSpec {
