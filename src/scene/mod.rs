@@ -5,27 +5,28 @@
 //! `scenes/x.toml:12:1: particles[0].radius: must be > 0 (got -0.001 m)`.
 //! See `scenes/*.toml` for documented examples of every section.
 
-use crate::collision::Domain;
 use crate::contact::{
     AdhesionKind, ContactModel, Damping, NormalKind, RollingKind, TangentialKind,
 };
-use crate::data::{Adhesion, Material, MaterialId, MaterialSet, PairOverride};
+use crate::data::{Adhesion, MaterialId, MaterialSet, PairOverride};
 use crate::data::{ParticleDesc, ParticleSet, mass_and_inertia};
 use crate::math::{Linear, Planar, Space, Spatial};
+use crate::pipeline::CriticalStep;
 use crate::pipeline::Integrator;
 use crate::pipeline::Simulation;
-use crate::pipeline::{
-    ADHESIVE_SAFETY_FRACTION, CriticalStep, DEFAULT_SAFETY_FRACTION, critical_step,
-};
 mod bodies;
+mod bruising;
 pub use bodies::{BodySection, ColliderSection, CouplingSection, JointSection, MotorSection};
 mod clumps;
 pub use clumps::ClumpSection;
+mod domain;
 mod flow;
+mod materials;
+mod particles;
+mod simulation;
 mod walls;
-use crate::pipeline::{GuardConfig, SimConfig, World};
+use crate::pipeline::World;
 pub use flow::{DeleteSection, InsertSection, MeasureSection};
-use rand::{RngExt, SeedableRng};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
 pub use walls::{
@@ -886,142 +887,10 @@ impl Scene {
         m: &MaterialSection,
         preset: Option<crate::features::SeedParameters>,
     ) -> Result<(Adhesion, BoundaryValues), SceneError> {
-        let k = |s: &str| format!("materials[{i}].{s}");
-        let nonneg = |key: &str, v: Option<f64>, unit: &str| -> Result<Option<f64>, SceneError> {
-            match v {
-                Some(x) if !(x.is_finite() && x >= 0.0) => {
-                    Err(self.err(k(key), format!("must be ≥ 0 (got {x}{unit})")))
-                }
-                o => Ok(o),
-            }
-        };
         let mut a = Adhesion::default();
         let mut b = BoundaryValues::default();
-        // cohesion
-        if m.cohesion_factor.is_some() && m.cohesion_energy_density.is_some() {
-            return Err(self.err(
-                k("cohesion_energy_density"),
-                "give cohesion_factor or cohesion_energy_density, not both",
-            ));
-        }
-        let factor = nonneg(
-            "cohesion_factor",
-            m.cohesion_factor
-                .or(preset.and_then(|p| p.particle_cohesion_factor)),
-            "",
-        )?;
-        let density = nonneg(
-            "cohesion_energy_density",
-            m.cohesion_energy_density,
-            " J/m³",
-        )?;
-        a.cohesion_energy_density = density
-            .or(factor.map(crate::features::cohesion_energy_density_of_factor))
-            .unwrap_or(0.0);
-        a.ratchet = m.ratchet.or(preset.map(|p| p.ratchet)).unwrap_or(false);
-        b.cohesion_energy_density = nonneg(
-            "boundary_cohesion_factor",
-            m.boundary_cohesion_factor
-                .or(preset.and_then(|p| p.boundary_cohesion_factor)),
-            "",
-        )?
-        .map(crate::features::cohesion_energy_density_of_factor);
-        b.friction = nonneg(
-            "boundary_friction",
-            m.boundary_friction.or(preset.map(|p| p.boundary_friction)),
-            "",
-        )?;
-        // liquid bridge
-        let gamma = nonneg(
-            "surface_tension",
-            m.surface_tension.or(preset.and_then(|p| p.surface_tension)),
-            " N/m",
-        )?;
-        let bridge = m
-            .liquid_bridge
-            .or(preset.map(|p| p.liquid_bridge))
-            .unwrap_or(gamma.is_some());
-        let water = m
-            .water_content
-            .or(preset.and_then(|p| p.water_content_percent));
-        let multiplier = m
-            .boundary_surface_tension_multiplier
-            .or(preset.and_then(|p| p.boundary_surface_tension_multiplier));
-        let ratio = m
-            .equivalent_sphere_size_ratio
-            .or(preset.and_then(|p| p.equivalent_sphere_size_ratio));
-        if !bridge {
-            let given = [
-                ("surface_tension", m.surface_tension.is_some()),
-                ("water_content", m.water_content.is_some()),
-                (
-                    "boundary_surface_tension_multiplier",
-                    m.boundary_surface_tension_multiplier.is_some(),
-                ),
-                (
-                    "equivalent_sphere_size_ratio",
-                    m.equivalent_sphere_size_ratio.is_some(),
-                ),
-                ("contact_angle", m.contact_angle.is_some()),
-                ("liquid_viscosity", m.liquid_viscosity.is_some()),
-                ("bridge_fraction", m.bridge_fraction.is_some()),
-            ];
-            if let Some((key, _)) = given.iter().find(|(_, g)| *g) {
-                return Err(self.err(k(key), "only used with liquid_bridge = true"));
-            }
-            return Ok((a, b));
-        }
-        let gamma = gamma.ok_or_else(|| {
-            self.err(
-                k("surface_tension"),
-                "required by liquid_bridge = true [N/m]",
-            )
-        })?;
-        let water = water.ok_or_else(|| {
-            self.err(
-                k("water_content"),
-                "required by liquid_bridge = true [% of the solid volume]",
-            )
-        })?;
-        if !(water.is_finite() && (0.0..=100.0).contains(&water)) {
-            return Err(self.err(
-                k("water_content"),
-                format!("must be in [0, 100] % of the solid volume (got {water})"),
-            ));
-        }
-        let theta = m.contact_angle.unwrap_or(0.0);
-        if !(theta.is_finite() && (0.0..90.0).contains(&theta)) {
-            return Err(self.err(
-                k("contact_angle"),
-                format!("must be in [0, 90) ° (got {theta}): a bridge needs a wetting liquid"),
-            ));
-        }
-        if let Some(r) = ratio {
-            if !(r.is_finite() && r >= 1.0) {
-                return Err(self.err(
-                    k("equivalent_sphere_size_ratio"),
-                    format!("must be ≥ 1 (got {r}): a model particle stands for ratio³ grains"),
-                ));
-            }
-        }
-        let multiplier = nonneg("boundary_surface_tension_multiplier", multiplier, "")?;
-        let mu = nonneg("liquid_viscosity", m.liquid_viscosity, " Pa·s")?;
-        let phi = m
-            .bridge_fraction
-            .unwrap_or(crate::data::DEFAULT_BRIDGE_FRACTION);
-        if !(phi.is_finite() && phi > 0.0 && phi <= 0.5) {
-            return Err(self.err(
-                k("bridge_fraction"),
-                format!("must be in (0, 0.5] (got {phi})"),
-            ));
-        }
-        a.surface_tension = gamma;
-        a.contact_angle = theta.to_radians();
-        a.water_content = water / 100.0;
-        a.bridge_fraction = phi;
-        a.liquid_viscosity = mu.unwrap_or(0.0);
-        a.size_ratio = ratio.unwrap_or(1.0);
-        b.surface_tension = multiplier.map(|x| x * gamma);
+        self.material_cohesion(i, m, preset, &mut a, &mut b)?;
+        self.liquid_bridge(i, m, preset, &mut a, &mut b)?;
         Ok((a, b))
     }
 
@@ -1202,99 +1071,7 @@ impl Scene {
             adhesion: AdhesionKind::None,
         };
         // materials
-        if f.materials.is_empty() {
-            return Err(self.err("materials", "at least one material is required"));
-        }
-        let mut mats = MaterialSet::default();
-        let mut boundary_values = Vec::with_capacity(f.materials.len());
-        for (i, m) in f.materials.iter().enumerate() {
-            let k = |s: &str| format!("materials[{i}].{s}");
-            if mats.find(&m.name).is_some() {
-                return Err(self.err(
-                    k("name"),
-                    format!("material \"{}\" is defined twice", m.name),
-                ));
-            }
-            let e = match (m.youngs_modulus, normal) {
-                (Some(e), _) => self.positive(&k("youngs_modulus"), e, "Pa")?,
-                (None, NormalKind::Hertz) => {
-                    return Err(self.err(k("youngs_modulus"), "required by the Hertz law [Pa]"));
-                }
-                (None, _) => 1.0,
-            };
-            let nu = self.range(
-                &k("poisson_ratio"),
-                m.poisson_ratio.unwrap_or(0.3),
-                -0.999,
-                0.5,
-                "(-1, 0.5]",
-            )?;
-            let rho = self.positive(&k("density"), m.density, "kg/m³")?;
-            let preset = match m.preset.as_deref() {
-                None => None,
-                Some(name) => Some(crate::features::preset(name).ok_or_else(|| {
-                    self.err(
-                        k("preset"),
-                        format!("must be \"wet\" or \"dry\" (got \"{name}\")"),
-                    )
-                })?),
-            };
-            let e_rest = match (m.restitution.or(preset.map(|p| p.restitution)), damping) {
-                (Some(r), _) => {
-                    if !(r.is_finite() && r > 0.0 && r <= 1.0) {
-                        return Err(
-                            self.err(k("restitution"), format!("must be in (0, 1] (got {r})"))
-                        );
-                    }
-                    r
-                }
-                (None, Damping::Restitution) => {
-                    return Err(self.err(k("restitution"), "required by damping = \"restitution\""));
-                }
-                (None, _) => 1.0,
-            };
-            let mu = match (
-                m.friction.or(preset.map(|p| p.particle_friction)),
-                tangential,
-            ) {
-                (Some(mu), _) => self.range(&k("friction"), mu, 0.0, f64::MAX, "[0, ∞)")?,
-                (None, TangentialKind::Spring) => {
-                    return Err(self.err(k("friction"), "required by tangential = \"spring\""));
-                }
-                (None, _) => 0.0,
-            };
-            let coh = self.range(&k("cohesion"), m.cohesion, 0.0, f64::MAX, "[0, ∞) N")?;
-            let mu_r = match (m.rolling_friction, m.rotational_damping) {
-                (Some(_), Some(_)) => {
-                    return Err(self.err(
-                        k("rotational_damping"),
-                        "give rolling_friction or rotational_damping, not both",
-                    ));
-                }
-                (Some(r), None) => {
-                    self.range(&k("rolling_friction"), r, 0.0, f64::MAX, "[0, ∞)")?
-                }
-                (None, d) => match d.or(preset.map(|p| p.rotational_damping)) {
-                    Some(d) => crate::features::rolling_friction_of_rotational_damping(
-                        self.range(&k("rotational_damping"), d, 0.0, f64::MAX, "[0, ∞)")?,
-                    ),
-                    None => 0.0,
-                },
-            };
-            let (adhesion, boundary) = self.material_adhesion(i, m, preset)?;
-            boundary_values.push(boundary);
-            mats.insert(Material {
-                name: m.name.clone(),
-                youngs_modulus: e,
-                poisson_ratio: nu,
-                density: rho,
-                restitution: e_rest,
-                friction: mu,
-                cohesion: coh,
-                rolling_friction: mu_r,
-                adhesion,
-            });
-        }
+        let (mats, boundary_values) = self.build_materials(normal, tangential, damping)?;
         let mut overrides = Vec::new();
         for (i, p) in f.pairs.iter().enumerate() {
             let k = |s: &str| format!("pairs[{i}].{s}");
@@ -1339,26 +1116,8 @@ impl Scene {
             });
         }
         // particles
-        let thickness = match sim.thickness {
-            Some(t) => {
-                if S::DIM == 3 {
-                    return Err(self.err("simulation.thickness", "only used by 2-D scenes"));
-                }
-                self.positive("simulation.thickness", t, "m")?
-            }
-            None => 1.0,
-        };
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(sim.seed);
-        let mut particles = ParticleSet::<S>::default();
-        let mut group_end = Vec::with_capacity(f.particles.len());
-        for (gi, group) in f.particles.iter().enumerate() {
-            self.add_group(gi, group, &mats, thickness, &mut rng, &mut particles)?;
-            group_end.push(particles.len());
-        }
-        let clumps = self.build_clumps::<S>(&mats, &mut particles)?;
-        if !clumps.is_empty() {
-            group_end.push(particles.len());
-        }
+        let thickness = self.thickness::<S>()?;
+        let (particles, clumps, group_end) = self.build_particles::<S>(&mats, thickness)?;
         // walls
         let mut warnings = Vec::new();
         let mut walls = self.build_walls::<S>(&mats, &mut warnings)?;
@@ -1368,75 +1127,9 @@ impl Scene {
             S::to_3(self.opt_vector::<S>("simulation.gravity", &sim.gravity)?),
             &mut walls,
         )?;
-        // every particle starts on the particle side of every wall plane (a box's planes are
-        // infinite: a particle outside the box would meet a huge overlap at the first step)
-        for pe in &walls.prims {
-            for i in 0..particles.len() {
-                let x = walls.walls[pe.wall as usize]
-                    .pose
-                    .to_body(S::to_3(particles.position[i]));
-                let dist = walls.closest(&pe.prim, x).distance;
-                if dist < 0.0 {
-                    let g = group_end.iter().position(|&e| i < e).unwrap_or(0);
-                    let x = S::to_3(particles.position[i]);
-                    // the groups' particles come first, then the clumps' members
-                    let key = if g < f.particles.len() {
-                        format!("particles[{g}]")
-                    } else {
-                        "clumps".to_string()
-                    };
-                    return Err(self.err(
-                        key,
-                        format!(
-                            "a particle at ({:.6}, {:.6}, {:.6}) m starts outside wall \"{}\" (walls[{}])",
-                            x.x,
-                            x.y,
-                            x.z,
-                            walls.walls[pe.wall as usize].name,
-                            pe.wall
-                        ),
-                    ));
-                }
-            }
-        }
-        // domain
-        let mut domain = Domain::<S> {
-            lo: S::V::zero(),
-            hi: S::V::zero(),
-            periodic: [false; 3],
-        };
-        if let Some(d) = &f.domain {
-            domain.lo = self.vector::<S>("domain.min", &d.min)?;
-            domain.hi = self.vector::<S>("domain.max", &d.max)?;
-            for k in 0..S::DIM {
-                if S::get(&domain.hi, k) <= S::get(&domain.lo, k) {
-                    return Err(self.err("domain.max", "must exceed domain.min on every axis"));
-                }
-            }
-            for a in &d.periodic {
-                let k = match a.as_str() {
-                    "x" => 0,
-                    "y" => 1,
-                    "z" if S::DIM == 3 => 2,
-                    o => {
-                        return Err(self.err(
-                            "domain.periodic",
-                            format!("unknown axis \"{o}\" for a {}-D scene", S::DIM),
-                        ));
-                    }
-                };
-                domain.periodic[k] = true;
-            }
-        }
-        for (key, v) in [
-            ("output.vtk_interval", f.output.vtk_interval),
-            ("output.csv_interval", f.output.csv_interval),
-            ("output.checkpoint_interval", f.output.checkpoint_interval),
-        ] {
-            if let Some(v) = v {
-                self.positive(key, v, "s")?;
-            }
-        }
+        self.check_start_inside_walls(&particles, &walls, &group_end)?;
+        let domain = self.build_domain::<S>()?;
+        self.check_output_intervals()?;
         let particles_rmin = particles.min_radius().unwrap_or(f64::INFINITY);
         let rmin = particles.min_radius().unwrap_or(1.0);
         let rmax = particles.max_radius().unwrap_or(1.0);
@@ -1444,72 +1137,8 @@ impl Scene {
             Some(s) => self.positive("simulation.skin", s, "m")?,
             None => 0.4 * rmin,
         };
-        for k in 0..S::DIM {
-            if domain.periodic[k] {
-                let l = S::get(&domain.hi, k) - S::get(&domain.lo, k);
-                if l < 2.0 * (2.0 * rmax + skin) {
-                    return Err(self.err(
-                        "domain.periodic",
-                        format!(
-                            "the periodic length {l} m along axis {k} must be at least twice the neighbour cut-off {} m",
-                            2.0 * rmax + skin
-                        ),
-                    ));
-                }
-            }
-        }
-        let gravity = self.opt_vector::<S>("simulation.gravity", &sim.gravity)?;
-        if !(sim.global_damping.is_finite() && sim.global_damping >= 0.0) {
-            return Err(self.err(
-                "simulation.global_damping",
-                format!("must be ≥ 0 (got {} 1/s)", sim.global_damping),
-            ));
-        }
-        self.range(
-            "simulation.local_damping",
-            sim.local_damping,
-            0.0,
-            0.999,
-            "[0, 1)",
-        )?;
-        let g = &f.guard;
-        let defaults = GuardConfig::default();
-        let guard = GuardConfig {
-            max_overlap_ratio: self.positive(
-                "guard.max_overlap_ratio",
-                g.max_overlap_ratio.unwrap_or(defaults.max_overlap_ratio),
-                "",
-            )?,
-            max_step_displacement_ratio: self.positive(
-                "guard.max_step_displacement_ratio",
-                g.max_step_displacement_ratio
-                    .unwrap_or(defaults.max_step_displacement_ratio),
-                "",
-            )?,
-            snapshot_interval: g.snapshot_interval.unwrap_or(defaults.snapshot_interval),
-            max_energy_growth: self.positive(
-                "guard.max_energy_growth",
-                g.max_energy_growth.unwrap_or(defaults.max_energy_growth),
-                "",
-            )?,
-        };
-        let config = SimConfig {
-            dt: 0.0,
-            integrator: sim.integrator.unwrap_or(Integrator::VelocityVerlet),
-            gravity,
-            global_damping: sim.global_damping,
-            local_damping: sim.local_damping,
-            domain,
-            sort_particles: sim.sort_particles,
-            guard,
-            threads: match sim.threads {
-                Some(0) => {
-                    return Err(self.err("simulation.threads", "must be ≥ 1"));
-                }
-                Some(t) => t as usize,
-                None => 1,
-            },
-        };
+        self.check_periodic_cutoff(&domain, rmax, skin)?;
+        let config = self.sim_config(domain)?;
         // the boundary values of the materials become pair values against every wall
         // material; they come first, so a [[pairs]] entry of the same pair wins
         let mut all_overrides = self.boundary_overrides(&mats, &boundary_values, &walls)?;
@@ -1531,139 +1160,14 @@ impl Scene {
         };
         let mut world = World::new(mats, &all_overrides, model, config, particles, walls, skin);
         world.flow = self.build_flow::<S>(&world.materials, thickness, 0.0)?;
-        if sim.skin.is_none() {
-            // the default skin follows the smallest particle, poured ones included (a scene
-            // that only pours would otherwise get the 1 m fallback radius)
-            let poured = world
-                .flow
-                .inserts
-                .iter()
-                .map(|s| s.sizes.bounds().0)
-                .fold(f64::INFINITY, f64::min);
-            let r = particles_rmin.min(poured);
-            if r.is_finite() {
-                world.state.neighbors.skin = 0.4 * r;
-            }
-        }
+        self.default_skin(&mut world, particles_rmin);
         let reach = crate::features::prepare(&mut world);
-        for k in 0..S::DIM {
-            let dom = &world.config.domain;
-            if reach > 0.0 && dom.periodic[k] {
-                let l = S::get(&dom.hi, k) - S::get(&dom.lo, k);
-                if l < 2.0 * (2.0 * rmax + skin + reach) {
-                    return Err(self.err(
-                        "domain.periodic",
-                        format!(
-                            "the periodic length {l} m along axis {k} must be at least twice the neighbour cut-off with the liquid bridges' reach, {} m",
-                            2.0 * rmax + skin + reach
-                        ),
-                    ));
-                }
-            }
-        }
+        self.check_periodic_reach(&world, rmax, skin, reach)?;
         world.state.clump_loads = vec![[nalgebra::Vector3::zeros(); 2]; clumps.len()];
         world.state.clumps = clumps;
         world.state.machine = machine;
-        if let Some(b) = &f.bruising {
-            if b.materials.is_empty() {
-                return Err(self.err("bruising.materials", "name at least one fruit material"));
-            }
-            let mut ids = Vec::new();
-            for (i, m) in b.materials.iter().enumerate() {
-                ids.push(
-                    self.material_id(&world.materials, &format!("bruising.materials[{i}]"), m)?
-                        .0,
-                );
-            }
-            world.bruising = crate::features::BruiseConfig {
-                materials: ids,
-                susceptibility: self.positive(
-                    "bruising.susceptibility",
-                    b.susceptibility.unwrap_or(3e-6),
-                    "m³/J",
-                )?,
-                failure_stress: self.positive(
-                    "bruising.failure_stress",
-                    b.failure_stress.unwrap_or(2.9e5),
-                    "Pa",
-                )?,
-                significant_volume: self.positive(
-                    "bruising.significant_volume",
-                    b.significant_volume.unwrap_or(5e-7),
-                    "m³",
-                )?,
-                compliance: world
-                    .materials
-                    .iter()
-                    .map(|m| (1.0 - m.poisson_ratio * m.poisson_ratio) / m.youngs_modulus)
-                    .collect(),
-            };
-        }
-        // time step: poured particles count as if present (the smallest size of each source,
-        // at the top of its region, with its initial velocity)
-        let crit = if world.flow.inserts.is_empty() {
-            critical_step(&world)
-        } else {
-            let mut probe = world.clone();
-            for spec in &world.flow.inserts {
-                let (r0, _) = spec.sizes.bounds();
-                let (m, inertia) = mass_and_inertia(S::DIM, r0, spec.density, spec.thickness);
-                probe.state.particles.push(ParticleDesc {
-                    position: spec.max,
-                    velocity: spec.velocity,
-                    angular_velocity: S::A::zero(),
-                    radius: r0,
-                    mass: m,
-                    inertia,
-                    material: MaterialId(spec.material),
-                });
-            }
-            critical_step(&probe)
-        };
-        let frac = match sim.dt_fraction {
-            Some(fr) => {
-                if matches!(sim.dt, DtSpec::Fixed(_)) {
-                    return Err(self.err("simulation.dt_fraction", "only used with dt = \"auto\""));
-                }
-                self.range("simulation.dt_fraction", fr, 1e-6, 1.0, "(0, 1]")?
-            }
-            None if world.pairs.any_adhesive() => ADHESIVE_SAFETY_FRACTION,
-            None => DEFAULT_SAFETY_FRACTION,
-        };
-        let (dt, overridden) = match sim.dt {
-            DtSpec::Auto => {
-                if !crit.dt.is_finite() {
-                    return Err(self.err(
-                        "simulation.dt",
-                        "\"auto\" needs at least one particle to estimate a critical step; give dt in seconds",
-                    ));
-                }
-                (frac * crit.dt, false)
-            }
-            DtSpec::Fixed(dt) => {
-                self.positive("simulation.dt", dt, "s")?;
-                if dt > crit.dt {
-                    if !sim.allow_unstable_dt {
-                        return Err(self.err(
-                            "simulation.dt",
-                            format!(
-                                "{dt:.4e} s exceeds the {crit}; use a smaller dt, dt = \"auto\", or set simulation.allow_unstable_dt = true to run anyway (the guard will stop a diverging run)"
-                            ),
-                        ));
-                    }
-                    (dt, true)
-                } else {
-                    (dt, false)
-                }
-            }
-        };
-        world.config.dt = dt;
-        world.dt_critical = crit.dt;
-        for (spec, sec) in world.flow.inserts.iter_mut().zip(&f.inserts) {
-            if sec.interval.is_none() {
-                spec.interval = 100.0 * dt;
-            }
-        }
+        self.build_bruising(&mut world)?;
+        let (crit, dt, overridden) = self.time_step(&mut world)?;
         Ok((
             world,
             BuildInfo {
@@ -1708,207 +1212,6 @@ impl Scene {
             inertia: i,
             material: mat,
         });
-        Ok(())
-    }
-
-    fn add_group<S: Space>(
-        &self,
-        gi: usize,
-        group: &ParticleSection,
-        mats: &MaterialSet,
-        thickness: f64,
-        rng: &mut rand_chacha::ChaCha8Rng,
-        out: &mut ParticleSet<S>,
-    ) -> Result<(), SceneError> {
-        let k = |s: &str| format!("particles[{gi}].{s}");
-        match group {
-            ParticleSection::List(ListParticles { material, entries }) => {
-                let mat = self.material_id(mats, &k("material"), material)?;
-                for (pi, e) in entries.iter().enumerate() {
-                    let key = k(&format!("entries[{pi}]"));
-                    let pos = self.vector::<S>(&format!("{key}.position"), &e.position)?;
-                    let vel = self.opt_vector::<S>(&format!("{key}.velocity"), &e.velocity)?;
-                    let om =
-                        self.angular::<S>(&format!("{key}.angular_velocity"), &e.angular_velocity)?;
-                    self.push_particle(
-                        &key, mats, mat, thickness, pos, e.radius, vel, om, e.mass, out,
-                    )?;
-                }
-            }
-            ParticleSection::Csv(CsvParticles { material, file }) => {
-                let mat = self.material_id(mats, &k("material"), material)?;
-                let (path, rows) = self.numeric_csv(&k("file"), file)?;
-                let d = S::DIM;
-                let before = out.len();
-                for (line, vals) in rows {
-                    let na = if d == 2 { 1 } else { 3 };
-                    if ![d + 1, 2 * d + 1, 2 * d + 1 + na].contains(&vals.len()) {
-                        return Err(self.err(
-                            k("file"),
-                            format!(
-                                "{} line {}: expected {} (position, radius), {} (+ velocity) or {} (+ spin) columns, got {}",
-                                path.display(),
-                                line,
-                                d + 1,
-                                2 * d + 1,
-                                2 * d + 1 + na,
-                                vals.len()
-                            ),
-                        ));
-                    }
-                    let key = format!("{}[line {}]", k("file"), line);
-                    let pos = self.vector::<S>(&key, &vals[..d])?;
-                    let vel = if vals.len() > d + 1 {
-                        self.vector::<S>(&key, &vals[d + 1..2 * d + 1])?
-                    } else {
-                        S::V::zero()
-                    };
-                    let om = if vals.len() > 2 * d + 1 {
-                        self.angular::<S>(&key, &Some(vals[2 * d + 1..].to_vec()))?
-                    } else {
-                        S::A::zero()
-                    };
-                    self.push_particle(
-                        &key, mats, mat, thickness, pos, vals[d], vel, om, None, out,
-                    )?;
-                }
-                if out.len() == before {
-                    return Err(self.err(
-                        k("file"),
-                        format!("{}: no particles in the file", path.display()),
-                    ));
-                }
-            }
-            ParticleSection::Lattice(LatticeParticles {
-                material,
-                radius,
-                origin,
-                count,
-                spacing,
-                velocity,
-                jitter,
-            }) => {
-                let mat = self.material_id(mats, &k("material"), material)?;
-                let r = self.positive(&k("radius"), *radius, "m")?;
-                let o = self.vector::<S>(&k("origin"), origin)?;
-                let v = self.opt_vector::<S>(&k("velocity"), velocity)?;
-                if count.len() != S::DIM {
-                    return Err(self.err(
-                        k("count"),
-                        format!("expected {} counts (got {})", S::DIM, count.len()),
-                    ));
-                }
-                let a = match spacing {
-                    Some(s) => self.positive(&k("spacing"), *s, "m")?,
-                    None => 2.0 * r,
-                };
-                let jit = match jitter {
-                    Some(j) => self.range(&k("jitter"), *j, 0.0, 0.5 * a, "[0, spacing/2] m")?,
-                    None => 0.0,
-                };
-                let nz = if S::DIM == 3 { count[2] } else { 1 };
-                let total = count[0] as u64 * count[1] as u64 * nz as u64;
-                if total > MAX_GROUP_PARTICLES {
-                    return Err(self.err(
-                        k("count"),
-                        format!("{total} particles in one lattice exceed the limit of {MAX_GROUP_PARTICLES}"),
-                    ));
-                }
-                for iz in 0..nz {
-                    for iy in 0..count[1] {
-                        for ix in 0..count[0] {
-                            let idx = [ix, iy, iz];
-                            let mut p = o;
-                            for (d, &q) in idx.iter().enumerate().take(S::DIM) {
-                                let j = if jit > 0.0 {
-                                    rng.random_range(-jit..=jit)
-                                } else {
-                                    0.0
-                                };
-                                *S::get_mut(&mut p, d) += q as f64 * a + j;
-                            }
-                            self.push_particle(
-                                &k("lattice"),
-                                mats,
-                                mat,
-                                thickness,
-                                p,
-                                r,
-                                v,
-                                S::A::zero(),
-                                None,
-                                out,
-                            )?;
-                        }
-                    }
-                }
-            }
-            ParticleSection::Random(RandomParticles {
-                material,
-                count,
-                radius,
-                radius_range,
-                distribution,
-                min,
-                max,
-                velocity,
-            }) => {
-                let mat = self.material_id(mats, &k("material"), material)?;
-                let dist = self.sizes::<S>(&k(""), *radius, *radius_range, distribution)?;
-                let (r0, _) = dist.bounds();
-                let lo = self.vector::<S>(&k("min"), min)?;
-                let hi = self.vector::<S>(&k("max"), max)?;
-                let v = self.opt_vector::<S>(&k("velocity"), velocity)?;
-                if *count as u64 > MAX_GROUP_PARTICLES {
-                    return Err(self.err(
-                        k("count"),
-                        format!("{count} particles in one group exceed the limit of {MAX_GROUP_PARTICLES}"),
-                    ));
-                }
-                // more than a dense packing holds cannot be placed: refuse before trying
-                let mut volume = 1.0;
-                for d in 0..S::DIM {
-                    volume *= (S::get(&hi, d) - S::get(&lo, d)).max(0.0);
-                }
-                let (unit, fill) = if S::DIM == 3 {
-                    (4.0 / 3.0 * std::f64::consts::PI * r0.powi(3), 0.74)
-                } else {
-                    (std::f64::consts::PI * r0 * r0, 0.907)
-                };
-                if *count as f64 > fill * volume / unit {
-                    return Err(self.err(
-                        k("count"),
-                        format!(
-                            "{count} particles of radius ≥ {r0} m cannot fit in the region (a dense packing holds at most {:.0})",
-                            fill * volume / unit
-                        ),
-                    ));
-                }
-                let placed = crate::features::random_packing::<S>(lo, hi, *count as usize, &dist, rng)
-                    .map_err(|placed| {
-                        self.err(
-                            k("count"),
-                            format!(
-                                "only {placed} of {count} non-overlapping particles fit in the region after many attempts; enlarge the region or lower the count"
-                            ),
-                        )
-                    })?;
-                for (p, r) in placed {
-                    self.push_particle(
-                        &k("random"),
-                        mats,
-                        mat,
-                        thickness,
-                        p,
-                        r,
-                        v,
-                        S::A::zero(),
-                        None,
-                        out,
-                    )?;
-                }
-            }
-        }
         Ok(())
     }
 }
