@@ -5,9 +5,6 @@
 //! `scenes/x.toml:12:1: particles[0].radius: must be > 0 (got -0.001 m)`.
 //! See `scenes/*.toml` for documented examples of every section.
 
-use crate::contact::{
-    AdhesionKind, ContactModel, Damping, NormalKind, RollingKind, TangentialKind,
-};
 use crate::data::{Adhesion, MaterialId, MaterialSet, PairOverride};
 use crate::data::{ParticleDesc, ParticleSet, mass_and_inertia};
 use crate::math::{Linear, Planar, Space, Spatial};
@@ -18,6 +15,7 @@ mod bodies;
 mod bruising;
 pub use bodies::{BodySection, ColliderSection, CouplingSection, JointSection, MotorSection};
 mod clumps;
+mod contact;
 pub use clumps::ClumpSection;
 mod domain;
 mod flow;
@@ -935,186 +933,15 @@ impl Scene {
         Ok(out)
     }
 
-    /// `kn` (loading stiffness) and `ks` of a spring law [N/m], checked.
-    fn spring_stiffnesses(
-        &self,
-        c: &ContactSection,
-        tangential: TangentialKind,
-        law: &str,
-    ) -> Result<(f64, f64), SceneError> {
-        let kn =
-            c.kn.ok_or_else(|| self.err("contact.kn", format!("required by {law} [N/m]")))?;
-        let kn = self.positive("contact.kn", kn, "N/m")?;
-        let ks = match (c.ks, tangential) {
-            (Some(ks), _) if ks.is_finite() && ks >= 0.0 => ks,
-            (Some(ks), _) => {
-                return Err(self.err("contact.ks", format!("must be ≥ 0 (got {ks} N/m)")));
-            }
-            (None, TangentialKind::None) => 0.0,
-            (None, TangentialKind::Spring) => {
-                return Err(self.err(
-                    "contact.ks",
-                    format!("required by {law} with tangential = \"spring\" [N/m]"),
-                ));
-            }
-        };
-        Ok((kn, ks))
-    }
-
     fn build_world<S: Space>(&self) -> Result<(World<S>, BuildInfo), SceneError> {
         let f = &self.file;
         let sim = &f.simulation;
         self.positive("simulation.duration", sim.duration, "s")?;
-        // contact model
-        let c = &f.contact;
-        let tangential = match c.tangential.as_deref().unwrap_or("spring") {
-            "spring" => TangentialKind::Spring,
-            "none" => TangentialKind::None,
-            o => {
-                return Err(self.err(
-                    "contact.tangential",
-                    format!("must be \"spring\" or \"none\" (got \"{o}\")"),
-                ));
-            }
-        };
-        let normal = match c.normal.as_str() {
-            "hertz" => {
-                if c.kn.is_some() || c.ks.is_some() {
-                    return Err(self.err(
-                        "contact.kn",
-                        "kn/ks belong to the linear law; Hertz takes E and ν from the materials",
-                    ));
-                }
-                NormalKind::Hertz
-            }
-            "linear" => {
-                let kn =
-                    c.kn.ok_or_else(|| self.err("contact.kn", "required by the linear law [N/m]"))?;
-                let kn = self.positive("contact.kn", kn, "N/m")?;
-                let ks = match (c.ks, tangential) {
-                    (Some(ks), _) => {
-                        if !(ks.is_finite() && ks >= 0.0) {
-                            return Err(
-                                self.err("contact.ks", format!("must be ≥ 0 (got {ks} N/m)"))
-                            );
-                        }
-                        ks
-                    }
-                    (None, TangentialKind::None) => 0.0,
-                    (None, TangentialKind::Spring) => {
-                        return Err(self.err(
-                            "contact.ks",
-                            "required by the linear law with tangential = \"spring\" [N/m]",
-                        ));
-                    }
-                };
-                NormalKind::Linear { kn, ks }
-            }
-            "walton_braun" => {
-                let (kn, ks) = self.spring_stiffnesses(c, tangential, "the Walton–Braun law")?;
-                NormalKind::WaltonBraun { kn, ks }
-            }
-            o => {
-                return Err(self.err(
-                    "contact.normal",
-                    format!("must be \"hertz\", \"linear\" or \"walton_braun\" (got \"{o}\")"),
-                ));
-            }
-        };
-        let damping = match c.damping.as_deref().unwrap_or("restitution") {
-            "restitution" => Damping::Restitution,
-            "stiffness" => {
-                let beta = c.beta.ok_or_else(|| {
-                    self.err("contact.beta", "required by damping = \"stiffness\" [s]")
-                })?;
-                if !(beta.is_finite() && beta >= 0.0) {
-                    return Err(self.err("contact.beta", format!("must be ≥ 0 (got {beta} s)")));
-                }
-                Damping::StiffnessProportional { beta }
-            }
-            "none" => Damping::None,
-            o => {
-                return Err(self.err(
-                    "contact.damping",
-                    format!("must be \"restitution\", \"stiffness\" or \"none\" (got \"{o}\")"),
-                ));
-            }
-        };
-        if c.beta.is_some() && !matches!(damping, Damping::StiffnessProportional { .. }) {
-            return Err(self.err("contact.beta", "only used with damping = \"stiffness\""));
-        }
-        let rolling = match c.rolling.as_deref().unwrap_or("none") {
-            "none" => RollingKind::None,
-            "constant_torque" => RollingKind::ConstantTorque,
-            "elastic_plastic_spring" => RollingKind::ElasticPlasticSpring,
-            o => {
-                return Err(self.err(
-                    "contact.rolling",
-                    format!(
-                        "must be \"none\", \"constant_torque\" or \"elastic_plastic_spring\" (got \"{o}\")"
-                    ),
-                ));
-            }
-        };
-        let adhesion_key = c.adhesion.as_deref().unwrap_or("auto");
-        if !matches!(adhesion_key, "auto" | "none" | "wet_cohesive") {
-            return Err(self.err(
-                "contact.adhesion",
-                format!("must be \"auto\", \"none\" or \"wet_cohesive\" (got \"{adhesion_key}\")"),
-            ));
-        }
-        let mut model = ContactModel {
-            normal,
-            tangential,
-            rolling,
-            damping,
-            adhesion: AdhesionKind::None,
-        };
+        let (mut model, adhesion_key) = self.contact_model()?;
+        let (normal, tangential, damping) = (model.normal, model.tangential, model.damping);
         // materials
         let (mats, boundary_values) = self.build_materials(normal, tangential, damping)?;
-        let mut overrides = Vec::new();
-        for (i, p) in f.pairs.iter().enumerate() {
-            let k = |s: &str| format!("pairs[{i}].{s}");
-            let a = self.material_id(&mats, &k("materials"), &p.materials[0])?;
-            let b = self.material_id(&mats, &k("materials"), &p.materials[1])?;
-            if let Some(r) = p.restitution {
-                if !(r.is_finite() && r > 0.0 && r <= 1.0) {
-                    return Err(self.err(k("restitution"), format!("must be in (0, 1] (got {r})")));
-                }
-            }
-            if let Some(mu) = p.friction {
-                self.range(&k("friction"), mu, 0.0, f64::MAX, "[0, ∞)")?;
-            }
-            if let Some(c) = p.cohesion {
-                self.range(&k("cohesion"), c, 0.0, f64::MAX, "[0, ∞) N")?;
-            }
-            if let Some(c) = p.rolling_friction {
-                self.range(&k("rolling_friction"), c, 0.0, f64::MAX, "[0, ∞)")?;
-            }
-            if let Some(c) = p.cohesion_energy_density {
-                self.range(
-                    &k("cohesion_energy_density"),
-                    c,
-                    0.0,
-                    f64::MAX,
-                    "[0, ∞) J/m³",
-                )?;
-            }
-            if let Some(c) = p.surface_tension {
-                self.range(&k("surface_tension"), c, 0.0, f64::MAX, "[0, ∞) N/m")?;
-            }
-            overrides.push(PairOverride {
-                a,
-                b,
-                restitution: p.restitution,
-                friction: p.friction,
-                cohesion: p.cohesion,
-                rolling_friction: p.rolling_friction,
-                cohesion_energy_density: p.cohesion_energy_density,
-                surface_tension: p.surface_tension,
-                ratchet: p.ratchet,
-            });
-        }
+        let overrides = self.pair_overrides(&mats)?;
         // particles
         let thickness = self.thickness::<S>()?;
         let (particles, clumps, group_end) = self.build_particles::<S>(&mats, thickness)?;
@@ -1144,20 +971,7 @@ impl Scene {
         let mut all_overrides = self.boundary_overrides(&mats, &boundary_values, &walls)?;
         all_overrides.extend(overrides);
         let table = crate::contact::MaterialPairTable::build(&mats, &all_overrides, &model);
-        model.adhesion = match adhesion_key {
-            "wet_cohesive" => AdhesionKind::WetCohesive,
-            "none" => {
-                if table.any_adhesive() {
-                    return Err(self.err(
-                        "contact.adhesion",
-                        "\"none\", but a material or pair is cohesive or wet; remove their adhesion keys or use \"auto\"",
-                    ));
-                }
-                AdhesionKind::None
-            }
-            _ if table.any_adhesive() => AdhesionKind::WetCohesive,
-            _ => AdhesionKind::None,
-        };
+        model.adhesion = self.adhesion_kind(adhesion_key, &table)?;
         let mut world = World::new(mats, &all_overrides, model, config, particles, walls, skin);
         world.flow = self.build_flow::<S>(&world.materials, thickness, 0.0)?;
         self.default_skin(&mut world, particles_rmin);
