@@ -8,6 +8,10 @@ use crate::math::{Linear, Space};
 use crate::walls::WallSet;
 use rand::{RngExt, SeedableRng};
 
+/// The particles of a scene, its clumps, and the particle count at the end of each
+/// `[[particles]]` group (and after the clumps, when there are any).
+type PlacedParticles<S> = (ParticleSet<S>, Vec<ClumpBody>, Vec<usize>);
+
 impl Scene {
     /// `simulation.thickness` of a 2-D scene [m] (1 m when not given; refused in 3-D).
     pub(super) fn thickness<S: Space>(&self) -> Result<f64, SceneError> {
@@ -31,17 +35,17 @@ impl Scene {
         &self,
         mats: &MaterialSet,
         thickness: f64,
-    ) -> Result<(ParticleSet<S>, Vec<ClumpBody>, Vec<usize>), SceneError> {
+    ) -> Result<PlacedParticles<S>, SceneError> {
         let f = &self.file;
         let sim = &f.simulation;
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(sim.seed);
         let mut particles = ParticleSet::<S>::default();
         let mut group_end = Vec::with_capacity(f.particles.len());
         for (gi, group) in f.particles.iter().enumerate() {
-            self.add_group(gi, group, &mats, thickness, &mut rng, &mut particles)?;
+            self.add_group(gi, group, mats, thickness, &mut rng, &mut particles)?;
             group_end.push(particles.len());
         }
-        let clumps = self.build_clumps::<S>(&mats, &mut particles)?;
+        let clumps = self.build_clumps::<S>(mats, &mut particles)?;
         if !clumps.is_empty() {
             group_end.push(particles.len());
         }

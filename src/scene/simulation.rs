@@ -120,7 +120,7 @@ impl Scene {
     /// of each source, at the top of its region, with its initial velocity).
     pub(super) fn critical_step_with_pours<S: Space>(world: &World<S>) -> CriticalStep {
         if world.flow.inserts.is_empty() {
-            critical_step(&world)
+            critical_step(world)
         } else {
             let mut probe = world.clone();
             for spec in &world.flow.inserts {
