@@ -3,11 +3,13 @@
 mod forces;
 mod integrator;
 mod sim;
+mod stages;
 mod timestep;
 mod world;
 
 pub use forces::*;
 pub use integrator::*;
 pub use sim::*;
+pub use stages::*;
 pub use timestep::*;
 pub use world::*;

@@ -516,10 +516,7 @@ impl Simulation {
 
     /// Accumulated wall-clock seconds per pipeline stage.
     pub fn stage_seconds(&self) -> Vec<(Stage, f64)> {
-        dispatch!(self, w => Stage::ALL
-            .iter()
-            .map(|&s| (s, w.pipeline.stage_seconds[s as usize]))
-            .collect())
+        dispatch!(self, w => w.pipeline.stage_seconds.iter().collect())
     }
 
     /// Particle–particle contact evaluations so far.

@@ -17,64 +17,10 @@ use crate::features::{FlowConfig, FlowState, Tally};
 use crate::math::{Linear, Space};
 use crate::pipeline::Integrator;
 use crate::pipeline::{ContactStats, contact_forces, elastic_energy};
+use crate::pipeline::{Stage, StageTimers};
 use crate::walls::WallSet;
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
-
-/// The stages of one time step, in execution order.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-pub enum Stage {
-    /// 1. walls move to their prescribed pose at the step's end
-    WallKinematics = 0,
-    /// 2. the integrator's kick/drift before the force evaluation, fused with the velocity
-    ///    prediction and the reset of the accumulators to gravity
-    KickDrift = 1,
-    /// 3. neighbour check; rebuild (sort, wrap, carry history) when the skin is used up
-    NeighborCheck = 2,
-    /// 4. contact detection and contact forces, reaction onto walls
-    ContactForces = 3,
-    /// 5. velocity-dependent body forces: global and local damping
-    BodyForces = 4,
-    /// 6. the integrator's kick after the force evaluation
-    FinalKick = 5,
-    /// 7. stability guard: non-finite state, overlaps, displacement per step
-    Guard = 6,
-    /// 6b. material flow: measurement planes, deletion, insertion (only when the scene has them)
-    Flow = 7,
-    /// 0 and 6c. coupling to the rigid-body machine (only when the scene has bodies): body
-    ///    poses into walls at a window's start; mean wrench into rapier and rapier's step at
-    ///    its end
-    Coupling = 8,
-}
-
-impl Stage {
-    /// All stages in order.
-    pub const ALL: [Stage; 9] = [
-        Stage::Coupling,
-        Stage::WallKinematics,
-        Stage::KickDrift,
-        Stage::NeighborCheck,
-        Stage::ContactForces,
-        Stage::BodyForces,
-        Stage::FinalKick,
-        Stage::Flow,
-        Stage::Guard,
-    ];
-    /// Display name.
-    pub fn name(self) -> &'static str {
-        match self {
-            Stage::WallKinematics => "wall kinematics",
-            Stage::KickDrift => "kick + drift",
-            Stage::NeighborCheck => "neighbour check/rebuild",
-            Stage::ContactForces => "contact forces",
-            Stage::BodyForces => "body forces",
-            Stage::FinalKick => "final kick",
-            Stage::Guard => "guard",
-            Stage::Flow => "flow (insert, delete, measure)",
-            Stage::Coupling => "coupling + rapier",
-        }
-    }
-}
 
 /// Limits of the stability guard.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -417,7 +363,7 @@ pub struct DemPipeline<S: Space> {
     /// [`Integrator::predicts_velocity`])
     vel_eval: Vec<S::V>,
     /// accumulated wall-clock time per stage [s]
-    pub stage_seconds: [f64; 9],
+    pub stage_seconds: StageTimers,
     /// contact statistics of the last evaluation
     pub last_stats: ContactStats,
     /// total particle–particle contact evaluations so far
@@ -433,7 +379,7 @@ impl<S: Space> Default for DemPipeline<S> {
         Self {
             grid: GridScratch::default(),
             vel_eval: Vec::new(),
-            stage_seconds: [0.0; 9],
+            stage_seconds: StageTimers::default(),
             last_stats: ContactStats::default(),
             contact_evaluations: 0,
             min_radius: None,
@@ -657,7 +603,7 @@ impl<S: Space> World<S> {
     }
 
     /// Velocity-dependent body forces, after the contacts (gravity is the accumulators'
-    /// initial value, written in stage 2): global damping `−α m v`, `−α I ω` for the schemes
+    /// initial value, written by [`Stage::KickDrift`]): global damping `−α m v`, `−α I ω` for the schemes
     /// that do not damp in their kick, and Cundall's local damping.
     fn body_forces(&mut self, predicted: bool) {
         let p = &mut self.state.particles;
@@ -983,13 +929,13 @@ impl<S: Space> World<S> {
         let mut t0 = Instant::now();
         let mut lap = |pipe: &mut DemPipeline<S>, s: Stage| {
             let t1 = Instant::now();
-            pipe.stage_seconds[s as usize] += (t1 - t0).as_secs_f64();
+            pipe.stage_seconds.add(s, (t1 - t0).as_secs_f64());
             t0 = t1;
         };
         if let Some(m) = &mut self.state.machine
             && self.state.step % m.substeps == 0
         {
-            // 0: a coupling window begins: body poses and twists into their walls
+            // a coupling window begins: body poses and twists into their walls
             let jump = m.begin_window(&mut self.state.walls, self.state.time, dt);
             self.state.neighbors.travelled += jump;
             lap(&mut self.pipeline, Stage::Coupling);
@@ -998,13 +944,11 @@ impl<S: Space> World<S> {
             self.initialise();
         }
         let kicks = self.config.integrator.kick_weights();
-        // 1
         let wall_dx = self
             .state
             .walls
             .advance((self.state.step + 1) as f64 * dt, dt);
         lap(&mut self.pipeline, Stage::WallKinematics);
-        // 2
         let (max_dx2, sum_dx2, gravity_work) = self.config.integrator.pre_force(
             &mut self.state.particles,
             dt,
@@ -1024,7 +968,6 @@ impl<S: Space> World<S> {
         let l = &mut self.state.ledger;
         l.gravity_work += gravity_work;
         l.released = l.released.max(l.gravity_work);
-        // 3
         self.state.neighbors.travelled += max_dx2.sqrt() + wall_dx;
         if !sum_dx2.is_finite() {
             return Err(self.trip(InstabilityCause::NonFinite));
@@ -1033,7 +976,6 @@ impl<S: Space> World<S> {
             self.rebuild_neighbors();
         }
         lap(&mut self.pipeline, Stage::NeighborCheck);
-        // 4
         let predicted = self.config.integrator.predicts_velocity();
         let st = self.evaluate_forces(predicted);
         self.pipeline.contact_evaluations += st.particle_contacts as u64;
@@ -1044,10 +986,8 @@ impl<S: Space> World<S> {
         self.state.ledger.wall_work += st.wall_power * dt;
         self.state.ledger.adhesion_work += st.adhesion_power * dt;
         lap(&mut self.pipeline, Stage::ContactForces);
-        // 5
         self.body_forces(predicted);
         lap(&mut self.pipeline, Stage::BodyForces);
-        // 6
         self.config.integrator.post_force(
             &mut self.state.particles,
             dt,
@@ -1064,7 +1004,7 @@ impl<S: Space> World<S> {
         if let Some(m) = &mut self.state.machine
             && self.state.step % m.substeps == 0
         {
-            // 6c: the window ends: mean particle wrench into rapier, rapier steps
+            // the window ends: mean particle wrench into rapier, rapier steps
             lap(&mut self.pipeline, Stage::FinalKick);
             m.end_window(&mut self.state.walls, dt);
             lap(&mut self.pipeline, Stage::Coupling);
@@ -1072,12 +1012,10 @@ impl<S: Space> World<S> {
         self.state.last_contacts = (st.particle_contacts, st.wall_contacts);
         self.pipeline.last_stats = st;
         lap(&mut self.pipeline, Stage::FinalKick);
-        // 6b
         if !self.flow.is_empty() {
             self.flow_stage();
             lap(&mut self.pipeline, Stage::Flow);
         }
-        // 7
         let g = self.config.guard;
         if self.pipeline.min_radius.is_none() {
             self.pipeline.min_radius = self.state.particles.min_radius();
