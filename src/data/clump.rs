@@ -96,6 +96,83 @@ pub enum ClumpError {
     },
 }
 
+/// Index of a clump in the world's clump list.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct ClumpId(pub u32);
+
+/// Index of a member sphere within its clump (the order of [`ClumpBody::members`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct MemberId(pub u32);
+
+/// The place of a particle in a clump: which clump, which member sphere.
+///
+/// The particle column stores it as one word (see [`ClumpMember::word`]); a free particle has
+/// [`ClumpMember::FREE`] there. [`ClumpMember::new`] refuses the places the word cannot hold,
+/// so no member is ever stored under another one's place.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct ClumpMember {
+    /// the clump
+    pub clump: ClumpId,
+    /// the member sphere within it
+    pub member: MemberId,
+}
+
+/// Error of [`ClumpMember::new`]: a place the membership column cannot hold.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum MembershipError {
+    /// a clump with more member spheres than [`ClumpMember::MAX_MEMBERS`]
+    #[error("a clump has at most {max} member spheres (member index {member})", max = ClumpMember::MAX_MEMBERS)]
+    TooManyMembers {
+        /// the member index asked for
+        member: usize,
+    },
+    /// more clumps than [`ClumpMember::MAX_CLUMPS`]
+    #[error("a scene has at most {max} clumps (clump index {clump})", max = ClumpMember::MAX_CLUMPS)]
+    TooManyClumps {
+        /// the clump index asked for
+        clump: usize,
+    },
+}
+
+impl ClumpMember {
+    /// Most member spheres of one clump.
+    pub const MAX_MEMBERS: usize = 1 << Self::MEMBER_BITS;
+    /// Most clumps of one world.
+    pub const MAX_CLUMPS: usize = (1 << (32 - Self::MEMBER_BITS)) - 1;
+    /// Column word of a particle that belongs to no clump.
+    pub const FREE: u32 = u32::MAX;
+    const MEMBER_BITS: u32 = 8;
+
+    /// Member `member` of clump `clump`, or an error when the column cannot hold it.
+    pub fn new(clump: usize, member: usize) -> Result<Self, MembershipError> {
+        if member >= Self::MAX_MEMBERS {
+            return Err(MembershipError::TooManyMembers { member });
+        }
+        if clump >= Self::MAX_CLUMPS {
+            return Err(MembershipError::TooManyClumps { clump });
+        }
+        // both fit in u32 after the checks above
+        Ok(Self {
+            clump: ClumpId(clump as u32),
+            member: MemberId(member as u32),
+        })
+    }
+
+    /// The column word: clump in the high bits, member in the low [`Self::MEMBER_BITS`]
+    /// bits; never [`ClumpMember::FREE`].
+    pub fn word(self) -> u32 {
+        self.clump.0 << Self::MEMBER_BITS | self.member.0
+    }
+
+    /// The place stored in a column word, `None` for a free particle.
+    pub fn from_word(word: u32) -> Option<Self> {
+        (word != Self::FREE).then_some(Self {
+            clump: ClumpId(word >> Self::MEMBER_BITS),
+            member: MemberId(word & ((1 << Self::MEMBER_BITS) - 1)),
+        })
+    }
+}
+
 /// Volume integrals of a region about a reference point: `∫dV` [m³], `∫q dV` [m⁴] and
 /// `∫q qᵀ dV` [m⁵], with `q` the position relative to the reference point [m].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -859,6 +936,23 @@ impl ClumpBody {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn membership_words_round_trip_and_refuse_what_they_cannot_hold() {
+        let last = ClumpMember::new(ClumpMember::MAX_CLUMPS - 1, ClumpMember::MAX_MEMBERS - 1);
+        for (c, m) in [(0, 0), (3, 7), (70_000, 255)] {
+            let place = ClumpMember::new(c, m).unwrap();
+            assert_eq!(ClumpMember::from_word(place.word()), Some(place));
+        }
+        let last = last.unwrap();
+        assert_ne!(last.word(), ClumpMember::FREE);
+        assert_eq!(ClumpMember::from_word(ClumpMember::FREE), None);
+        assert_eq!(
+            ClumpMember::new(0, 256),
+            Err(MembershipError::TooManyMembers { member: 256 })
+        );
+        assert!(ClumpMember::new(ClumpMember::MAX_CLUMPS, 0).is_err());
+    }
 
     fn rel(a: f64, b: f64) -> f64 {
         (a - b).abs() / b.abs()

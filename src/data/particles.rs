@@ -3,7 +3,7 @@
 //! Every per-particle quantity is one `Vec`, indexed by the particle's slot. Hot loops take the
 //! columns as slices. A particle's stable identity across reordering and checkpoints is its `id`.
 
-use crate::data::MaterialId;
+use crate::data::{ClumpMember, MaterialId};
 use crate::math::{Linear, Space};
 use serde::{Deserialize, Serialize};
 
@@ -70,8 +70,9 @@ pub struct ParticleSet<S: Space> {
     /// the scene has no measurement plane, so a scene without one pays nothing for it
     #[serde(default)]
     pub side: Vec<u32>,
-    /// clump membership (`clump << 8 | member`, `u32::MAX` for a free particle); empty when the
-    /// scene has no clump
+    /// clump membership, one [`ClumpMember::word`] per particle ([`ClumpMember::FREE`] for a
+    /// free particle; read it with [`ParticleSet::clump_member`]); empty when the scene has no
+    /// clump
     #[serde(default)]
     pub body: Vec<u32>,
     /// free surface liquid of each particle [m³] (not held in a bridge); empty when the scene
@@ -218,6 +219,13 @@ impl<S: Space> ParticleSet<S> {
         if self.liquid.len() == n {
             apply(&mut self.liquid, keep);
         }
+    }
+
+    /// The clump place of the particle in slot `i`, `None` for a free particle (or a scene
+    /// without clumps).
+    #[inline]
+    pub fn clump_member(&self, i: usize) -> Option<ClumpMember> {
+        self.body.get(i).copied().and_then(ClumpMember::from_word)
     }
 
     /// Total free surface liquid of the particles [m³] (0 without a liquid column).

@@ -268,11 +268,11 @@ impl Simulation {
                 if !w.bruising.materials.contains(&p.material[i]) {
                     continue;
                 }
-                match p.body.get(i) {
-                    Some(&b) if b != u32::MAX => {
-                        clumps.insert(b >> 8);
+                match p.clump_member(i) {
+                    Some(c) => {
+                        clumps.insert(c.clump);
                     }
-                    _ => n += 1,
+                    None => n += 1,
                 }
             }
             n + clumps.len()

@@ -716,7 +716,7 @@ impl<S: Space> World<S> {
                         let forward = now & (1 << k) != 0;
                         fs.crossed[k].add(if forward { 1 } else { -1 }, p.mass[i]);
                         // clump members stay (a clump leaves as a whole or not at all)
-                        let member = p.body.len() == n && p.body[i] != u32::MAX;
+                        let member = p.clump_member(i).is_some();
                         if pl.remove && forward && gone.last() != Some(&i) && !member {
                             fs.removed[k].add(1, p.mass[i]);
                             gone.push(i);
@@ -727,7 +727,7 @@ impl<S: Space> World<S> {
             if !cfg.deletes.is_empty() {
                 let through_planes = gone.len();
                 for i in 0..n {
-                    let member = p.body.len() == n && p.body[i] != u32::MAX;
+                    let member = p.clump_member(i).is_some();
                     if member || gone[..through_planes].binary_search(&i).is_ok() {
                         continue;
                     }
@@ -844,7 +844,7 @@ impl<S: Space> World<S> {
                     p.side.push(sides(&cfg.planes, x));
                 }
                 if !p.body.is_empty() {
-                    p.body.push(u32::MAX);
+                    p.body.push(crate::data::ClumpMember::FREE);
                 }
                 if self.state.neighbors.reach > 0.0 && p.liquid.len() + 1 == p.len() {
                     // a wet scene (it has a reach): the material's surface liquid, water
@@ -1122,7 +1122,7 @@ impl<S: Space> World<S> {
             return p.kinetic_energy();
         }
         let mut e: f64 = self.state.clumps.iter().map(|c| c.kinetic_energy()).sum();
-        for i in (0..p.len()).filter(|&i| p.body[i] == u32::MAX) {
+        for i in (0..p.len()).filter(|&i| p.clump_member(i).is_none()) {
             e += p.kinetic_energy_of(i);
         }
         e
@@ -1139,11 +1139,10 @@ impl<S: Space> World<S> {
             return;
         }
         for i in 0..p.len() {
-            let b = p.body[i];
-            if b == u32::MAX {
+            let Some(place) = p.clump_member(i) else {
                 continue;
-            }
-            let c = (b >> 8) as usize;
+            };
+            let c = place.clump.0 as usize;
             let Some(cl) = st.clumps.get(c) else {
                 continue;
             };
@@ -1164,11 +1163,10 @@ impl<S: Space> World<S> {
             return 0.0;
         }
         for i in 0..p.len() {
-            let b = p.body[i];
-            if b == u32::MAX {
+            let Some(place) = p.clump_member(i) else {
                 continue;
-            }
-            let (c, k) = ((b >> 8) as usize, (b & 0xff) as usize);
+            };
+            let (c, k) = (place.clump.0 as usize, place.member.0 as usize);
             let Some(cl) = st.clumps.get(c) else {
                 continue;
             };

@@ -13,7 +13,7 @@
 //! ```
 
 use super::{Scene, SceneError};
-use crate::data::{ClumpBody, ClumpTemplate};
+use crate::data::{ClumpBody, ClumpMember, ClumpTemplate};
 use crate::data::{MaterialId, MaterialSet};
 use crate::data::{ParticleDesc, ParticleSet};
 use crate::math::Space;
@@ -67,7 +67,7 @@ impl Scene {
                 "clumps need central_difference, velocity_verlet or symplectic_euler",
             ));
         }
-        particles.body = vec![u32::MAX; particles.len()];
+        particles.body = vec![ClumpMember::FREE; particles.len()];
         for (i, c) in f.clumps.iter().enumerate() {
             let k = |x: &str| format!("clumps[{i}].{x}");
             let m = self.material_id(mats, &k("material"), &c.material)?;
@@ -84,8 +84,11 @@ impl Scene {
                     let Some(sp) = &c.spheres else {
                         return Err(self.err(k("spheres"), "missing: [[x, y, z, r], ...] [m]"));
                     };
-                    if sp.len() > 256 {
-                        return Err(self.err(k("spheres"), "at most 256 spheres per clump"));
+                    if sp.len() > ClumpMember::MAX_MEMBERS {
+                        let most = ClumpMember::MAX_MEMBERS;
+                        return Err(
+                            self.err(k("spheres"), format!("at most {most} spheres per clump"))
+                        );
                     }
                     let list: Vec<([f64; 3], f64)> =
                         sp.iter().map(|s| ([s[0], s[1], s[2]], s[3])).collect();
@@ -118,11 +121,6 @@ impl Scene {
                 v3("angular_velocity", &c.angular_velocity)?,
             );
             let vol: f64 = body.members.iter().map(|(_, r)| r * r * r).sum();
-            let idx =
-                u32::try_from(out.len()).map_err(|_| self.err("clumps", "too many clumps"))?;
-            if idx >= 1 << 24 {
-                return Err(self.err("clumps", "at most 2^24 clumps"));
-            }
             for kk in 0..body.members.len() {
                 let r = body.members[kk].1;
                 let (Some(x), Some(v)) = (body.member_position(kk), body.member_velocity(kk))
@@ -139,7 +137,9 @@ impl Scene {
                     inertia: 0.4 * mk * r * r,
                     material: MaterialId(m.0),
                 });
-                particles.body.push(idx << 8 | kk as u32);
+                let place = ClumpMember::new(out.len(), kk)
+                    .map_err(|e| self.err(k("spheres"), e.to_string()))?;
+                particles.body.push(place.word());
                 body.member_ids.push(particles.id[slot]);
             }
             out.push(body);
