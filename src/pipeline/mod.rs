@@ -1,6 +1,10 @@
 //! The DEM pipeline: the world, its step and stages, the force kernel, integrators, guard and time step.
 
+mod clump_stage;
+mod flow_stage;
 mod forces;
+mod guard;
+mod hooks;
 mod integrator;
 mod sim;
 mod stages;
@@ -8,6 +12,8 @@ mod timestep;
 mod world;
 
 pub use forces::*;
+pub use guard::*;
+pub use hooks::*;
 pub use integrator::*;
 pub use sim::*;
 pub use stages::*;

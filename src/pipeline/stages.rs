@@ -81,3 +81,26 @@ impl StageTimers {
         Stage::ALL.iter().map(|&s| (s, self.get(s)))
     }
 }
+
+/// The running timer of [`World::step`](crate::pipeline::World::step): each
+/// [`StageLap::lap`] books the time since the previous lap to a stage.
+#[derive(Clone, Copy, Debug)]
+pub struct StageLap {
+    t0: std::time::Instant,
+}
+
+impl StageLap {
+    /// Starts the timer now.
+    pub fn start() -> Self {
+        Self {
+            t0: std::time::Instant::now(),
+        }
+    }
+
+    /// Books the wall-clock time since the previous lap (or the start) to `stage` [s].
+    pub fn lap(&mut self, timers: &mut StageTimers, stage: Stage) {
+        let t1 = std::time::Instant::now();
+        timers.add(stage, (t1 - self.t0).as_secs_f64());
+        self.t0 = t1;
+    }
+}

@@ -13,41 +13,14 @@ use crate::contact::{
 };
 use crate::data::ParticleSet;
 use crate::data::{MaterialPairTable, MaterialSet};
-use crate::features::{FlowConfig, FlowState, Tally};
+use crate::features::{FlowConfig, FlowState};
 use crate::math::{Linear, Space};
 use crate::pipeline::Integrator;
 use crate::pipeline::{ContactStats, contact_forces, elastic_energy};
-use crate::pipeline::{Stage, StageTimers};
+use crate::pipeline::{EnergyLedger, GuardConfig, InstabilityCause, StepError};
+use crate::pipeline::{Features, Stage, StageLap, StageTimers, StepHooks};
 use crate::walls::WallSet;
 use serde::{Deserialize, Serialize};
-use std::time::Instant;
-
-/// Limits of the stability guard.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct GuardConfig {
-    /// largest allowed overlap as a fraction of the smaller radius [-]
-    pub max_overlap_ratio: f64,
-    /// largest allowed displacement in one step as a fraction of the smallest radius [-]:
-    /// beyond one radius per step a particle can pass through another between two force
-    /// evaluations (tunnelling), so contacts are no longer resolved
-    pub max_step_displacement_ratio: f64,
-    /// steps between snapshots of the last good state (and energy checks)
-    pub snapshot_interval: u64,
-    /// largest allowed energy created by the numerics, as a multiple of the energy scale of
-    /// the run [-] (see [`EnergyLedger`])
-    pub max_energy_growth: f64,
-}
-
-impl Default for GuardConfig {
-    fn default() -> Self {
-        Self {
-            max_overlap_ratio: 0.5,
-            max_step_displacement_ratio: 1.0,
-            snapshot_interval: 100,
-            max_energy_growth: 10.0,
-        }
-    }
-}
 
 /// Global settings of a world.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -227,141 +200,13 @@ impl<S: Space> WorldState<S> {
     }
 }
 
-/// Energy bookkeeping of the guard.
-///
-/// Without numerical error the kinetic + elastic energy can only grow by the work gravity, the
-/// moving walls and the adhesive forces do on the particles:
-/// `KE + E_el ≤ E_0 + W_gravity + W_walls + W_adhesion` (adhesion's work `Σ F_a·v_rel Δt`; its
-/// hysteresis, a bridge formed at contact and broken at a gap, only takes energy out). Gravity's work
-/// is summed from the actual displacements (`Σ m g·Δx` each step), so it stays right when
-/// particles wrap across a periodic axis along which gravity acts (a periodic chute), where
-/// `−Σ m g·x` of the wrapped positions would jump. The guard trips when the excess exceeds
-/// `max_energy_growth` times the run's energy scale (the largest of E_0, the largest gravity
-/// work so far and |W_walls|). The factor is generous (10 by default) because a stable
-/// central-difference run near its limit shows apparent energy errors of a few times (its
-/// velocities are half a step off); a diverging run grows exponentially and passes any factor
-/// within a few periods.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct EnergyLedger {
-    /// E_0: kinetic + elastic energy at the first force evaluation [J]
-    pub start_free: f64,
-    /// work done by gravity on the particles so far [J]
-    pub gravity_work: f64,
-    /// largest gravity work so far [J]
-    pub released: f64,
-    /// work done by walls on the particles so far [J]
-    pub wall_work: f64,
-    /// work done by the adhesive forces (cohesion, liquid bridges) so far [J]: their potential
-    /// energy is not in the elastic energy, so the budget counts their work instead
-    #[serde(default)]
-    pub adhesion_work: f64,
-}
-
-/// Why the guard stopped a run.
-#[derive(Clone, Debug, PartialEq)]
-pub enum InstabilityCause {
-    /// a position or velocity became NaN or infinite
-    NonFinite,
-    /// two bodies overlap by more than the allowed fraction of the smaller radius
-    ExcessiveOverlap {
-        /// stable id of the first particle
-        a: u64,
-        /// stable id of the second particle, or `None` for a wall
-        b: Option<u64>,
-        /// overlap / min radius [-]
-        ratio: f64,
-    },
-    /// a particle moved more than the allowed fraction of the smallest radius in one step
-    ExcessiveDisplacement {
-        /// displacement / smallest radius [-]
-        ratio: f64,
-    },
-    /// the numerics created energy (see [`EnergyLedger`])
-    EnergyGrowth {
-        /// energy created beyond the budget [J]
-        excess: f64,
-        /// energy scale of the run [J]
-        scale: f64,
-        /// kinetic energy now [J]
-        kinetic: f64,
-    },
-}
-
-/// The guard's report of a diverging run.
-#[derive(Clone, Debug, PartialEq)]
-pub struct InstabilityReport {
-    /// step at which the guard tripped
-    pub step: u64,
-    /// time at which it tripped [s]
-    pub time: f64,
-    /// time step [s]
-    pub dt: f64,
-    /// critical step of the scene [s]
-    pub dt_critical: f64,
-    /// what was seen
-    pub cause: InstabilityCause,
-    /// step of the last good state the world was reset to
-    pub restored_step: u64,
-    /// time of the last good state [s]
-    pub restored_time: f64,
-}
-
-impl std::fmt::Display for InstabilityReport {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(
-            f,
-            "unstable at step {} (t = {:.6e} s, dt = {:.4e} s, critical step {:.4e} s): ",
-            self.step, self.time, self.dt, self.dt_critical
-        )?;
-        match &self.cause {
-            InstabilityCause::NonFinite => write!(f, "non-finite positions or velocities")?,
-            InstabilityCause::ExcessiveOverlap { a, b, ratio } => match b {
-                Some(b) => write!(
-                    f,
-                    "particles {a} and {b} overlap by {ratio:.3} of the smaller radius"
-                )?,
-                None => write!(
-                    f,
-                    "particle {a} overlaps a wall by {ratio:.3} of its radius"
-                )?,
-            },
-            InstabilityCause::ExcessiveDisplacement { ratio } => write!(
-                f,
-                "a particle moved {ratio:.3} × the smallest radius in one step, so contacts can no longer be resolved (lower dt, or raise guard.max_step_displacement_ratio for fast free flight)"
-            )?,
-            InstabilityCause::EnergyGrowth {
-                excess,
-                scale,
-                kinetic,
-            } => write!(
-                f,
-                "the numerics created {excess:.3e} J of energy ({:.1} × the run's energy scale {scale:.3e} J; kinetic energy {kinetic:.3e} J)",
-                excess / scale
-            )?,
-        }
-        write!(
-            f,
-            "; state reset to the last good step {} (t = {:.6e} s)",
-            self.restored_step, self.restored_time
-        )
-    }
-}
-
-/// Error of [`World::step`].
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum StepError {
-    /// the guard detected a diverging run; the world holds its last good state
-    #[error("{0}")]
-    Unstable(Box<InstabilityReport>),
-}
-
 /// Scratch and timings of the pipeline; never part of the state.
 #[derive(Clone, Debug)]
 pub struct DemPipeline<S: Space> {
     grid: GridScratch,
     /// velocities the force evaluation uses [m/s] (predicted to the force time, see
     /// [`Integrator::predicts_velocity`])
-    vel_eval: Vec<S::V>,
+    pub(super) vel_eval: Vec<S::V>,
     /// accumulated wall-clock time per stage [s]
     pub stage_seconds: StageTimers,
     /// contact statistics of the last evaluation
@@ -369,7 +214,7 @@ pub struct DemPipeline<S: Space> {
     /// total particle–particle contact evaluations so far
     pub contact_evaluations: u64,
     /// smallest radius [m], cached (radii do not change during a run)
-    min_radius: Option<f64>,
+    pub(super) min_radius: Option<f64>,
     /// per-thread force accumulators of the parallel contact loop
     thread_buffers: crate::pipeline::ThreadBuffers<S>,
 }
@@ -409,7 +254,7 @@ pub struct World<S: Space> {
     pub flow: FlowConfig<S>,
     /// which materials are fruit and how they bruise (off unless the scene has `[bruising]`)
     pub bruising: crate::features::BruiseConfig,
-    snapshot: Option<WorldState<S>>,
+    pub(super) snapshot: Option<WorldState<S>>,
 }
 
 impl<S: Space> World<S> {
@@ -555,7 +400,7 @@ impl<S: Space> World<S> {
     }
 
     /// Impacts of fruit in the last force evaluation at time `t` [s] (see [`crate::features`]).
-    fn observe_impacts(&mut self, predicted: bool, t: f64) {
+    pub(super) fn observe_impacts(&mut self, predicted: bool, t: f64) {
         let periods = self.config.domain.periods();
         let per = self.config.domain.any_periodic().then_some(&periods);
         let ev = (predicted && self.pipeline.vel_eval.len() == self.state.particles.len())
@@ -655,226 +500,6 @@ impl<S: Space> World<S> {
         }
     }
 
-    /// Sets up the flow ledger: the initial tally and the measurement planes' side bits.
-    fn start_flow(&mut self) {
-        if self.flow.is_empty() || self.state.flow.started {
-            return;
-        }
-        let cfg = &self.flow;
-        let p = &mut self.state.particles;
-        let fs = &mut self.state.flow;
-        fs.initial = Tally {
-            count: p.len() as i64,
-            mass: p.mass.iter().sum(),
-        };
-        fs.inserted = vec![Tally::default(); cfg.inserts.len()];
-        fs.events = vec![0; cfg.inserts.len()];
-        fs.shortfall = vec![0; cfg.inserts.len()];
-        fs.deleted = vec![Tally::default(); cfg.deletes.len()];
-        fs.crossed = vec![Tally::default(); cfg.planes.len()];
-        fs.removed = vec![Tally::default(); cfg.planes.len()];
-        if !cfg.planes.is_empty() {
-            p.side = p
-                .position
-                .iter()
-                .map(|&x| crate::features::sides(&cfg.planes, x))
-                .collect();
-        }
-        fs.started = true;
-    }
-
-    /// The flow stage: counts plane crossings, removes what left the model through an outlet
-    /// or into a deletion region, and pours in what the sources owe by now.
-    fn flow_stage(&mut self) {
-        use crate::features::{Rate, in_box, sides, target};
-        let cfg = &self.flow;
-        let n = self.state.particles.len();
-        // slots leaving the model, in increasing order (no allocation while none leaves)
-        let mut gone: Vec<usize> = Vec::new();
-        {
-            let p = &mut self.state.particles;
-            let fs = &mut self.state.flow;
-            if !cfg.planes.is_empty() && p.side.len() == n {
-                for i in 0..n {
-                    let x = p.position[i];
-                    let now = sides(&cfg.planes, x);
-                    let old = p.side[i];
-                    if now == old {
-                        continue;
-                    }
-                    p.side[i] = now;
-                    let mut diff = now ^ old;
-                    while diff != 0 {
-                        let k = diff.trailing_zeros() as usize;
-                        diff &= diff - 1;
-                        let pl = &cfg.planes[k];
-                        let d = x - pl.point;
-                        let dn = d.inner(pl.normal);
-                        if d.norm2() - dn * dn > pl.radius * pl.radius {
-                            continue;
-                        }
-                        let forward = now & (1 << k) != 0;
-                        fs.crossed[k].add(if forward { 1 } else { -1 }, p.mass[i]);
-                        // clump members stay (a clump leaves as a whole or not at all)
-                        let member = p.clump_member(i).is_some();
-                        if pl.remove && forward && gone.last() != Some(&i) && !member {
-                            fs.removed[k].add(1, p.mass[i]);
-                            gone.push(i);
-                        }
-                    }
-                }
-            }
-            if !cfg.deletes.is_empty() {
-                let through_planes = gone.len();
-                for i in 0..n {
-                    let member = p.clump_member(i).is_some();
-                    if member || gone[..through_planes].binary_search(&i).is_ok() {
-                        continue;
-                    }
-                    if let Some(k) = cfg
-                        .deletes
-                        .iter()
-                        .position(|d| in_box::<S>(p.position[i], d.min, d.max))
-                    {
-                        fs.deleted[k].add(1, p.mass[i]);
-                        gone.push(i);
-                    }
-                }
-            }
-        }
-        if !gone.is_empty() {
-            let p = &self.state.particles;
-            let ke: f64 = gone.iter().map(|&i| p.kinetic_energy_of(i)).sum();
-            let mut keep = vec![true; n];
-            for &i in &gone {
-                keep[i] = false;
-            }
-            self.state.ledger.start_free -= ke;
-            // bridges of leaving particles give their liquid back first (it leaves with them)
-            let st = &mut self.state;
-            st.neighbors.release_bonds(&keep, &mut st.particles.liquid);
-            self.state.particles.retain(&keep);
-            self.state.neighbors.compact(&keep);
-            if self.pipeline.vel_eval.len() == n {
-                let mut k = keep.iter();
-                self.pipeline
-                    .vel_eval
-                    .retain(|_| k.next().copied().unwrap_or(true));
-            }
-            self.pipeline.min_radius = None;
-        }
-        // pouring
-        let t = self.state.time;
-        let g = self.config.gravity;
-        let mut added = 0usize;
-        for (k, spec) in cfg.inserts.iter().enumerate() {
-            let next = spec.start + self.state.flow.events[k] as f64 * spec.interval;
-            if t + 1e-12 * spec.interval < next || next > spec.stop + spec.interval {
-                continue;
-            }
-            self.state.flow.events[k] += 1;
-            let goal = target(spec, t);
-            let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(
-                spec.seed ^ self.state.flow.events[k].wrapping_mul(0x9E37_79B9_7F4A_7C15),
-            );
-            let (_, rmax) = spec.sizes.bounds();
-            // particles near the region (they may block a placement)
-            let p = &self.state.particles;
-            let mut blockers: Vec<(S::V, f64)> = Vec::new();
-            for i in 0..p.len() {
-                let x = p.position[i];
-                let reach = p.radius[i] + rmax;
-                let near = (0..S::DIM).all(|d| {
-                    let c = S::get(&x, d);
-                    c >= S::get(&spec.min, d) - reach && c <= S::get(&spec.max, d) + reach
-                });
-                if near {
-                    blockers.push((x, p.radius[i]));
-                }
-            }
-            let mut placed: Vec<(S::V, f64, f64, f64)> = Vec::new();
-            let (mut count, mut mass) = (
-                self.state.flow.inserted[k].count,
-                self.state.flow.inserted[k].mass,
-            );
-            let mut short = 0u64;
-            let walls = &self.state.walls;
-            let mut packer = crate::features::Packer::<S>::new(spec.min, spec.max, rmax, &blockers);
-            while (count as u64) < spec.limit {
-                let r = spec.sizes.sample(&mut rng);
-                let (m, inertia) =
-                    crate::data::mass_and_inertia(S::DIM, r, spec.density, spec.thickness);
-                let more = match spec.rate {
-                    Rate::Particles(_) => (count as f64) < goal,
-                    Rate::Mass(_) => mass + m <= goal,
-                };
-                if !more {
-                    break;
-                }
-                let spot = packer.as_mut().and_then(|pk| {
-                    pk.try_place(r, &mut rng, 50, |x| walls.clear_of(S::to_3(x), r))
-                });
-                let Some(x) = spot else {
-                    // the region is full for now: what is owed waits for the next event
-                    short = match spec.rate {
-                        Rate::Particles(_) => (goal - count as f64).max(1.0) as u64,
-                        Rate::Mass(_) => ((goal - mass) / m).ceil().max(1.0) as u64,
-                    };
-                    break;
-                };
-                placed.push((x, r, m, inertia));
-                count += 1;
-                mass += m;
-            }
-            self.state.flow.shortfall[k] = short;
-            let mut ke = 0.0;
-            for &(x, r, m, inertia) in &placed {
-                let p = &mut self.state.particles;
-                let slot = p.push(crate::data::ParticleDesc {
-                    position: x,
-                    velocity: spec.velocity,
-                    angular_velocity: S::A::zero(),
-                    radius: r,
-                    mass: m,
-                    inertia,
-                    material: crate::data::MaterialId(spec.material),
-                });
-                p.force[slot] = g * m;
-                if !cfg.planes.is_empty() {
-                    p.side.push(sides(&cfg.planes, x));
-                }
-                if !p.body.is_empty() {
-                    p.body.push(crate::data::ClumpMember::FREE);
-                }
-                if self.state.neighbors.reach > 0.0 && p.liquid.len() + 1 == p.len() {
-                    // a wet scene (it has a reach): the material's surface liquid, water
-                    // content × solid volume
-                    let a = self
-                        .materials
-                        .get(crate::data::MaterialId(spec.material))
-                        .map(|m| m.adhesion)
-                        .unwrap_or_default();
-                    p.liquid.push(if a.wet() {
-                        a.water_content * m / spec.density
-                    } else {
-                        0.0
-                    });
-                }
-                if self.pipeline.vel_eval.len() + 1 == p.len() {
-                    self.pipeline.vel_eval.push(spec.velocity);
-                }
-                ke += 0.5 * m * spec.velocity.norm2();
-                self.state.flow.inserted[k].add(1, m);
-            }
-            self.state.ledger.start_free += ke;
-            added += placed.len();
-        }
-        if added > 0 {
-            self.state.neighbors.append_rows(added);
-            self.pipeline.min_radius = None;
-        }
-    }
-
     /// First force evaluation at t = 0 (called by the first [`World::step`]).
     pub fn initialise(&mut self) {
         if self.state.initialised {
@@ -902,44 +527,23 @@ impl<S: Space> World<S> {
             self.config.dt,
             self.config.global_damping,
         );
-        if !self.state.clumps.is_empty() {
-            self.clump_loads();
-            if self.config.integrator == Integrator::CentralDifference {
-                // leapfrog: from the velocity at t = 0 to the one at the half step, as the
-                // integrator does for free particles
-                let dt = self.config.dt;
-                for (cl, [f, t]) in self.state.clumps.iter_mut().zip(&self.state.clump_loads) {
-                    cl.kick(*f, *t, 0.5 * dt);
-                }
-            }
-            self.write_members(false);
-        }
+        let features = self.features();
+        features.initialise(self);
         self.state.initialised = true;
         self.state.ledger = EnergyLedger {
             start_free: self.kinetic_energy() + self.elastic_energy(),
             ..EnergyLedger::default()
         };
-        self.start_flow();
         self.snapshot = Some(self.state.clone());
     }
 
-    /// Advances one time step through the stages of [`Stage`].
+    /// Advances one time step through the stages of [`Stage`], calling the hooks of the
+    /// world's [`Features`] at their points (see [`crate::pipeline::StepHooks`]).
     pub fn step(&mut self) -> Result<(), StepError> {
         let dt = self.config.dt;
-        let mut t0 = Instant::now();
-        let mut lap = |pipe: &mut DemPipeline<S>, s: Stage| {
-            let t1 = Instant::now();
-            pipe.stage_seconds.add(s, (t1 - t0).as_secs_f64());
-            t0 = t1;
-        };
-        if let Some(m) = &mut self.state.machine
-            && self.state.step % m.substeps == 0
-        {
-            // a coupling window begins: body poses and twists into their walls
-            let jump = m.begin_window(&mut self.state.walls, self.state.time, dt);
-            self.state.neighbors.travelled += jump;
-            lap(&mut self.pipeline, Stage::Coupling);
-        }
+        let features = self.features();
+        let mut lap = StageLap::start();
+        features.begin_step(self, &mut lap);
         if !self.state.initialised {
             self.initialise();
         }
@@ -948,23 +552,18 @@ impl<S: Space> World<S> {
             .state
             .walls
             .advance((self.state.step + 1) as f64 * dt, dt);
-        lap(&mut self.pipeline, Stage::WallKinematics);
-        let (max_dx2, sum_dx2, gravity_work) = self.config.integrator.pre_force(
+        lap.lap(&mut self.pipeline.stage_seconds, Stage::WallKinematics);
+        let (mut max_dx2, sum_dx2, gravity_work) = self.config.integrator.pre_force(
             &mut self.state.particles,
             dt,
             self.config.gravity,
             &mut self.pipeline.vel_eval,
         );
-        let max_dx2 = if self.state.clumps.is_empty() {
-            max_dx2
-        } else {
-            let d = self.clumps_pre_force(dt);
-            max_dx2.max(d * d)
-        };
+        features.after_drift(self, dt, &mut max_dx2);
         if kicks.next != 0.0 {
             self.state.walls.accumulate_impulses(kicks.next * dt);
         }
-        lap(&mut self.pipeline, Stage::KickDrift);
+        lap.lap(&mut self.pipeline.stage_seconds, Stage::KickDrift);
         let l = &mut self.state.ledger;
         l.gravity_work += gravity_work;
         l.released = l.released.max(l.gravity_work);
@@ -975,134 +574,43 @@ impl<S: Space> World<S> {
         if self.state.neighbors.needs_rebuild() {
             self.rebuild_neighbors();
         }
-        lap(&mut self.pipeline, Stage::NeighborCheck);
+        lap.lap(&mut self.pipeline.stage_seconds, Stage::NeighborCheck);
         let predicted = self.config.integrator.predicts_velocity();
         let st = self.evaluate_forces(predicted);
         self.pipeline.contact_evaluations += st.particle_contacts as u64;
-        if self.bruising.is_on() {
-            self.observe_impacts(predicted, (self.state.step + 1) as f64 * dt);
-        }
+        features.after_forces(self, predicted);
         // walls (and belt surfaces) do work on the particles
         self.state.ledger.wall_work += st.wall_power * dt;
         self.state.ledger.adhesion_work += st.adhesion_power * dt;
-        lap(&mut self.pipeline, Stage::ContactForces);
+        lap.lap(&mut self.pipeline.stage_seconds, Stage::ContactForces);
         self.body_forces(predicted);
-        lap(&mut self.pipeline, Stage::BodyForces);
+        lap.lap(&mut self.pipeline.stage_seconds, Stage::BodyForces);
+        self.final_kick(&features, dt);
+        features.end_step(self, &mut lap);
+        self.state.last_contacts = (st.particle_contacts, st.wall_contacts);
+        self.pipeline.last_stats = st;
+        lap.lap(&mut self.pipeline.stage_seconds, Stage::FinalKick);
+        features.after_step(self, &mut lap);
+        let out = features.check(self, max_dx2);
+        lap.lap(&mut self.pipeline.stage_seconds, Stage::Guard);
+        out
+    }
+
+    /// The integrator's kick after the force evaluation (with the features' share), the
+    /// walls' impulses, and the clock to the step's end.
+    fn final_kick(&mut self, features: &Features, dt: f64) {
         self.config.integrator.post_force(
             &mut self.state.particles,
             dt,
             self.config.global_damping,
         );
-        if !self.state.clumps.is_empty() {
-            self.clumps_post_force(dt);
-        }
+        features.after_kick(self, dt);
+        let kicks = self.config.integrator.kick_weights();
         if kicks.after != 0.0 {
             self.state.walls.accumulate_impulses(kicks.after * dt);
         }
         self.state.time = (self.state.step + 1) as f64 * dt;
         self.state.step += 1;
-        if let Some(m) = &mut self.state.machine
-            && self.state.step % m.substeps == 0
-        {
-            // the window ends: mean particle wrench into rapier, rapier steps
-            lap(&mut self.pipeline, Stage::FinalKick);
-            m.end_window(&mut self.state.walls, dt);
-            lap(&mut self.pipeline, Stage::Coupling);
-        }
-        self.state.last_contacts = (st.particle_contacts, st.wall_contacts);
-        self.pipeline.last_stats = st;
-        lap(&mut self.pipeline, Stage::FinalKick);
-        if !self.flow.is_empty() {
-            self.flow_stage();
-            lap(&mut self.pipeline, Stage::Flow);
-        }
-        let g = self.config.guard;
-        if self.pipeline.min_radius.is_none() {
-            self.pipeline.min_radius = self.state.particles.min_radius();
-        }
-        let rmin = self.pipeline.min_radius.unwrap_or(1.0);
-        let result = if st.max_overlap_ratio > g.max_overlap_ratio {
-            let (a, b) = st.max_overlap_pair;
-            let ids = &self.state.particles.id;
-            Err(InstabilityCause::ExcessiveOverlap {
-                a: ids[a as usize],
-                b: (b != u32::MAX).then(|| ids[b as usize]),
-                ratio: st.max_overlap_ratio,
-            })
-        } else if max_dx2.sqrt() > g.max_step_displacement_ratio * rmin {
-            Err(InstabilityCause::ExcessiveDisplacement {
-                ratio: max_dx2.sqrt() / rmin,
-            })
-        } else {
-            Ok(())
-        };
-        let check = g.snapshot_interval > 0 && self.state.step % g.snapshot_interval == 0;
-        let result = match result {
-            Ok(()) if check => self.energy_check(),
-            r => r,
-        };
-        let out = match result {
-            Err(c) => Err(self.trip(c)),
-            Ok(()) => {
-                if check {
-                    match &mut self.snapshot {
-                        Some(s) => s.clone_from(&self.state),
-                        None => self.snapshot = Some(self.state.clone()),
-                    }
-                }
-                Ok(())
-            }
-        };
-        lap(&mut self.pipeline, Stage::Guard);
-        out
-    }
-
-    /// Energy the numerics created so far and the run's energy scale [J] (see
-    /// [`EnergyLedger`]).
-    pub fn energy_excess(&mut self) -> (f64, f64) {
-        let (ke, el) = (self.kinetic_energy(), self.elastic_energy());
-        let l = &self.state.ledger;
-        let scale = l
-            .start_free
-            .max(l.released)
-            .max(l.wall_work.abs())
-            .max(l.adhesion_work.abs())
-            .max(f64::MIN_POSITIVE);
-        (
-            ke + el - l.start_free - l.gravity_work - l.wall_work - l.adhesion_work,
-            scale,
-        )
-    }
-
-    fn energy_check(&mut self) -> Result<(), InstabilityCause> {
-        let (excess, scale) = self.energy_excess();
-        if !excess.is_finite() {
-            return Err(InstabilityCause::NonFinite);
-        }
-        if excess > self.config.guard.max_energy_growth * scale {
-            return Err(InstabilityCause::EnergyGrowth {
-                excess,
-                scale,
-                kinetic: self.kinetic_energy(),
-            });
-        }
-        Ok(())
-    }
-
-    fn trip(&mut self, cause: InstabilityCause) -> StepError {
-        let (step, time) = (self.state.step, self.state.time);
-        if let Some(s) = &self.snapshot {
-            self.state = s.clone();
-        }
-        StepError::Unstable(Box::new(InstabilityReport {
-            step,
-            time,
-            dt: self.config.dt,
-            dt_critical: self.dt_critical,
-            cause,
-            restored_step: self.state.step,
-            restored_time: self.state.time,
-        }))
     }
 
     /// Advances `n` steps, stopping at the first instability.
@@ -1126,110 +634,6 @@ impl<S: Space> World<S> {
             e += p.kinetic_energy_of(i);
         }
         e
-    }
-
-    /// Sums the member forces and torques of every clump into `state.clump_loads`.
-    fn clump_loads(&mut self) {
-        let st = &mut self.state;
-        let p = &st.particles;
-        st.clump_loads.clear();
-        st.clump_loads
-            .resize(st.clumps.len(), [nalgebra::Vector3::zeros(); 2]);
-        if p.body.len() != p.len() {
-            return;
-        }
-        for i in 0..p.len() {
-            let Some(place) = p.clump_member(i) else {
-                continue;
-            };
-            let c = place.clump.0 as usize;
-            let Some(cl) = st.clumps.get(c) else {
-                continue;
-            };
-            let f = S::to_3(p.force[i]);
-            let arm = S::to_3(p.position[i]) - cl.position;
-            st.clump_loads[c][0] += f;
-            st.clump_loads[c][1] += arm.cross(&f) + S::ang_to_3(p.torque[i]);
-        }
-    }
-
-    /// Writes the clumps' rigid motion onto their member particles (positions too when
-    /// `positions`); returns the largest member displacement [m].
-    fn write_members(&mut self, positions: bool) -> f64 {
-        let st = &mut self.state;
-        let p = &mut st.particles;
-        let mut max_d: f64 = 0.0;
-        if p.body.len() != p.len() {
-            return 0.0;
-        }
-        for i in 0..p.len() {
-            let Some(place) = p.clump_member(i) else {
-                continue;
-            };
-            let (c, k) = (place.clump.0 as usize, place.member.0 as usize);
-            let Some(cl) = st.clumps.get(c) else {
-                continue;
-            };
-            if positions && let Some(x) = cl.member_position(k) {
-                let x = S::from_3(x);
-                max_d = max_d.max((x - p.position[i]).norm2().sqrt());
-                p.position[i] = x;
-            }
-            if let Some(v) = cl.member_velocity(k) {
-                p.velocity[i] = S::from_3(v);
-            }
-            p.angular_velocity[i] = S::ang_from_3(cl.angular_velocity());
-        }
-        max_d
-    }
-
-    /// The clumps' part of the integrator before the force evaluation: kick (velocity Verlet:
-    /// half, symplectic Euler: whole) and drift, then the members follow. Returns the largest
-    /// member displacement [m].
-    fn clumps_pre_force(&mut self, dt: f64) -> f64 {
-        let h = match self.config.integrator {
-            Integrator::VelocityVerlet => 0.5 * dt,
-            Integrator::SymplecticEuler => dt,
-            _ => 0.0,
-        };
-        let st = &mut self.state;
-        for (c, cl) in st.clumps.iter_mut().enumerate() {
-            if h > 0.0
-                && let Some([f, t]) = st.clump_loads.get(c)
-            {
-                cl.kick(*f, *t, h);
-            }
-            cl.drift(dt);
-        }
-        self.write_members(true)
-    }
-
-    /// The clumps' part of the integrator after the force evaluation: the loads, and the kick
-    /// (central difference: whole, velocity Verlet: half), global damping `−α m v`, `−α L`.
-    fn clumps_post_force(&mut self, dt: f64) {
-        self.clump_loads();
-        let h = match self.config.integrator {
-            Integrator::CentralDifference => dt,
-            Integrator::VelocityVerlet => 0.5 * dt,
-            _ => 0.0,
-        };
-        // the other schemes damp in the body-force stage, which acts on the members already
-        let alpha = if self.config.integrator.damps_in_kick() {
-            self.config.global_damping
-        } else {
-            0.0
-        };
-        let st = &mut self.state;
-        for (cl, [f, t]) in st.clumps.iter_mut().zip(st.clump_loads.iter_mut()) {
-            if alpha > 0.0 {
-                *f -= cl.velocity * (alpha * cl.mass);
-                *t -= cl.angular_momentum * alpha;
-            }
-            if h > 0.0 {
-                cl.kick(*f, *t, h);
-            }
-        }
-        self.write_members(false);
     }
 
     /// Elastic energy stored in contacts [J]. Before the first step (no neighbour list yet) a

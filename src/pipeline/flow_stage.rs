@@ -1,0 +1,278 @@
+//! The material-flow feature's part of the step: measurement planes, deletion, insertion.
+//!
+//! Runs only in a scene with a flow section (see [`crate::pipeline::FlowHook`]).
+
+use crate::features::{InsertSpec, Packer, Rate, Tally, in_box, sides, target};
+use crate::math::{Linear, Space};
+use crate::pipeline::World;
+
+/// A sphere the pouring placed: position [m], radius [m], mass [kg], moment of inertia [kg·m²].
+type Placed<V> = (V, f64, f64, f64);
+
+impl<S: Space> World<S> {
+    /// Sets up the flow ledger: the initial tally and the measurement planes' side bits.
+    pub(super) fn start_flow(&mut self) {
+        if self.flow.is_empty() || self.state.flow.started {
+            return;
+        }
+        let cfg = &self.flow;
+        let p = &mut self.state.particles;
+        let fs = &mut self.state.flow;
+        fs.initial = Tally {
+            count: p.len() as i64,
+            mass: p.mass.iter().sum(),
+        };
+        fs.inserted = vec![Tally::default(); cfg.inserts.len()];
+        fs.events = vec![0; cfg.inserts.len()];
+        fs.shortfall = vec![0; cfg.inserts.len()];
+        fs.deleted = vec![Tally::default(); cfg.deletes.len()];
+        fs.crossed = vec![Tally::default(); cfg.planes.len()];
+        fs.removed = vec![Tally::default(); cfg.planes.len()];
+        if !cfg.planes.is_empty() {
+            p.side = p.position.iter().map(|&x| sides(&cfg.planes, x)).collect();
+        }
+        fs.started = true;
+    }
+
+    /// The flow stage: counts plane crossings, removes what left the model through an outlet
+    /// or into a deletion region, and pours in what the sources owe by now.
+    pub(super) fn flow_stage(&mut self) {
+        let n = self.state.particles.len();
+        // slots leaving the model, in increasing order (no allocation while none leaves)
+        let mut gone: Vec<usize> = Vec::new();
+        self.count_crossings(&mut gone);
+        self.find_deleted(&mut gone);
+        if !gone.is_empty() {
+            self.remove_particles(&gone, n);
+        }
+        let mut added = 0usize;
+        for k in 0..self.flow.inserts.len() {
+            added += self.pour(k);
+        }
+        if added > 0 {
+            self.state.neighbors.append_rows(added);
+            self.pipeline.min_radius = None;
+        }
+    }
+
+    /// Updates the side bits and the crossing tallies of the measurement planes; particles
+    /// that went forward through a removing plane join `gone`.
+    fn count_crossings(&mut self, gone: &mut Vec<usize>) {
+        let cfg = &self.flow;
+        let n = self.state.particles.len();
+        let p = &mut self.state.particles;
+        let fs = &mut self.state.flow;
+        if cfg.planes.is_empty() || p.side.len() != n {
+            return;
+        }
+        for i in 0..n {
+            let x = p.position[i];
+            let now = sides(&cfg.planes, x);
+            let old = p.side[i];
+            if now == old {
+                continue;
+            }
+            p.side[i] = now;
+            let mut diff = now ^ old;
+            while diff != 0 {
+                let k = diff.trailing_zeros() as usize;
+                diff &= diff - 1;
+                let pl = &cfg.planes[k];
+                let d = x - pl.point;
+                let dn = d.inner(pl.normal);
+                if d.norm2() - dn * dn > pl.radius * pl.radius {
+                    continue;
+                }
+                let forward = now & (1 << k) != 0;
+                fs.crossed[k].add(if forward { 1 } else { -1 }, p.mass[i]);
+                // clump members stay (a clump leaves as a whole or not at all)
+                let member = p.clump_member(i).is_some();
+                if pl.remove && forward && gone.last() != Some(&i) && !member {
+                    fs.removed[k].add(1, p.mass[i]);
+                    gone.push(i);
+                }
+            }
+        }
+    }
+
+    /// Adds the free particles inside a deletion region to `gone` (kept in increasing order).
+    fn find_deleted(&mut self, gone: &mut Vec<usize>) {
+        let cfg = &self.flow;
+        if cfg.deletes.is_empty() {
+            return;
+        }
+        let p = &self.state.particles;
+        let fs = &mut self.state.flow;
+        let through_planes = gone.len();
+        for i in 0..p.len() {
+            let member = p.clump_member(i).is_some();
+            if member || gone[..through_planes].binary_search(&i).is_ok() {
+                continue;
+            }
+            if let Some(k) = cfg
+                .deletes
+                .iter()
+                .position(|d| in_box::<S>(p.position[i], d.min, d.max))
+            {
+                fs.deleted[k].add(1, p.mass[i]);
+                gone.push(i);
+            }
+        }
+    }
+
+    /// Removes the slots `gone` of the `n` particles, with their contacts and their kinetic
+    /// energy [J] from the guard's budget.
+    fn remove_particles(&mut self, gone: &[usize], n: usize) {
+        let p = &self.state.particles;
+        let ke: f64 = gone.iter().map(|&i| p.kinetic_energy_of(i)).sum();
+        let mut keep = vec![true; n];
+        for &i in gone {
+            keep[i] = false;
+        }
+        self.state.ledger.start_free -= ke;
+        // bridges of leaving particles give their liquid back first (it leaves with them)
+        let st = &mut self.state;
+        st.neighbors.release_bonds(&keep, &mut st.particles.liquid);
+        self.state.particles.retain(&keep);
+        self.state.neighbors.compact(&keep);
+        if self.pipeline.vel_eval.len() == n {
+            let mut k = keep.iter();
+            self.pipeline
+                .vel_eval
+                .retain(|_| k.next().copied().unwrap_or(true));
+        }
+        self.pipeline.min_radius = None;
+    }
+
+    /// Pours what source `k` owes at an event due by now; returns the particles added.
+    fn pour(&mut self, k: usize) -> usize {
+        let t = self.state.time;
+        let spec = &self.flow.inserts[k];
+        let next = spec.start + self.state.flow.events[k] as f64 * spec.interval;
+        if t + 1e-12 * spec.interval < next || next > spec.stop + spec.interval {
+            return 0;
+        }
+        self.state.flow.events[k] += 1;
+        let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(
+            spec.seed ^ self.state.flow.events[k].wrapping_mul(0x9E37_79B9_7F4A_7C15),
+        );
+        let (placed, short) = self.place_spheres(k, target(spec, t), &mut rng);
+        self.state.flow.shortfall[k] = short;
+        self.push_placed(k, &placed);
+        placed.len()
+    }
+
+    /// Places the spheres source `k` owes up to `goal` (a count or a mass [kg]) in its
+    /// region, clear of the particles and walls; returns them and the shortfall (spheres
+    /// owed that found no room).
+    fn place_spheres(
+        &self,
+        k: usize,
+        goal: f64,
+        rng: &mut rand_chacha::ChaCha8Rng,
+    ) -> (Vec<Placed<S::V>>, u64) {
+        let spec = &self.flow.inserts[k];
+        let (_, rmax) = spec.sizes.bounds();
+        let blockers = self.blockers(spec, rmax);
+        let mut placed: Vec<Placed<S::V>> = Vec::new();
+        let inserted = self.state.flow.inserted[k];
+        let (mut count, mut mass) = (inserted.count, inserted.mass);
+        let mut short = 0u64;
+        let walls = &self.state.walls;
+        let mut packer = Packer::<S>::new(spec.min, spec.max, rmax, &blockers);
+        while (count as u64) < spec.limit {
+            let r = spec.sizes.sample(rng);
+            let (m, inertia) =
+                crate::data::mass_and_inertia(S::DIM, r, spec.density, spec.thickness);
+            let more = match spec.rate {
+                Rate::Particles(_) => (count as f64) < goal,
+                Rate::Mass(_) => mass + m <= goal,
+            };
+            if !more {
+                break;
+            }
+            let spot = packer
+                .as_mut()
+                .and_then(|pk| pk.try_place(r, &mut *rng, 50, |x| walls.clear_of(S::to_3(x), r)));
+            let Some(x) = spot else {
+                // the region is full for now: what is owed waits for the next event
+                short = match spec.rate {
+                    Rate::Particles(_) => (goal - count as f64).max(1.0) as u64,
+                    Rate::Mass(_) => ((goal - mass) / m).ceil().max(1.0) as u64,
+                };
+                break;
+            };
+            placed.push((x, r, m, inertia));
+            count += 1;
+            mass += m;
+        }
+        (placed, short)
+    }
+
+    /// Particles near the region of `spec` (within their radius plus `rmax` [m]), which may
+    /// block a placement: positions [m] and radii [m].
+    fn blockers(&self, spec: &InsertSpec<S>, rmax: f64) -> Vec<(S::V, f64)> {
+        let p = &self.state.particles;
+        let mut blockers: Vec<(S::V, f64)> = Vec::new();
+        for i in 0..p.len() {
+            let x = p.position[i];
+            let reach = p.radius[i] + rmax;
+            let near = (0..S::DIM).all(|d| {
+                let c = S::get(&x, d);
+                c >= S::get(&spec.min, d) - reach && c <= S::get(&spec.max, d) + reach
+            });
+            if near {
+                blockers.push((x, p.radius[i]));
+            }
+        }
+        blockers
+    }
+
+    /// Appends the spheres source `k` placed as particles (with the optional columns the
+    /// scene has) and books them in the ledgers.
+    fn push_placed(&mut self, k: usize, placed: &[Placed<S::V>]) {
+        let g = self.config.gravity;
+        let cfg = &self.flow;
+        let spec = &cfg.inserts[k];
+        let mut ke = 0.0;
+        for &(x, r, m, inertia) in placed {
+            let p = &mut self.state.particles;
+            let slot = p.push(crate::data::ParticleDesc {
+                position: x,
+                velocity: spec.velocity,
+                angular_velocity: S::A::zero(),
+                radius: r,
+                mass: m,
+                inertia,
+                material: crate::data::MaterialId(spec.material),
+            });
+            p.force[slot] = g * m;
+            if !cfg.planes.is_empty() {
+                p.side.push(sides(&cfg.planes, x));
+            }
+            if !p.body.is_empty() {
+                p.body.push(crate::data::ClumpMember::FREE);
+            }
+            if self.state.neighbors.reach > 0.0 && p.liquid.len() + 1 == p.len() {
+                // a wet scene (it has a reach): the material's surface liquid, water
+                // content × solid volume
+                let a = self
+                    .materials
+                    .get(crate::data::MaterialId(spec.material))
+                    .map(|m| m.adhesion)
+                    .unwrap_or_default();
+                p.liquid.push(if a.wet() {
+                    a.water_content * m / spec.density
+                } else {
+                    0.0
+                });
+            }
+            if self.pipeline.vel_eval.len() + 1 == p.len() {
+                self.pipeline.vel_eval.push(spec.velocity);
+            }
+            ke += 0.5 * m * spec.velocity.norm2();
+            self.state.flow.inserted[k].add(1, m);
+        }
+        self.state.ledger.start_free += ke;
+    }
+}
