@@ -158,7 +158,7 @@ impl ClumpMember {
         })
     }
 
-    /// The column word: clump in the high bits, member in the low [`Self::MEMBER_BITS`]
+    /// The column word: clump in the high bits, member in the low 8
     /// bits; never [`ClumpMember::FREE`].
     pub fn word(self) -> u32 {
         self.clump.0 << Self::MEMBER_BITS | self.member.0
