@@ -1,13 +1,21 @@
 //! The DEM pipeline: the world, its step and stages, the force kernel, integrators, guard and time step.
 
+mod clump_stage;
+mod flow_stage;
 mod forces;
+mod guard;
+mod hooks;
 mod integrator;
 mod sim;
+mod stages;
 mod timestep;
 mod world;
 
 pub use forces::*;
+pub use guard::*;
+pub use hooks::*;
 pub use integrator::*;
 pub use sim::*;
+pub use stages::*;
 pub use timestep::*;
 pub use world::*;

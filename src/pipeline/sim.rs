@@ -268,11 +268,11 @@ impl Simulation {
                 if !w.bruising.materials.contains(&p.material[i]) {
                     continue;
                 }
-                match p.body.get(i) {
-                    Some(&b) if b != u32::MAX => {
-                        clumps.insert(b >> 8);
+                match p.clump_member(i) {
+                    Some(c) => {
+                        clumps.insert(c.clump);
                     }
-                    _ => n += 1,
+                    None => n += 1,
                 }
             }
             n + clumps.len()
@@ -516,10 +516,7 @@ impl Simulation {
 
     /// Accumulated wall-clock seconds per pipeline stage.
     pub fn stage_seconds(&self) -> Vec<(Stage, f64)> {
-        dispatch!(self, w => Stage::ALL
-            .iter()
-            .map(|&s| (s, w.pipeline.stage_seconds[s as usize]))
-            .collect())
+        dispatch!(self, w => w.pipeline.stage_seconds.iter().collect())
     }
 
     /// Particle–particle contact evaluations so far.
