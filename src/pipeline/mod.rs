@@ -1,5 +1,6 @@
 //! The DEM pipeline: the world, its step and stages, the force kernel, integrators, guard and time step.
 
+mod builder;
 mod clump_stage;
 mod flow_stage;
 mod forces;
@@ -11,6 +12,7 @@ mod stages;
 mod timestep;
 mod world;
 
+pub use builder::*;
 pub use forces::*;
 pub use guard::*;
 pub use hooks::*;

@@ -243,11 +243,12 @@ pub struct World<S: Space> {
     pub flow: FlowConfig<S>,
     /// which materials are fruit and how they bruise (off unless the scene has `[bruising]`)
     pub bruising: crate::features::BruiseConfig,
-    pub(super) snapshot: Option<WorldState<S>>,
+    pub(crate) snapshot: Option<WorldState<S>>,
 }
 
 impl<S: Space> World<S> {
-    /// Assembles a world; the material pair table is computed here.
+    /// Assembles a world without optional features ([`crate::pipeline::WorldBuilder`] adds
+    /// them); the material pair table is computed here.
     pub fn new(
         materials: MaterialSet,
         overrides: &[crate::data::PairOverride],
@@ -257,37 +258,9 @@ impl<S: Space> World<S> {
         walls: WallSet,
         skin: f64,
     ) -> Self {
-        let pairs = MaterialPairTable::build(&materials, overrides, &contact);
-        Self {
-            materials,
-            pairs,
-            contact,
-            config,
-            state: WorldState {
-                particles,
-                walls,
-                neighbors: {
-                    let mut l = NeighborList::new(skin);
-                    l.set_history_layout(contact.history_layout());
-                    l
-                },
-                time: 0.0,
-                step: 0,
-                initialised: false,
-                last_contacts: (0, 0),
-                ledger: EnergyLedger::default(),
-                flow: FlowState::default(),
-                clumps: Vec::new(),
-                clump_loads: Vec::new(),
-                machine: None,
-                bruise: crate::features::BruiseState::default(),
-            },
-            dt_critical: f64::INFINITY,
-            pipeline: DemPipeline::default(),
-            flow: FlowConfig::default(),
-            bruising: crate::features::BruiseConfig::default(),
-            snapshot: None,
-        }
+        crate::pipeline::WorldBuilder::new(materials, contact, config, particles, walls, skin)
+            .pair_overrides(overrides.to_vec())
+            .build()
     }
 
     /// Number of particles.

@@ -2,14 +2,15 @@
 //! (see [`crate::features`]).
 
 use super::{Scene, SceneError};
-use crate::math::Space;
-use crate::pipeline::World;
+use crate::data::MaterialSet;
+use crate::features::BruiseConfig;
 
 impl Scene {
     /// `[bruising]`: the fruit materials and the bruise model's constants, with the materials'
     /// compliances `(1 − ν²)/E` [1/Pa].
-    pub(super) fn build_bruising<S: Space>(&self, world: &mut World<S>) -> Result<(), SceneError> {
+    pub(super) fn build_bruising(&self, mats: &MaterialSet) -> Result<BruiseConfig, SceneError> {
         let f = &self.file;
+        let mut out = BruiseConfig::default();
         if let Some(b) = &f.bruising {
             if b.materials.is_empty() {
                 return Err(self.err("bruising.materials", "name at least one fruit material"));
@@ -17,11 +18,11 @@ impl Scene {
             let mut ids = Vec::new();
             for (i, m) in b.materials.iter().enumerate() {
                 ids.push(
-                    self.material_id(&world.materials, &format!("bruising.materials[{i}]"), m)?
+                    self.material_id(mats, &format!("bruising.materials[{i}]"), m)?
                         .0,
                 );
             }
-            world.bruising = crate::features::BruiseConfig {
+            out = BruiseConfig {
                 materials: ids,
                 susceptibility: self.positive(
                     "bruising.susceptibility",
@@ -38,13 +39,12 @@ impl Scene {
                     b.significant_volume.unwrap_or(5e-7),
                     "m³",
                 )?,
-                compliance: world
-                    .materials
+                compliance: mats
                     .iter()
                     .map(|m| (1.0 - m.poisson_ratio * m.poisson_ratio) / m.youngs_modulus)
                     .collect(),
             };
         }
-        Ok(())
+        Ok(out)
     }
 }

@@ -11,6 +11,7 @@ use crate::math::{Linear, Planar, Space, Spatial};
 use crate::pipeline::CriticalStep;
 use crate::pipeline::Integrator;
 use crate::pipeline::Simulation;
+use crate::pipeline::WorldBuilder;
 mod bodies;
 mod bruising;
 pub use bodies::{BodySection, ColliderSection, CouplingSection, JointSection, MotorSection};
@@ -972,15 +973,20 @@ impl Scene {
         all_overrides.extend(overrides);
         let table = crate::contact::MaterialPairTable::build(&mats, &all_overrides, &model);
         model.adhesion = self.adhesion_kind(adhesion_key, &table)?;
-        let mut world = World::new(mats, &all_overrides, model, config, particles, walls, skin);
-        world.flow = self.build_flow::<S>(&world.materials, thickness, 0.0)?;
+        let flow = self.build_flow::<S>(&mats, thickness, 0.0)?;
+        let bruising = self.build_bruising(&mats)?;
+        // the table above serves the world: it depends on the normal law and the damping,
+        // not on the adhesion part
+        let mut world = WorldBuilder::new(mats, model, config, particles, walls, skin)
+            .pair_table(table)
+            .flow(flow)
+            .bruising(bruising)
+            .clumps(clumps)
+            .machine(machine)
+            .build();
         self.default_skin(&mut world, particles_rmin);
         let reach = crate::features::prepare(&mut world);
         self.check_periodic_reach(&world, rmax, skin, reach)?;
-        world.state.clump_loads = vec![[nalgebra::Vector3::zeros(); 2]; clumps.len()];
-        world.state.clumps = clumps;
-        world.state.machine = machine;
-        self.build_bruising(&mut world)?;
         let (crit, dt, overridden) = self.time_step(&mut world)?;
         Ok((
             world,
