@@ -290,135 +290,129 @@ pub fn rebuild<S: Space>(
     scratch: &mut GridScratch,
     sort: bool,
 ) {
-    let n = particles.len();
     let periods = domain.periods();
     // 1. wrap periodic axes
     if domain.any_periodic() {
-        for x in particles.position.iter_mut() {
-            for (k, &lk) in periods.iter().enumerate().take(S::DIM) {
-                if lk > 0.0 {
-                    let lo = S::get(&domain.lo, k);
-                    let c = S::get_mut(x, k);
-                    if *c < lo || *c >= lo + lk {
-                        *c = lo + (*c - lo).rem_euclid(lk);
-                        if *c >= lo + lk {
-                            *c = lo;
-                        }
-                    }
-                }
-            }
-        }
+        wrap_periodic(particles, domain, &periods);
     }
     let rmax = particles.max_radius().unwrap_or(0.0);
     // the search range beyond touching: the skin, plus the bridges' reach in adhesive scenes
     let skin = list.skin + list.reach;
     let cutoff = 2.0 * rmax + skin;
     // 2. grid extent
-    let mut lo = [0.0f64; 3];
-    let mut len = [1.0f64; 3];
-    let mut nc = [1usize; 3];
-    for k in 0..S::DIM {
-        if periods[k] > 0.0 {
-            lo[k] = S::get(&domain.lo, k);
-            len[k] = periods[k];
-        } else {
-            let (mut a, mut b) = (f64::INFINITY, f64::NEG_INFINITY);
-            for x in &particles.position {
-                let c = S::get(x, k);
-                a = a.min(c);
-                b = b.max(c);
+    let grid = Grid::new(particles, domain, &periods, cutoff);
+    // 3.–4. sort particles by cell, reorder them and find each cell's run
+    sort_by_cell(particles, &grid, scratch, sort);
+    // 5. new CSR
+    build_rows(particles, &grid, &periods, skin, scratch);
+    // 6. carry histories over by pair identity
+    carry_pair_history(list, scratch);
+    // 7. wall candidates
+    wall_candidates(particles, walls, skin, list, scratch);
+    list.travelled = 0.0;
+    list.builds += 1;
+    list.valid = true;
+}
+
+/// Wraps every position [m] into the periodic box `[lo, lo + period)` on the periodic axes
+/// (`periods` [m], 0 on open axes).
+fn wrap_periodic<S: Space>(particles: &mut ParticleSet<S>, domain: &Domain<S>, periods: &[f64; 3]) {
+    for x in particles.position.iter_mut() {
+        for (k, &lk) in periods.iter().enumerate().take(S::DIM) {
+            if lk > 0.0 {
+                let lo = S::get(&domain.lo, k);
+                let c = S::get_mut(x, k);
+                if *c < lo || *c >= lo + lk {
+                    *c = lo + (*c - lo).rem_euclid(lk);
+                    if *c >= lo + lk {
+                        *c = lo;
+                    }
+                }
             }
-            if n == 0 {
-                (a, b) = (0.0, 1.0);
-            }
-            lo[k] = a;
-            len[k] = (b - a).max(cutoff) * (1.0 + 1e-12) + 1e-300;
         }
     }
-    let mut cell = cutoff.max(1e-300);
-    loop {
-        let mut total = 1usize;
+}
+
+/// The cell grid of one rebuild.
+struct Grid {
+    /// lower corner per axis [m]
+    lo: [f64; 3],
+    /// cells per axis (1 beyond the space's dimension)
+    nc: [usize; 3],
+    /// number of cells
+    ncell: usize,
+    /// cells per length per axis [1/m]
+    inv: [f64; 3],
+}
+
+impl Grid {
+    /// The grid over the particles (or the period on periodic axes) with cells no smaller
+    /// than `cutoff` [m], coarsened until it has at most `2 n + 1024` cells.
+    fn new<S: Space>(
+        particles: &ParticleSet<S>,
+        domain: &Domain<S>,
+        periods: &[f64; 3],
+        cutoff: f64,
+    ) -> Self {
+        let n = particles.len();
+        let mut lo = [0.0f64; 3];
+        let mut len = [1.0f64; 3];
+        let mut nc = [1usize; 3];
         for k in 0..S::DIM {
-            nc[k] = ((len[k] / cell).floor() as usize).max(1);
-            total = total.saturating_mul(nc[k]);
+            if periods[k] > 0.0 {
+                lo[k] = S::get(&domain.lo, k);
+                len[k] = periods[k];
+            } else {
+                let (mut a, mut b) = (f64::INFINITY, f64::NEG_INFINITY);
+                for x in &particles.position {
+                    let c = S::get(x, k);
+                    a = a.min(c);
+                    b = b.max(c);
+                }
+                if n == 0 {
+                    (a, b) = (0.0, 1.0);
+                }
+                lo[k] = a;
+                len[k] = (b - a).max(cutoff) * (1.0 + 1e-12) + 1e-300;
+            }
         }
-        if total <= 2 * n + 1024 {
-            break;
+        let mut cell = cutoff.max(1e-300);
+        loop {
+            let mut total = 1usize;
+            for k in 0..S::DIM {
+                nc[k] = ((len[k] / cell).floor() as usize).max(1);
+                total = total.saturating_mul(nc[k]);
+            }
+            if total <= 2 * n + 1024 {
+                break;
+            }
+            cell *= 1.5;
         }
-        cell *= 1.5;
+        let ncell: usize = nc[..S::DIM].iter().product();
+        let inv = [
+            nc[0] as f64 / len[0],
+            nc[1] as f64 / len[1],
+            nc[2] as f64 / len[2],
+        ];
+        Self { lo, nc, ncell, inv }
     }
-    let ncell: usize = nc[..S::DIM].iter().product();
-    let inv = [
-        nc[0] as f64 / len[0],
-        nc[1] as f64 / len[1],
-        nc[2] as f64 / len[2],
-    ];
-    let cell_coord = |x: &S::V, k: usize| -> usize {
-        let c = ((S::get(x, k) - lo[k]) * inv[k]).floor();
+
+    /// The cell coordinate on axis `k` of position `x` [m], clamped to the grid.
+    #[inline]
+    fn coord<S: Space>(&self, x: &S::V, k: usize) -> usize {
+        let c = ((S::get(x, k) - self.lo[k]) * self.inv[k]).floor();
         if c < 0.0 {
             0
         } else {
-            (c as usize).min(nc[k] - 1)
+            (c as usize).min(self.nc[k] - 1)
         }
-    };
-    // 3. sort particles along a Morton (Z-order) curve of their cells, so that particles close in
-    //    space are close in memory on every axis; each cell is then one contiguous run
-    scratch.cell_of.clear();
-    scratch.keys.clear();
-    for (i, x) in particles.position.iter().enumerate() {
-        let mut c = 0usize;
-        let mut q = [0u64; 3];
-        for k in (0..S::DIM).rev() {
-            let ck = cell_coord(x, k);
-            q[k] = ck as u64;
-            c = c * nc[k] + ck;
-        }
-        scratch.cell_of.push(c as u32);
-        scratch.keys.push((morton(q, S::DIM), i as u32));
     }
-    scratch.keys.sort_unstable();
-    scratch.order.clear();
-    scratch.order.extend(scratch.keys.iter().map(|&(_, i)| i));
-    // 4. reorder particles; old_slot[new] = old
-    scratch.old_slot.clear();
-    if sort {
-        particles.permute(&scratch.order);
-        scratch.old_slot.extend_from_slice(&scratch.order);
-        let old_cells = std::mem::take(&mut scratch.cell_of);
-        scratch
-            .cell_of
-            .extend(scratch.order.iter().map(|&o| old_cells[o as usize]));
-        for (k, o) in scratch.order.iter_mut().enumerate() {
-            *o = k as u32;
-        }
-    } else {
-        scratch.old_slot.extend(0..n as u32);
-    }
-    // cell c holds order[cell_start[c] .. cell_start[c] + cell_len[c]]
-    scratch.cell_start.clear();
-    scratch.cell_start.resize(ncell, 0);
-    scratch.cell_len.clear();
-    scratch.cell_len.resize(ncell, 0);
-    for (pos_in_order, &slot) in scratch.order.iter().enumerate() {
-        let c = scratch.cell_of[slot as usize] as usize;
-        if scratch.cell_len[c] == 0 {
-            scratch.cell_start[c] = pos_in_order as u32;
-        }
-        scratch.cell_len[c] += 1;
-    }
-    // 5. new CSR
-    scratch.new_offsets.clear();
-    scratch.new_partner.clear();
-    scratch.new_offsets.push(0);
-    let neigh_cells = &mut scratch.neigh_cells;
-    let pos = &particles.position;
-    let rad = &particles.radius;
-    let body = &particles.body;
-    let clumped = body.len() == n;
-    for i in 0..n {
-        let c = scratch.cell_of[i] as usize;
-        // neighbour cells of c
-        neigh_cells.clear();
+
+    /// The cells around cell `c` (itself included; wrapped on periodic axes, `periods` [m]),
+    /// sorted and without repeats, into `out`.
+    fn neighbour_cells<S: Space>(&self, c: usize, periods: &[f64; 3], out: &mut Vec<usize>) {
+        let nc = &self.nc;
+        out.clear();
         let mut cc = [0usize; 3];
         let mut rem = c;
         for k in 0..S::DIM {
@@ -445,13 +439,94 @@ pub fn rebuild<S: Space>(
                         idx = idx * nc[k] + q as usize;
                     }
                     if ok {
-                        neigh_cells.push(idx);
+                        out.push(idx);
                     }
                 }
             }
         }
-        neigh_cells.sort_unstable();
-        neigh_cells.dedup();
+        out.sort_unstable();
+        out.dedup();
+    }
+}
+
+/// Steps 3 and 4 of [`rebuild`]: sorts the particles along a Morton (Z-order) curve of their
+/// cells, so that particles close in space are close in memory on every axis (reordering the
+/// set when `sort`; `old_slot[new] = old`), and records each cell's contiguous run.
+fn sort_by_cell<S: Space>(
+    particles: &mut ParticleSet<S>,
+    grid: &Grid,
+    scratch: &mut GridScratch,
+    sort: bool,
+) {
+    let n = particles.len();
+    let nc = &grid.nc;
+    scratch.cell_of.clear();
+    scratch.keys.clear();
+    for (i, x) in particles.position.iter().enumerate() {
+        let mut c = 0usize;
+        let mut q = [0u64; 3];
+        for k in (0..S::DIM).rev() {
+            let ck = grid.coord::<S>(x, k);
+            q[k] = ck as u64;
+            c = c * nc[k] + ck;
+        }
+        scratch.cell_of.push(c as u32);
+        scratch.keys.push((morton(q, S::DIM), i as u32));
+    }
+    scratch.keys.sort_unstable();
+    scratch.order.clear();
+    scratch.order.extend(scratch.keys.iter().map(|&(_, i)| i));
+    // 4. reorder particles; old_slot[new] = old
+    scratch.old_slot.clear();
+    if sort {
+        particles.permute(&scratch.order);
+        scratch.old_slot.extend_from_slice(&scratch.order);
+        let old_cells = std::mem::take(&mut scratch.cell_of);
+        scratch
+            .cell_of
+            .extend(scratch.order.iter().map(|&o| old_cells[o as usize]));
+        for (k, o) in scratch.order.iter_mut().enumerate() {
+            *o = k as u32;
+        }
+    } else {
+        scratch.old_slot.extend(0..n as u32);
+    }
+    // cell c holds order[cell_start[c] .. cell_start[c] + cell_len[c]]
+    scratch.cell_start.clear();
+    scratch.cell_start.resize(grid.ncell, 0);
+    scratch.cell_len.clear();
+    scratch.cell_len.resize(grid.ncell, 0);
+    for (pos_in_order, &slot) in scratch.order.iter().enumerate() {
+        let c = scratch.cell_of[slot as usize] as usize;
+        if scratch.cell_len[c] == 0 {
+            scratch.cell_start[c] = pos_in_order as u32;
+        }
+        scratch.cell_len[c] += 1;
+    }
+}
+
+/// Step 5 of [`rebuild`]: the new half list (CSR rows sorted by partner) of every pair closer
+/// than `r_i + r_j + skin` (`skin` [m]), clump members excluded, into `scratch.new_offsets` /
+/// `scratch.new_partner`.
+fn build_rows<S: Space>(
+    particles: &ParticleSet<S>,
+    grid: &Grid,
+    periods: &[f64; 3],
+    skin: f64,
+    scratch: &mut GridScratch,
+) {
+    let n = particles.len();
+    scratch.new_offsets.clear();
+    scratch.new_partner.clear();
+    scratch.new_offsets.push(0);
+    let neigh_cells = &mut scratch.neigh_cells;
+    let pos = &particles.position;
+    let rad = &particles.radius;
+    let body = &particles.body;
+    let clumped = body.len() == n;
+    for i in 0..n {
+        let c = scratch.cell_of[i] as usize;
+        grid.neighbour_cells::<S>(c, periods, neigh_cells);
         scratch.row.clear();
         let xi = pos[i];
         let ri = rad[i];
@@ -468,7 +543,7 @@ pub fn rebuild<S: Space>(
                     continue;
                 }
                 let mut d = pos[j] - xi;
-                min_image::<S>(&mut d, &periods);
+                min_image::<S>(&mut d, periods);
                 let cut = ri + rad[j] + skin;
                 if d.norm2() < cut * cut {
                     scratch.row.push(j as u32);
@@ -479,9 +554,14 @@ pub fn rebuild<S: Space>(
         scratch.new_partner.extend_from_slice(&scratch.row);
         scratch.new_offsets.push(scratch.new_partner.len() as u32);
     }
-    // 6. carry histories over by pair identity: the old index of each new pair, and whether the
-    //    sort put the pair the other way round (a history is body a's displacement or rotation
-    //    relative to b, so it then belongs to the other body and flips its sign)
+}
+
+/// Step 6 of [`rebuild`]: carries the pair histories over to the new list by pair identity
+/// (the old index of each new pair, and whether the sort put the pair the other way round: a
+/// history is body a's displacement or rotation relative to b, so it then belongs to the
+/// other body and flips its sign), then installs the new rows.
+fn carry_pair_history<S: Space>(list: &mut NeighborList<S>, scratch: &mut GridScratch) {
+    let n = scratch.new_offsets.len() - 1;
     let mut source: Vec<Option<(usize, bool)>> = Vec::with_capacity(scratch.new_partner.len());
     for i in 0..n {
         let oi = scratch.old_slot[i] as usize;
@@ -503,12 +583,29 @@ pub fn rebuild<S: Space>(
     list.history = list.history.carried(&source);
     std::mem::swap(&mut list.offsets, &mut scratch.new_offsets);
     std::mem::swap(&mut list.partner, &mut scratch.new_partner);
-    // 7. wall candidates
+}
+
+/// Step 7 of [`rebuild`]: every particle within `r + skin` (`skin` [m]) of a wall primitive,
+/// with its wall history carried over by (old slot, primitive).
+fn wall_candidates<S: Space>(
+    particles: &ParticleSet<S>,
+    walls: &WallSet,
+    skin: f64,
+    list: &mut NeighborList<S>,
+    scratch: &mut GridScratch,
+) {
     let mut wall_pairs = Vec::with_capacity(list.wall_pairs.len());
     let mut wall_source = Vec::with_capacity(list.wall_pairs.len());
     scratch.pos3.clear();
-    scratch.pos3.extend(pos.iter().map(|&x| S::to_3(x)));
-    walls.candidates(&scratch.pos3, rad, skin, &mut scratch.wall_found);
+    scratch
+        .pos3
+        .extend(particles.position.iter().map(|&x| S::to_3(x)));
+    walls.candidates(
+        &scratch.pos3,
+        &particles.radius,
+        skin,
+        &mut scratch.wall_found,
+    );
     for &(i, pi) in &scratch.wall_found {
         let old = scratch.old_slot[i as usize];
         let found = if list.valid {
@@ -521,9 +618,6 @@ pub fn rebuild<S: Space>(
     }
     list.wall_pairs = wall_pairs;
     list.wall_history = list.wall_history.carried(&wall_source);
-    list.travelled = 0.0;
-    list.builds += 1;
-    list.valid = true;
 }
 
 #[cfg(test)]
