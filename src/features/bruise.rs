@@ -208,9 +208,57 @@ pub fn observe<S: Space, N: NormalLaw>(
     t: f64,
     dt: f64,
 ) {
-    // a handful of fruit materials: a scan, no allocation per evaluation
-    let fruit_of = |i: usize| -> Option<Fruit> {
-        if !cfg.materials.contains(&p.material[i]) {
+    let obs = Observer {
+        normal,
+        cfg,
+        p,
+        vd: vn_eval.unwrap_or(&p.velocity[..]),
+        table,
+        dt,
+    };
+    let mut samples: BTreeMap<(Fruit, Partner), Sample> = BTreeMap::new();
+    obs.pair_samples(list, periods, &mut samples);
+    obs.wall_samples(list, buffers, walls, &mut samples);
+    merge_impacts(cfg, state, samples, t);
+}
+
+/// What one evaluation's observation reads.
+struct Observer<'a, S: Space, N: NormalLaw> {
+    /// the normal law
+    normal: N,
+    /// the fruit materials and how they bruise
+    cfg: &'a BruiseConfig,
+    /// the particles
+    p: &'a ParticleSet<S>,
+    /// the velocities the normal dashpot used [m/s]
+    vd: &'a [S::V],
+    /// the material pairs
+    table: &'a MaterialPairTable,
+    /// the time step [s]
+    dt: f64,
+}
+
+/// Adds one contact's normal force `force` [N], Hertz pressure `pressure` [Pa] and absorbed
+/// energy `energy` [J] to the evaluation's sample of `key`.
+fn add_sample(
+    samples: &mut BTreeMap<(Fruit, Partner), Sample>,
+    key: (Fruit, Partner),
+    force: f64,
+    pressure: f64,
+    energy: f64,
+) {
+    let s = samples.entry(key).or_default();
+    s.force += force;
+    s.pressure = s.pressure.max(pressure);
+    s.energy += energy;
+}
+
+impl<S: Space, N: NormalLaw> Observer<'_, S, N> {
+    /// The fruit particle slot `i` belongs to, if it is fruit (a handful of fruit materials:
+    /// a scan, no allocation per evaluation).
+    fn fruit_of(&self, i: usize) -> Option<Fruit> {
+        let p = self.p;
+        if !self.cfg.materials.contains(&p.material[i]) {
             return None;
         }
         Some(match p.body.get(i) {
@@ -218,24 +266,22 @@ pub fn observe<S: Space, N: NormalLaw>(
             Some(&b) if b != u32::MAX => Fruit::Clump(b >> 8),
             _ => Fruit::Particle(p.id[i]),
         })
-    };
-    let vd = vn_eval.unwrap_or(&p.velocity[..]);
-    let mut samples: BTreeMap<(Fruit, Partner), Sample> = BTreeMap::new();
-    let mut add = |key: (Fruit, Partner), force: f64, pressure: f64, energy: f64| {
-        let s = samples.entry(key).or_default();
-        s.force += force;
-        s.pressure = s.pressure.max(pressure);
-        s.energy += energy;
-    };
-    // one contact: normal force as the kernel computes it, its non-elastic part's power
-    let contact = |pp: &crate::contact::PairParams,
-                   delta: f64,
-                   r_eff: f64,
-                   m_eff: f64,
-                   vn: f64,
-                   vn_damp: f64,
-                   hist: f64|
-     -> (f64, f64, f64) {
+    }
+
+    /// One contact of overlap `delta` [m], radius `r_eff` [m], mass `m_eff` [kg], normal
+    /// velocities `(vn, vn_damp)` [m/s] (stored, and the dashpot's) and normal history `hist`:
+    /// the normal force as the kernel computes it [N], the Hertz peak pressure [Pa] and the
+    /// work of the force's non-elastic part over the step [J].
+    fn contact(
+        &self,
+        pp: &crate::contact::PairParams,
+        delta: f64,
+        r_eff: f64,
+        m_eff: f64,
+        (vn, vn_damp): (f64, f64),
+        hist: f64,
+    ) -> (f64, f64, f64) {
+        let (normal, dt) = (self.normal, self.dt);
         let nf = crate::contact::normal_force(normal, pp, delta, r_eff, m_eff, vn_damp, hist);
         let (fnm, fel) = (nf.force, nf.elastic);
         let a2 = r_eff * delta;
@@ -253,82 +299,114 @@ pub fn observe<S: Space, N: NormalLaw>(
             absorbed += plastic * fel * vn * dt;
         }
         (fnm, p0, absorbed)
-    };
-    for i in 0..p.len() {
-        let (a, b) = (list.offsets[i] as usize, list.offsets[i + 1] as usize);
-        let fi = fruit_of(i);
-        for k in a..b {
-            let j = list.partner[k] as usize;
-            let fj = fruit_of(j);
-            if fi.is_none() && fj.is_none() {
-                continue;
-            }
-            if fi.is_some() && fi == fj {
-                continue; // members of one clump
-            }
-            let mut d = p.position[j] - p.position[i];
-            if let Some(per) = periods {
-                min_image::<S>(&mut d, per);
-            }
-            let rsum = p.radius[i] + p.radius[j];
-            let dist2 = d.norm2();
-            if dist2 >= rsum * rsum {
-                continue;
-            }
-            let dist = dist2.sqrt();
-            let nrm = d * (1.0 / dist);
-            let delta = rsum - dist;
-            let (ri, rj) = (p.radius[i], p.radius[j]);
-            let (mi, mj) = (p.mass[i], p.mass[j]);
-            let r_eff = ri * rj / rsum;
-            let m_eff = mi * mj / (mi + mj);
-            let vn = (p.velocity[i] - p.velocity[j]).inner(nrm);
-            let vn_damp = (vd[i] - vd[j]).inner(nrm);
-            let pp = table.get(p.material[i], p.material[j]);
-            let hn = list.history.normal.get(k).copied().unwrap_or(0.0);
-            let (f, p0, w) = contact(pp, delta, r_eff, m_eff, vn, vn_damp, hn);
-            let ci = cfg
-                .compliance
-                .get(p.material[i] as usize)
-                .copied()
-                .unwrap_or(1.0);
-            let cj = cfg
-                .compliance
-                .get(p.material[j] as usize)
-                .copied()
-                .unwrap_or(1.0);
-            let share_i = if fj.is_some() { ci / (ci + cj) } else { 1.0 };
-            if let Some(x) = fi {
-                let other = fj.map_or(Partner::Particle(p.id[j]), Partner::Fruit);
-                add((x, other), f, p0, w * share_i);
-            }
-            if let Some(y) = fj {
-                let other = fi.map_or(Partner::Particle(p.id[i]), Partner::Fruit);
-                let share_j = if fi.is_some() { 1.0 - share_i } else { 1.0 };
-                add((y, other), f, p0, w * share_j);
+    }
+
+    /// The samples of the touching particle pairs with a fruit in them (periodic offsets by
+    /// `periods` [m] where given); two fruit share the absorbed energy by compliance.
+    fn pair_samples(
+        &self,
+        list: &NeighborList<S>,
+        periods: Option<&[f64; 3]>,
+        samples: &mut BTreeMap<(Fruit, Partner), Sample>,
+    ) {
+        let (p, cfg, vd) = (self.p, self.cfg, self.vd);
+        for i in 0..p.len() {
+            let (a, b) = (list.offsets[i] as usize, list.offsets[i + 1] as usize);
+            let fi = self.fruit_of(i);
+            for k in a..b {
+                let j = list.partner[k] as usize;
+                let fj = self.fruit_of(j);
+                if fi.is_none() && fj.is_none() {
+                    continue;
+                }
+                if fi.is_some() && fi == fj {
+                    continue; // members of one clump
+                }
+                let mut d = p.position[j] - p.position[i];
+                if let Some(per) = periods {
+                    min_image::<S>(&mut d, per);
+                }
+                let rsum = p.radius[i] + p.radius[j];
+                let dist2 = d.norm2();
+                if dist2 >= rsum * rsum {
+                    continue;
+                }
+                let dist = dist2.sqrt();
+                let nrm = d * (1.0 / dist);
+                let delta = rsum - dist;
+                let (ri, rj) = (p.radius[i], p.radius[j]);
+                let (mi, mj) = (p.mass[i], p.mass[j]);
+                let r_eff = ri * rj / rsum;
+                let m_eff = mi * mj / (mi + mj);
+                let vn = (p.velocity[i] - p.velocity[j]).inner(nrm);
+                let vn_damp = (vd[i] - vd[j]).inner(nrm);
+                let pp = self.table.get(p.material[i], p.material[j]);
+                let hn = list.history.normal.get(k).copied().unwrap_or(0.0);
+                let (f, p0, w) = self.contact(pp, delta, r_eff, m_eff, (vn, vn_damp), hn);
+                let ci = cfg
+                    .compliance
+                    .get(p.material[i] as usize)
+                    .copied()
+                    .unwrap_or(1.0);
+                let cj = cfg
+                    .compliance
+                    .get(p.material[j] as usize)
+                    .copied()
+                    .unwrap_or(1.0);
+                let share_i = if fj.is_some() { ci / (ci + cj) } else { 1.0 };
+                if let Some(x) = fi {
+                    let other = fj.map_or(Partner::Particle(p.id[j]), Partner::Fruit);
+                    add_sample(samples, (x, other), f, p0, w * share_i);
+                }
+                if let Some(y) = fj {
+                    let other = fi.map_or(Partner::Particle(p.id[i]), Partner::Fruit);
+                    let share_j = if fi.is_some() { 1.0 - share_i } else { 1.0 };
+                    add_sample(samples, (y, other), f, p0, w * share_j);
+                }
             }
         }
     }
-    for h in buffers.hits() {
-        let i = h.particle as usize;
-        let Some(x) = fruit_of(i) else {
-            continue;
-        };
-        let Some(wall) = walls.walls.get(h.wall as usize) else {
-            continue;
-        };
-        let nrm = S::from_3(h.normal);
-        let vn = (p.velocity[i] - S::from_3(h.surface_velocity)).inner(nrm);
-        let vn_damp = (vd[i] - S::from_3(h.body_velocity)).inner(nrm);
-        let pp = table.get(p.material[i], wall.material);
-        let hn = (list.wall_history.normal)
-            .get(h.entry as usize)
-            .copied()
-            .unwrap_or(0.0);
-        let (f, p0, w) = contact(pp, h.delta, h.r_eff, p.mass[i], vn, vn_damp, hn);
-        add((x, Partner::Wall(h.wall)), f, p0, w);
+
+    /// The samples of the fruit's wall contacts (the kernel's hits in `buffers`).
+    fn wall_samples(
+        &self,
+        list: &NeighborList<S>,
+        buffers: &ThreadBuffers<S>,
+        walls: &WallSet,
+        samples: &mut BTreeMap<(Fruit, Partner), Sample>,
+    ) {
+        let (p, vd) = (self.p, self.vd);
+        for h in buffers.hits() {
+            let i = h.particle as usize;
+            let Some(x) = self.fruit_of(i) else {
+                continue;
+            };
+            let Some(wall) = walls.walls.get(h.wall as usize) else {
+                continue;
+            };
+            let nrm = S::from_3(h.normal);
+            let vn = (p.velocity[i] - S::from_3(h.surface_velocity)).inner(nrm);
+            let vn_damp = (vd[i] - S::from_3(h.body_velocity)).inner(nrm);
+            let pp = self.table.get(p.material[i], wall.material);
+            let hn = (list.wall_history.normal)
+                .get(h.entry as usize)
+                .copied()
+                .unwrap_or(0.0);
+            let (f, p0, w) = self.contact(pp, h.delta, h.r_eff, p.mass[i], (vn, vn_damp), hn);
+            add_sample(samples, (x, Partner::Wall(h.wall)), f, p0, w);
+        }
     }
-    // merge into the open impacts; close the ones not seen in this evaluation
+}
+
+/// Merges one evaluation's `samples` at time `t` [s] into the open impacts: a new key opens
+/// an impact, a seen one extends it, an open impact not seen closes into its fruit's tally
+/// and the log.
+fn merge_impacts(
+    cfg: &BruiseConfig,
+    state: &mut BruiseState,
+    samples: BTreeMap<(Fruit, Partner), Sample>,
+    t: f64,
+) {
     let open = std::mem::take(&mut state.open);
     let mut s_iter = samples.into_iter().peekable();
     let mut o_iter = open.into_iter().peekable();
@@ -365,15 +443,26 @@ pub fn observe<S: Space, N: NormalLaw>(
             }
             std::cmp::Ordering::Greater => {
                 if let Some(((fruit, partner), imp)) = o_iter.next() {
-                    let tally = state.fruit.entry(fruit).or_default();
-                    tally.impacts += 1;
-                    tally.absorbed += imp.absorbed;
-                    tally.bruise_volume += bruise_volume(cfg, &imp);
-                    tally.peak_force = tally.peak_force.max(imp.peak_force);
-                    tally.peak_pressure = tally.peak_pressure.max(imp.peak_pressure);
-                    state.log.push((fruit, partner, imp));
+                    close_impact(cfg, state, fruit, partner, imp);
                 }
             }
         }
     }
+}
+
+/// Closes `imp` of (`fruit`, `partner`) into the fruit's tally and the log.
+fn close_impact(
+    cfg: &BruiseConfig,
+    state: &mut BruiseState,
+    fruit: Fruit,
+    partner: Partner,
+    imp: Impact,
+) {
+    let tally = state.fruit.entry(fruit).or_default();
+    tally.impacts += 1;
+    tally.absorbed += imp.absorbed;
+    tally.bruise_volume += bruise_volume(cfg, &imp);
+    tally.peak_force = tally.peak_force.max(imp.peak_force);
+    tally.peak_pressure = tally.peak_pressure.max(imp.peak_pressure);
+    state.log.push((fruit, partner, imp));
 }
