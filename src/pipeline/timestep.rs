@@ -267,16 +267,7 @@ pub fn critical_step<S: Space>(w: &World<S>) -> CriticalStep {
             };
         }
         NormalKind::Hertz => {
-            // Rayleigh time of the smallest particle
-            let mut tr = f64::INFINITY;
-            for i in 0..n {
-                if let Some(m) = w.materials.get(crate::data::MaterialId(p.material[i])) {
-                    let g = m.shear_modulus();
-                    let t = std::f64::consts::PI * p.radius[i] * (m.density / g).sqrt()
-                        / (0.1631 * m.poisson_ratio + 0.8766);
-                    tr = tr.min(t);
-                }
-            }
+            let tr = rayleigh_time(w);
             out.rayleigh_time = Some(tr);
             out.dt = tr;
             out.method = "Rayleigh time";
@@ -294,30 +285,60 @@ pub fn critical_step<S: Space>(w: &World<S>) -> CriticalStep {
             }
             let v = impact_speed(w);
             if v > 0.0 {
-                out.impact_speed = Some(v);
-                let mat = p.material[lightest];
-                let mut worst = f64::INFINITY;
-                let mut tc_min = f64::INFINITY;
-                let mut check = |pp: &PairParams, m_eff: f64, r_eff: f64| {
-                    let (lim, tc) = hertz_limits(pp, m_eff, r_eff, v);
-                    worst = worst.min(lim);
-                    tc_min = tc_min.min(tc);
-                };
-                check(w.pairs.get(mat, mat), 0.5 * ml, 0.5 * rl);
-                for &wm in &wall_mats {
-                    check(w.pairs.get(mat, wm), ml, rl);
-                }
-                out.hertz_contact_time = Some(tc_min);
-                let f = factor(2.0 / worst);
-                if worst * f < out.dt {
-                    out.dt = worst * f;
-                    out.damping_factor = f;
-                    out.method = "2/ω at the peak overlap of a Hertz impact";
-                }
+                hertz_impact(w, &mut out, (lightest, &wall_mats), v, &factor);
             }
         }
     }
     out
+}
+
+/// Rayleigh time [s] of the smallest particle (∞ without a known material).
+fn rayleigh_time<S: Space>(w: &World<S>) -> f64 {
+    let p = &w.state.particles;
+    let mut tr = f64::INFINITY;
+    for i in 0..p.len() {
+        if let Some(m) = w.materials.get(crate::data::MaterialId(p.material[i])) {
+            let g = m.shear_modulus();
+            let t = std::f64::consts::PI * p.radius[i] * (m.density / g).sqrt()
+                / (0.1631 * m.poisson_ratio + 0.8766);
+            tr = tr.min(t);
+        }
+    }
+    tr
+}
+
+/// Lowers `out.dt` [s] to the limit `2/ω` at the peak overlap of a Hertz impact at speed `v`
+/// [m/s] of the lightest particle (slot `lightest`) on its own kind and on the walls'
+/// materials `wall_mats`, with the damping factor `factor(ω)` [-]; records the contact time.
+fn hertz_impact<S: Space>(
+    w: &World<S>,
+    out: &mut CriticalStep,
+    (lightest, wall_mats): (usize, &[u16]),
+    v: f64,
+    factor: &dyn Fn(f64) -> f64,
+) {
+    let p = &w.state.particles;
+    let (ml, rl) = (p.mass[lightest], p.radius[lightest]);
+    out.impact_speed = Some(v);
+    let mat = p.material[lightest];
+    let mut worst = f64::INFINITY;
+    let mut tc_min = f64::INFINITY;
+    let mut check = |pp: &PairParams, m_eff: f64, r_eff: f64| {
+        let (lim, tc) = hertz_limits(pp, m_eff, r_eff, v);
+        worst = worst.min(lim);
+        tc_min = tc_min.min(tc);
+    };
+    check(w.pairs.get(mat, mat), 0.5 * ml, 0.5 * rl);
+    for &wm in wall_mats {
+        check(w.pairs.get(mat, wm), ml, rl);
+    }
+    out.hertz_contact_time = Some(tc_min);
+    let f = factor(2.0 / worst);
+    if worst * f < out.dt {
+        out.dt = worst * f;
+        out.damping_factor = f;
+        out.method = "2/ω at the peak overlap of a Hertz impact";
+    }
 }
 
 /// Central-difference limit `2/ω_peak` [s] and contact time `t_c` [s] of one Hertz impact at
