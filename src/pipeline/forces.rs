@@ -11,12 +11,12 @@
 
 use crate::collision::{NeighborList, min_image};
 use crate::contact::{
-    AdhesionLaw, Bond, HistoryBlock, Law, MaterialPairTable, NormalLaw, RollingLaw, Spare,
-    TangentialLaw, Touch,
+    AdhesionLaw, Bond, ContactHistory, HistoryBlock, HistoryMut, Law, MaterialPairTable, NormalLaw,
+    RollingLaw, Spare, TangentialLaw, Touch,
 };
 use crate::data::ParticleSet;
 use crate::math::{Linear, Space};
-use crate::walls::{Claim, WallContact, WallHit, WallSet};
+use crate::walls::{Claim, Wall, WallContact, WallHit, WallSet};
 
 /// What the kernel saw in one evaluation.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -73,6 +73,26 @@ struct RowStats {
     adhesion_power: f64,
 }
 
+/// Particle i's values, read once per neighbour-list row.
+struct RowBody<S: Space> {
+    /// slot
+    i: usize,
+    /// position [m]
+    x: S::V,
+    /// velocity [m/s]
+    v: S::V,
+    /// velocity the normal dashpot uses [m/s]
+    vp: S::V,
+    /// angular velocity [rad/s]
+    w: S::A,
+    /// radius [m]
+    r: f64,
+    /// mass [kg]
+    m: f64,
+    /// material
+    mat: u16,
+}
+
 /// Pair forces of the neighbour-list rows `rows` into `force`/`torque` (indexed by slot);
 /// `hist` is the history block of those rows.
 #[allow(clippy::too_many_arguments)]
@@ -98,8 +118,7 @@ fn pair_rows<
     periods: &[f64; 3],
     dt: f64,
 ) -> RowStats {
-    let (pos, vel, vpred, omg, rad, mass, mat) =
-        (c.pos, c.vel, c.vpred, c.omg, c.rad, c.mass, c.mat);
+    let (pos, vel, omg, rad, mat) = (c.pos, c.vel, c.omg, c.rad, c.mat);
     let mut spare = Spare::<S>::default();
     let mut stats = RowStats::default();
     for i in rows {
@@ -107,23 +126,26 @@ fn pair_rows<
         if a == b {
             continue;
         }
-        let xi = pos[i];
-        let vi = vel[i];
-        let vpi = vpred[i];
-        let wi = omg[i];
-        let ri = rad[i];
-        let mi = mass[i];
-        let mati = mat[i];
+        let me = RowBody::<S> {
+            i,
+            x: pos[i],
+            v: vel[i],
+            vp: c.vpred[i],
+            w: omg[i],
+            r: rad[i],
+            m: c.mass[i],
+            mat: mat[i],
+        };
         let mut fi = S::V::zero();
         let mut ti = S::A::zero();
         for (k, &j) in (a..b).zip(&partner[a..b]) {
             let j = j as usize;
-            let mut d = pos[j] - xi;
+            let mut d = pos[j] - me.x;
             if PERIODIC {
                 min_image::<S>(&mut d, periods);
             }
             let rj = rad[j];
-            let rsum = ri + rj;
+            let rsum = me.r + rj;
             let dist2 = d.norm2();
             if dist2 >= rsum * rsum {
                 let h = hist.entry(law, k, &mut spare);
@@ -132,58 +154,16 @@ fn pair_rows<
                     let f = nrm * fa;
                     fi += f;
                     force[j] -= f;
-                    stats.adhesion_power += fa * (vi - vel[j]).inner(nrm);
+                    stats.adhesion_power += fa * (me.v - vel[j]).inner(nrm);
                 }
                 continue;
             }
-            stats.contacts += 1;
-            let dist = dist2.sqrt();
-            let inv_d = 1.0 / dist;
-            let nrm = d * inv_d; // from i to j
-            let delta = rsum - dist;
-            let rmin = ri.min(rj);
-            if delta > stats.max_ratio * rmin {
-                stats.max_ratio = delta / rmin;
-                stats.max_pair = (i as u32, j as u32);
-            }
-            let pp = table.get(mati, mat[j]);
-            let mj = mass[j];
-            // R* = ri rj/(ri + rj) and m* = mi mj/(mi + mj) with one division
-            let q = 1.0 / (rsum * (mi + mj));
-            let r_eff = ri * rj * (mi + mj) * q;
-            let (ai, aj) = (ri - 0.5 * delta, rj - 0.5 * delta);
-            let touch = Touch::<S> {
-                normal: nrm,
-                delta,
-                r_eff,
-                r_adhesion: r_eff,
-                m_eff: mi * mj * rsum * q,
-                i_eff: if R::ACTIVE {
-                    1.0 / (c.iinv[i] + c.iinv[j])
-                } else {
-                    0.0
-                },
-                // relative velocity of i's contact point with respect to j's
-                v_rel: vi - vel[j] + S::cross_av(wi * ai + omg[j] * aj, nrm),
-                vn_damp: (vpi - vpred[j]).inner(nrm),
-                w_roll: if R::ACTIVE {
-                    S::roll_part(wi - omg[j], nrm)
-                } else {
-                    S::A::zero()
-                },
-            };
+            let (touch, ai, aj) = pair_touch::<S, R>(c, &me, j, d, dist2, rsum, &mut stats);
+            let nrm = touch.normal; // from i to j
+            let pp = table.get(me.mat, mat[j]);
             let h = hist.entry(law, k, &mut spare);
-            if A::ACTIVE
-                && h.bond.liquid == 0.0
-                && pp.bridge_force > 0.0
-                && !c.liquid.is_empty()
-                && (c.liquid[i] > 0.0 || c.liquid[j] > 0.0)
-            {
-                events.push(BondEvent::Form {
-                    k: k as u32,
-                    i: i as u32,
-                    j: j as u32,
-                });
+            if A::ACTIVE && h.bond.liquid == 0.0 {
+                bridge_forms(c, pp, (k, i, j), events);
             }
             let out = law.touching(pp, &touch, h, dt);
             if A::ACTIVE {
@@ -205,6 +185,79 @@ fn pair_rows<
         torque[i] += ti;
     }
     stats
+}
+
+/// The touching pair of row `me` and particle `j` at offset `d` [m] (squared length `dist2`
+/// [m²], radii summing to `rsum` [m]): counts it in `stats` (contacts, largest overlap ratio)
+/// and returns its contact geometry and kinematics with the lever arms `(a_i, a_j)` [m] from
+/// the centres to the contact point.
+#[inline(always)]
+fn pair_touch<S: Space, R: RollingLaw>(
+    c: &Cols<'_, S>,
+    me: &RowBody<S>,
+    j: usize,
+    d: S::V,
+    dist2: f64,
+    rsum: f64,
+    stats: &mut RowStats,
+) -> (Touch<S>, f64, f64) {
+    let (i, ri, mi, rj) = (me.i, me.r, me.m, c.rad[j]);
+    stats.contacts += 1;
+    let dist = dist2.sqrt();
+    let inv_d = 1.0 / dist;
+    let nrm = d * inv_d; // from i to j
+    let delta = rsum - dist;
+    let rmin = ri.min(rj);
+    if delta > stats.max_ratio * rmin {
+        stats.max_ratio = delta / rmin;
+        stats.max_pair = (i as u32, j as u32);
+    }
+    let mj = c.mass[j];
+    // R* = ri rj/(ri + rj) and m* = mi mj/(mi + mj) with one division
+    let q = 1.0 / (rsum * (mi + mj));
+    let r_eff = ri * rj * (mi + mj) * q;
+    let (ai, aj) = (ri - 0.5 * delta, rj - 0.5 * delta);
+    let (omg, vel) = (c.omg, c.vel);
+    let touch = Touch::<S> {
+        normal: nrm,
+        delta,
+        r_eff,
+        r_adhesion: r_eff,
+        m_eff: mi * mj * rsum * q,
+        i_eff: if R::ACTIVE {
+            1.0 / (c.iinv[i] + c.iinv[j])
+        } else {
+            0.0
+        },
+        // relative velocity of i's contact point with respect to j's
+        v_rel: me.v - vel[j] + S::cross_av(me.w * ai + omg[j] * aj, nrm),
+        vn_damp: (me.vp - c.vpred[j]).inner(nrm),
+        w_roll: if R::ACTIVE {
+            S::roll_part(me.w - omg[j], nrm)
+        } else {
+            S::A::zero()
+        },
+    };
+    (touch, ai, aj)
+}
+
+/// A touching pair `(k, i, j)` (neighbour-list index, slots) without a bridge: records the
+/// forming of one in `events` when the pair's materials `pp` bridge and either particle holds
+/// liquid.
+#[inline(always)]
+fn bridge_forms<S: Space>(
+    c: &Cols<'_, S>,
+    pp: &crate::contact::PairParams,
+    (k, i, j): (usize, usize, usize),
+    events: &mut Vec<BondEvent>,
+) {
+    if pp.bridge_force > 0.0 && !c.liquid.is_empty() && (c.liquid[i] > 0.0 || c.liquid[j] > 0.0) {
+        events.push(BondEvent::Form {
+            k: k as u32,
+            i: i as u32,
+            j: j as u32,
+        });
+    }
 }
 
 /// A candidate pair (i, j) that does not touch, at offset `d` (from i to j, squared length
@@ -344,6 +397,127 @@ fn apply_bond_events(
     }
 }
 
+/// The inputs every pair of one evaluation shares.
+struct PairPass<'a, S: Space, N, T, R, A> {
+    /// the contact law
+    law: &'a Law<N, T, R, A>,
+    /// the particle columns
+    cols: Cols<'a, S>,
+    /// the neighbour list's row offsets
+    offsets: &'a [u32],
+    /// the neighbour list's partners
+    partner: &'a [u32],
+    /// the material pairs
+    table: &'a MaterialPairTable,
+    /// period per axis [m], 0 on open axes
+    periods: &'a [f64; 3],
+    /// the time step [s]
+    dt: f64,
+}
+
+impl<S: Space, N: NormalLaw, T: TangentialLaw, R: RollingLaw, A: AdhesionLaw>
+    PairPass<'_, S, N, T, R, A>
+{
+    /// Pair forces of the rows `rows` with their history block `hist` (see [`pair_rows`]).
+    #[inline(always)]
+    fn rows<const PERIODIC: bool>(
+        &self,
+        hist: HistoryBlock<'_, S>,
+        events: &mut Vec<BondEvent>,
+        rows: std::ops::Range<usize>,
+        force: &mut [S::V],
+        torque: &mut [S::A],
+    ) -> RowStats {
+        pair_rows::<S, N, T, R, A, PERIODIC>(
+            self.law,
+            &self.cols,
+            self.offsets,
+            self.partner,
+            hist,
+            events,
+            rows,
+            force,
+            torque,
+            self.table,
+            self.periods,
+            self.dt,
+        )
+    }
+
+    /// The pair pass over the `n` rows in `threads` (> 1) blocks of equal pair counts, each
+    /// accumulating into its own buffers of `buffers`, which are then added to `force` [N] /
+    /// `torque` [N·m] in block order.
+    fn blocks<const PERIODIC: bool>(
+        &self,
+        threads: usize,
+        n: usize,
+        history: &mut ContactHistory<S>,
+        buffers: &mut ThreadBuffers<S>,
+        force: &mut [S::V],
+        torque: &mut [S::A],
+    ) -> RowStats {
+        let (offsets, partner) = (self.offsets, self.partner);
+        // row blocks of equal pair counts
+        let total = partner.len();
+        let mut bounds = vec![0usize];
+        let mut row = 0usize;
+        for t in 1..threads {
+            let target = (total * t / threads) as u32;
+            while row < n && offsets[row] < target {
+                row += 1;
+            }
+            bounds.push(row.max(*bounds.last().unwrap_or(&0)));
+        }
+        bounds.push(n);
+        buffers.force.resize_with(threads, Vec::new);
+        buffers.torque.resize_with(threads, Vec::new);
+        // the history in the blocks' contiguous ranges
+        let lens: Vec<usize> = (0..threads)
+            .map(|t| (offsets[bounds[t + 1]] - offsets[bounds[t]]) as usize)
+            .collect();
+        let hist_blocks = history.blocks(&lens);
+        buffers.events.resize_with(threads, Vec::new);
+        let mut results: Vec<RowStats> = vec![RowStats::default(); threads];
+        rayon::scope(|s| {
+            for (((((hist, ev), fbuf), tbuf), res), t) in hist_blocks
+                .into_iter()
+                .zip(buffers.events.iter_mut())
+                .zip(buffers.force.iter_mut())
+                .zip(buffers.torque.iter_mut())
+                .zip(results.iter_mut())
+                .zip(0..threads)
+            {
+                let rows = bounds[t]..bounds[t + 1];
+                s.spawn(move |_| {
+                    fbuf.clear();
+                    fbuf.resize(n, S::V::zero());
+                    tbuf.clear();
+                    tbuf.resize(n, S::A::zero());
+                    *res = self.rows::<PERIODIC>(hist, ev, rows, fbuf, tbuf);
+                });
+            }
+        });
+        for t in 0..threads {
+            for (f, b) in force.iter_mut().zip(&buffers.force[t]) {
+                *f += *b;
+            }
+            for (q, b) in torque.iter_mut().zip(&buffers.torque[t]) {
+                *q += *b;
+            }
+        }
+        let mut agg = RowStats::default();
+        for r in results {
+            agg.contacts += r.contacts;
+            if r.max_ratio > agg.max_ratio {
+                agg.max_ratio = r.max_ratio;
+                agg.max_pair = r.max_pair;
+            }
+            agg.adhesion_power += r.adhesion_power;
+        }
+        agg
+    }
+}
+
 /// Evaluates all contact forces and torques into `p.force` / `p.torque` (which the caller has
 /// set to the body forces) and the wall reaction sums into `walls` [N].
 ///
@@ -376,20 +550,13 @@ pub fn contact_forces<
     threads: usize,
     buffers: &mut ThreadBuffers<S>,
 ) -> ContactStats {
-    let mut st = ContactStats::default();
-    let n = p.len();
-    let cols = Cols::<S> {
-        pos: &p.position,
-        vel: &p.velocity,
-        vpred: vn_eval.unwrap_or(&p.velocity[..]),
-        omg: &p.angular_velocity,
-        rad: &p.radius,
-        mass: &p.mass,
-        iinv: &p.inv_inertia,
-        mat: &p.material,
-        liquid: &p.liquid,
+    let set = Setting {
+        law: &law,
+        table,
+        periods,
+        dt,
     };
-    let (offsets, partner) = (&list.offsets, &list.partner);
+    let n = p.len();
     let threads = threads.clamp(1, 64).min(n.max(1));
     if A::ACTIVE {
         buffers.events.resize_with(threads, Vec::new);
@@ -397,92 +564,7 @@ pub fn contact_forces<
             e.clear();
         }
     }
-    let stats = if threads == 1 {
-        let mut spare = Vec::new();
-        pair_rows::<S, N, T, R, A, PERIODIC>(
-            &law,
-            &cols,
-            offsets,
-            partner,
-            list.history.block(),
-            buffers.events.first_mut().unwrap_or(&mut spare),
-            0..n,
-            &mut p.force,
-            &mut p.torque,
-            table,
-            periods,
-            dt,
-        )
-    } else {
-        // row blocks of equal pair counts
-        let total = partner.len();
-        let mut bounds = vec![0usize];
-        let mut row = 0usize;
-        for t in 1..threads {
-            let target = (total * t / threads) as u32;
-            while row < n && offsets[row] < target {
-                row += 1;
-            }
-            bounds.push(row.max(*bounds.last().unwrap_or(&0)));
-        }
-        bounds.push(n);
-        buffers.force.resize_with(threads, Vec::new);
-        buffers.torque.resize_with(threads, Vec::new);
-        // the history in the blocks' contiguous ranges
-        let lens: Vec<usize> = (0..threads)
-            .map(|t| (offsets[bounds[t + 1]] - offsets[bounds[t]]) as usize)
-            .collect();
-        let hist_blocks = list.history.blocks(&lens);
-        buffers.events.resize_with(threads, Vec::new);
-        let mut results: Vec<RowStats> = vec![RowStats::default(); threads];
-        let (cols_ref, law_ref) = (&cols, &law);
-        rayon::scope(|s| {
-            for (((((hist, ev), fbuf), tbuf), res), t) in hist_blocks
-                .into_iter()
-                .zip(buffers.events.iter_mut())
-                .zip(buffers.force.iter_mut())
-                .zip(buffers.torque.iter_mut())
-                .zip(results.iter_mut())
-                .zip(0..threads)
-            {
-                let rows = bounds[t]..bounds[t + 1];
-                s.spawn(move |_| {
-                    fbuf.clear();
-                    fbuf.resize(n, S::V::zero());
-                    tbuf.clear();
-                    tbuf.resize(n, S::A::zero());
-                    *res = pair_rows::<S, N, T, R, A, PERIODIC>(
-                        law_ref, cols_ref, offsets, partner, hist, ev, rows, fbuf, tbuf, table,
-                        periods, dt,
-                    );
-                });
-            }
-        });
-        for t in 0..threads {
-            for (f, b) in p.force.iter_mut().zip(&buffers.force[t]) {
-                *f += *b;
-            }
-            for (q, b) in p.torque.iter_mut().zip(&buffers.torque[t]) {
-                *q += *b;
-            }
-        }
-        let mut agg = RowStats::default();
-        for r in results {
-            agg.contacts += r.contacts;
-            if r.max_ratio > agg.max_ratio {
-                agg.max_ratio = r.max_ratio;
-                agg.max_pair = r.max_pair;
-            }
-            agg.adhesion_power += r.adhesion_power;
-        }
-        agg
-    };
-    let (contacts, mut max_ratio, mut max_pair, mut adhesion_power) = (
-        stats.contacts,
-        stats.max_ratio,
-        stats.max_pair,
-        stats.adhesion_power,
-    );
+    let stats = pair_pass::<S, N, T, R, A, PERIODIC>(&set, p, vn_eval, list, threads, buffers);
     let reach = list.reach;
     if A::ACTIVE && !p.liquid.is_empty() {
         for ev in &buffers.events {
@@ -496,30 +578,163 @@ pub fn contact_forces<
             );
         }
     }
-    let pos = &p.position;
-    let vel = &p.velocity;
-    let omg = &p.angular_velocity;
-    let vpred = vn_eval.unwrap_or(&p.velocity[..]);
-    let rad = &p.radius;
-    let mass = &p.mass;
-    let mat = &p.material;
-    let p_iinv = &p.inv_inertia;
-    let force = &mut p.force;
-    let torque = &mut p.torque;
-    let liquid = &mut p.liquid;
-    st.particle_contacts = contacts;
-    st.pairs_tested = list.partner.len() as u32;
+    let mut st = ContactStats {
+        particle_contacts: stats.contacts,
+        pairs_tested: list.partner.len() as u32,
+        ..ContactStats::default()
+    };
     // walls
     for w in walls.walls.iter_mut() {
         w.force = nalgebra::Vector3::zeros();
         w.torque = nalgebra::Vector3::zeros();
     }
+    let wall_contacts = resolve_wall_hits::<S, T, A>(p, list, walls, buffers);
+    forget_wall_history::<S, N, T, R, A>(&mut p.liquid, list, &buffers.hits);
+    let mut sums = WallSums {
+        wall_power: 0.0,
+        adhesion_power: stats.adhesion_power,
+        max_ratio: stats.max_ratio,
+        max_pair: stats.max_pair,
+    };
+    wall_loop(&set, p, vn_eval, list, walls, &buffers.hits, &mut sums);
+    st.wall_contacts = wall_contacts;
+    st.wall_power = sums.wall_power;
+    st.adhesion_power = sums.adhesion_power;
+    st.max_overlap_ratio = sums.max_ratio;
+    st.max_overlap_pair = sums.max_pair;
+    st
+}
+
+/// The fixed inputs of one evaluation.
+struct Setting<'a, N, T, R, A> {
+    /// the contact law
+    law: &'a Law<N, T, R, A>,
+    /// the material pairs
+    table: &'a MaterialPairTable,
+    /// period per axis [m], 0 on open axes
+    periods: &'a [f64; 3],
+    /// the time step [s]
+    dt: f64,
+}
+
+/// The pair pass of [`contact_forces`] into `p.force` / `p.torque`: serial for one thread,
+/// else in `threads` row blocks.
+fn pair_pass<
+    S: Space,
+    N: NormalLaw,
+    T: TangentialLaw,
+    R: RollingLaw,
+    A: AdhesionLaw,
+    const PERIODIC: bool,
+>(
+    set: &Setting<'_, N, T, R, A>,
+    p: &mut ParticleSet<S>,
+    vn_eval: Option<&[S::V]>,
+    list: &mut NeighborList<S>,
+    threads: usize,
+    buffers: &mut ThreadBuffers<S>,
+) -> RowStats {
+    let n = p.len();
+    let pass = PairPass::<S, N, T, R, A> {
+        law: set.law,
+        cols: Cols::<S> {
+            pos: &p.position,
+            vel: &p.velocity,
+            vpred: vn_eval.unwrap_or(&p.velocity[..]),
+            omg: &p.angular_velocity,
+            rad: &p.radius,
+            mass: &p.mass,
+            iinv: &p.inv_inertia,
+            mat: &p.material,
+            liquid: &p.liquid,
+        },
+        offsets: &list.offsets,
+        partner: &list.partner,
+        table: set.table,
+        periods: set.periods,
+        dt: set.dt,
+    };
+    if threads == 1 {
+        let mut spare = Vec::new();
+        pass.rows::<PERIODIC>(
+            list.history.block(),
+            buffers.events.first_mut().unwrap_or(&mut spare),
+            0..n,
+            &mut p.force,
+            &mut p.torque,
+        )
+    } else {
+        pass.blocks::<PERIODIC>(
+            threads,
+            n,
+            &mut list.history,
+            buffers,
+            &mut p.force,
+            &mut p.torque,
+        )
+    }
+}
+
+/// The wall loop of [`contact_forces`]: the force of every hit of `hits` into `p.force` /
+/// `p.torque` and its reaction into `walls` (and their contact log), the running sums in
+/// `sums`.
+fn wall_loop<S: Space, N: NormalLaw, T: TangentialLaw, R: RollingLaw, A: AdhesionLaw>(
+    set: &Setting<'_, N, T, R, A>,
+    p: &mut ParticleSet<S>,
+    vn_eval: Option<&[S::V]>,
+    list: &mut NeighborList<S>,
+    walls: &mut WallSet,
+    hits: &[WallHit],
+    sums: &mut WallSums,
+) {
     let mut log = walls.contact_log.take();
     if let Some(l) = log.as_mut() {
         l.clear();
     }
-    // an adhesive scene with bridges also resolves the walls within the bridges' reach: with
-    // the radii widened by it, a hit's overlap is the true one plus the reach
+    let reach = list.reach;
+    let ctx = WallPass::<S, N, T, R, A> {
+        law: set.law,
+        vel: &p.velocity,
+        vpred: vn_eval.unwrap_or(&p.velocity[..]),
+        omg: &p.angular_velocity,
+        rad: &p.radius,
+        mass: &p.mass,
+        iinv: &p.inv_inertia,
+        mat: &p.material,
+        table: set.table,
+        reach,
+        widened: A::ACTIVE && reach > 0.0,
+        dt: set.dt,
+    };
+    let mut acc = WallAcc::<S> {
+        force: &mut p.force,
+        torque: &mut p.torque,
+        liquid: &mut p.liquid,
+        log: &mut log,
+        sums,
+    };
+    let mut spare = Spare::<S>::default();
+    let mut block = list.wall_history.block();
+    for h in hits {
+        let hist = block.entry(set.law, h.entry as usize, &mut spare);
+        let wall = &mut walls.walls[h.wall as usize];
+        ctx.hit(h, hist, wall, &mut acc);
+    }
+    walls.contact_log = log;
+}
+
+/// Resolves the wall candidates into `buffers.hits` and returns the number of touching ones.
+///
+/// An adhesive scene with bridges also resolves the walls within the bridges' reach: with the
+/// radii widened by it, a hit's overlap is the true one plus the reach (and its contact radius
+/// is set back to the particle's).
+fn resolve_wall_hits<S: Space, T: TangentialLaw, A: AdhesionLaw>(
+    p: &ParticleSet<S>,
+    list: &NeighborList<S>,
+    walls: &WallSet,
+    buffers: &mut ThreadBuffers<S>,
+) -> u32 {
+    let (pos, rad, reach) = (&p.position, &p.radius, list.reach);
     let widened = A::ACTIVE && reach > 0.0;
     if widened {
         buffers.reach_radius.clear();
@@ -543,22 +758,29 @@ pub fn contact_forces<
             h.r_eff = h.contact_radius(rad[h.particle as usize]);
         }
     }
-    let wall_contacts = if widened {
+    if widened {
         buffers.hits.iter().filter(|h| h.delta > reach).count() as u32
     } else {
         buffers.hits.len() as u32
-    };
-    let mut wall_power = 0.0f64;
+    }
+}
+
+/// Hands the wall history over to the `hits` first (a released mesh entry's spring moves to
+/// the new contact), then forgets the history of the entries without a contact (a bridge's
+/// liquid [m³] goes back to its particle in `liquid`).
+fn forget_wall_history<S: Space, N: NormalLaw, T: TangentialLaw, R: RollingLaw, A: AdhesionLaw>(
+    liquid: &mut [f64],
+    list: &mut NeighborList<S>,
+    hits: &[WallHit],
+) {
     let wh = &mut list.wall_history;
-    // history hand-over first (a released mesh entry's spring moves to the new contact)
-    for h in &buffers.hits {
+    for h in hits {
         if h.inherit != u32::MAX {
             wh.hand_over(h.inherit as usize, h.entry as usize);
         }
     }
-    // entries without a contact lose their history (a bridge's liquid goes back to its particle)
     if T::ACTIVE || R::HISTORY || A::ACTIVE || N::HISTORY {
-        let mut next = buffers.hits.iter().map(|h| h.entry as usize).peekable();
+        let mut next = hits.iter().map(|h| h.entry as usize).peekable();
         for e in 0..list.wall_pairs.len() {
             if next.peek() == Some(&e) {
                 next.next();
@@ -576,129 +798,224 @@ pub fn contact_forces<
             wh.forget(e);
         }
     }
-    let mut spare = Spare::<S>::default();
-    let mut block = wh.block();
-    for h in &buffers.hits {
-        let k = h.entry as usize;
-        let i = h.particle as usize;
-        let ri = rad[i];
-        let wall = &mut walls.walls[h.wall as usize];
-        let nrm = S::from_3(h.normal); // from particle to wall
-        let delta = if widened { h.delta - reach } else { h.delta };
-        let hist = block.entry(&law, k, &mut spare);
-        if A::ACTIVE && delta <= 0.0 {
-            // within a bridge's reach, not touching
-            if T::ACTIVE {
-                *hist.shear = S::V::zero();
-            }
-            if R::HISTORY {
-                *hist.rolling = S::A::zero();
-            }
-            if N::HISTORY {
-                *hist.normal = 0.0;
-            }
-            let b = hist.bond;
-            b.max_overlap = 0.0;
-            if b.liquid > 0.0 {
-                let pp = table.get(mat[i], wall.material);
-                let vn = (vpred[i] - S::from_3(h.body_velocity)).inner(nrm);
-                match law.adhesion.bridged(pp, -delta, ri, vn, b) {
-                    Some(fa) => {
-                        let f = nrm * fa;
-                        force[i] += f;
-                        adhesion_power += fa * (vel[i] - S::from_3(h.surface_velocity)).inner(nrm);
-                        let f3 = S::to_3(f);
-                        wall.force -= f3;
-                        wall.torque -= (h.point - wall.pose.center()).cross(&f3);
-                        if let Some(l) = log.as_mut() {
-                            l.push(WallContact {
-                                particle: i as u32,
-                                wall: h.wall,
-                                point: h.point,
-                                force: -f3,
-                                overlap: delta,
-                            });
-                        }
-                        wall_power += f.inner(S::from_3(h.surface_velocity));
-                    }
-                    None => {
-                        if let Some(l) = liquid.get_mut(i) {
-                            *l += b.liquid;
-                        }
-                        *b = Bond::default();
-                    }
-                }
-            }
-            continue;
-        }
-        if delta > max_ratio * ri {
-            max_ratio = delta / ri;
-            max_pair = (i as u32, u32::MAX);
-        }
-        let pp = table.get(mat[i], wall.material);
-        let ai = ri - delta;
-        // the wall's material at the contact moves with the wall and its surface (a belt)
-        let v_wall = S::from_3(h.surface_velocity);
-        let touch = Touch::<S> {
-            normal: nrm,
-            delta,
-            r_eff: h.r_eff,
-            r_adhesion: ri,
-            m_eff: mass[i],
-            i_eff: if R::ACTIVE { 1.0 / p_iinv[i] } else { 0.0 },
-            v_rel: vel[i] - v_wall + S::cross_av(omg[i] * ai, nrm),
-            vn_damp: (vpred[i] - S::from_3(h.body_velocity)).inner(nrm),
-            w_roll: if R::ACTIVE {
-                S::roll_part(omg[i], nrm)
-            } else {
-                S::A::zero()
-            },
-        };
-        if A::ACTIVE
-            && hist.bond.liquid == 0.0
-            && pp.bridge_force > 0.0
-            && liquid.get(i).is_some_and(|&l| l > 0.0)
-        {
-            // a wall brings no liquid: the bridge draws the fraction φ of the particle's
-            let take = (pp.bridge_fraction * liquid[i]).min(volume_cap(reach, pp.rupture_factor));
-            if take > 0.0 {
-                liquid[i] -= take;
-                hist.bond.liquid = take;
-            }
-        }
-        let out = law.touching(pp, &touch, hist, dt);
-        if A::ACTIVE {
-            adhesion_power += out.adhesion * out.vn;
-        }
-        if T::ACTIVE {
-            torque[i] += S::cross_vv(nrm, out.tangential) * ai;
-        }
-        if R::ACTIVE {
-            torque[i] += out.rolling;
-        }
-        let f = out.force;
-        force[i] += f;
-        let f3 = S::to_3(f);
+}
+
+/// The running sums of the wall loop (continuing those of the pair pass).
+struct WallSums {
+    /// power the walls deliver [W]
+    wall_power: f64,
+    /// power of the adhesive forces [W]
+    adhesion_power: f64,
+    /// largest overlap ratio [-]
+    max_ratio: f64,
+    /// the pair (slots; j = u32::MAX for a wall) with the largest overlap ratio
+    max_pair: (u32, u32),
+}
+
+/// The read-only inputs of the wall loop.
+struct WallPass<'a, S: Space, N, T, R, A> {
+    /// the contact law
+    law: &'a Law<N, T, R, A>,
+    /// velocities [m/s]
+    vel: &'a [S::V],
+    /// velocities the normal dashpot uses [m/s]
+    vpred: &'a [S::V],
+    /// angular velocities [rad/s]
+    omg: &'a [S::A],
+    /// radii [m]
+    rad: &'a [f64],
+    /// masses [kg]
+    mass: &'a [f64],
+    /// inverse moments of inertia [1/(kg·m²)]
+    iinv: &'a [f64],
+    /// materials
+    mat: &'a [u16],
+    /// the material pairs
+    table: &'a MaterialPairTable,
+    /// the bridges' reach [m]
+    reach: f64,
+    /// whether the hits were resolved with the radii widened by `reach`
+    widened: bool,
+    /// the time step [s]
+    dt: f64,
+}
+
+/// What the wall loop writes.
+struct WallAcc<'a, S: Space> {
+    /// particle forces [N]
+    force: &'a mut [S::V],
+    /// particle torques [N·m]
+    torque: &'a mut [S::A],
+    /// particle liquid [m³] (empty without liquid)
+    liquid: &'a mut [f64],
+    /// the contact log, when kept
+    log: &'a mut Option<Vec<WallContact>>,
+    /// the running sums
+    sums: &'a mut WallSums,
+}
+
+impl<S: Space> WallAcc<'_, S> {
+    /// Books the force `f` [N] on particle `i` of hit `h` (overlap `delta` [m]) as the wall's
+    /// reaction (`f3`, and the torque `tq3` [N·m] it takes), in the log, and as wall power.
+    #[inline(always)]
+    fn react(
+        &mut self,
+        wall: &mut Wall,
+        h: &WallHit,
+        f: S::V,
+        f3: nalgebra::Vector3<f64>,
+        tq3: nalgebra::Vector3<f64>,
+        delta: f64,
+    ) {
         wall.force -= f3;
-        if let Some(l) = log.as_mut() {
+        wall.torque -= tq3;
+        if let Some(l) = self.log.as_mut() {
             l.push(WallContact {
-                particle: i as u32,
+                particle: h.particle,
                 wall: h.wall,
                 point: h.point,
                 force: -f3,
                 overlap: delta,
             });
         }
-        wall.torque -= (h.point - wall.pose.center()).cross(&f3) + S::ang_to_3(out.rolling);
-        wall_power += f.inner(v_wall);
+        self.sums.wall_power += f.inner(S::from_3(h.surface_velocity));
     }
-    walls.contact_log = log;
-    st.wall_contacts = wall_contacts;
-    st.wall_power = wall_power;
-    st.adhesion_power = adhesion_power;
-    st.max_overlap_ratio = max_ratio;
-    st.max_overlap_pair = max_pair;
-    st
+}
+
+impl<S: Space, N: NormalLaw, T: TangentialLaw, R: RollingLaw, A: AdhesionLaw>
+    WallPass<'_, S, N, T, R, A>
+{
+    /// The contact of hit `h` (history `hist`) with `wall`.
+    #[inline(always)]
+    fn hit(&self, h: &WallHit, hist: HistoryMut<'_, S>, wall: &mut Wall, acc: &mut WallAcc<'_, S>) {
+        let delta = if self.widened {
+            h.delta - self.reach
+        } else {
+            h.delta
+        };
+        if A::ACTIVE && delta <= 0.0 {
+            self.bridged(h, delta, hist, wall, acc);
+        } else {
+            self.touching(h, delta, hist, wall, acc);
+        }
+    }
+
+    /// A hit within a bridge's reach, not touching (overlap `delta` ≤ 0 [m]): forgets the
+    /// springs and applies the bridge's force, or ruptures it (its liquid back to the particle).
+    #[inline(always)]
+    fn bridged(
+        &self,
+        h: &WallHit,
+        delta: f64,
+        hist: HistoryMut<'_, S>,
+        wall: &mut Wall,
+        acc: &mut WallAcc<'_, S>,
+    ) {
+        let i = h.particle as usize;
+        let ri = self.rad[i];
+        let nrm = S::from_3(h.normal); // from particle to wall
+        if T::ACTIVE {
+            *hist.shear = S::V::zero();
+        }
+        if R::HISTORY {
+            *hist.rolling = S::A::zero();
+        }
+        if N::HISTORY {
+            *hist.normal = 0.0;
+        }
+        let b = hist.bond;
+        b.max_overlap = 0.0;
+        if b.liquid > 0.0 {
+            let pp = self.table.get(self.mat[i], wall.material);
+            let vn = (self.vpred[i] - S::from_3(h.body_velocity)).inner(nrm);
+            match self.law.adhesion.bridged(pp, -delta, ri, vn, b) {
+                Some(fa) => {
+                    let f = nrm * fa;
+                    acc.force[i] += f;
+                    acc.sums.adhesion_power +=
+                        fa * (self.vel[i] - S::from_3(h.surface_velocity)).inner(nrm);
+                    let f3 = S::to_3(f);
+                    let tq3 = (h.point - wall.pose.center()).cross(&f3);
+                    acc.react(wall, h, f, f3, tq3, delta);
+                }
+                None => {
+                    if let Some(l) = acc.liquid.get_mut(i) {
+                        *l += b.liquid;
+                    }
+                    *b = Bond::default();
+                }
+            }
+        }
+    }
+
+    /// A touching hit (overlap `delta` > 0 [m]): the contact law's force and torques, a bridge
+    /// formed from the particle's liquid, the wall's reaction.
+    #[inline(always)]
+    fn touching(
+        &self,
+        h: &WallHit,
+        delta: f64,
+        hist: HistoryMut<'_, S>,
+        wall: &mut Wall,
+        acc: &mut WallAcc<'_, S>,
+    ) {
+        let i = h.particle as usize;
+        let ri = self.rad[i];
+        let nrm = S::from_3(h.normal); // from particle to wall
+        if delta > acc.sums.max_ratio * ri {
+            acc.sums.max_ratio = delta / ri;
+            acc.sums.max_pair = (i as u32, u32::MAX);
+        }
+        let pp = self.table.get(self.mat[i], wall.material);
+        let ai = ri - delta;
+        // the wall's material at the contact moves with the wall and its surface (a belt)
+        let v_wall = S::from_3(h.surface_velocity);
+        let omg = self.omg;
+        let touch = Touch::<S> {
+            normal: nrm,
+            delta,
+            r_eff: h.r_eff,
+            r_adhesion: ri,
+            m_eff: self.mass[i],
+            i_eff: if R::ACTIVE { 1.0 / self.iinv[i] } else { 0.0 },
+            v_rel: self.vel[i] - v_wall + S::cross_av(omg[i] * ai, nrm),
+            vn_damp: (self.vpred[i] - S::from_3(h.body_velocity)).inner(nrm),
+            w_roll: if R::ACTIVE {
+                S::roll_part(omg[i], nrm)
+            } else {
+                S::A::zero()
+            },
+        };
+        let liquid = &mut *acc.liquid;
+        if A::ACTIVE
+            && hist.bond.liquid == 0.0
+            && pp.bridge_force > 0.0
+            && liquid.get(i).is_some_and(|&l| l > 0.0)
+        {
+            // a wall brings no liquid: the bridge draws the fraction φ of the particle's
+            let cap = volume_cap(self.reach, pp.rupture_factor);
+            let take = (pp.bridge_fraction * liquid[i]).min(cap);
+            if take > 0.0 {
+                liquid[i] -= take;
+                hist.bond.liquid = take;
+            }
+        }
+        let out = self.law.touching(pp, &touch, hist, self.dt);
+        if A::ACTIVE {
+            acc.sums.adhesion_power += out.adhesion * out.vn;
+        }
+        if T::ACTIVE {
+            acc.torque[i] += S::cross_vv(nrm, out.tangential) * ai;
+        }
+        if R::ACTIVE {
+            acc.torque[i] += out.rolling;
+        }
+        let f = out.force;
+        acc.force[i] += f;
+        let f3 = S::to_3(f);
+        let tq3 = (h.point - wall.pose.center()).cross(&f3) + S::ang_to_3(out.rolling);
+        acc.react(wall, h, f, f3, tq3, delta);
+    }
 }
 
 /// Elastic energy stored in all contacts [J]: the normal law's recoverable energy plus the
