@@ -40,7 +40,7 @@ fn cases() -> Vec<(String, PathBuf, Edits)> {
         out.push((name, f, vec![]));
     }
     let s = |n: &str| root().join("scenes").join(n);
-    let variants: [(&str, &str, Edits); 8] = [
+    let variants: [(&str, &str, Edits); 9] = [
         (
             "default+threads2",
             "default.toml",
@@ -56,6 +56,14 @@ fn cases() -> Vec<(String, PathBuf, Edits)> {
                 ),
                 ("damping = \"restitution\"", "damping = \"stiffness\""),
             ],
+        ),
+        (
+            "default+walton_braun",
+            "default.toml",
+            vec![(
+                "normal = \"hertz\"",
+                "normal = \"walton_braun\"\nkn = 300.0\nks = 100.0",
+            )],
         ),
         (
             "default+explicit_euler",
