@@ -71,6 +71,10 @@ pub trait AdhesionLaw: Copy + Send + Sync + 'static {
     /// Attractive normal force [N] of a bridged pair across the gap `gap` > 0 [m] with normal
     /// approach speed `vn` [m/s] (> 0 approaching), or `None` when the bridge ruptures.
     fn bridged(&self, p: &PairParams, gap: f64, r_eff: f64, vn: f64, bond: &Bond) -> Option<f64>;
+    /// The part's reach [m]: the largest gap across which it still acts, for bridges of at most
+    /// `volume` [m³] with the rupture factor `rupture_factor` [-] (0: it acts only on touching
+    /// contacts).
+    fn reach(&self, rupture_factor: f64, volume: f64) -> f64;
 }
 
 /// No adhesion.
@@ -86,6 +90,9 @@ impl AdhesionLaw for NoAdhesion {
     #[inline(always)]
     fn bridged(&self, _: &PairParams, _: f64, _: f64, _: f64, _: &Bond) -> Option<f64> {
         None
+    }
+    fn reach(&self, _: f64, _: f64) -> f64 {
+        0.0
     }
 }
 
@@ -167,5 +174,9 @@ impl AdhesionLaw for WetCohesive {
             f -= 6.0 * std::f64::consts::PI * p.bridge_viscosity * r_eff * r_eff * vn / s;
         }
         Some(f)
+    }
+    /// A bridge acts until it ruptures at [`rupture_distance`].
+    fn reach(&self, rupture_factor: f64, volume: f64) -> f64 {
+        rupture_distance(rupture_factor, volume)
     }
 }

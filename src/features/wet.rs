@@ -165,7 +165,24 @@ pub fn prepare<S: Space>(world: &mut World<S>) -> f64 {
         phi = phi.max(a.bridge_fraction);
         rf = rf.max(1.0 + 0.5 * a.contact_angle);
     }
-    let reach = crate::contact::rupture_distance(rf, 2.0 * phi * l_max);
+    // the adhesion part declares how far it reaches
+    struct Reach(f64, f64);
+    impl crate::contact::LawVisitor for Reach {
+        type Output = f64;
+        fn visit<
+            N: crate::contact::NormalLaw,
+            T: crate::contact::TangentialLaw,
+            R: crate::contact::RollingLaw,
+            A: crate::contact::AdhesionLaw,
+        >(
+            self,
+            law: crate::contact::Law<N, T, R, A>,
+        ) -> f64 {
+            law.adhesion.reach(self.0, self.1)
+        }
+    }
+    let reach = world.contact.dispatch(Reach(rf, 2.0 * phi * l_max));
+    let st = &mut world.state;
     st.neighbors.reach = reach;
     st.neighbors.valid = false;
     reach
