@@ -43,9 +43,25 @@ enum Command {
         /// Continue from a checkpoint written by a run of the same scene.
         #[arg(long, value_name = "CKPT")]
         resume: Option<PathBuf>,
+        /// Start from the particles, clumps and contact history of a checkpoint of any run
+        /// (walls, bodies, inserts and outputs from SCENE; materials matched by name).
+        #[arg(long, value_name = "CKPT", conflicts_with = "resume")]
+        from: Option<PathBuf>,
         /// No progress bar and no report on stdout (warnings and errors still go to stderr).
         #[arg(long, short)]
         quiet: bool,
+    },
+    /// Write the particles of a checkpoint as CSV (id, position, velocity, spin, radius, mass,
+    /// material) and/or as a VTK PolyData file.
+    Export {
+        /// Checkpoint file (of any run).
+        ckpt: PathBuf,
+        /// CSV file to write.
+        #[arg(long, value_name = "FILE", required_unless_present = "vtk")]
+        csv: Option<PathBuf>,
+        /// VTK PolyData file (.vtp) to write.
+        #[arg(long, value_name = "FILE")]
+        vtk: Option<PathBuf>,
     },
     /// Validate a scene; print the model summary, the critical step and the time step.
     Check {
@@ -179,6 +195,8 @@ enum CliError {
     Study(#[from] demeter::study::StudyError),
     #[error("{0}")]
     Usage(String),
+    #[error("{0}")]
+    Export(#[from] demeter::io::ExportError),
     #[error("{}: {source}", path.display())]
     Checkpoint {
         path: PathBuf,
@@ -212,8 +230,12 @@ fn main() -> ExitCode {
             scene,
             out,
             resume,
+            from,
             quiet,
-        } => run(scene.as_deref(), out, resume, quiet),
+        } => run(scene.as_deref(), out, resume, from.as_deref(), quiet),
+        Command::Export { ckpt, csv, vtk } => {
+            export(&ckpt, csv.as_deref(), vtk.as_deref()).map_err(Failure::Error)
+        }
         Command::Check { scene } => check(&scene).map_err(Failure::Error),
         Command::Bench {
             scene,
@@ -515,6 +537,9 @@ fn announce(scene: &Scene, sim: &Simulation, info: &BuildInfo, quiet: bool) {
         sim.dim(),
         sim.particle_count()
     ));
+    if let Some(h) = &info.handover {
+        say(&handover_line(h));
+    }
     say(&info.critical.to_string());
     say(&dt_line(&fsim.dt, dt, info.critical.dt, info.overridden));
     if info.overridden {
@@ -525,13 +550,43 @@ fn announce(scene: &Scene, sim: &Simulation, info: &BuildInfo, quiet: bool) {
     }
 }
 
+/// What a `kind = "state"` start took over, on one line.
+fn handover_line(h: &demeter::pipeline::Handover) -> String {
+    format!(
+        "state: {} particles, {} particle–particle and {} particle–wall contacts with history taken over; {} wall contact(s) dropped (wall not in this scene)",
+        h.particles, h.pair_contacts, h.wall_contacts, h.dropped_wall_contacts
+    )
+}
+
+/// `demeter export CKPT [--csv FILE] [--vtk FILE]`.
+fn export(ckpt: &Path, csv: Option<&Path>, vtk: Option<&Path>) -> Result<(), CliError> {
+    let e = demeter::io::read_state_export(ckpt)?;
+    if let Some(p) = csv {
+        demeter::io::write_state_csv(p, &e)?;
+    }
+    if let Some(p) = vtk {
+        demeter::io::write_vtp(p, &e.frame)?;
+    }
+    println!(
+        "exported {} particles ({}-D state at t = {:.6e} s)",
+        e.frame.id.len(),
+        e.dim,
+        e.time
+    );
+    Ok(())
+}
+
 fn run(
     scene_path: Option<&Path>,
     out: Option<PathBuf>,
     resume: Option<PathBuf>,
+    from: Option<&Path>,
     quiet: bool,
 ) -> Result<(), Failure> {
-    let scene = load_scene(scene_path)?;
+    let mut scene = load_scene(scene_path)?;
+    if let Some(ck) = from {
+        scene = scene.with_state(ck);
+    }
     let (mut sim, info) = scene.build_with_info()?;
     announce(&scene, &sim, &info, quiet);
     let say = |s: &str| {
@@ -548,6 +603,7 @@ fn run(
     } = Intervals::of(&scene, dt)?;
     let dir = out.unwrap_or_else(|| scene.output_dir());
     std::fs::create_dir_all(&dir).map_err(io_err(&dir))?;
+    let stop = scene.stop_rule(&sim)?;
 
     if let Some(ck) = &resume {
         resume_from(&mut sim, &scene, ck)?;
@@ -582,29 +638,32 @@ fn run(
                 csv: &mut EnergyCsv,
                 vtk: &mut Option<VtkSeries>,
                 frames: &mut usize,
-                rows: &mut usize|
+                rows: &mut usize,
+                last: bool|
      -> Result<(), CliError> {
         let s = sim.steps();
-        if s % csv_every == 0 || s == total {
+        let last = last || s == total;
+        if s % csv_every == 0 || last {
             csv.write_row(sim)?;
             *rows += 1;
         }
         if let (Some(every), Some(v)) = (vtk_every, vtk.as_mut()) {
-            if s % every == 0 || s == total {
+            if s % every == 0 || last {
                 v.write_frame(s, sim.time(), &sim.frame(), &sim.wall_frame())?;
                 *frames += 1;
             }
         }
         let ckpt_due = ckpt_every.is_some_and(|every| s % every == 0);
-        if ckpt_due && s != 0 && s != start && s != total {
+        if ckpt_due && s != 0 && s != start && !last {
             let p = dir.join(format!("checkpoint_{s:010}.ckpt"));
             write_checkpoint(sim, scene.fingerprint, &p)?;
             csv.flush()?;
         }
         Ok(())
     };
-    emit(&sim, &mut csv, &mut vtk, &mut frames, &mut rows)?;
+    emit(&sim, &mut csv, &mut vtk, &mut frames, &mut rows, false)?;
     let wall = Instant::now();
+    let mut reason = demeter::pipeline::StopReason::Duration;
     // the particles present at each step's start, summed (pours and discharges change N)
     let mut particle_steps = 0u64;
     while sim.steps() < total {
@@ -617,7 +676,12 @@ fn run(
                 return Err(unstable(&sim, &scene, &dir, &report));
             }
         }
-        emit(&sim, &mut csv, &mut vtk, &mut frames, &mut rows)?;
+        let stopped = stop.check(&sim);
+        emit(&sim, &mut csv, &mut vtk, &mut frames, &mut rows, stopped.is_some())?;
+        if let Some(r) = stopped {
+            reason = r;
+            break;
+        }
         let s = sim.steps();
         if s % 64 == 0 || s == total {
             pb.set_position(s);
@@ -641,6 +705,7 @@ fn run(
             secs,
             (rows, frames),
             &final_path,
+            &reason,
         );
     }
     Ok(())
@@ -669,6 +734,7 @@ fn summary(
     secs: f64,
     (rows, frames): (usize, usize),
     ckpt: &Path,
+    reason: &demeter::pipeline::StopReason,
 ) {
     let steps = sim.steps() - start;
     let ps = if secs > 0.0 {
@@ -688,6 +754,7 @@ fn summary(
         sim.steps(),
         sim.time()
     );
+    println!("stopped by: {reason}");
     println!("contacts: {pc} particle–particle, {wc} particle–wall");
     println!(
         "energy: kinetic {ke:.6e} J, elastic {ee:.6e} J, potential {pe:.6e} J, total {:.6e} J",
@@ -859,6 +926,9 @@ fn check(path: &Path) -> Result<(), CliError> {
         if sim.dim() == 2 { "discs" } else { "spheres" }
     );
     println!("particles: {}", sim.particle_count());
+    if let Some(h) = &info.handover {
+        println!("{}", handover_line(h));
+    }
     print_materials(&scene, &sim);
     let integrator = sim.integrator().name();
     println!("integrator: {integrator}");
@@ -882,6 +952,9 @@ fn check(path: &Path) -> Result<(), CliError> {
     }
     let total = ((f.simulation.duration / info.dt).round() as u64).max(1);
     println!("duration {} s: {total} steps", f.simulation.duration);
+    if !scene.stop_rule(&sim)?.is_empty() {
+        println!("stop: [stop] conditions may end the run earlier (the duration is the upper bound)");
+    }
     model_costs(&scene, total.min(300));
     Ok(())
 }

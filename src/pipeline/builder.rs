@@ -132,6 +132,7 @@ impl<S: Space> WorldBuilder<S> {
         let mut neighbors = NeighborList::new(skin);
         neighbors.set_history_layout(self.contact.history_layout());
         let clump_loads = vec![[nalgebra::Vector3::zeros(); 2]; self.clumps.len()];
+        let material_names = self.materials.iter().map(|m| m.name.clone()).collect();
         let mut world = World {
             materials: self.materials,
             pairs,
@@ -151,6 +152,7 @@ impl<S: Space> WorldBuilder<S> {
                 clump_loads,
                 machine: self.machine,
                 bruise: crate::features::BruiseState::default(),
+                material_names,
             },
             dt_critical: f64::INFINITY,
             pipeline: DemPipeline::default(),

@@ -46,6 +46,27 @@ pub struct ParticleFrame {
     pub material: Vec<u16>,
 }
 
+impl ParticleFrame {
+    /// The particles of `p` in 3-D components, ordered by stable id.
+    pub fn of<S: Space>(p: &crate::data::ParticleSet<S>) -> ParticleFrame {
+        let mut idx: Vec<usize> = (0..p.len()).collect();
+        idx.sort_by_key(|&i| p.id[i]);
+        let mut f = ParticleFrame::default();
+        for i in idx {
+            f.id.push(p.id[i]);
+            f.position.push(to3(S::to_3(p.position[i])));
+            f.velocity.push(to3(S::to_3(p.velocity[i])));
+            f.angular_velocity
+                .push(to3(S::ang_to_3(p.angular_velocity[i])));
+            f.force.push(to3(S::to_3(p.force[i])));
+            f.radius.push(p.radius[i]);
+            f.mass.push(p.mass[i]);
+            f.material.push(p.material[i]);
+        }
+        f
+    }
+}
+
 /// The wall surfaces of one output frame (see [`Simulation::wall_frame`]).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct WallFrame {
@@ -559,25 +580,7 @@ impl Simulation {
 
     /// The particles in 3-D components, ordered by stable id.
     pub fn frame(&self) -> ParticleFrame {
-        fn build<S: Space>(w: &World<S>) -> ParticleFrame {
-            let p = &w.state.particles;
-            let mut idx: Vec<usize> = (0..p.len()).collect();
-            idx.sort_by_key(|&i| p.id[i]);
-            let mut f = ParticleFrame::default();
-            for i in idx {
-                f.id.push(p.id[i]);
-                f.position.push(to3(S::to_3(p.position[i])));
-                f.velocity.push(to3(S::to_3(p.velocity[i])));
-                f.angular_velocity
-                    .push(to3(S::ang_to_3(p.angular_velocity[i])));
-                f.force.push(to3(S::to_3(p.force[i])));
-                f.radius.push(p.radius[i]);
-                f.mass.push(p.mass[i]);
-                f.material.push(p.material[i]);
-            }
-            f
-        }
-        dispatch!(self, w => build(w))
+        dispatch!(self, w => ParticleFrame::of(&w.state.particles))
     }
 
     /// A bit-exact digest of the state (see [`crate::io`]).
@@ -661,6 +664,39 @@ impl Simulation {
             Ok(())
         }
         dispatch!(self, w => load(w, &bytes[8..]))
+    }
+}
+
+/// The state of a checkpoint of any scene, in its dimension (see [`read_checkpoint_state`]).
+#[derive(Clone, Debug)]
+pub enum CheckpointState {
+    /// a 2-D state
+    Planar(Box<WorldState<Planar>>),
+    /// a 3-D state
+    Spatial(Box<WorldState<Spatial>>),
+}
+
+/// Reads the state of a checkpoint written by [`Simulation::save_checkpoint`] for any scene:
+/// the decoding of [`Simulation::load_checkpoint`] without its check that the checkpoint
+/// belongs to the same scene (for `[[particles]] kind = "state"` and `demeter export`; the
+/// caller checks the state against its own scene).
+pub fn read_checkpoint_state(input: &mut impl Read) -> Result<CheckpointState, CheckpointError> {
+    let mut bytes = Vec::new();
+    input.read_to_end(&mut bytes)?;
+    if bytes.len() < 8 || &bytes[..8] != MAGIC {
+        return Err(CheckpointError::Format("bad magic".into()));
+    }
+    let ((dim, _), _) = postcard::take_from_bytes::<(usize, u64)>(&bytes[8..])
+        .map_err(|e| CheckpointError::Format(e.to_string()))?;
+    let format = |e: postcard::Error| CheckpointError::Format(e.to_string());
+    match dim {
+        2 => postcard::from_bytes::<Checkpoint<Planar>>(&bytes[8..])
+            .map(|c| CheckpointState::Planar(Box::new(c.state)))
+            .map_err(format),
+        3 => postcard::from_bytes::<Checkpoint<Spatial>>(&bytes[8..])
+            .map(|c| CheckpointState::Spatial(Box::new(c.state)))
+            .map_err(format),
+        d => Err(CheckpointError::Format(format!("dimension {d}"))),
     }
 }
 

@@ -82,6 +82,10 @@ pub struct WorldState<S: Space> {
     /// impacts and bruise records of fruit (scenes with `[bruising]`)
     #[serde(default)]
     pub bruise: crate::features::BruiseState,
+    /// name of each material, by index (so that another scene can read the state and match
+    /// its materials by name, see [`crate::pipeline::read_checkpoint_state`])
+    #[serde(default)]
+    pub material_names: Vec<String>,
 }
 
 impl<S: Space> WorldState<S> {

@@ -23,7 +23,11 @@ mod flow;
 mod materials;
 mod particles;
 mod simulation;
+mod state;
+mod stop;
+pub use state::StateParticles;
 mod walls;
+pub use stop::StopSection;
 use crate::pipeline::World;
 pub use flow::{DeleteSection, InsertSection, MeasureSection};
 use serde::Deserialize;
@@ -380,6 +384,8 @@ pub enum ParticleSection {
     Lattice(LatticeParticles),
     /// random non-overlapping packing in a box region
     Random(RandomParticles),
+    /// the particles, clumps and contact history of a checkpoint of any run
+    State(StateParticles),
 }
 
 /// Marks a nested key path inside an error message, so [`Scene::from_str`] can report the full
@@ -431,12 +437,13 @@ where
 
 impl<'de> Deserialize<'de> for ParticleSection {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        tagged(d, &["list", "csv", "lattice", "random"], |k, v| {
+        tagged(d, &["list", "csv", "lattice", "random", "state"], |k, v| {
             Some(match k {
                 "list" => serde_path_to_error::deserialize(v).map(ParticleSection::List),
                 "csv" => serde_path_to_error::deserialize(v).map(ParticleSection::Csv),
                 "lattice" => serde_path_to_error::deserialize(v).map(ParticleSection::Lattice),
                 "random" => serde_path_to_error::deserialize(v).map(ParticleSection::Random),
+                "state" => serde_path_to_error::deserialize(v).map(ParticleSection::State),
                 _ => return None,
             })
         })
@@ -523,6 +530,8 @@ pub struct SceneFile {
     pub bruising: Option<BruisingSection>,
     /// `[cosim]`: the co-simulation interface (see [`crate::coupling`])
     pub cosim: Option<CosimSection>,
+    /// `[stop]`: conditions that end the run before its duration
+    pub stop: Option<StopSection>,
 }
 
 /// `[cosim]`: names of the scene's inputs, outputs and parameters (see [`crate::coupling`]).
@@ -576,6 +585,8 @@ pub struct BuildInfo {
     pub overridden: bool,
     /// things the user should know that do not stop the run (skipped degenerate triangles)
     pub warnings: Vec<String>,
+    /// what a `kind = "state"` group took over from its checkpoint
+    pub handover: Option<crate::pipeline::Handover>,
 }
 
 fn fnv1a(s: &str) -> u64 {
@@ -950,7 +961,15 @@ impl Scene {
         let overrides = self.pair_overrides(&mats)?;
         // particles
         let thickness = self.thickness::<S>()?;
-        let (particles, clumps, group_end) = self.build_particles::<S>(&mats, thickness)?;
+        let start = self.state_start::<S>(&mats)?;
+        let (particles, clumps, group_end) = match &start {
+            Some((st, _, _)) => (
+                st.particles.clone(),
+                st.clumps.clone(),
+                vec![st.particles.len()],
+            ),
+            None => self.build_particles::<S>(&mats, thickness)?,
+        };
         // walls
         let mut warnings = Vec::new();
         let mut walls = self.build_walls::<S>(&mats, &mut warnings)?;
@@ -991,6 +1010,19 @@ impl Scene {
             builder = builder.default_skin(DEFAULT_SKIN_FRACTION);
         }
         let mut world = builder.build();
+        let mut handover = None;
+        if let Some((st, keep, gi)) = start {
+            let h = world
+                .adopt_state(st, keep)
+                .map_err(|e| self.err(format!("particles[{gi}].file"), e.to_string()))?;
+            if h.dropped_wall_contacts > 0 {
+                warnings.push(format!(
+                    "particles[{gi}]: {} contact(s) of the state against walls this scene does not have (by name and shape) were dropped",
+                    h.dropped_wall_contacts
+                ));
+            }
+            handover = Some(h);
+        }
         let reach = world.state.neighbors.reach;
         self.check_periodic_reach(&world, rmax, skin, reach)?;
         let (crit, dt, overridden) = self.time_step(&mut world)?;
@@ -1001,6 +1033,7 @@ impl Scene {
                 dt,
                 overridden,
                 warnings,
+                handover,
             },
         ))
     }

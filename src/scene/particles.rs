@@ -111,6 +111,11 @@ impl Scene {
             ParticleSection::Csv(g) => self.csv_group(gi, g, mats, thickness, out),
             ParticleSection::Lattice(g) => self.lattice_group(gi, g, mats, thickness, rng, out),
             ParticleSection::Random(g) => self.random_group(gi, g, mats, thickness, rng, out),
+            // built by `Scene::state_start` (the only group of its scene)
+            ParticleSection::State(_) => Err(self.err(
+                format!("particles[{gi}].kind"),
+                "a \"state\" group must be the only [[particles]] group",
+            )),
         }
     }
 
