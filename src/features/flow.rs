@@ -37,6 +37,9 @@ pub struct InsertSpec<S: Space> {
     pub min: S::V,
     /// upper corner of the region [m]
     pub max: S::V,
+    /// the region, when it is not the box [`min`, `max`] (then its bounding box); particles
+    /// are placed wholly inside it
+    pub region: Option<crate::features::Region>,
     /// material index
     pub material: u16,
     /// density of the material [kg/m³]
@@ -61,7 +64,7 @@ pub struct InsertSpec<S: Space> {
     pub seed: u64,
 }
 
-/// A box region that deletes particles.
+/// A region that deletes the particles whose centre enters it.
 #[derive(Clone, Debug)]
 pub struct DeleteSpec<S: Space> {
     /// name for outputs
@@ -70,6 +73,18 @@ pub struct DeleteSpec<S: Space> {
     pub min: S::V,
     /// upper corner [m]
     pub max: S::V,
+    /// the region, when it is not the box [`min`, `max`] (then its bounding box)
+    pub region: Option<crate::features::Region>,
+}
+
+impl<S: Space> DeleteSpec<S> {
+    /// True when the centre `x` [m] is in the region.
+    pub fn contains(&self, x: S::V) -> bool {
+        match &self.region {
+            Some(r) => r.contains_point(S::to_3(x)),
+            None => in_box::<S>(x, self.min, self.max),
+        }
+    }
 }
 
 /// A measurement plane.

@@ -3,9 +3,11 @@
 mod bruise;
 mod flow;
 mod packing;
+mod region;
 mod wet;
 
 pub use bruise::*;
 pub use flow::*;
 pub use packing::*;
+pub use region::*;
 pub use wet::*;

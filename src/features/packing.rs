@@ -156,6 +156,33 @@ pub fn random_packing<S: Space>(
     dist: &SizeDistribution,
     rng: &mut rand_chacha::ChaCha8Rng,
 ) -> Result<Vec<(S::V, f64)>, usize> {
+    packing_with::<S>(lo, hi, count, dist, rng, |_, _| true)
+}
+
+/// [`random_packing`] in `region` (whose bounding box is [`lo`, `hi`]): only spheres wholly
+/// inside the region are placed (see [`crate::features::Region`]).
+pub fn random_packing_in<S: Space>(
+    region: &crate::features::Region,
+    (lo, hi): (S::V, S::V),
+    count: usize,
+    dist: &SizeDistribution,
+    rng: &mut rand_chacha::ChaCha8Rng,
+) -> Result<Vec<(S::V, f64)>, usize> {
+    packing_with::<S>(lo, hi, count, dist, rng, |x, r| {
+        region.contains_sphere(S::to_3(x), r)
+    })
+}
+
+/// Random sequential addition in [`lo`, `hi`] of spheres that `accept` (centre [m], radius
+/// [m]) takes.
+fn packing_with<S: Space>(
+    lo: S::V,
+    hi: S::V,
+    count: usize,
+    dist: &SizeDistribution,
+    rng: &mut rand_chacha::ChaCha8Rng,
+    accept: impl Fn(S::V, f64) -> bool,
+) -> Result<Vec<(S::V, f64)>, usize> {
     let (_, r1) = dist.bounds();
     let mut packer = Packer::<S>::new(lo, hi, r1, &[]).ok_or(0usize)?;
     let max_attempts = 200 * count + 10_000;
@@ -166,7 +193,7 @@ pub fn random_packing<S: Space>(
             return Err(packer.placed().len());
         }
         let r = dist.sample(rng);
-        packer.try_place(r, rng, 1, |_| true);
+        packer.try_place(r, rng, 1, |x| accept(x, r));
     }
     Ok(packer.placed().to_vec())
 }

@@ -4,7 +4,7 @@
 
 use crate::data::ClumpMember;
 use crate::features::{
-    FeedRamp, FeedRateError, InsertSpec, Packer, Rate, Tally, in_box, owed, owed_unrounded, sides,
+    FeedRamp, FeedRateError, InsertSpec, Packer, Rate, Tally, owed, owed_unrounded, sides,
 };
 use crate::math::{Linear, Space};
 use crate::pipeline::World;
@@ -116,7 +116,7 @@ impl<S: Space> World<S> {
             if let Some(k) = cfg
                 .deletes
                 .iter()
-                .position(|d| in_box::<S>(p.position[i], d.min, d.max))
+                .position(|d| d.contains(p.position[i]))
             {
                 fs.deleted[k].add(1, p.mass[i]);
                 gone.push(i);
@@ -225,9 +225,13 @@ impl<S: Space> World<S> {
             if !more {
                 break;
             }
-            let spot = packer
-                .as_mut()
-                .and_then(|pk| pk.try_place(r, &mut *rng, 50, |x| walls.clear_of(S::to_3(x), r)));
+            let region = spec.region.as_ref();
+            let spot = packer.as_mut().and_then(|pk| {
+                pk.try_place(r, &mut *rng, 50, |x| {
+                    region.is_none_or(|g| g.contains_sphere(S::to_3(x), r))
+                        && walls.clear_of(S::to_3(x), r)
+                })
+            });
             let Some(x) = spot else {
                 // the region is full for now: what is owed waits for the next event
                 short = match spec.rate {

@@ -43,10 +43,12 @@ pub struct InsertSection {
     pub name: Option<String>,
     /// material name
     pub material: String,
-    /// lower corner of the region [m]
-    pub min: Vec<f64>,
-    /// upper corner of the region [m]
-    pub max: Vec<f64>,
+    /// lower corner of the box region [m] (or use region)
+    pub min: Option<Vec<f64>>,
+    /// upper corner of the box region [m]
+    pub max: Option<Vec<f64>>,
+    /// the region particles appear in, wholly inside (instead of min and max)
+    pub region: Option<super::RegionSection>,
     /// radius [m]
     pub radius: Option<f64>,
     /// uniform radius range [min, max] [m]
@@ -69,16 +71,18 @@ pub struct InsertSection {
     pub interval: Option<f64>,
 }
 
-/// `[[deletes]]`: a box region whose particles leave the model.
+/// `[[deletes]]`: a region whose particles leave the model (when their centre enters).
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DeleteSection {
     /// name for outputs
     pub name: Option<String>,
-    /// lower corner [m]
-    pub min: Vec<f64>,
-    /// upper corner [m]
-    pub max: Vec<f64>,
+    /// lower corner of the box [m] (or use region)
+    pub min: Option<Vec<f64>>,
+    /// upper corner of the box [m]
+    pub max: Option<Vec<f64>>,
+    /// the region (instead of min and max)
+    pub region: Option<super::RegionSection>,
 }
 
 /// `[[measure]]`: a measurement plane.
@@ -112,16 +116,12 @@ impl Scene {
                 .push(self.insert_spec::<S>(i, s, mats, thickness, dt)?);
         }
         for (i, s) in f.deletes.iter().enumerate() {
-            let k = |x: &str| format!("deletes[{i}].{x}");
-            let lo = self.vector::<S>(&k("min"), &s.min)?;
-            let hi = self.vector::<S>(&k("max"), &s.max)?;
-            if (0..S::DIM).any(|d| S::get(&hi, d) <= S::get(&lo, d)) {
-                return Err(self.err(k("max"), "must exceed min on every axis"));
-            }
+            let r = self.region_of::<S>(&format!("deletes[{i}]."), &s.min, &s.max, &s.region)?;
             cfg.deletes.push(DeleteSpec {
                 name: s.name.clone().unwrap_or(format!("delete{i}")),
-                min: lo,
-                max: hi,
+                min: r.lo,
+                max: r.hi,
+                region: (!r.is_box).then_some(r.region),
             });
         }
         if f.measure.len() > 32 {
@@ -165,8 +165,8 @@ impl Scene {
         let m = self.material_id(mats, &k("material"), &s.material)?;
         let density = mats.get(m).map_or(1.0, |x| x.density);
         let sizes = self.sizes::<S>(&k(""), s.radius, s.radius_range, &s.distribution)?;
-        let lo = self.vector::<S>(&k("min"), &s.min)?;
-        let hi = self.vector::<S>(&k("max"), &s.max)?;
+        let r = self.region_of::<S>(&k(""), &s.min, &s.max, &s.region)?;
+        let (lo, hi) = (r.lo, r.hi);
         let (_, rmax) = sizes.bounds();
         for d in 0..S::DIM {
             if S::get(&hi, d) - S::get(&lo, d) < 2.0 * rmax {
@@ -224,6 +224,7 @@ impl Scene {
             name: s.name.clone().unwrap_or(format!("insert{i}")),
             min: lo,
             max: hi,
+            region: (!r.is_box).then_some(r.region),
             material: m.0,
             density,
             thickness,

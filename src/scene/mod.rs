@@ -22,8 +22,10 @@ mod domain;
 mod flow;
 mod materials;
 mod particles;
+mod region;
 mod simulation;
 mod state;
+pub use region::{BoxRegion, ConeRegion, CylinderRegion, MeshRegion, RegionSection, SphereRegion};
 mod stop;
 pub use state::StateParticles;
 mod walls;
@@ -351,7 +353,7 @@ pub struct LatticeParticles {
     /// random offset of each centre, uniform in ±jitter per axis [m]
     pub jitter: Option<f64>,
 }
-/// `kind = "random"`: random non-overlapping packing in a box region
+/// `kind = "random"`: random non-overlapping packing in a region (whole spheres inside)
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RandomParticles {
@@ -365,10 +367,12 @@ pub struct RandomParticles {
     pub radius_range: Option<[f64; 2]>,
     /// size distribution (uniform, normal, lognormal, sieve)
     pub distribution: Option<crate::data::DistributionSection>,
-    /// lower corner of the region [m]
-    pub min: Vec<f64>,
-    /// upper corner of the region [m]
-    pub max: Vec<f64>,
+    /// lower corner of the box region [m] (or use region)
+    pub min: Option<Vec<f64>>,
+    /// upper corner of the box region [m]
+    pub max: Option<Vec<f64>>,
+    /// the region: box, cylinder, cone, sphere or closed mesh (instead of min and max)
+    pub region: Option<RegionSection>,
     /// initial velocity [m/s]
     pub velocity: Option<Vec<f64>>,
 }

@@ -299,13 +299,14 @@ impl Scene {
             distribution,
             min,
             max,
+            region,
             velocity,
         } = group;
         let mat = self.material_id(mats, &k("material"), material)?;
         let dist = self.sizes::<S>(&k(""), *radius, *radius_range, distribution)?;
         let (r0, _) = dist.bounds();
-        let lo = self.vector::<S>(&k("min"), min)?;
-        let hi = self.vector::<S>(&k("max"), max)?;
+        let placed_in = self.region_of::<S>(&k(""), min, max, region)?;
+        let (lo, hi) = (placed_in.lo, placed_in.hi);
         let v = self.opt_vector::<S>(&k("velocity"), velocity)?;
         if *count as u64 > MAX_GROUP_PARTICLES {
             return Err(self.err(
@@ -314,10 +315,7 @@ impl Scene {
             ));
         }
         // more than a dense packing holds cannot be placed: refuse before trying
-        let mut volume = 1.0;
-        for d in 0..S::DIM {
-            volume *= (S::get(&hi, d) - S::get(&lo, d)).max(0.0);
-        }
+        let volume = placed_in.region.measure(S::DIM);
         let (unit, fill) = if S::DIM == 3 {
             (4.0 / 3.0 * std::f64::consts::PI * r0.powi(3), 0.74)
         } else {
@@ -332,7 +330,13 @@ impl Scene {
                 ),
             ));
         }
-        let placed = crate::features::random_packing::<S>(lo, hi, *count as usize, &dist, rng)
+        let placed = if placed_in.is_box {
+            crate::features::random_packing::<S>(lo, hi, *count as usize, &dist, rng)
+        } else {
+            let n = *count as usize;
+            crate::features::random_packing_in::<S>(&placed_in.region, (lo, hi), n, &dist, rng)
+        };
+        let placed = placed
             .map_err(|placed| {
                 self.err(
                     k("count"),

@@ -81,7 +81,7 @@ kinetic_energy = {threshold:e}
 "#
         ),
     );
-    let want = first_step(|n| (1.0 - v_th) - G * n * DT);
+    let want = first_step(|n| G * n * DT - (1.0 - v_th));
     assert_eq!(want, 969);
     let (reason, step) = run(&s);
     assert!(
