@@ -924,3 +924,211 @@ fn advise_without_a_variant_under_the_tolerance_exits_2_and_still_writes_the_evi
     assert!(out.join("advice.csv").exists() && out.join("advice.svg").exists());
     assert!(!dir.path().join("never.toml").exists());
 }
+
+/// `scenes/silo/fill.toml` and `discharge.toml` at reduced size (300 grains), edited as text.
+fn silo_scene(name: &str, edits: &[(&str, &str)]) -> String {
+    let mut text =
+        std::fs::read_to_string(repo(&format!("scenes/silo/{name}.toml"))).expect("silo scene");
+    for (from, to) in edits {
+        assert!(text.contains(from), "{name}.toml: no `{from}` to edit");
+        text = text.replacen(from, to, 1);
+    }
+    text
+}
+
+#[test]
+fn silo_fill_then_discharge_from_its_state_runs_from_the_cli() {
+    let dir = TempDir::new("silo");
+    let fill = dir.write(
+        "fill.toml",
+        &silo_scene(
+            "fill",
+            &[
+                ("count = 1500", "count = 300"),
+                ("min_time = 0.5", "min_time = 0.15"),
+                ("vtk_interval = 0.05\n", ""),
+            ],
+        ),
+    );
+    let fill_out = dir.path().join("fill");
+    let o = demeter(&[
+        "run".as_ref(),
+        fill.as_os_str(),
+        "--out".as_ref(),
+        fill_out.as_os_str(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    // the fill ends on its kinetic-energy condition, long before its 2 s duration
+    assert!(out.contains("stopped by: kinetic energy"), "{out}");
+    let ckpt = fill_out.join("final.ckpt");
+    assert!(ckpt.exists());
+    let discharge = dir.write(
+        "discharge.toml",
+        &silo_scene(
+            "discharge",
+            &[
+                ("crossed_mass = 0.2 ", "crossed_mass = 0.02 "),
+                ("vtk_interval = 0.05\n", ""),
+            ],
+        ),
+    );
+    let dis_out = dir.path().join("discharge");
+    let o = demeter(&[
+        "run".as_ref(),
+        discharge.as_os_str(),
+        "--from".as_ref(),
+        ckpt.as_os_str(),
+        "--out".as_ref(),
+        dis_out.as_os_str(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    assert!(out.contains("state: 300 particles"), "{out}");
+    // the floor changed from a plane to a disc with an orifice: its contacts are dropped and
+    // reported; the silo wall keeps its history
+    let err = stderr(&o);
+    assert!(err.contains("were dropped"), "{err}");
+    let line = out.lines().find(|l| l.starts_with("state:")).expect("state line");
+    assert!(!line.contains(" 0 particle–wall"), "{line}");
+    assert!(
+        out.contains("stopped by: ") && out.contains("through plane \"orifice\""),
+        "{out}"
+    );
+    // check reports the same hand-over for the scene's own `file` key
+    let with_file = dir.write(
+        "discharge_file.toml",
+        &silo_scene(
+            "discharge",
+            &[(
+                "file = \"../../out/silo_fill/final.ckpt\"",
+                &format!("file = \"{}\"", ckpt.display()),
+            )],
+        ),
+    );
+    let o = demeter(&["check".as_ref(), with_file.as_os_str()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("state: 300 particles"), "{}", stdout(&o));
+}
+
+/// A wall-less scene of two particles with known velocities and spins and no gravity.
+fn drift_scene(dim: u8) -> String {
+    let (g, e) = if dim == 3 {
+        (
+            "[0.0, 0.0, 0.0]",
+            r#"{ position = [0.0, 0.0, 0.0], radius = 0.01, velocity = [1.0, -2.0, 0.5], angular_velocity = [3.0, 0.0, -1.0] },
+  { position = [0.5, 0.5, 0.5], radius = 0.02, velocity = [0.0, 0.25, 0.0], angular_velocity = [0.0, 2.0, 0.0] }"#,
+        )
+    } else {
+        (
+            "[0.0, 0.0]",
+            r#"{ position = [0.0, 0.0], radius = 0.01, velocity = [1.0, -2.0], angular_velocity = [3.0] },
+  { position = [0.5, 0.5], radius = 0.02, velocity = [0.0, 0.25], angular_velocity = [-1.0] }"#,
+        )
+    };
+    format!(
+        r#"
+[simulation]
+dimension = {dim}
+duration = 0.01
+dt = 1.0e-3
+integrator = "velocity_verlet"
+gravity = {g}
+
+[contact]
+normal = "linear"
+kn = 1000.0
+ks = 800.0
+
+[[materials]]
+name = "bead"
+density = 1000.0
+restitution = 0.5
+friction = 0.5
+
+[[particles]]
+kind = "list"
+material = "bead"
+entries = [
+  {e},
+]
+"#
+    )
+}
+
+#[test]
+fn export_writes_a_checkpoint_as_csv_and_vtk() {
+    let dir = TempDir::new("export");
+    for dim in [3u8, 2] {
+        let scene = dir.write(&format!("drift{dim}.toml"), &drift_scene(dim));
+        let out = dir.path().join(format!("run{dim}"));
+        let o = demeter(&[
+            "run".as_ref(),
+            scene.as_os_str(),
+            "--out".as_ref(),
+            out.as_os_str(),
+            "--quiet".as_ref(),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let csv = dir.path().join(format!("state{dim}.csv"));
+        let vtp = dir.path().join(format!("state{dim}.vtp"));
+        let o = demeter(&[
+            "export".as_ref(),
+            out.join("final.ckpt").as_os_str(),
+            "--csv".as_ref(),
+            csv.as_os_str(),
+            "--vtk".as_ref(),
+            vtp.as_os_str(),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        assert!(stdout(&o).contains("exported 2 particles"), "{}", stdout(&o));
+        let text = std::fs::read_to_string(&csv).expect("csv");
+        let mut lines = text.lines();
+        assert_eq!(
+            lines.next(),
+            Some(
+                "id,x_m,y_m,z_m,vx_m_s,vy_m_s,vz_m_s,wx_rad_s,wy_rad_s,wz_rad_s,radius_m,mass_kg,material"
+            )
+        );
+        let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+        assert_eq!(rows.len(), 2);
+        let t = 0.01;
+        // (x0, v, ω, radius) of each particle in 3-D components; a free particle drifts
+        let want: [([f64; 3], [f64; 3], [f64; 3], f64); 2] = if dim == 3 {
+            [
+                ([0.0; 3], [1.0, -2.0, 0.5], [3.0, 0.0, -1.0], 0.01),
+                ([0.5; 3], [0.0, 0.25, 0.0], [0.0, 2.0, 0.0], 0.02),
+            ]
+        } else {
+            [
+                ([0.0; 3], [1.0, -2.0, 0.0], [0.0, 0.0, 3.0], 0.01),
+                ([0.5, 0.5, 0.0], [0.0, 0.25, 0.0], [0.0, 0.0, -1.0], 0.02),
+            ]
+        };
+        for (row, (x0, v, w, r)) in rows.iter().zip(want) {
+            assert_eq!(row.len(), 13, "{row:?}");
+            let num = |k: usize| row[k].parse::<f64>().expect("number");
+            for k in 0..3 {
+                assert!((num(1 + k) - (x0[k] + v[k] * t)).abs() < 1e-12, "{row:?}");
+                assert_eq!(num(4 + k), v[k], "{row:?}");
+                assert_eq!(num(7 + k), w[k], "{row:?}");
+            }
+            assert_eq!(num(10), r);
+            assert!(num(11) > 0.0);
+            assert_eq!(row[12], "bead");
+        }
+        assert_eq!((rows[0][0], rows[1][0]), ("0", "1"));
+        let vtk = std::fs::read_to_string(&vtp).expect("vtp");
+        assert!(vtk.contains("NumberOfPoints=\"2\""), "{vtk}");
+        assert!(vtk.contains("angular_velocity") && vtk.contains("radius"));
+    }
+    // a file that is not a checkpoint: one line naming it
+    let bad = dir.write("bad.ckpt", "not a checkpoint");
+    let o = demeter(&[
+        "export".as_ref(),
+        bad.as_os_str(),
+        "--csv".as_ref(),
+        dir.path().join("x.csv").as_os_str(),
+    ]);
+    assert_one_line_error(&o, &["bad.ckpt", "checkpoint"]);
+}
