@@ -677,7 +677,14 @@ fn run(
             }
         }
         let stopped = stop.check(&sim);
-        emit(&sim, &mut csv, &mut vtk, &mut frames, &mut rows, stopped.is_some())?;
+        emit(
+            &sim,
+            &mut csv,
+            &mut vtk,
+            &mut frames,
+            &mut rows,
+            stopped.is_some(),
+        )?;
         if let Some(r) = stopped {
             reason = r;
             break;
@@ -953,7 +960,9 @@ fn check(path: &Path) -> Result<(), CliError> {
     let total = ((f.simulation.duration / info.dt).round() as u64).max(1);
     println!("duration {} s: {total} steps", f.simulation.duration);
     if !scene.stop_rule(&sim)?.is_empty() {
-        println!("stop: [stop] conditions may end the run earlier (the duration is the upper bound)");
+        println!(
+            "stop: [stop] conditions may end the run earlier (the duration is the upper bound)"
+        );
     }
     model_costs(&scene, total.min(300));
     Ok(())

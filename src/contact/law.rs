@@ -127,10 +127,23 @@ impl<N: NormalLaw, T: TangentialLaw, R: RollingLaw, A: AdhesionLaw> Law<N, T, R,
             if R::HISTORY {
                 *h.rolling = S::roll_part(*h.rolling, nrm);
             }
+            let spring = if R::HISTORY {
+                let rule = pp.rolling_stiffness;
+                let kt = match rule {
+                    crate::contact::RollingStiffness::Ai2011 => 0.0,
+                    crate::contact::RollingStiffness::Epsd2 => {
+                        self.normal.shear_stiffness(pp, el.sqrt_rd)
+                    }
+                };
+                let eta = pp.rolling_damping.unwrap_or(rule.default_damping());
+                (rule.stiffness(kn, kt, pp.rolling_friction, c.r_eff), eta)
+            } else {
+                (0.0, 0.0)
+            };
             mr = self.rolling.torque(
                 pp.rolling_friction,
                 fnm,
-                kn,
+                spring,
                 c.r_eff,
                 c.w_roll,
                 c.i_eff,

@@ -19,6 +19,12 @@ pub struct PairParams {
     pub cohesion: f64,
     /// rolling friction μ_r [-]
     pub rolling_friction: f64,
+    /// stiffness rule of the elastic–plastic rolling spring
+    #[serde(default)]
+    pub rolling_stiffness: super::RollingStiffness,
+    /// dashpot ratio η_r of the rolling spring [-] (`None`: the rule's default)
+    #[serde(default)]
+    pub rolling_damping: Option<f64>,
     /// restitution e [-]
     pub restitution: f64,
     /// dimensionless viscous damping η: c = η √(m* k) with k the tangent stiffness [-]
@@ -138,6 +144,12 @@ impl MaterialPairTable {
                 }
                 if let Some(v) = o.rolling_friction {
                     p.rolling_friction = v;
+                }
+                if let Some(v) = o.rolling_stiffness {
+                    p.rolling_stiffness = v;
+                }
+                if let Some(v) = o.rolling_damping {
+                    p.rolling_damping = Some(v);
                 }
                 if let Some(v) = o.cohesion_energy_density {
                     p.cohesion_density = v;

@@ -3,6 +3,42 @@
 //! moment [N·m] of each contact.
 
 use crate::math::Linear;
+use serde::{Deserialize, Serialize};
+
+/// How the elastic–plastic rolling spring's stiffness `k_r` [N·m/rad] follows from the contact
+/// (per material pair).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RollingStiffness {
+    /// `k_r = 2.25 k_n μ_r² R*²` (Ai, Chen, Rotter & Ooi 2011, eq. 13, after Iwashita & Oda
+    /// 1998), `k_n` the normal tangent stiffness [N/m]; dashpot ratio 0.3 by default
+    #[default]
+    Ai2011,
+    /// `k_r = k_t R*²` (LIGGGHTS `rolling_friction epsd2`, after Wensrich & Katterfeld 2012),
+    /// `k_t` the tangential stiffness [N/m]; no dashpot by default, as in LIGGGHTS
+    Epsd2,
+}
+
+impl RollingStiffness {
+    /// The dashpot ratio η_r [-] of the rule when a pair sets none: 0.3 for
+    /// [`RollingStiffness::Ai2011`] (Ai et al. 2011), 0 for [`RollingStiffness::Epsd2`].
+    pub fn default_damping(self) -> f64 {
+        match self {
+            RollingStiffness::Ai2011 => ROLLING_DAMPING_RATIO,
+            RollingStiffness::Epsd2 => 0.0,
+        }
+    }
+
+    /// The rolling stiffness `k_r` [N·m/rad] from the normal and tangential stiffnesses `kn`,
+    /// `kt` [N/m], the rolling friction `mu_r` [-] and the effective radius `r_eff` [m].
+    #[inline(always)]
+    pub fn stiffness(self, kn: f64, kt: f64, mu_r: f64, r_eff: f64) -> f64 {
+        match self {
+            RollingStiffness::Ai2011 => 2.25 * kn * mu_r * mu_r * r_eff * r_eff,
+            RollingStiffness::Epsd2 => kt * r_eff * r_eff,
+        }
+    }
+}
 
 /// The rolling-resistance part of a contact law.
 pub trait RollingLaw: Copy + Send + Sync + 'static {
@@ -11,15 +47,16 @@ pub trait RollingLaw: Copy + Send + Sync + 'static {
     /// Whether the law keeps a rolling moment per contact (history column).
     const HISTORY: bool;
     /// Rolling-resistance torque [N·m] on the first body for the rolling part `w_roll` [rad/s]
-    /// of the relative spin, normal force `fn_` [N] and normal stiffness `kn` [N/m], effective
-    /// radius `r_eff` [m] and moment of inertia `i_eff` [kg·m²] over the step `dt` [s]; `hist`
-    /// is the contact's stored rolling moment [N·m] (already in the current tangent plane).
+    /// of the relative spin, normal force `fn_` [N], rolling spring `(k_r [N·m/rad], η_r [-])`
+    /// (stiffness and dashpot ratio, see [`RollingStiffness`]), effective radius `r_eff` [m]
+    /// and moment of inertia `i_eff` [kg·m²] over the step `dt` [s]; `hist` is the contact's
+    /// stored rolling moment [N·m] (already in the current tangent plane).
     #[allow(clippy::too_many_arguments)]
     fn torque<A: Linear>(
         &self,
         mu_r: f64,
         fn_: f64,
-        kn: f64,
+        spring: (f64, f64),
         r_eff: f64,
         w_roll: A,
         i_eff: f64,
@@ -40,7 +77,7 @@ impl RollingLaw for NoRolling {
         &self,
         _: f64,
         _: f64,
-        _: f64,
+        _: (f64, f64),
         _: f64,
         _: A,
         _: f64,
@@ -67,7 +104,7 @@ impl RollingLaw for ConstantTorque {
         &self,
         mu_r: f64,
         fn_: f64,
-        _kn: f64,
+        _spring: (f64, f64),
         r_eff: f64,
         w_roll: A,
         i_eff: f64,
@@ -90,10 +127,13 @@ pub const ROLLING_DAMPING_RATIO: f64 = 0.3;
 
 /// Elastic–plastic spring–dashpot rolling resistance (model C of Ai, Chen, Rotter & Ooi 2011,
 /// after Iwashita & Oda 1998): the rolling moment grows with the relative rolling rotation,
-/// `M ← M − k_r w_r Δt`, with `k_r = 2.25 k_n μ_r² R*²`, and is capped at `μ_r R* F_n` (full
-/// mobilisation, then it acts as the constant torque); below the cap a dashpot
-/// `−2 η_r √(I* k_r) w_r` damps the spring. It holds a sphere at rest elastically, without the
-/// creep of [`ConstantTorque`].
+/// `M ← M − k_r w_r Δt`, and is capped at `μ_r R* F_n` (full mobilisation, then it acts as the
+/// constant torque); below the cap a dashpot `−2 η_r √(I* k_r) w_r` damps the spring. It holds a
+/// sphere at rest elastically, without the creep of [`ConstantTorque`]. The stiffness rule and
+/// the dashpot ratio are per material pair ([`RollingStiffness`]): Ai et al.'s
+/// `k_r = 2.25 k_n μ_r² R*²` with `η_r = 0.3` by default, or LIGGGHTS' `epsd2`
+/// `k_r = k_t R*²` (LIGGGHTS 3.x documentation of `rolling_friction epsd2`), with no dashpot
+/// by default. Under a steady torque `M` below the cap the spring deflects by `M / k_r`.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct ElasticPlasticSpring;
 
@@ -105,7 +145,7 @@ impl RollingLaw for ElasticPlasticSpring {
         &self,
         mu_r: f64,
         fn_: f64,
-        kn: f64,
+        (kr, eta_r): (f64, f64),
         r_eff: f64,
         w_roll: A,
         i_eff: f64,
@@ -116,7 +156,6 @@ impl RollingLaw for ElasticPlasticSpring {
             *hist = A::zero();
             return A::zero();
         }
-        let kr = 2.25 * kn * mu_r * mu_r * r_eff * r_eff;
         let mut m = *hist - w_roll * (kr * dt);
         let cap = mu_r * r_eff * fn_;
         let m2 = m.norm2();
@@ -127,7 +166,10 @@ impl RollingLaw for ElasticPlasticSpring {
             return m;
         }
         *hist = m;
-        // elastic phase: viscous damping C_r = 2 η_r √(I* k_r), η_r = 0.3 (Ai et al. 2011)
-        m - w_roll * (2.0 * ROLLING_DAMPING_RATIO * (i_eff * kr).sqrt())
+        // elastic phase: viscous damping C_r = 2 η_r √(I* k_r) (Ai et al. 2011: η_r = 0.3)
+        if eta_r == 0.0 {
+            return m;
+        }
+        m - w_roll * (2.0 * eta_r * (i_eff * kr).sqrt())
     }
 }

@@ -159,4 +159,10 @@ pub struct PairOverride {
     /// ratchet effect on or off
     #[serde(default)]
     pub ratchet: Option<bool>,
+    /// stiffness rule of the elastic–plastic rolling spring
+    #[serde(default)]
+    pub rolling_stiffness: Option<crate::contact::RollingStiffness>,
+    /// dashpot ratio of the rolling spring [-]
+    #[serde(default)]
+    pub rolling_damping: Option<f64>,
 }

@@ -187,7 +187,8 @@ impl Region {
                 radius_top,
             } => {
                 // a disc of radius r with unit normal a reaches r √(1 − a_k²) along axis k
-                let reach = |r: f64| V3::from_fn(|k, _| r * (1.0 - axis[k] * axis[k]).max(0.0).sqrt());
+                let reach =
+                    |r: f64| V3::from_fn(|k, _| r * (1.0 - axis[k] * axis[k]).max(0.0).sqrt());
                 let top = base + axis * *length;
                 let (e0, e1) = (reach(*radius_base), reach(*radius_top));
                 ((base - e0).inf(&(top - e1)), (base + e0).sup(&(top + e1)))
@@ -245,7 +246,11 @@ impl Region {
             }
         }
         let measure = self.measure(dim);
-        c.packing_fraction = if measure > 0.0 { c.solid / measure } else { 0.0 };
+        c.packing_fraction = if measure > 0.0 {
+            c.solid / measure
+        } else {
+            0.0
+        };
         c
     }
 }
@@ -258,12 +263,42 @@ mod tests {
         let v = |x: f64, y: f64, z: f64| V3::new(x * h, y * h, z * h);
         let q = |a: V3, b: V3, c: V3, d: V3| [[a, b, c], [a, c, d]];
         let mut t = Vec::new();
-        t.extend(q(v(0., 0., 0.), v(0., 1., 0.), v(1., 1., 0.), v(1., 0., 0.)));
-        t.extend(q(v(0., 0., 1.), v(1., 0., 1.), v(1., 1., 1.), v(0., 1., 1.)));
-        t.extend(q(v(0., 0., 0.), v(1., 0., 0.), v(1., 0., 1.), v(0., 0., 1.)));
-        t.extend(q(v(0., 1., 0.), v(0., 1., 1.), v(1., 1., 1.), v(1., 1., 0.)));
-        t.extend(q(v(0., 0., 0.), v(0., 0., 1.), v(0., 1., 1.), v(0., 1., 0.)));
-        t.extend(q(v(1., 0., 0.), v(1., 1., 0.), v(1., 1., 1.), v(1., 0., 1.)));
+        t.extend(q(
+            v(0., 0., 0.),
+            v(0., 1., 0.),
+            v(1., 1., 0.),
+            v(1., 0., 0.),
+        ));
+        t.extend(q(
+            v(0., 0., 1.),
+            v(1., 0., 1.),
+            v(1., 1., 1.),
+            v(0., 1., 1.),
+        ));
+        t.extend(q(
+            v(0., 0., 0.),
+            v(1., 0., 0.),
+            v(1., 0., 1.),
+            v(0., 0., 1.),
+        ));
+        t.extend(q(
+            v(0., 1., 0.),
+            v(0., 1., 1.),
+            v(1., 1., 1.),
+            v(1., 1., 0.),
+        ));
+        t.extend(q(
+            v(0., 0., 0.),
+            v(0., 0., 1.),
+            v(0., 1., 1.),
+            v(0., 1., 0.),
+        ));
+        t.extend(q(
+            v(1., 0., 0.),
+            v(1., 1., 0.),
+            v(1., 1., 1.),
+            v(1., 0., 1.),
+        ));
         t
     }
 

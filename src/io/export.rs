@@ -78,7 +78,10 @@ pub fn write_state_csv(path: &Path, e: &StateExport) -> Result<(), OutputError> 
     );
     for i in 0..f.id.len() {
         let m = f.material[i] as usize;
-        let name = e.materials.get(m).map_or_else(|| m.to_string(), Clone::clone);
+        let name = e
+            .materials
+            .get(m)
+            .map_or_else(|| m.to_string(), Clone::clone);
         let mut row = vec![f.id[i].to_string()];
         for v in [f.position[i], f.velocity[i], f.angular_velocity[i]] {
             row.extend(v.iter().map(|&x| num(x)));

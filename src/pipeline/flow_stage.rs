@@ -113,11 +113,7 @@ impl<S: Space> World<S> {
             if member || gone[..through_planes].binary_search(&i).is_ok() {
                 continue;
             }
-            if let Some(k) = cfg
-                .deletes
-                .iter()
-                .position(|d| d.contains(p.position[i]))
-            {
+            if let Some(k) = cfg.deletes.iter().position(|d| d.contains(p.position[i])) {
                 fs.deleted[k].add(1, p.mass[i]);
                 gone.push(i);
             }

@@ -96,8 +96,8 @@ impl<S: Space> World<S> {
                     return None;
                 }
                 let j = s_new + (k - s_old);
-                let same_kind = std::mem::discriminant(&nw.prims[j].prim)
-                    == std::mem::discriminant(&pe.prim);
+                let same_kind =
+                    std::mem::discriminant(&nw.prims[j].prim) == std::mem::discriminant(&pe.prim);
                 same_kind.then_some(j as u32)
             })
             .collect();

@@ -151,10 +151,7 @@ impl StopRule {
             }
         }
         if let Some((k, plane, target)) = &self.crossed_mass {
-            let mass = sim
-                .plane_crossings()
-                .get(*k)
-                .map_or(0.0, |(_, mass)| *mass);
+            let mass = sim.plane_crossings().get(*k).map_or(0.0, |(_, mass)| *mass);
             if mass >= *target {
                 return Some(StopReason::CrossedMass {
                     plane: plane.clone(),

@@ -359,10 +359,132 @@ pub fn hertz_limits(pp: &PairParams, m_eff: f64, r_eff: f64, v: f64) -> (f64, f6
     (2.0 / (k / m_eff).sqrt(), tc)
 }
 
-/// Characteristic impact speed [m/s]: the largest particle speed plus the largest wall speed,
-/// or the free-fall speed √(2|g|H) over the height H the particles and walls span along gravity,
-/// whichever is larger.
+/// How [`impact_speed`] finds the characteristic impact speed of the Hertz estimates.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub enum ImpactSpeed {
+    /// the largest particle speed plus the largest wall speed, or the free-fall speed over the
+    /// height the particles and the upward-facing plane walls span, whichever is larger
+    #[default]
+    Planes,
+    /// the largest speed the scene can produce: `√(v_p² + 2|g|H) + v_w`, with `v_p` the largest
+    /// particle speed (pours count as particles at the top of their region with their initial
+    /// velocity), `H` the drop from the highest particle to the lowest point of any wall
+    /// (planes facing up, boxes, rectangles, cylinders, cones, discs, capsules, mesh triangles)
+    /// and `v_w` the largest speed of a wall or rigid body (energy conservation in free flight)
+    AllWalls,
+    /// a given speed [m/s]
+    Given(f64),
+}
+
+/// Lowest point [m] along the unit direction `dir` (gravity's) of the walls' bounded
+/// primitives and of their upward-facing planes (`−∞` without any).
+fn deepest_wall_point(walls: &crate::walls::WallSet, dir: nalgebra::Vector3<f64>) -> f64 {
+    use crate::walls::Prim;
+    let mut deepest = f64::NEG_INFINITY;
+    for pe in &walls.prims {
+        let Some(wall) = walls.walls.get(pe.wall as usize) else {
+            continue;
+        };
+        let pose = &wall.pose;
+        let rot = |v: nalgebra::Vector3<f64>| pose.rotation * v;
+        let h = match &pe.prim {
+            Prim::Plane { point, normal } => {
+                if rot(*normal).dot(&dir) < -0.5 {
+                    pose.to_world(*point).dot(&dir)
+                } else {
+                    continue;
+                }
+            }
+            Prim::Rect {
+                center,
+                u,
+                v,
+                half_u,
+                half_v,
+            } => {
+                pose.to_world(*center).dot(&dir)
+                    + rot(*u).dot(&dir).abs() * half_u
+                    + rot(*v).dot(&dir).abs() * half_v
+            }
+            Prim::Revolved {
+                origin, axis, a, b, ..
+            } => {
+                // a point (ρ, z) of the meridian reaches z (axis·dir) + ρ √(1 − (axis·dir)²)
+                let o = pose.to_world(*origin).dot(&dir);
+                let ad = rot(*axis).dot(&dir);
+                let across = (1.0 - ad * ad).max(0.0).sqrt();
+                let reach = |p: &[f64; 2]| o + p[1] * ad + p[0] * across;
+                reach(a).max(reach(b))
+            }
+            Prim::Capsule { a, b, radius } => {
+                pose.to_world(*a).dot(&dir).max(pose.to_world(*b).dot(&dir)) + radius
+            }
+            Prim::Triangle { mesh, tri } => {
+                let Some(m) = walls.meshes.get(*mesh as usize) else {
+                    continue;
+                };
+                let Some(t) = m.triangles.get(*tri as usize) else {
+                    continue;
+                };
+                t.iter()
+                    .filter_map(|&i| m.vertices.get(i as usize))
+                    .map(|&p| pose.to_world(p).dot(&dir))
+                    .fold(f64::NEG_INFINITY, f64::max)
+            }
+        };
+        if h.is_finite() {
+            deepest = deepest.max(h);
+        }
+    }
+    deepest
+}
+
+/// Characteristic impact speed [m/s] of the Hertz estimates, as `w.config.impact` asks (see
+/// [`ImpactSpeed`]).
 pub fn impact_speed<S: Space>(w: &World<S>) -> f64 {
+    match w.config.impact {
+        ImpactSpeed::Given(v) => v,
+        ImpactSpeed::Planes => impact_speed_planes(w),
+        ImpactSpeed::AllWalls => impact_speed_all_walls(w),
+    }
+}
+
+/// [`ImpactSpeed::AllWalls`].
+fn impact_speed_all_walls<S: Space>(w: &World<S>) -> f64 {
+    let p = &w.state.particles;
+    let vp = p
+        .velocity
+        .iter()
+        .map(|v| v.norm2().sqrt())
+        .fold(0.0, f64::max);
+    let mut vw = w.state.walls.max_speed();
+    if let Some(m) = &w.state.machine {
+        for b in (0..m.links.len()).filter_map(|i| m.body_state(i)) {
+            vw = vw.max(b.velocity.norm());
+        }
+    }
+    let g = w.config.gravity;
+    let gn = g.norm2().sqrt();
+    let mut fall2 = 0.0;
+    if gn > 0.0 && !p.is_empty() {
+        let dir = g * (1.0 / gn);
+        let top = p
+            .position
+            .iter()
+            .map(|x| x.inner(dir))
+            .fold(f64::INFINITY, f64::min);
+        let bottom = deepest_wall_point(&w.state.walls, S::to_3(dir));
+        if bottom > top {
+            fall2 = 2.0 * gn * (bottom - top);
+        }
+    }
+    (vp * vp + fall2).sqrt() + vw
+}
+
+/// [`ImpactSpeed::Planes`]: the largest particle speed plus the largest wall speed, or the
+/// free-fall speed √(2|g|H) over the height H the particles and the upward-facing plane walls
+/// span along gravity, whichever is larger.
+fn impact_speed_planes<S: Space>(w: &World<S>) -> f64 {
     let p = &w.state.particles;
     let vmax = p
         .velocity

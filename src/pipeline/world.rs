@@ -44,6 +44,9 @@ pub struct SimConfig<S: Space> {
     pub guard: GuardConfig,
     /// threads of the parallel stages (1: serial); results are bit-identical for a given count
     pub threads: usize,
+    /// how the critical step finds the characteristic impact speed of Hertz contacts
+    #[serde(default)]
+    pub impact: crate::pipeline::ImpactSpeed,
 }
 
 /// Everything that evolves in time; what a checkpoint stores.

@@ -125,12 +125,72 @@ impl Scene {
         Ok((kn, ks))
     }
 
-    /// The `[[pairs]]` overrides, checked.
+    /// The rolling spring's stiffness rule and dashpot ratio of a `[contact]` or `[[pairs]]`
+    /// entry (`key` names its `rolling_stiffness`), checked: only with the elastic–plastic
+    /// spring.
+    fn rolling_spring(
+        &self,
+        key: &str,
+        rule: Option<&str>,
+        damping: Option<f64>,
+    ) -> Result<(Option<crate::contact::RollingStiffness>, Option<f64>), SceneError> {
+        use crate::contact::RollingStiffness;
+        if (rule.is_some() || damping.is_some())
+            && self.file.contact.rolling.as_deref() != Some("elastic_plastic_spring")
+        {
+            return Err(self.err(
+                key,
+                "rolling_stiffness and rolling_damping belong to contact.rolling = \"elastic_plastic_spring\"",
+            ));
+        }
+        let rule = match rule {
+            None => None,
+            Some("ai2011") => Some(RollingStiffness::Ai2011),
+            Some("epsd2") => Some(RollingStiffness::Epsd2),
+            Some(o) => {
+                return Err(self.err(
+                    key,
+                    format!("must be \"ai2011\" or \"epsd2\" (got \"{o}\")"),
+                ));
+            }
+        };
+        let damping = match damping {
+            Some(d) => {
+                let dk = key.replace("rolling_stiffness", "rolling_damping");
+                Some(self.range(&dk, d, 0.0, f64::MAX, "[0, ∞)")?)
+            }
+            None => None,
+        };
+        Ok((rule, damping))
+    }
+
+    /// The `[[pairs]]` overrides, checked; the `[contact]` rolling-spring values come first,
+    /// for every pair of materials, so a `[[pairs]]` entry wins.
     pub(super) fn pair_overrides(
         &self,
         mats: &MaterialSet,
     ) -> Result<Vec<PairOverride>, SceneError> {
         let mut overrides = Vec::new();
+        let c = &self.file.contact;
+        let (rule, damping) = self.rolling_spring(
+            "contact.rolling_stiffness",
+            c.rolling_stiffness.as_deref(),
+            c.rolling_damping,
+        )?;
+        if rule.is_some() || damping.is_some() {
+            let n = mats.len() as u16;
+            for a in 0..n {
+                for b in a..n {
+                    overrides.push(PairOverride {
+                        a: crate::data::MaterialId(a),
+                        b: crate::data::MaterialId(b),
+                        rolling_stiffness: rule,
+                        rolling_damping: damping,
+                        ..PairOverride::default()
+                    });
+                }
+            }
+        }
         for (i, p) in self.file.pairs.iter().enumerate() {
             let k = |s: &str| format!("pairs[{i}].{s}");
             let a = self.material_id(mats, &k("materials"), &p.materials[0])?;
@@ -161,9 +221,16 @@ impl Scene {
             if let Some(c) = p.surface_tension {
                 self.range(&k("surface_tension"), c, 0.0, f64::MAX, "[0, ∞) N/m")?;
             }
+            let (rolling_stiffness, rolling_damping) = self.rolling_spring(
+                &k("rolling_stiffness"),
+                p.rolling_stiffness.as_deref(),
+                p.rolling_damping,
+            )?;
             overrides.push(PairOverride {
                 a,
                 b,
+                rolling_stiffness,
+                rolling_damping,
                 restitution: p.restitution,
                 friction: p.friction,
                 cohesion: p.cohesion,

@@ -29,10 +29,10 @@ pub use region::{BoxRegion, ConeRegion, CylinderRegion, MeshRegion, RegionSectio
 mod stop;
 pub use state::StateParticles;
 mod walls;
-pub use stop::StopSection;
 use crate::pipeline::World;
 pub use flow::{DeleteSection, InsertSection, MeasureSection};
 use serde::Deserialize;
+pub use stop::StopSection;
 
 /// Without `simulation.skin`, the neighbour list's skin is this fraction of the smallest radius
 /// of the particles and of those the sources pour [-] (LAMMPS' and LIGGGHTS' `neighbor` skins
@@ -174,6 +174,12 @@ pub struct SimulationSection {
     pub sort_particles: bool,
     /// threads of the contact loop (default 1); a run is bit-identical for a given count
     pub threads: Option<u32>,
+    /// characteristic impact speed of the Hertz time-step estimate: "planes" (particle and
+    /// wall speeds, or free fall down to the lowest upward-facing plane wall), "all_walls"
+    /// (free fall from the particles and pouring regions to the lowest point of any wall, with
+    /// the initial speed added in energy; the default in a scene with `[[inserts]]`) or a
+    /// speed [m/s]
+    pub impact_speed: Option<toml::Value>,
 }
 
 /// `[domain]`
@@ -208,6 +214,12 @@ pub struct ContactSection {
     pub beta: Option<f64>,
     /// rolling resistance: "none" (default), "constant_torque" or "elastic_plastic_spring"
     pub rolling: Option<String>,
+    /// stiffness rule of the elastic–plastic rolling spring for every pair: "ai2011"
+    /// (default, `k_r = 2.25 k_n μ_r² R*²`) or "epsd2" (LIGGGHTS, `k_r = k_t R*²`)
+    pub rolling_stiffness: Option<String>,
+    /// dashpot ratio η_r of the rolling spring for every pair [-] (default 0.3 with "ai2011",
+    /// 0 with "epsd2")
+    pub rolling_damping: Option<f64>,
     /// adhesion: "auto" (default: on when a material or pair is cohesive or wet), "none" or
     /// "wet_cohesive" (on even with all-zero values)
     pub adhesion: Option<String>,
@@ -298,6 +310,10 @@ pub struct PairSection {
     pub surface_tension: Option<f64>,
     /// ratchet effect
     pub ratchet: Option<bool>,
+    /// stiffness rule of the pair's rolling spring: "ai2011" or "epsd2"
+    pub rolling_stiffness: Option<String>,
+    /// dashpot ratio of the pair's rolling spring [-]
+    pub rolling_damping: Option<f64>,
 }
 
 /// One particle of an explicit list.

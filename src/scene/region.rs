@@ -237,7 +237,10 @@ impl Scene {
                 Region::mesh(tris).ok_or_else(|| {
                     self.err(
                         rk("file"),
-                        format!("{}: the mesh encloses no volume (it must be closed)", path.display()),
+                        format!(
+                            "{}: the mesh encloses no volume (it must be closed)",
+                            path.display()
+                        ),
                     )
                 })?
             }

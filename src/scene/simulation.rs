@@ -11,6 +11,30 @@ use crate::pipeline::{
 use crate::pipeline::{GuardConfig, Integrator, SimConfig, World};
 
 impl Scene {
+    /// `simulation.impact_speed`: "planes", "all_walls" or a speed [m/s]; default
+    /// "all_walls" in a scene that pours (`[[inserts]]`), "planes" otherwise.
+    pub(super) fn impact_speed(&self) -> Result<crate::pipeline::ImpactSpeed, SceneError> {
+        use crate::pipeline::ImpactSpeed;
+        let f = &self.file;
+        let key = "simulation.impact_speed";
+        Ok(match &f.simulation.impact_speed {
+            None if f.inserts.is_empty() => ImpactSpeed::Planes,
+            None => ImpactSpeed::AllWalls,
+            Some(toml::Value::String(s)) if s == "planes" => ImpactSpeed::Planes,
+            Some(toml::Value::String(s)) if s == "all_walls" => ImpactSpeed::AllWalls,
+            Some(toml::Value::Float(v)) => ImpactSpeed::Given(self.positive(key, *v, "m/s")?),
+            Some(toml::Value::Integer(v)) => {
+                ImpactSpeed::Given(self.positive(key, *v as f64, "m/s")?)
+            }
+            Some(other) => {
+                return Err(self.err(
+                    key,
+                    format!("expected \"planes\", \"all_walls\" or a speed in m/s (got {other})"),
+                ));
+            }
+        })
+    }
+
     /// `[output]`: the intervals [s], when given, must be positive.
     pub(super) fn check_output_intervals(&self) -> Result<(), SceneError> {
         let f = &self.file;
@@ -92,6 +116,7 @@ impl Scene {
                 Some(t) => t as usize,
                 None => 1,
             },
+            impact: self.impact_speed()?,
         };
         Ok(config)
     }

@@ -69,9 +69,10 @@ impl Scene {
             if n == 0 {
                 return Err(self.err("stop.left_at_least", "must be ≥ 1 (got 0)"));
             }
-            rule.left_at_least = Some(i64::try_from(n).map_err(|_| {
-                self.err("stop.left_at_least", format!("too large (got {n})"))
-            })?);
+            rule.left_at_least = Some(
+                i64::try_from(n)
+                    .map_err(|_| self.err("stop.left_at_least", format!("too large (got {n})")))?,
+            );
         }
         match (&s.plane, s.crossed_mass) {
             (None, None) => {}

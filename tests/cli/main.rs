@@ -968,7 +968,7 @@ fn silo_fill_then_discharge_from_its_state_runs_from_the_cli() {
         &silo_scene(
             "discharge",
             &[
-                ("crossed_mass = 0.2 ", "crossed_mass = 0.02 "),
+                ("crossed_mass = 0.2 ", "crossed_mass = 0.005 "),
                 ("vtk_interval = 0.05\n", ""),
             ],
         ),
@@ -989,7 +989,10 @@ fn silo_fill_then_discharge_from_its_state_runs_from_the_cli() {
     // reported; the silo wall keeps its history
     let err = stderr(&o);
     assert!(err.contains("were dropped"), "{err}");
-    let line = out.lines().find(|l| l.starts_with("state:")).expect("state line");
+    let line = out
+        .lines()
+        .find(|l| l.starts_with("state:"))
+        .expect("state line");
     assert!(!line.contains(" 0 particle–wall"), "{line}");
     assert!(
         out.contains("stopped by: ") && out.contains("through plane \"orifice\""),
@@ -1008,7 +1011,11 @@ fn silo_fill_then_discharge_from_its_state_runs_from_the_cli() {
     );
     let o = demeter(&["check".as_ref(), with_file.as_os_str()]);
     assert!(o.status.success(), "{}", stderr(&o));
-    assert!(stdout(&o).contains("state: 300 particles"), "{}", stdout(&o));
+    assert!(
+        stdout(&o).contains("state: 300 particles"),
+        "{}",
+        stdout(&o)
+    );
 }
 
 /// A wall-less scene of two particles with known velocities and spins and no gravity.
@@ -1081,7 +1088,11 @@ fn export_writes_a_checkpoint_as_csv_and_vtk() {
             vtp.as_os_str(),
         ]);
         assert!(o.status.success(), "{}", stderr(&o));
-        assert!(stdout(&o).contains("exported 2 particles"), "{}", stdout(&o));
+        assert!(
+            stdout(&o).contains("exported 2 particles"),
+            "{}",
+            stdout(&o)
+        );
         let text = std::fs::read_to_string(&csv).expect("csv");
         let mut lines = text.lines();
         assert_eq!(

@@ -237,7 +237,11 @@ fn packing_fraction_measured_in_each_region_kind_matches_a_simple_cubic_lattice(
         let c = region.contents(3, pts.iter().copied());
         // boundary error of counting by centres ~ (surface/volume) × spacing, here < 2 %
         let err = c.packing_fraction / (PI / 6.0) - 1.0;
-        assert!(err.abs() < 0.02, "{name}: φ = {} ({err:+.4})", c.packing_fraction);
+        assert!(
+            err.abs() < 0.02,
+            "{name}: φ = {} ({err:+.4})",
+            c.packing_fraction
+        );
         assert_eq!(c.mass, c.count as f64);
     }
 }
@@ -272,17 +276,31 @@ normal = [0.0, 0.0, 1.0]
     let s = Scene::from_str(&text, "pour.toml").expect("parses");
     let mut sim = s.build().expect("builds");
     let steps = (0.3 / sim.dt()).round() as u64;
-    sim.run_steps(steps).expect("runs");
-    let f = sim.frame();
-    assert!(f.id.len() >= 35, "{} poured", f.id.len());
+    // where each bead first touches the floor (grains that then roll off after hitting a
+    // neighbour have landed already)
+    let mut landed = std::collections::BTreeMap::new();
+    for _ in 0..steps {
+        sim.step().expect("runs");
+        let f = sim.frame();
+        for (k, p) in f.position.iter().enumerate() {
+            if p[2] <= 1.05 * rp {
+                landed
+                    .entry(f.id[k])
+                    .or_insert((p[0] * p[0] + p[1] * p[1]).sqrt());
+            }
+        }
+    }
+    let poured = sim.particle_count();
+    assert!(poured >= 35, "{poured} poured");
+    assert_eq!(landed.len(), poured, "every bead landed");
     let mut rho_max: f64 = 0.0;
-    for (p, v) in f.position.iter().zip(&f.velocity) {
-        let rho = (p[0] * p[0] + p[1] * p[1]).sqrt();
+    for (&id, &rho) in &landed {
         rho_max = rho_max.max(rho);
-        assert!(p[2] < 0.01, "landed: z = {}", p[2]);
-        assert!(v[2].abs() < 0.1, "at rest on the floor: vz = {}", v[2]);
         // inside the disc's footprint, up to one radius of spreading on impact
-        assert!(rho <= radius + rp, "ρ = {rho} beyond the disc");
+        assert!(
+            rho <= radius + rp,
+            "bead {id} landed at ρ = {rho}, beyond the disc"
+        );
     }
     // the pour used the disc, not only its centre
     assert!(rho_max > 0.7 * radius, "ρ_max = {rho_max}");
@@ -310,7 +328,10 @@ region = { kind = "sphere", center = [0.0, 0.0, 0.0], radius = 0.01 }
     let dt = sim.dt();
     let t = (2.0 * 0.04 / 9.81f64).sqrt() / dt;
     let n = t.ceil() as u64;
-    assert!(t.fract() > 1e-3 && t.fract() < 1.0 - 1e-3, "not at a step boundary");
+    assert!(
+        t.fract() > 1e-3 && t.fract() < 1.0 - 1e-3,
+        "not at a step boundary"
+    );
     sim.run_steps(n - 1).expect("runs");
     assert_eq!(sim.particle_count(), 1, "still there at step {}", n - 1);
     sim.step().expect("step");
@@ -339,5 +360,8 @@ region = { kind = "sphere", center = [0.0, 0.0, 0.0], radius = 0.05 }
         .build()
         .expect_err("both given")
         .to_string();
-    assert!(e.contains("both.toml") && e.contains("particles[0].region"), "{e}");
+    assert!(
+        e.contains("both.toml") && e.contains("particles[0].region"),
+        "{e}"
+    );
 }

@@ -56,7 +56,10 @@ fn first_step(f: impl Fn(f64) -> f64) -> u64 {
     }
     // the root lies in (n − 1, n), at least 1e-4 of a step from either end
     let n_f = n as f64;
-    assert!(f(n_f - 1.0 + 1e-4) < 0.0 && f(n_f - 1e-4) > 0.0, "root near step {n}");
+    assert!(
+        f(n_f - 1.0 + 1e-4) < 0.0 && f(n_f - 1e-4) > 0.0,
+        "root near step {n}"
+    );
     n
 }
 
@@ -109,7 +112,10 @@ min_time = 0.01005
 "#,
     );
     let (reason, step) = run(&s);
-    assert!(matches!(reason, StopReason::KineticEnergy { .. }), "{reason}");
+    assert!(
+        matches!(reason, StopReason::KineticEnergy { .. }),
+        "{reason}"
+    );
     assert_eq!(step, 101);
 }
 
