@@ -3,6 +3,9 @@
 //! * `demeter run [SCENE] [--out DIR] [--resume CKPT] [--quiet]` runs a scene (the embedded
 //!   default scene without SCENE), writing VTK frames, `energy.csv`, checkpoints and
 //!   `final.ckpt` into the output folder.
+//!   `--from CKPT` starts the scene from the particles and contact history of any run's
+//!   checkpoint; a `[stop]` condition may end the run before its duration.
+//! * `demeter export CKPT [--csv FILE] [--vtk FILE]` writes the particles of a checkpoint.
 //! * `demeter check SCENE` validates a scene and prints its model summary and time step.
 //! * `demeter bench [--n N] [--steps S] [--cache PATH] [--threads T]` runs the reference
 //!   benchmark; `demeter bench --scene FILE` times a scene with the same measurement.

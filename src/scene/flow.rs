@@ -7,6 +7,9 @@
 //! material = "grain"
 //! min = [0.0, 0.0, 0.3]          # region the particles appear in [m]
 //! max = [0.1, 0.1, 0.4]
+//! # or region = { kind = "cylinder", base = [0.05, 0.05, 0.3], axis = [0.0, 0.0, 0.1], radius = 0.04 }
+//! # (box, cylinder, cone, sphere or a closed mesh; see `src/scene/region.rs`): each particle
+//! # is placed wholly inside
 //! radius = 0.002                 # or radius_range = [a, b], or distribution = { ... }
 //! rate = 2000.0                  # particles/s (or mass_rate [kg/s])
 //! velocity = [0.0, 0.0, -0.5]    # [m/s]
@@ -19,6 +22,8 @@
 //! name = "bin"
 //! min = [-1.0, -1.0, -1.0]
 //! max = [1.0, 1.0, -0.1]
+//! # or region = { kind = "sphere", center = [0.0, 0.0, -0.5], radius = 0.2 }: a particle is
+//! # deleted when its centre enters
 //!
 //! [[measure]]
 //! name = "orifice"

@@ -249,7 +249,7 @@ fn packing_fraction_measured_in_each_region_kind_matches_a_simple_cubic_lattice(
 #[test]
 fn a_pour_through_a_disc_region_lands_within_the_disc() {
     // a disc region 30 mm across, 4.4 mm thick, 0.1 m above a floor, pouring 2 mm beads at
-    // rest: they fall straight down and settle inside the disc's footprint
+    // rest: they fall straight down onto the floor within the disc's footprint
     let (radius, rp) = (0.015, 0.001);
     let text = scene(
         &format!(
@@ -276,14 +276,15 @@ normal = [0.0, 0.0, 1.0]
     let s = Scene::from_str(&text, "pour.toml").expect("parses");
     let mut sim = s.build().expect("builds");
     let steps = (0.3 / sim.dt()).round() as u64;
-    // where each bead first touches the floor (grains that then roll off after hitting a
-    // neighbour have landed already)
+    // where each bead comes down to 10 radii above the floor: it fell straight from its
+    // place in the disc region (no bead or wall is above that height), so its (x, y) is the
+    // one the pour gave it and its landing point on the floor
     let mut landed = std::collections::BTreeMap::new();
     for _ in 0..steps {
         sim.step().expect("runs");
         let f = sim.frame();
         for (k, p) in f.position.iter().enumerate() {
-            if p[2] <= 1.05 * rp {
+            if p[2] <= 10.0 * rp {
                 landed
                     .entry(f.id[k])
                     .or_insert((p[0] * p[0] + p[1] * p[1]).sqrt());
@@ -292,14 +293,14 @@ normal = [0.0, 0.0, 1.0]
     }
     let poured = sim.particle_count();
     assert!(poured >= 35, "{poured} poured");
-    assert_eq!(landed.len(), poured, "every bead landed");
+    assert_eq!(landed.len(), poured, "every bead came down");
     let mut rho_max: f64 = 0.0;
     for (&id, &rho) in &landed {
         rho_max = rho_max.max(rho);
-        // inside the disc's footprint, up to one radius of spreading on impact
+        // wholly inside the disc: the centre within R − r of the axis
         assert!(
-            rho <= radius + rp,
-            "bead {id} landed at ρ = {rho}, beyond the disc"
+            rho <= radius - rp + 1e-12,
+            "bead {id} at ρ = {rho}, beyond the disc"
         );
     }
     // the pour used the disc, not only its centre
