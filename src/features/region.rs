@@ -111,7 +111,7 @@ impl Region {
             }
         }
         let scale = (hi - lo).norm();
-        if !(v.abs() > 1e-12 * scale.powi(3)) {
+        if v.is_nan() || v.abs() <= 1e-12 * scale.powi(3) {
             return None;
         }
         Some(Region::Mesh {

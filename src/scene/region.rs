@@ -169,7 +169,7 @@ impl Scene {
         let axis = |key: String, v: &[f64]| -> Result<(Vector3<f64>, f64), SceneError> {
             let a = self.point3::<S>(&key, v)?;
             let l = a.norm();
-            if !(l > 0.0) {
+            if l.is_nan() || l <= 0.0 {
                 return Err(self.err(key, "must not be the zero vector"));
             }
             Ok((a / l, l))

@@ -968,7 +968,7 @@ fn silo_fill_then_discharge_from_its_state_runs_from_the_cli() {
         &silo_scene(
             "discharge",
             &[
-                ("crossed_mass = 0.2 ", "crossed_mass = 0.005 "),
+                ("crossed_mass = 0.15 ", "crossed_mass = 0.005 "),
                 ("vtk_interval = 0.05\n", ""),
             ],
         ),
@@ -1017,6 +1017,9 @@ fn silo_fill_then_discharge_from_its_state_runs_from_the_cli() {
         stdout(&o)
     );
 }
+
+/// A particle's start position [m], velocity [m/s], spin [rad/s] and radius [m].
+type Drift = ([f64; 3], [f64; 3], [f64; 3], f64);
 
 /// A wall-less scene of two particles with known velocities and spins and no gravity.
 fn drift_scene(dim: u8) -> String {
@@ -1105,7 +1108,7 @@ fn export_writes_a_checkpoint_as_csv_and_vtk() {
         assert_eq!(rows.len(), 2);
         let t = 0.01;
         // (x0, v, ω, radius) of each particle in 3-D components; a free particle drifts
-        let want: [([f64; 3], [f64; 3], [f64; 3], f64); 2] = if dim == 3 {
+        let want: [Drift; 2] = if dim == 3 {
             [
                 ([0.0; 3], [1.0, -2.0, 0.5], [3.0, 0.0, -1.0], 0.01),
                 ([0.5; 3], [0.0, 0.25, 0.0], [0.0, 2.0, 0.0], 0.02),
