@@ -111,6 +111,17 @@ pub struct FlowConfig<S: Space> {
     pub deletes: Vec<DeleteSpec<S>>,
     /// measurement planes (at most 32)
     pub planes: Vec<PlaneSpec<S>>,
+    /// measurement regions (outputs only; no state)
+    pub regions: Vec<RegionProbe>,
+}
+
+/// A measurement region: the particles whose centre lies in it, for outputs.
+#[derive(Clone, Debug)]
+pub struct RegionProbe {
+    /// name for outputs
+    pub name: String,
+    /// the region
+    pub region: crate::features::Region,
 }
 
 impl<S: Space> Default for FlowConfig<S> {
@@ -119,6 +130,7 @@ impl<S: Space> Default for FlowConfig<S> {
             inserts: Vec::new(),
             deletes: Vec::new(),
             planes: Vec::new(),
+            regions: Vec::new(),
         }
     }
 }
@@ -126,7 +138,10 @@ impl<S: Space> Default for FlowConfig<S> {
 impl<S: Space> FlowConfig<S> {
     /// True when the scene has no flow feature (the step then skips the flow stage).
     pub fn is_empty(&self) -> bool {
-        self.inserts.is_empty() && self.deletes.is_empty() && self.planes.is_empty()
+        self.inserts.is_empty()
+            && self.deletes.is_empty()
+            && self.planes.is_empty()
+            && self.regions.is_empty()
     }
 }
 

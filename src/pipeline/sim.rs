@@ -510,9 +510,24 @@ impl Simulation {
                 out.push((format!("{}_crossed_count", s.name), t.count as f64));
                 out.push((format!("{}_crossed_mass_kg", s.name), t.mass));
             }
+            for s in &cfg.regions {
+                let c = region_contents(w, &s.region);
+                out.push((format!("{}_count", s.name), c.count as f64));
+                out.push((format!("{}_mass_kg", s.name), c.mass));
+                out.push((format!("{}_packing_fraction", s.name), c.packing_fraction));
+            }
             out
         }
         dispatch!(self, w => get(w))
+    }
+
+    /// What of the particles lies in `region` (by centre): count, mass [kg], solid volume
+    /// [m³] (2-D: area [m²]) and packing fraction [-] (see [`crate::features::Region`]).
+    pub fn region_contents(
+        &self,
+        region: &crate::features::Region,
+    ) -> crate::features::RegionContents {
+        dispatch!(self, w => region_contents(w, region))
     }
 
     /// Largest and mean x of the particle centres [m] (the runout front on a decline that
@@ -698,6 +713,25 @@ pub fn read_checkpoint_state(input: &mut impl Read) -> Result<CheckpointState, C
             .map_err(format),
         d => Err(CheckpointError::Format(format!("dimension {d}"))),
     }
+}
+
+/// [`Simulation::region_contents`] of a world.
+fn region_contents<S: Space>(
+    w: &World<S>,
+    region: &crate::features::Region,
+) -> crate::features::RegionContents {
+    let p = &w.state.particles;
+    let solid = |r: f64| {
+        if S::DIM == 3 {
+            4.0 / 3.0 * std::f64::consts::PI * r * r * r
+        } else {
+            std::f64::consts::PI * r * r
+        }
+    };
+    region.contents(
+        S::DIM,
+        (0..p.len()).map(|i| (S::to_3(p.position[i]), p.mass[i], solid(p.radius[i]))),
+    )
 }
 
 fn to3(v: nalgebra::Vector3<f64>) -> [f64; 3] {

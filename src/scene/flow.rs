@@ -31,6 +31,10 @@
 //! normal = [0.0, 0.0, -1.0]     # crossings along the normal count positive
 //! radius = 0.05                  # only within this distance of the point (optional)
 //! remove = true                  # an outlet: what crosses leaves the model
+//!
+//! [[measure]]                    # a measurement region instead of a plane: energy.csv gets
+//! name = "core"                  # core_count, core_mass_kg, core_packing_fraction
+//! region = { kind = "cylinder", base = [0.0, 0.0, 0.0], axis = [0.0, 0.0, 0.05], radius = 0.02 }
 //! ```
 
 use super::Scene;
@@ -90,16 +94,19 @@ pub struct DeleteSection {
     pub region: Option<super::RegionSection>,
 }
 
-/// `[[measure]]`: a measurement plane.
+/// `[[measure]]`: a measurement plane, or with `region` a measurement region.
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MeasureSection {
     /// name for outputs
     pub name: Option<String>,
     /// a point of the plane [m]
-    pub point: Vec<f64>,
+    pub point: Option<Vec<f64>>,
     /// normal: crossings along it count positive
-    pub normal: Vec<f64>,
+    pub normal: Option<Vec<f64>>,
+    /// a region whose particles (by centre) are counted, weighed and whose packing fraction
+    /// is reported, instead of a plane
+    pub region: Option<super::RegionSection>,
     /// only crossings within this distance of `point` count [m]
     pub radius: Option<f64>,
     /// an outlet: what crosses along the normal leaves the model
@@ -129,12 +136,36 @@ impl Scene {
                 region: (!r.is_box).then_some(r.region),
             });
         }
-        if f.measure.len() > 32 {
+        if f.measure.iter().filter(|m| m.region.is_none()).count() > 32 {
             return Err(self.err("measure", "at most 32 measurement planes"));
         }
         for (i, s) in f.measure.iter().enumerate() {
             let k = |x: &str| format!("measure[{i}].{x}");
-            let n = self.vector::<S>(&k("normal"), &s.normal)?;
+            if s.region.is_some() {
+                if s.point.is_some()
+                    || s.normal.is_some()
+                    || s.radius.is_some()
+                    || s.remove.is_some()
+                {
+                    return Err(self.err(
+                        k("region"),
+                        "a measurement region takes no point, normal, radius or remove",
+                    ));
+                }
+                let r = self.region_of::<S>(&k(""), &None, &None, &s.region)?;
+                cfg.regions.push(crate::features::RegionProbe {
+                    name: s.name.clone().unwrap_or(format!("region{i}")),
+                    region: r.region,
+                });
+                continue;
+            }
+            let (Some(point), Some(normal)) = (&s.point, &s.normal) else {
+                return Err(self.err(
+                    k(if s.point.is_none() { "point" } else { "normal" }),
+                    "missing: a measurement plane needs point and normal (or give region)",
+                ));
+            };
+            let n = self.vector::<S>(&k("normal"), normal)?;
             if n.norm2() == 0.0 {
                 return Err(self.err(k("normal"), "must not be the zero vector"));
             }
@@ -144,7 +175,7 @@ impl Scene {
             };
             cfg.planes.push(PlaneSpec {
                 name: s.name.clone().unwrap_or(format!("plane{i}")),
-                point: self.vector::<S>(&k("point"), &s.point)?,
+                point: self.vector::<S>(&k("point"), point)?,
                 normal: n * (1.0 / n.norm2().sqrt()),
                 radius,
                 remove: s.remove.unwrap_or(false),

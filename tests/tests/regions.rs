@@ -366,3 +366,42 @@ region = { kind = "sphere", center = [0.0, 0.0, 0.0], radius = 0.05 }
         "{e}"
     );
 }
+
+#[test]
+fn a_measurement_region_reports_the_packing_fraction_of_a_lattice_in_energy_columns() {
+    // simple cubic lattice of 1 mm beads (spacing 2 mm): φ = π/6 in any region well inside
+    let text = scene(
+        r#"
+[[particles]]
+kind = "lattice"
+material = "glass"
+radius = 0.001
+origin = [0.001, 0.001, 0.001]
+count = [30, 30, 30]
+
+[[measure]]
+name = "core"
+region = { kind = "cylinder", base = [0.03, 0.03, 0.01], axis = [0.0, 0.0, 0.04], radius = 0.02 }
+"#,
+        0.0,
+    );
+    let sim = Scene::from_str(&text, "measure.toml")
+        .expect("parses")
+        .build()
+        .expect("builds");
+    let cols = sim.flow_columns();
+    let get = |n: &str| {
+        cols.iter()
+            .find(|(k, _)| k == n)
+            .map(|(_, v)| *v)
+            .unwrap_or_else(|| panic!("no column {n}: {cols:?}"))
+    };
+    let phi = get("core_packing_fraction");
+    assert!((phi / (PI / 6.0) - 1.0).abs() < 0.02, "φ = {phi}");
+    let count = get("core_count");
+    let m = 2500.0 * 4.0 / 3.0 * PI * 1e-9;
+    assert!((get("core_mass_kg") / (count * m) - 1.0).abs() < 1e-12);
+    // about π R² L / a³ centres
+    let expect = PI * 0.02 * 0.02 * 0.04 / 0.002f64.powi(3);
+    assert!((count / expect - 1.0).abs() < 0.02, "{count} vs {expect}");
+}
