@@ -222,3 +222,22 @@ fn a_state_group_beside_another_group_is_refused() {
     assert!(e.contains("particles[1].kind") && e.contains("only"), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_state_of_another_contact_law_is_refused_naming_the_file() {
+    let dir = temp("law");
+    let (_, ckpt) = half_run(&dir);
+    // without the rolling spring the scene keeps no rolling history
+    let text = scene_text(&state_group(&ckpt, "reset"), BOX, "glass").replacen(
+        "rolling = \"elastic_plastic_spring\"\n",
+        "",
+        1,
+    );
+    let b = Scene::from_str(&text, "b.toml").expect("parses");
+    let e = b.build().expect_err("other history").to_string();
+    assert!(
+        e.contains("b.toml") && e.contains("particles[0].file") && e.contains("contact law"),
+        "{e}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
