@@ -10,6 +10,34 @@ use crate::pipeline::{
 };
 use crate::pipeline::{GuardConfig, Integrator, SimConfig, World};
 
+/// The highest centre [m] (against `gravity`) of a sphere of radius `r` [m] wholly inside
+/// `region` above the middle of its bounding box [`lo`, `hi`] (bisection along the vertical;
+/// the middle itself when the sphere does not fit there or without gravity).
+fn top_of_region<S: Space>(
+    region: &crate::features::Region,
+    (lo, hi): (S::V, S::V),
+    r: f64,
+    gravity: S::V,
+) -> S::V {
+    let mid = (lo + hi) * 0.5;
+    let g = gravity.norm2().sqrt();
+    let c = S::to_3(mid);
+    if g == 0.0 || !region.contains_sphere(c, r) {
+        return mid;
+    }
+    let up = gravity * (-1.0 / g);
+    let (mut a, mut b) = (0.0, (hi - lo).norm2().sqrt());
+    for _ in 0..60 {
+        let t = 0.5 * (a + b);
+        if region.contains_sphere(S::to_3(mid + up * t), r) {
+            a = t;
+        } else {
+            b = t;
+        }
+    }
+    mid + up * a
+}
+
 impl Scene {
     /// `simulation.impact_speed`: "planes", "all_walls" or a speed [m/s]; default
     /// "all_walls" in a scene that pours (`[[inserts]]`), "planes" otherwise.
@@ -131,8 +159,16 @@ impl Scene {
             for spec in &world.flow.inserts {
                 let (r0, _) = spec.sizes.bounds();
                 let (m, inertia) = mass_and_inertia(S::DIM, r0, spec.density, spec.thickness);
+                // a box's upper corner; the highest place inside any other region (its
+                // bounding box's corner may lie outside it, even inside a wall)
+                let position = match &spec.region {
+                    None => spec.max,
+                    Some(region) => {
+                        top_of_region::<S>(region, (spec.min, spec.max), r0, world.config.gravity)
+                    }
+                };
                 probe.state.particles.push(ParticleDesc {
-                    position: spec.max,
+                    position,
                     velocity: spec.velocity,
                     angular_velocity: S::A::zero(),
                     radius: r0,

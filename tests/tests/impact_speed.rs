@@ -129,3 +129,23 @@ fn the_plane_only_estimate_misses_a_disc_and_gives_a_longer_step() {
     let (v_given, _) = impact(&pour_onto(disc, "impact_speed = 2.5"));
     assert_eq!(v_given, 2.5);
 }
+
+#[test]
+fn a_pour_from_a_cylinder_region_in_a_silo_is_probed_at_the_top_of_the_region() {
+    // the spout region (radius 30 mm, z 0.10–0.12 m) sits in a silo of radius 40 mm: its
+    // bounding box's corner (ρ = 42 mm) lies inside the silo wall, so the probe of the pour
+    // goes to the highest place inside the region instead, z = 0.12 − r
+    let text = pour_onto(WALLS[4].1, "")
+        .replace(
+            "min = [-0.01, -0.01, 0.1]\nmax = [0.01, 0.01, 0.12]",
+            "region = { kind = \"cylinder\", base = [0.0, 0.0, 0.1], axis = [0.0, 0.0, 0.02], radius = 0.03 }",
+        );
+    assert!(text.contains("kind = \"cylinder\", base = [0.0, 0.0, 0.1]"));
+    let s = Scene::from_str(&text, "silo.toml").expect("parses");
+    let (_, info) = s.build_with_info().expect("builds");
+    let want = (V0 * V0 + 2.0 * 9.81 * (TOP - 0.002)).sqrt();
+    let v = info.critical.impact_speed.expect("Hertz");
+    assert!((v / want - 1.0).abs() < 1e-9, "{v} vs {want}");
+    // no phantom contact of the probe with the silo wall in the estimate
+    assert_eq!(info.critical.contacts, 0, "{}", info.critical);
+}
