@@ -179,10 +179,18 @@ fn settled_bed(opts: &BenchOptions) -> Result<(Simulation, f64), BenchError> {
     let scene = Scene::from_str(BED_SCENE, "bench-bed.toml")?;
     let mut sim = scene.build()?;
     if let Some(path) = &opts.cache {
-        if let Ok(mut f) = std::fs::File::open(path) {
-            if sim.load_checkpoint(&mut f, scene.fingerprint).is_ok() {
+        match std::fs::metadata(path) {
+            Ok(m) if !m.is_file() => {
+                return Err(BenchError::Invalid(format!(
+                    "--cache {}: not a regular file (a device, pipe or folder cannot hold the cached bed)",
+                    path.display()
+                )));
+            }
+            // a cache of another version or a damaged one is rebuilt
+            Ok(_) if sim.load_checkpoint_file(path, scene.fingerprint).is_ok() => {
                 return Ok((sim, 0.0));
             }
+            _ => {}
         }
     }
     let t0 = Instant::now();
@@ -203,10 +211,8 @@ fn settled_bed(opts: &BenchOptions) -> Result<(Simulation, f64), BenchError> {
         if let Some(dir) = path.parent() {
             std::fs::create_dir_all(dir)?;
         }
-        let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
-        sim.save_checkpoint(&mut f, scene.fingerprint)
+        sim.save_checkpoint_file(path, scene.fingerprint)
             .map_err(|e| BenchError::Io(std::io::Error::other(e.to_string())))?;
-        std::io::Write::flush(&mut f)?;
     }
     Ok((sim, secs))
 }
@@ -244,6 +250,33 @@ fn tile(sim: &mut Simulation, tx: usize, ty: usize) {
     }
 }
 
+/// Peak memory of the reference bed per sphere while it is tiled, an upper bound [B]: the
+/// source and the tiled columns side by side plus the list and its history (measured peak at
+/// 10⁶: ≈ 700 B).
+const BYTES_PER_PARTICLE_BOUND: f64 = 1500.0;
+
+/// Memory this process may still take [B]: `MemAvailable` of /proc/meminfo (Linux).
+fn available_memory() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
+
+/// Checks the options every benchmark shares (the thread count; steps below 10¹²).
+fn check_options(opts: &BenchOptions) -> Result<(), BenchError> {
+    crate::math::check_threads(opts.threads)
+        .map_err(|r| BenchError::Invalid(format!("--threads {r}")))?;
+    if opts.steps as f64 > crate::scene::MAX_STEPS {
+        return Err(BenchError::Invalid(format!(
+            "--steps {} is more than {:e}",
+            opts.steps,
+            crate::scene::MAX_STEPS
+        )));
+    }
+    Ok(())
+}
+
 /// Runs the benchmark.
 pub fn run(opts: &BenchOptions) -> Result<BenchReport, BenchError> {
     const BASE: usize = 10_000;
@@ -255,6 +288,19 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport, BenchError> {
     }
     if opts.steps == 0 {
         return Err(BenchError::Invalid("--steps must be > 0".into()));
+    }
+    check_options(opts)?;
+    // refuse before allocating rather than abort on a failed allocation
+    let need = opts.n as f64 * BYTES_PER_PARTICLE_BOUND;
+    if let Some(avail) = available_memory() {
+        if need > avail as f64 {
+            return Err(BenchError::Invalid(format!(
+                "--n {} needs about {:.1} GiB ({BYTES_PER_PARTICLE_BOUND} B per sphere while the bed is tiled), more than the {:.1} GiB of memory available",
+                opts.n,
+                need / (1u64 << 30) as f64,
+                avail as f64 / (1u64 << 30) as f64
+            )));
+        }
     }
     let (mut sim, settle_seconds) = settled_bed(opts)?;
     let tiles = opts.n / BASE;
@@ -287,12 +333,12 @@ pub fn run_scene(path: &std::path::Path, opts: &BenchOptions) -> Result<BenchRep
     if opts.steps == 0 {
         return Err(BenchError::Invalid("--steps must be > 0".into()));
     }
+    check_options(opts)?;
     let scene = Scene::load(path)?;
     let mut sim = scene.build()?;
     let mut label = path.display().to_string();
     if let Some(ck) = &opts.resume {
-        let mut f = std::io::BufReader::new(std::fs::File::open(ck)?);
-        sim.load_checkpoint(&mut f, scene.fingerprint)
+        sim.load_checkpoint_file(ck, scene.fingerprint)
             .map_err(|e| BenchError::Invalid(format!("{}: {e}", ck.display())))?;
         label = format!("{label} from step {} ({})", sim.steps(), ck.display());
     }

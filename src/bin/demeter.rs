@@ -17,8 +17,7 @@ use demeter::pipeline::{CheckpointError, Simulation};
 use demeter::pipeline::{InstabilityReport, StepError};
 use demeter::scene::{BuildInfo, DEFAULT_SCENE, DtSpec, Scene, SceneError};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use std::fs::File;
-use std::io::{BufWriter, IsTerminal, Write};
+use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
@@ -40,8 +39,10 @@ enum Command {
         /// Output folder [default: [output] directory of the scene, or out/<scene name>].
         #[arg(long, value_name = "DIR")]
         out: Option<PathBuf>,
-        /// Continue from a checkpoint written by a run of the same scene.
-        #[arg(long, value_name = "CKPT")]
+        /// Continue from a checkpoint written by a run of the same scene; `latest`: from the
+        /// newest checkpoint in the output folder that loads (from the start when there is
+        /// none), as after a crash.
+        #[arg(long, value_name = "CKPT|latest")]
         resume: Option<PathBuf>,
         /// No progress bar and no report on stdout (warnings and errors still go to stderr).
         #[arg(long, short)]
@@ -355,19 +356,14 @@ fn initialise(sim: &mut Simulation) {
     sim.initialise();
 }
 
-/// Writes a checkpoint through a temporary file, so that a crash never leaves a torn one.
+/// Writes a checkpoint atomically (temporary file, fsync, rename): a crash never leaves a
+/// torn one.
 fn write_checkpoint(sim: &Simulation, fingerprint: u64, path: &Path) -> Result<(), CliError> {
-    let tmp = path.with_extension("ckpt.tmp");
-    let file = File::create(&tmp).map_err(io_err(&tmp))?;
-    let mut w = BufWriter::new(file);
-    sim.save_checkpoint(&mut w, fingerprint)
+    sim.save_checkpoint_file(path, fingerprint)
         .map_err(|source| CliError::Checkpoint {
-            path: tmp.clone(),
+            path: path.to_path_buf(),
             source,
-        })?;
-    w.flush().map_err(io_err(&tmp))?;
-    drop(w);
-    std::fs::rename(&tmp, path).map_err(io_err(path))
+        })
 }
 
 fn dt_line(sim_dt: &DtSpec, dt: f64, crit: f64, overridden: bool) -> String {
@@ -431,12 +427,111 @@ impl Intervals {
 
 /// Loads the checkpoint `ck` of `scene` into `sim`.
 fn resume_from(sim: &mut Simulation, scene: &Scene, ck: &Path) -> Result<(), CliError> {
-    let mut f = File::open(ck).map_err(io_err(ck))?;
-    sim.load_checkpoint(&mut f, scene.fingerprint)
+    sim.load_checkpoint_file(ck, scene.fingerprint)
         .map_err(|source| CliError::Checkpoint {
             path: ck.to_path_buf(),
             source,
         })
+}
+
+/// The checkpoints a run of a scene leaves in `dir`, newest first: `final.ckpt`, then
+/// `checkpoint_<step>.ckpt` by falling step.
+fn checkpoints_in(dir: &Path) -> Vec<PathBuf> {
+    let mut steps: Vec<(u64, PathBuf)> = std::fs::read_dir(dir)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter_map(|e| {
+            let name = e.file_name().into_string().ok()?;
+            let step = name
+                .strip_prefix("checkpoint_")?
+                .strip_suffix(".ckpt")?
+                .parse::<u64>()
+                .ok()?;
+            Some((step, e.path()))
+        })
+        .collect();
+    steps.sort_by(|a, b| b.0.cmp(&a.0));
+    let fin = dir.join("final.ckpt");
+    fin.is_file()
+        .then_some(fin)
+        .into_iter()
+        .chain(steps.into_iter().map(|(_, p)| p))
+        .collect()
+}
+
+/// `--resume latest`: loads the newest checkpoint in `dir` that loads (a damaged one is
+/// skipped with a warning); `None` when there is none (the run starts from the beginning).
+fn resume_latest(
+    sim: &mut Simulation,
+    scene: &Scene,
+    dir: &Path,
+) -> Result<Option<PathBuf>, CliError> {
+    for ck in checkpoints_in(dir) {
+        match resume_from(sim, scene, &ck) {
+            Ok(()) => return Ok(Some(ck)),
+            Err(e) => eprintln!("warning: skipping {e}"),
+        }
+    }
+    Ok(None)
+}
+
+/// Removes all but the newest `keep` periodic checkpoints in `dir` (`final.ckpt` and the
+/// last-good state are never removed).
+fn prune_checkpoints(dir: &Path, keep: usize) -> Result<(), CliError> {
+    let periodic: Vec<PathBuf> = checkpoints_in(dir)
+        .into_iter()
+        .filter(|p| p.file_name().is_some_and(|n| n != "final.ckpt"))
+        .collect();
+    for old in periodic.iter().skip(keep) {
+        std::fs::remove_file(old).map_err(io_err(old))?;
+    }
+    Ok(())
+}
+
+/// Removes the checkpoints in `dir` that lie beyond step `step` on this run's timeline, other
+/// than `loaded`: a run that starts at `step` writes the outputs after it again, so a later
+/// `--resume latest` must not jump to a checkpoint whose earlier rows and frames are not on
+/// disk (a fresh run, step 0, removes them all; `unstable-last-good.ckpt` is kept).
+fn discard_checkpoints_after(dir: &Path, step: u64, loaded: Option<&Path>) -> Result<(), CliError> {
+    for ck in checkpoints_in(dir) {
+        if Some(ck.as_path()) == loaded {
+            continue;
+        }
+        let beyond = ck
+            .file_name()
+            .and_then(|n| n.to_str())
+            .and_then(|n| {
+                n.strip_prefix("checkpoint_")?
+                    .strip_suffix(".ckpt")?
+                    .parse::<u64>()
+                    .ok()
+            })
+            .is_none_or(|s| s > step);
+        if beyond {
+            std::fs::remove_file(&ck).map_err(io_err(&ck))?;
+        }
+    }
+    Ok(())
+}
+
+/// Removes the temporary files a killed run may have left in `dir` (a checkpoint, frame or
+/// collection it was writing when it died).
+fn remove_stale_temporaries(dir: &Path) {
+    let ours = [
+        "checkpoint_",
+        "final.ckpt",
+        "particles",
+        "walls",
+        "energy.csv",
+        "unstable",
+    ];
+    for e in std::fs::read_dir(dir).into_iter().flatten().flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        if name.ends_with(".tmp") && ours.iter().any(|p| name.starts_with(p)) {
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
 }
 
 /// The CSV series at `csv_path` and, with `vtk_every`, the VTK series in `dir`: new, or on a
@@ -547,10 +642,35 @@ fn run(
         ckpt_every,
     } = Intervals::of(&scene, dt)?;
     let dir = out.unwrap_or_else(|| scene.output_dir());
+    if dir.exists() && !dir.is_dir() {
+        return Err(Failure::Error(CliError::Usage(format!(
+            "output folder {}: exists and is not a folder (choose another with --out)",
+            dir.display()
+        ))));
+    }
     std::fs::create_dir_all(&dir).map_err(io_err(&dir))?;
+    remove_stale_temporaries(&dir);
+    let keep_last = scene.file.output.keep_last.map(|k| k as usize);
 
-    if let Some(ck) = &resume {
-        resume_from(&mut sim, &scene, ck)?;
+    let resumed = match resume.as_deref() {
+        Some(p) if p == Path::new("latest") => {
+            let found = resume_latest(&mut sim, &scene, &dir)?;
+            if found.is_none() {
+                say(&format!(
+                    "no checkpoint of this scene in {}: starting from the beginning",
+                    dir.display()
+                ));
+            }
+            found
+        }
+        Some(ck) => {
+            resume_from(&mut sim, &scene, ck)?;
+            Some(ck.to_path_buf())
+        }
+        None => None,
+    };
+    discard_checkpoints_after(&dir, sim.steps(), resumed.as_deref())?;
+    if let Some(ck) = &resumed {
         say(&format!(
             "resumed from {} at step {} (t = {:.6e} s)",
             ck.display(),
@@ -565,7 +685,7 @@ fn run(
     let t_keep = sim.time();
     let csv_path = dir.join("energy.csv");
     let (mut csv, mut vtk) =
-        open_outputs(resume.is_some(), &csv_path, &dir, &sim, t_keep, vtk_every)?;
+        open_outputs(resumed.is_some(), &csv_path, &dir, &sim, t_keep, vtk_every)?;
     say(&format!(
         "{total} steps to t = {:.6e} s; output in {} (csv every {csv_every} steps{}{})",
         total as f64 * dt,
@@ -597,9 +717,13 @@ fn run(
         }
         let ckpt_due = ckpt_every.is_some_and(|every| s % every == 0);
         if ckpt_due && s != 0 && s != start && s != total {
+            // the rows before the checkpoint are on disk before it: a resume from it keeps them
+            csv.sync()?;
             let p = dir.join(format!("checkpoint_{s:010}.ckpt"));
             write_checkpoint(sim, scene.fingerprint, &p)?;
-            csv.flush()?;
+            if let Some(keep) = keep_last {
+                prune_checkpoints(&dir, keep)?;
+            }
         }
         Ok(())
     };
@@ -626,7 +750,7 @@ fn run(
     }
     let secs = wall.elapsed().as_secs_f64();
     pb.finish_and_clear();
-    csv.flush()?;
+    csv.sync()?;
     let final_path = dir.join("final.ckpt");
     write_checkpoint(&sim, scene.fingerprint, &final_path)?;
     warn_shortfalls(&sim);
@@ -859,6 +983,21 @@ fn check(path: &Path) -> Result<(), CliError> {
         if sim.dim() == 2 { "discs" } else { "spheres" }
     );
     println!("particles: {}", sim.particle_count());
+    let o = &info.overlaps;
+    if o.pairs > 0 {
+        println!(
+            "initial overlaps: {o}{}",
+            if f.simulation.allow_overlaps
+                && (o.coincident > 0 || o.worst_ratio > demeter::scene::DEEP_OVERLAP_RATIO)
+            {
+                " (allowed by simulation.allow_overlaps)"
+            } else {
+                ""
+            }
+        );
+    } else {
+        println!("initial overlaps: none");
+    }
     print_materials(&scene, &sim);
     let integrator = sim.integrator().name();
     println!("integrator: {integrator}");
@@ -975,6 +1114,9 @@ fn bench(
     cache: PathBuf,
     threads: usize,
 ) -> Result<(), CliError> {
+    if let Ok(Some(w)) = demeter::math::check_threads(threads) {
+        eprintln!("warning: --threads: {w}");
+    }
     let mut opts = BenchOptions {
         n,
         steps,
@@ -1136,7 +1278,8 @@ fn study_advise(a: AdviseArgs) -> Result<(), CliError> {
         return Err(CliError::Usage("--threads must be ≥ 1".into()));
     }
     let sc = Scene::load(&a.scene)?;
-    let source = std::fs::read_to_string(&a.scene).map_err(io_err(&a.scene))?;
+    let source = demeter::io::read_bounded_text(&a.scene, demeter::io::SCENE_FILE_LIMIT)
+        .map_err(|e| CliError::Usage(format!("{}: {e}", a.scene.display())))?;
     let dir = a
         .out
         .unwrap_or_else(|| PathBuf::from("out/study/advise").join(sc.name()));

@@ -203,10 +203,14 @@ pub fn load(path: &Path, scale: f64) -> Result<(TriMesh, LoadReport), MeshError>
             extension,
         });
     }
-    let bytes = std::fs::read(path).map_err(|source| MeshError::Io {
-        path: path.to_path_buf(),
-        source,
-    })?;
+    let bytes =
+        crate::io::read_bounded(path, crate::io::DATA_FILE_LIMIT).map_err(|e| MeshError::Io {
+            path: path.to_path_buf(),
+            source: match e {
+                crate::io::ReadError::Io(io) => io,
+                other => std::io::Error::new(std::io::ErrorKind::InvalidData, other.to_string()),
+            },
+        })?;
     let soup = if is_stl {
         parse_stl(path, &bytes, scale)?
     } else {

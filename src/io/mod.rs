@@ -1,11 +1,14 @@
-//! Outputs: CSV time series, VTK frames (feature `cli`), state digests.
+//! Outputs: CSV time series, VTK frames (feature `cli`), state digests; bounded reads, atomic
+//! writes and the checksummed checkpoint envelope.
 
 mod digest;
+mod files;
 mod output;
 #[cfg(feature = "cli")]
 mod vtk;
 
 pub use digest::*;
+pub use files::*;
 pub use output::*;
 #[cfg(feature = "cli")]
 pub use vtk::*;

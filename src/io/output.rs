@@ -20,7 +20,9 @@
 
 use crate::pipeline::Simulation;
 use std::fs::File;
+use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::time::Instant;
 
 /// Error writing an output file.
 #[derive(Debug, thiserror::Error)]
@@ -121,9 +123,15 @@ pub fn csv_header(sim: &Simulation) -> Vec<String> {
 /// kinetic, elastic, potential and total energy \[J\], particle–particle and particle–wall
 /// contacts, and each wall's force \[N\]. Floats are written in their shortest exact form, so a
 /// deterministic run gives byte-identical files.
+///
+/// Rows reach the file at least every [`EnergyCsv::FLUSH_INTERVAL`] of wall time (and at every
+/// [`EnergyCsv::sync`]), so a killed run loses at most that much of the series, and only rows
+/// after its last checkpoint, which a resume writes again.
 pub struct EnergyCsv {
     path: PathBuf,
     writer: csv::Writer<File>,
+    /// when the buffered rows last went to the file
+    last_flush: Instant,
 }
 
 impl std::fmt::Debug for EnergyCsv {
@@ -144,60 +152,78 @@ impl EnergyCsv {
         let mut out = EnergyCsv {
             path: path.to_path_buf(),
             writer: csv::Writer::from_writer(file),
+            last_flush: Instant::now(),
         };
         out.record(csv_header(sim))?;
         Ok(out)
     }
 
-    /// Continues `path` after a resume at time `t` \[s\]: rows of an existing file before `t`
-    /// are kept (the rest are dropped; the run writes them again, the row at `t` included);
-    /// without an existing file this is [`EnergyCsv::create`]. Fails if the existing header does
-    /// not match.
+    /// Continues `path` after a resume at time `t` \[s\]: the rows of an existing file before
+    /// `t` are kept byte for byte (the rest are dropped; the run writes them again, the row at
+    /// `t` included), a torn last row (a run killed while writing it) is dropped, and the kept
+    /// part replaces the file atomically before rows are appended — a crash during the resume
+    /// loses nothing. Without an existing file (or with only a torn header) this is
+    /// [`EnergyCsv::create`]. Fails if the existing header does not match.
     pub fn resume(path: &Path, sim: &Simulation, t: f64) -> Result<EnergyCsv, OutputError> {
-        let csv_err = |source| OutputError::Csv {
+        let layout = |reason: String| OutputError::Layout {
             path: path.to_path_buf(),
-            source,
+            reason,
         };
-        let mut rdr = match csv::ReaderBuilder::new().has_headers(false).from_path(path) {
-            Ok(r) => r,
-            Err(e) => {
-                let missing = matches!(e.kind(), csv::ErrorKind::Io(io) if io.kind() == std::io::ErrorKind::NotFound);
-                return if missing {
-                    EnergyCsv::create(path, sim)
-                } else {
-                    Err(csv_err(e))
-                };
+        let text = match super::read_bounded_text(path, super::DATA_FILE_LIMIT) {
+            Ok(t) => t,
+            Err(super::ReadError::Io(e)) if e.kind() == std::io::ErrorKind::NotFound => {
+                return EnergyCsv::create(path, sim);
             }
+            Err(e) => return Err(layout(e.to_string())),
+        };
+        // complete lines only: the text after the last newline is a row cut by a crash
+        let complete = &text[..text.rfind('\n').map_or(0, |p| p + 1)];
+        let mut lines = complete.split_inclusive('\n');
+        let Some(head) = lines.next() else {
+            return EnergyCsv::create(path, sim);
+        };
+        // one line as CSV fields (names with commas or quotes are quoted by the writer)
+        let fields = |line: &str| -> Option<csv::StringRecord> {
+            csv::ReaderBuilder::new()
+                .has_headers(false)
+                .from_reader(line.as_bytes())
+                .records()
+                .next()
+                .and_then(Result::ok)
         };
         let header = csv_header(sim);
-        let mut kept: Vec<csv::StringRecord> = Vec::new();
-        for (i, rec) in rdr.records().enumerate() {
-            let rec = rec.map_err(csv_err)?;
-            if i == 0 {
-                if rec.iter().ne(header.iter().map(String::as_str)) {
-                    return Err(OutputError::Layout {
-                        path: path.to_path_buf(),
-                        reason: "the existing header does not match this scene's columns; remove the file or choose another output folder".into(),
-                    });
-                }
-                continue;
+        if fields(head).is_none_or(|h| h.iter().ne(header.iter().map(String::as_str))) {
+            return Err(layout("the existing header does not match this scene's columns; remove the file or choose another output folder".into()));
+        }
+        let mut kept = String::from(head);
+        for (i, line) in lines.enumerate() {
+            let rec = fields(line).unwrap_or_default();
+            if rec.len() != header.len() {
+                return Err(layout(format!(
+                    "row {}: {} fields where the header has {}",
+                    i + 2,
+                    rec.len(),
+                    header.len()
+                )));
             }
-            let time: f64 =
-                rec.get(0)
-                    .and_then(|s| s.parse().ok())
-                    .ok_or_else(|| OutputError::Layout {
-                        path: path.to_path_buf(),
-                        reason: format!("row {}: time_s is not a number", i + 1),
-                    })?;
+            let time: f64 = rec
+                .get(0)
+                .and_then(|s| s.parse().ok())
+                .ok_or_else(|| layout(format!("row {}: time_s is not a number", i + 2)))?;
             if time < t {
-                kept.push(rec);
+                kept.push_str(line);
             }
         }
-        let mut out = EnergyCsv::create(path, sim)?;
-        for rec in &kept {
-            out.writer.write_record(rec).map_err(csv_err)?;
-        }
-        Ok(out)
+        super::write_atomic(path, |w| w.write_all(kept.as_bytes())).map_err(io_err(path))?;
+        let file = std::fs::OpenOptions::new()
+            .append(true)
+            .open(path)
+            .map_err(io_err(path))?;
+        Ok(EnergyCsv {
+            path: path.to_path_buf(),
+            writer: csv::Writer::from_writer(file),
+            last_flush: Instant::now(),
+        })
     }
 
     fn record(&mut self, fields: Vec<String>) -> Result<(), OutputError> {
@@ -242,12 +268,30 @@ impl EnergyCsv {
         {
             row.push(num(v));
         }
-        self.record(row)
+        self.record(row)?;
+        if self.last_flush.elapsed() >= Self::FLUSH_INTERVAL {
+            self.flush()?;
+        }
+        Ok(())
     }
+
+    /// Longest wall time a written row stays in the buffer [s].
+    pub const FLUSH_INTERVAL: std::time::Duration = std::time::Duration::from_secs(1);
 
     /// Flushes buffered rows to the file.
     pub fn flush(&mut self) -> Result<(), OutputError> {
+        self.last_flush = Instant::now();
         self.writer.flush().map_err(io_err(&self.path))
+    }
+
+    /// Flushes buffered rows and waits until they are on disk (`fsync`): called before each
+    /// checkpoint, so that the rows a checkpoint's resume keeps are durable before it.
+    pub fn sync(&mut self) -> Result<(), OutputError> {
+        self.flush()?;
+        self.writer
+            .get_ref()
+            .sync_data()
+            .map_err(io_err(&self.path))
     }
 }
 

@@ -16,8 +16,9 @@
 //! 2-D scenes are written with z = 0 (and the spin on z).
 //!
 //! When the scene has walls, each frame also writes `walls_<step>.vtp` (listed in `walls.pvd`):
-//! the wall surfaces as triangles at their pose of that frame, infinite planes drawn as squares
-//! under the particles, with the cell arrays `wall` (handle, UInt16) and `wall_force` (the
+//! the wall surfaces as triangles at their pose of that frame (a box as its six faces, an
+//! infinite plane as its part inside the domain, or where the domain is open, around the
+//! particles and the pouring regions), with the cell arrays `wall` (handle, UInt16) and `wall_force` (the
 //! particles' force on that wall [N], 3 components).
 //!
 //! ```
@@ -35,8 +36,7 @@
 
 use super::output::{OutputError, io_err};
 use crate::pipeline::{ParticleFrame, WallFrame};
-use std::fs::File;
-use std::io::{BufWriter, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use vtkio::model::{
     Attribute, Attributes, ByteOrder, DataArray, DataSet, ElementType, IOBuffer, PolyDataPiece,
@@ -105,13 +105,22 @@ fn write_polydata(path: &Path, title: &str, piece: PolyDataPiece) -> Result<(), 
         file_path: None,
         data: DataSet::inline(piece),
     };
-    let file = File::create(path).map_err(io_err(path))?;
-    let mut w = BufWriter::new(file);
-    vtk.write_xml(&mut w).map_err(|e| OutputError::Vtk {
-        path: path.to_path_buf(),
-        reason: e.to_string(),
-    })?;
-    w.flush().map_err(io_err(path))
+    // through a temporary file and a rename: a killed run never leaves a torn frame
+    let mut vtk_failure = None;
+    super::replace_file(path, false, |w| {
+        vtk.write_xml(w).map_err(|e| {
+            let reason = e.to_string();
+            vtk_failure = Some(reason.clone());
+            std::io::Error::other(reason)
+        })
+    })
+    .map_err(|e| match vtk_failure.take() {
+        Some(reason) => OutputError::Vtk {
+            path: path.to_path_buf(),
+            reason,
+        },
+        None => io_err(path)(e),
+    })
 }
 
 /// File name of the frame written after `step` steps: `particles_<step, 10 digits>.vtp`.
@@ -161,8 +170,8 @@ pub fn write_vtp(path: &Path, frame: &ParticleFrame) -> Result<(), OutputError> 
 
 /// A series of VTK frames in one folder, listed with their times \[s\] in `particles.pvd`.
 ///
-/// The collection file is rewritten after every frame, so an interrupted run leaves a valid
-/// series behind.
+/// The collection file is replaced after every frame (a temporary file renamed over it, as
+/// every frame is written), so a killed run leaves a valid series listing every frame on disk.
 #[derive(Clone, Debug)]
 pub struct VtkSeries {
     dir: PathBuf,
@@ -190,10 +199,17 @@ impl VtkSeries {
         let mut s = VtkSeries::create(dir)?;
         s.walls = dir.join(WALLS_PVD_NAME).exists();
         let pvd = dir.join(PVD_NAME);
-        let text = match std::fs::read_to_string(&pvd) {
+        let text = match super::read_bounded_text(&pvd, super::SCENE_FILE_LIMIT * 64) {
             Ok(t) => t,
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(s),
-            Err(e) => return Err(io_err(&pvd)(e)),
+            Err(super::ReadError::Io(e)) if e.kind() == std::io::ErrorKind::NotFound => {
+                return Ok(s);
+            }
+            Err(e) => {
+                return Err(OutputError::Layout {
+                    path: pvd,
+                    reason: e.to_string(),
+                });
+            }
         };
         for line in text.lines().filter(|l| l.contains("<DataSet")) {
             let (Some(ts), Some(file)) = (attr(line, "timestep"), attr(line, "file")) else {
@@ -256,7 +272,7 @@ impl VtkSeries {
                 ));
             }
             s.push_str("  </Collection>\n</VTKFile>\n");
-            std::fs::write(&path, s).map_err(io_err(&path))
+            super::replace_file(&path, false, |w| w.write_all(s.as_bytes())).map_err(io_err(&path))
         };
         collection(PVD_NAME, &|f| f.to_string())?;
         if self.walls {

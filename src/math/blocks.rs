@@ -14,6 +14,29 @@ pub fn block_bounds(n: usize, blocks: usize) -> Vec<usize> {
     (0..=blocks).map(|t| n * t / blocks).collect()
 }
 
+/// Most threads (blocks) a run may use: each block owns its scratch, so the count bounds the
+/// memory a stage takes.
+pub const MAX_THREADS: usize = 1024;
+
+/// Checks a requested thread count: 0 or more than [`MAX_THREADS`] is an error (the reason);
+/// more than 4 × the cores of this machine runs (a run is bit-identical for a given count, so
+/// a count from another machine is honoured) but comes with a warning, since the extra blocks
+/// only add overhead here.
+pub fn check_threads(threads: usize) -> Result<Option<String>, String> {
+    if threads == 0 {
+        return Err("must be ≥ 1 (got 0)".into());
+    }
+    if threads > MAX_THREADS {
+        return Err(format!("must be at most {MAX_THREADS} (got {threads})"));
+    }
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    Ok((threads > 4 * cores).then(|| {
+        format!(
+            "{threads} threads on a machine with {cores} cores: the blocks beyond the cores add only overhead (the results are those of {threads} threads, bit for bit)"
+        )
+    }))
+}
+
 /// Fewest rows for which a light per-row pass (an integrator kick, a few ns a row) runs in
 /// blocks on several threads; below it the pass takes less time than waking the pool
 /// (~10 µs).

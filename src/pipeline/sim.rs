@@ -1,11 +1,13 @@
 //! [`Simulation`]: a world of either dimension behind one type, for the CLI, outputs and the
 //! outer shells (FMU, ROS node), plus checkpoints.
 
+use crate::io::{CHECKPOINT_LIMIT, FrameError, FramedWriter, ReadError, read_bounded, unframe};
 use crate::math::{Planar, Space, Spatial};
 use crate::pipeline::{CriticalStep, critical_step};
 use crate::pipeline::{Stage, StepError, World, WorldState};
 use serde::{Deserialize, Serialize};
 use std::io::{Read, Write};
+use std::path::Path;
 
 /// A world in 2-D or 3-D.
 #[derive(Clone, Debug)]
@@ -81,6 +83,12 @@ pub enum CheckpointError {
     /// the bytes are not a Demeter checkpoint of this version
     #[error("not a Demeter checkpoint (or another version): {0}")]
     Format(String),
+    /// the file could not be read within the size limit (a device, pipe or huge file)
+    #[error("{0}")]
+    Read(#[from] ReadError),
+    /// the envelope is damaged, truncated, of another format version or not a checkpoint
+    #[error("not a valid Demeter checkpoint: {0}")]
+    Damaged(#[from] FrameError),
     /// the checkpoint belongs to another scene
     #[error("checkpoint was written by another scene ({})", if *same_dim { "the scene file differs".to_string() } else { format!("a {found_dim}-D scene; this one is {dim}-D") })]
     SceneMismatch {
@@ -93,7 +101,21 @@ pub enum CheckpointError {
     },
 }
 
-const MAGIC: &[u8; 8] = b"DEMETER3";
+/// First bytes of every checkpoint (see [`crate::io::unframe`] for the envelope).
+const MAGIC: &[u8; 8] = b"DEMETERC";
+/// Format version of the state inside the envelope; bump it when [`WorldState`] changes shape.
+const FORMAT_VERSION: u32 = 4;
+
+/// The state bytes of a checkpoint file, after its envelope (magic, version, length, CRC-32)
+/// has been checked: a damaged or foreign file is an error, never a state.
+fn checkpoint_payload(bytes: &[u8]) -> Result<&[u8], CheckpointError> {
+    if bytes.starts_with(b"DEMETER") && !bytes.starts_with(MAGIC) {
+        return Err(CheckpointError::Format(
+            "written by an older Demeter (checkpoint format 3 or earlier, without a checksum); re-run the scene to write a new one".into(),
+        ));
+    }
+    unframe(bytes, MAGIC, FORMAT_VERSION).map_err(CheckpointError::Damaged)
+}
 
 #[derive(Serialize, Deserialize)]
 #[serde(bound = "")]
@@ -388,19 +410,33 @@ impl Simulation {
                 nalgebra::Vector3::repeat(f64::INFINITY),
                 nalgebra::Vector3::repeat(f64::NEG_INFINITY),
             );
-            let mut sum = nalgebra::Vector3::zeros();
             for (&x, &r) in p.position.iter().zip(&p.radius) {
                 let x = S::to_3(x);
                 lo = lo.inf(&(x.add_scalar(-r)));
                 hi = hi.sup(&(x.add_scalar(r)));
-                sum += x;
             }
-            let (around, size) = if p.is_empty() {
-                (nalgebra::Vector3::zeros(), 1.0)
-            } else {
-                (sum / p.len() as f64, (2.0 * (hi - lo).norm()).max(1e-9))
-            };
-            for (h, t) in walls.surface_triangles(around, size, 48) {
+            // the view: what the particles and the pouring regions occupy, a quarter of its
+            // size around it, and the domain on the axes the scene bounds
+            for s in &w.flow.inserts {
+                lo = lo.inf(&S::to_3(s.min));
+                hi = hi.sup(&S::to_3(s.max));
+            }
+            if !(lo.x <= hi.x) {
+                (lo, hi) = (
+                    nalgebra::Vector3::repeat(-0.5),
+                    nalgebra::Vector3::repeat(0.5),
+                );
+            }
+            let margin = (0.25 * (hi - lo).norm()).max(1e-9);
+            let (mut lo, mut hi) = (lo.add_scalar(-margin), hi.add_scalar(margin));
+            let d = &w.config.domain;
+            let (dlo, dhi) = (S::to_3(d.lo), S::to_3(d.hi));
+            for k in 0..S::DIM {
+                if dhi[k] > dlo[k] {
+                    (lo[k], hi[k]) = (dlo[k], dhi[k]);
+                }
+            }
+            for (h, t) in walls.surface_triangles((lo, hi), 48) {
                 f.triangles.push(t.map(|v| [v.x, v.y, v.z]));
                 f.wall.push(h);
                 let force = walls.walls[h as usize].force;
@@ -591,15 +627,39 @@ impl Simulation {
         out: &mut impl Write,
         fingerprint: u64,
     ) -> Result<(), CheckpointError> {
-        out.write_all(MAGIC)?;
-        // streamed: no copy of the state and no buffer of the whole checkpoint
+        // streamed through the checksummed envelope: no copy of the state and no buffer of
+        // the whole checkpoint
+        let mut framed = FramedWriter::new(&mut *out, MAGIC, FORMAT_VERSION)?;
         dispatch!(self, w => postcard::to_io(&CheckpointRef {
             dim: self.dim(),
             fingerprint,
             state: &w.state,
-        }, &mut *out))
+        }, &mut framed))
         .map_err(|e| CheckpointError::Format(e.to_string()))?;
+        framed.finish()?;
         Ok(())
+    }
+
+    /// Writes a checkpoint file atomically ([`crate::io::write_atomic`]: a temporary file,
+    /// `fsync`, rename), so that a crash at any moment leaves either the old file or the new
+    /// one, never a torn one.
+    pub fn save_checkpoint_file(
+        &self,
+        path: &Path,
+        fingerprint: u64,
+    ) -> Result<(), CheckpointError> {
+        crate::io::write_atomic(path, |w| self.save_checkpoint(w, fingerprint))
+    }
+
+    /// Loads a checkpoint file written by [`Simulation::save_checkpoint_file`] for the same
+    /// scene; the file is read through a size limit and refused when it is not a regular file.
+    pub fn load_checkpoint_file(
+        &mut self,
+        path: &Path,
+        fingerprint: u64,
+    ) -> Result<(), CheckpointError> {
+        let bytes = read_bounded(path, CHECKPOINT_LIMIT)?;
+        self.load_checkpoint_bytes(&bytes, fingerprint)
     }
 
     /// Replaces the state with a checkpoint written by [`Simulation::save_checkpoint`] for the
@@ -611,12 +671,19 @@ impl Simulation {
     ) -> Result<(), CheckpointError> {
         let mut bytes = Vec::new();
         input.read_to_end(&mut bytes)?;
-        if bytes.len() < 8 || &bytes[..8] != MAGIC {
-            return Err(CheckpointError::Format("bad magic".into()));
-        }
+        self.load_checkpoint_bytes(&bytes, fingerprint)
+    }
+
+    /// [`Simulation::load_checkpoint`] from the bytes of a checkpoint file.
+    pub fn load_checkpoint_bytes(
+        &mut self,
+        bytes: &[u8],
+        fingerprint: u64,
+    ) -> Result<(), CheckpointError> {
+        let payload = checkpoint_payload(bytes)?;
         let dim = self.dim();
         // the header (dimension, fingerprint) decodes without knowing the dimension
-        let ((found_dim, found_fp), _) = postcard::take_from_bytes::<(usize, u64)>(&bytes[8..])
+        let ((found_dim, found_fp), _) = postcard::take_from_bytes::<(usize, u64)>(payload)
             .map_err(|e| CheckpointError::Format(e.to_string()))?;
         if found_dim != dim || found_fp != fingerprint {
             return Err(CheckpointError::SceneMismatch {
@@ -660,7 +727,7 @@ impl Simulation {
             w.set_state(c.state);
             Ok(())
         }
-        dispatch!(self, w => load(w, &bytes[8..]))
+        dispatch!(self, w => load(w, payload))
     }
 }
 

@@ -145,6 +145,30 @@ impl Scene {
                 remove: s.remove.unwrap_or(false),
             });
         }
+        // energy.csv names the flow columns after these names
+        let unique = |what: &str, names: Vec<&str>| -> Result<(), SceneError> {
+            for (i, n) in names.iter().enumerate() {
+                if let Some(j) = names[..i].iter().position(|o| o == n) {
+                    return Err(self.err(
+                        format!("{what}[{i}].name"),
+                        format!("\"{n}\" is taken by {what}[{j}] (energy.csv names its columns after it)"),
+                    ));
+                }
+            }
+            Ok(())
+        };
+        unique(
+            "inserts",
+            cfg.inserts.iter().map(|s| s.name.as_str()).collect(),
+        )?;
+        unique(
+            "deletes",
+            cfg.deletes.iter().map(|s| s.name.as_str()).collect(),
+        )?;
+        unique(
+            "measure",
+            cfg.planes.iter().map(|s| s.name.as_str()).collect(),
+        )?;
         Ok(cfg)
     }
 

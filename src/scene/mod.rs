@@ -22,6 +22,7 @@ mod domain;
 mod flow;
 mod materials;
 mod particles;
+pub use particles::{DEEP_OVERLAP_RATIO, InitialOverlaps, initial_overlaps};
 mod simulation;
 mod walls;
 use crate::pipeline::World;
@@ -146,6 +147,10 @@ pub struct SimulationSection {
     /// run even when dt exceeds the critical step (the guard still watches)
     #[serde(default)]
     pub allow_unstable_dt: bool,
+    /// run even when initial particles overlap deeply (more than
+    /// [`DEEP_OVERLAP_RATIO`] of the smaller radius) or coincide
+    #[serde(default)]
+    pub allow_overlaps: bool,
     /// integration scheme
     pub integrator: Option<Integrator>,
     /// gravity [m/s²]
@@ -455,6 +460,9 @@ pub struct OutputSection {
     pub csv_interval: Option<f64>,
     /// time between checkpoints [s]; only the final one when absent
     pub checkpoint_interval: Option<f64>,
+    /// periodic checkpoints kept on disk (the newest; older ones are removed as new ones are
+    /// written); all when absent
+    pub keep_last: Option<u32>,
 }
 
 /// `[guard]`
@@ -554,6 +562,10 @@ pub struct BruisingSection {
     pub significant_volume: Option<f64>,
 }
 
+/// Most steps a run may take (10¹²: at 10⁷ particle-steps/s a single particle would need
+/// 28 hours; any real scene far longer).
+pub const MAX_STEPS: f64 = 1e12;
+
 /// A parsed scene, ready to build.
 #[derive(Clone, Debug)]
 pub struct Scene {
@@ -561,7 +573,8 @@ pub struct Scene {
     pub file: SceneFile,
     /// where it came from (for messages and relative paths)
     pub path: PathBuf,
-    /// FNV-1a hash of the source text, to match checkpoints to scenes
+    /// hash of the parsed scene without its `[output]` section ([`scene_fingerprint`]), to
+    /// match checkpoints to scenes
     pub fingerprint: u64,
 }
 
@@ -576,15 +589,55 @@ pub struct BuildInfo {
     pub overridden: bool,
     /// things the user should know that do not stop the run (skipped degenerate triangles)
     pub warnings: Vec<String>,
+    /// overlapping pairs among the initial particles
+    pub overlaps: InitialOverlaps,
 }
 
-fn fnv1a(s: &str) -> u64 {
-    let mut h: u64 = 0xcbf29ce484222325;
-    for b in s.bytes() {
+/// FNV-1a, 64 bit (Fowler, Noll & Vo), continued from `h`.
+fn fnv1a(mut h: u64, bytes: &[u8]) -> u64 {
+    for &b in bytes {
         h ^= b as u64;
         h = h.wrapping_mul(0x100000001b3);
     }
     h
+}
+
+/// The fingerprint that matches checkpoints to scenes: a hash of the parsed TOML, keys in
+/// sorted order, every value with its type, floats by their bits — so comments, whitespace,
+/// key order and the spelling of numbers (`1e-3` or `0.001`) do not change it. The `[output]`
+/// section is left out: where and how often a run writes does not change its state, so a
+/// resume may change the output folder, the intervals or the checkpoint retention.
+pub fn scene_fingerprint(doc: &toml::Table) -> u64 {
+    fn value(h: u64, v: &toml::Value) -> u64 {
+        use toml::Value as V;
+        match v {
+            V::String(s) => fnv1a(fnv1a(fnv1a(h, b"s"), &s.len().to_le_bytes()), s.as_bytes()),
+            V::Integer(i) => fnv1a(fnv1a(h, b"i"), &i.to_le_bytes()),
+            // +0.0 for −0 and one NaN, so equal numbers give equal hashes
+            V::Float(x) => {
+                let x = if x.is_nan() { f64::NAN } else { x + 0.0 };
+                fnv1a(fnv1a(h, b"f"), &x.to_bits().to_le_bytes())
+            }
+            V::Boolean(b) => fnv1a(fnv1a(h, b"b"), &[*b as u8]),
+            V::Datetime(d) => value(fnv1a(h, b"d"), &V::String(d.to_string())),
+            V::Array(a) => a
+                .iter()
+                .fold(fnv1a(fnv1a(h, b"a"), &a.len().to_le_bytes()), value),
+            V::Table(t) => table(fnv1a(h, b"t"), t),
+        }
+    }
+    fn table(h: u64, t: &toml::Table) -> u64 {
+        let mut keys: Vec<&String> = t.keys().collect();
+        keys.sort();
+        let h = fnv1a(h, &keys.len().to_le_bytes());
+        keys.iter().fold(h, |h, k| {
+            let h = value(h, &toml::Value::String((*k).clone()));
+            value(h, &t[k.as_str()])
+        })
+    }
+    let mut doc = doc.clone();
+    doc.remove("output");
+    table(0xcbf29ce484222325, &doc)
 }
 
 /// Offset of the first appearance of `name` as a whole key (followed by `=` or `.`) at or after
@@ -620,10 +673,13 @@ fn line_col(src: &str, offset: usize) -> (usize, usize) {
 impl Scene {
     /// Reads and parses a scene file.
     pub fn load(path: &Path) -> Result<Scene, SceneError> {
-        let text = std::fs::read_to_string(path).map_err(|e| SceneError::Io {
-            file: path.display().to_string(),
-            reason: e.to_string(),
-        })?;
+        let text =
+            crate::io::read_bounded_text(path, crate::io::SCENE_FILE_LIMIT).map_err(|e| {
+                SceneError::Io {
+                    file: path.display().to_string(),
+                    reason: e.to_string(),
+                }
+            })?;
         let mut s = Self::from_str(&text, &path.display().to_string())?;
         s.path = path.to_path_buf();
         Ok(s)
@@ -673,10 +729,13 @@ impl Scene {
                 reason,
             }
         })?;
+        // the text parsed above: a failure here cannot happen, and would only weaken the
+        // fingerprint to that of an empty scene
+        let doc: toml::Table = toml::from_str(text).unwrap_or_default();
         Ok(Scene {
             file,
             path: PathBuf::from(name),
-            fingerprint: fnv1a(text),
+            fingerprint: scene_fingerprint(&doc),
         })
     }
 
@@ -840,7 +899,7 @@ impl Scene {
         file: &str,
     ) -> Result<(PathBuf, Vec<(usize, Vec<f64>)>), SceneError> {
         let path = self.relative(file);
-        let text = std::fs::read_to_string(&path)
+        let text = crate::io::read_bounded_text(&path, crate::io::DATA_FILE_LIMIT)
             .map_err(|e| self.err(key, format!("{}: {e}", path.display())))?;
         let mut rows = Vec::new();
         let mut seen = 0usize;
@@ -961,6 +1020,7 @@ impl Scene {
             &mut walls,
         )?;
         self.check_start_inside_walls(&particles, &walls, &group_end)?;
+        let overlaps = self.check_initial_overlaps(&particles, &group_end)?;
         let domain = self.build_domain::<S>()?;
         self.check_output_intervals()?;
         let rmin = particles.min_radius().unwrap_or(1.0);
@@ -994,6 +1054,21 @@ impl Scene {
         let reach = world.state.neighbors.reach;
         self.check_periodic_reach(&world, rmax, skin, reach)?;
         let (crit, dt, overridden) = self.time_step(&mut world)?;
+        let steps = sim.duration / dt;
+        if !(steps <= MAX_STEPS) {
+            return Err(self.err(
+                "simulation.duration",
+                format!(
+                    "{} s at dt {dt:.4e} s is {steps:.3e} steps; more than {MAX_STEPS:e} steps (days of computing at the fastest rates) is refused: shorten the run",
+                    sim.duration
+                ),
+            ));
+        }
+        if let Some(t) = sim.threads {
+            if let Ok(Some(w)) = crate::math::check_threads(t as usize) {
+                warnings.push(format!("simulation.threads: {w}"));
+            }
+        }
         Ok((
             world,
             BuildInfo {
@@ -1001,6 +1076,7 @@ impl Scene {
                 dt,
                 overridden,
                 warnings,
+                overlaps,
             },
         ))
     }

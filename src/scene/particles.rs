@@ -12,6 +12,118 @@ use rand::{RngExt, SeedableRng};
 /// `[[particles]]` group (and after the clumps, when there are any).
 type PlacedParticles<S> = (ParticleSet<S>, Vec<ClumpBody>, Vec<usize>);
 
+/// Overlap of the deepest initial pair, as a share of the smaller radius, above which a run is
+/// refused unless `simulation.allow_overlaps = true` [-]. At 10 % a Hertz contact of glass
+/// beads stores about 10⁴ times the beads' potential energy of a fall through one diameter
+/// (U ∝ E* √R δ^{5/2}): the start would be an explosion, not the scene the user meant.
+pub const DEEP_OVERLAP_RATIO: f64 = 0.1;
+
+/// Most pair distances the initial-overlap search computes before it stops and reports what it
+/// found (a pile of coincident particles would otherwise cost N² checks).
+const OVERLAP_CHECK_BUDGET: u64 = 200_000_000;
+
+/// Overlapping pairs among the initial particles (members of one clump excluded: they overlap
+/// by design), as `demeter check` reports them.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct InitialOverlaps {
+    /// pairs that overlap (centre distance below the sum of the radii)
+    pub pairs: u64,
+    /// pairs whose centres coincide (distance below 10⁻⁹ of the smaller radius)
+    pub coincident: u64,
+    /// deepest overlap as a share of the smaller radius [-]
+    pub worst_ratio: f64,
+    /// the deepest pair (particle indices in scene order)
+    pub worst_pair: Option<(usize, usize)>,
+    /// false when the search stopped at its budget (the counts are then lower bounds)
+    pub complete: bool,
+}
+
+impl std::fmt::Display for InitialOverlaps {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let bound = if self.complete { "" } else { "at least " };
+        write!(
+            f,
+            "{bound}{} overlapping pair(s) of particles at the start, the deepest by {:.3} of the smaller radius",
+            self.pairs, self.worst_ratio
+        )?;
+        if self.coincident > 0 {
+            write!(f, ", {bound}{} with coincident centres", self.coincident)?;
+        }
+        Ok(())
+    }
+}
+
+/// Finds the overlapping pairs among `p` with a cell grid of twice the largest radius (each
+/// pair checked once; centres far outside any sensible domain saturate into the outer cells).
+pub fn initial_overlaps<S: Space>(p: &ParticleSet<S>) -> InitialOverlaps {
+    let mut out = InitialOverlaps {
+        complete: true,
+        ..Default::default()
+    };
+    let Some(rmax) = p.max_radius() else {
+        return out;
+    };
+    let cell = 2.0 * rmax;
+    let key = |i: usize| {
+        let x = S::to_3(p.position[i]);
+        [
+            (x.x / cell).floor() as i64,
+            (x.y / cell).floor() as i64,
+            (x.z / cell).floor() as i64,
+        ]
+    };
+    let mut grid: std::collections::HashMap<[i64; 3], Vec<u32>> = std::collections::HashMap::new();
+    for i in 0..p.len() {
+        grid.entry(key(i)).or_default().push(i as u32);
+    }
+    let clump = |i: usize| p.clump_member(i).map(|m| m.clump);
+    let mut checks = 0u64;
+    for i in 0..p.len() {
+        let k = key(i);
+        let xi = S::to_3(p.position[i]);
+        for dx in -1..=1i64 {
+            for dy in -1..=1i64 {
+                for dz in -1..=1i64 {
+                    let c = [
+                        k[0].saturating_add(dx),
+                        k[1].saturating_add(dy),
+                        k[2].saturating_add(dz),
+                    ];
+                    let Some(cands) = grid.get(&c) else { continue };
+                    for &j in cands {
+                        let j = j as usize;
+                        if j <= i {
+                            continue;
+                        }
+                        checks += 1;
+                        if checks > OVERLAP_CHECK_BUDGET {
+                            out.complete = false;
+                            return out;
+                        }
+                        let d = (S::to_3(p.position[j]) - xi).norm();
+                        let (ri, rj) = (p.radius[i], p.radius[j]);
+                        let overlap = ri + rj - d;
+                        if overlap <= 0.0 || (clump(i).is_some() && clump(i) == clump(j)) {
+                            continue;
+                        }
+                        let rmin = ri.min(rj);
+                        out.pairs += 1;
+                        if d < 1e-9 * rmin {
+                            out.coincident += 1;
+                        }
+                        let ratio = overlap / rmin;
+                        if ratio > out.worst_ratio {
+                            out.worst_ratio = ratio;
+                            out.worst_pair = Some((i, j));
+                        }
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
 impl Scene {
     /// `simulation.thickness` of a 2-D scene [m] (1 m when not given; refused in 3-D).
     pub(super) fn thickness<S: Space>(&self) -> Result<f64, SceneError> {
@@ -50,6 +162,42 @@ impl Scene {
             group_end.push(particles.len());
         }
         Ok((particles, clumps, group_end))
+    }
+
+    /// The initial overlaps of `particles`; an error naming the group of the deepest pair when
+    /// it overlaps by more than [`DEEP_OVERLAP_RATIO`] of the smaller radius (or two centres
+    /// coincide) and the scene does not set `simulation.allow_overlaps = true`.
+    pub(super) fn check_initial_overlaps<S: Space>(
+        &self,
+        particles: &ParticleSet<S>,
+        group_end: &[usize],
+    ) -> Result<InitialOverlaps, SceneError> {
+        let o = initial_overlaps(particles);
+        let deep = o.coincident > 0 || o.worst_ratio > DEEP_OVERLAP_RATIO || !o.complete;
+        if deep && !self.file.simulation.allow_overlaps {
+            let (i, j) = o.worst_pair.unwrap_or((0, 0));
+            let group = |k: usize| {
+                let g = group_end.partition_point(|&e| e <= k);
+                if g < self.file.particles.len() {
+                    format!("particles[{g}]")
+                } else {
+                    "clumps".to_string()
+                }
+            };
+            let x = S::to_3(particles.position[i]);
+            return Err(self.err(
+                group(i),
+                format!(
+                    "{o} (particle {i} of {} and particle {j} of {}, at ({:.4e}, {:.4e}, {:.4e}) m): the first step would blow them apart; separate them, or set simulation.allow_overlaps = true to run anyway",
+                    group(i),
+                    group(j),
+                    x.x,
+                    x.y,
+                    x.z
+                ),
+            ));
+        }
+        Ok(o)
     }
 
     /// Checks that every particle starts on the particle side of every wall plane; the error

@@ -23,6 +23,12 @@ impl Scene {
                 self.positive(key, v, "s")?;
             }
         }
+        if f.output.keep_last == Some(0) {
+            return Err(self.err(
+                "output.keep_last",
+                "must be ≥ 1 (the newest periodic checkpoint is what a resume after a crash needs)",
+            ));
+        }
         Ok(())
     }
 
@@ -86,10 +92,11 @@ impl Scene {
             sort_particles: sim.sort_particles,
             guard,
             threads: match sim.threads {
-                Some(0) => {
-                    return Err(self.err("simulation.threads", "must be ≥ 1"));
+                Some(t) => {
+                    crate::math::check_threads(t as usize)
+                        .map_err(|reason| self.err("simulation.threads", reason))?;
+                    t as usize
                 }
-                Some(t) => t as usize,
                 None => 1,
             },
         };

@@ -570,6 +570,7 @@ impl Scene {
                 let key = match e {
                     WallError::InfiniteRotation if c.motion.is_some() => k("motion"),
                     WallError::InfiniteRotation => k("rotation"),
+                    WallError::DuplicateName(_) => k("name"),
                     _ => format!("walls[{i}]"),
                 };
                 self.err(key, e.to_string())

@@ -385,19 +385,36 @@ impl WallSet {
         }
     }
 
-    /// The wall surfaces at the current pose as triangles (world frame), for output: infinite
-    /// planes (and box faces) as squares of side `plane_size` [m] centred where `around` [m]
-    /// projects onto them, 2-D segments `plane_size` deep, curved surfaces with `segments`
+    /// The wall surfaces at the current pose as triangles (world frame), for output. A plane
+    /// is drawn as the polygon its own wall's other planes cut out of it (a box face as that
+    /// face of the box), and, where that leaves it unbounded (a floor, an incline), as its
+    /// part inside the view box `view = (lo, hi)` [m] (the domain or what the particles
+    /// occupy); 2-D segments are drawn as deep as the view, curved surfaces with `segments`
     /// facets around.
-    pub fn surface_triangles(
-        &self,
-        around: V3,
-        plane_size: f64,
-        segments: usize,
-    ) -> Vec<(u16, [V3; 3])> {
+    pub fn surface_triangles(&self, view: (V3, V3), segments: usize) -> Vec<(u16, [V3; 3])> {
         let mut out = Vec::new();
         let segs = segments.max(3);
-        for pe in &self.prims {
+        let (vlo, vhi) = view;
+        let plane_size = (vhi - vlo).norm().max(1e-9);
+        for (pi, pe) in self.prims.iter().enumerate() {
+            if let Prim::Plane { point, normal } = pe.prim {
+                let pose = &self.walls[pe.wall as usize].pose;
+                // the wall's other planes, in its reference frame
+                let others: Vec<(V3, V3)> = self
+                    .prims
+                    .iter()
+                    .enumerate()
+                    .filter(|(pj, o)| *pj != pi && o.wall == pe.wall)
+                    .filter_map(|(_, o)| match o.prim {
+                        Prim::Plane { point, normal } => Some((point, normal)),
+                        _ => None,
+                    })
+                    .collect();
+                for t in plane_polygon(point, normal, &others, pose, view) {
+                    out.push((pe.wall, t));
+                }
+                continue;
+            }
             let pose = &self.walls[pe.wall as usize].pose;
             let mut quad = |c: V3, u: V3, v: V3, hu: f64, hv: f64| {
                 let p = [
@@ -411,18 +428,7 @@ impl WallSet {
                 out.push((pe.wall, [p[0], p[2], p[3]]));
             };
             match pe.prim {
-                Prim::Plane { point, normal } => {
-                    let trial = if normal.x.abs() < 0.9 {
-                        V3::x()
-                    } else {
-                        V3::y()
-                    };
-                    let u = (trial - normal * trial.dot(&normal)).normalize();
-                    let v = normal.cross(&u);
-                    let a = pose.to_body(around);
-                    let c = a - normal * (a - point).dot(&normal);
-                    quad(c, u, v, 0.5 * plane_size, 0.5 * plane_size);
-                }
+                Prim::Plane { .. } => {}
                 Prim::Rect {
                     center,
                     u,
@@ -499,4 +505,77 @@ impl WallSet {
         }
         out
     }
+}
+
+/// Keeps the part of the convex polygon `poly` where `n · x ≥ d` (Sutherland & Hodgman 1974,
+/// one clipping plane).
+fn clip_polygon(poly: &[V3], n: V3, d: f64) -> Vec<V3> {
+    let mut out = Vec::with_capacity(poly.len() + 1);
+    for (k, &a) in poly.iter().enumerate() {
+        let b = poly[(k + 1) % poly.len()];
+        let (da, db) = (n.dot(&a) - d, n.dot(&b) - d);
+        if da >= 0.0 {
+            out.push(a);
+        }
+        if (da >= 0.0) != (db >= 0.0) {
+            out.push(a + (b - a) * (da / (da - db)));
+        }
+    }
+    out
+}
+
+/// The triangles (world frame) of the one-sided plane through `point` with unit `normal` (in
+/// the wall's reference frame) inside the half-spaces of `others` (the same wall's other
+/// planes), and, when those leave it unbounded, inside the world box `view`.
+fn plane_polygon(
+    point: V3,
+    normal: V3,
+    others: &[(V3, V3)],
+    pose: &Pose,
+    view: (V3, V3),
+) -> Vec<[V3; 3]> {
+    let (vlo, vhi) = view;
+    let trial = if normal.x.abs() < 0.9 {
+        V3::x()
+    } else {
+        V3::y()
+    };
+    let u = (trial - normal * trial.dot(&normal)).normalize();
+    let v = normal.cross(&u);
+    let a = pose.to_body(0.5 * (vlo + vhi));
+    let c = a - normal * (a - point).dot(&normal);
+    // far larger than the view and any wall the view shows, so the clipping decides the shape
+    let far = 1e3 * (vhi - vlo).norm().max(1e-9)
+        + others
+            .iter()
+            .map(|(p, _)| (p - c).norm())
+            .fold(0.0, f64::max);
+    let mut poly = vec![
+        c - u * far - v * far,
+        c + u * far - v * far,
+        c + u * far + v * far,
+        c - u * far + v * far,
+    ];
+    for &(p, n) in others {
+        poly = clip_polygon(&poly, n, n.dot(&p));
+    }
+    let bounded = poly.iter().all(|q| (q - c).norm() < 0.5 * far);
+    let mut poly: Vec<V3> = poly.into_iter().map(|q| pose.to_world(q)).collect();
+    if !bounded {
+        // the view box, stretched to reach the plane (a floor just below the particles)
+        let cw = pose.to_world(c);
+        let (vlo, vhi) = (vlo.inf(&cw), vhi.sup(&cw));
+        for k in 0..3 {
+            let mut e = V3::zeros();
+            e[k] = 1.0;
+            poly = clip_polygon(&poly, e, vlo[k]);
+            poly = clip_polygon(&poly, -e, -vhi[k]);
+        }
+    }
+    if poly.len() < 3 {
+        return Vec::new();
+    }
+    (1..poly.len() - 1)
+        .map(|k| [poly[0], poly[k], poly[k + 1]])
+        .collect()
 }

@@ -109,6 +109,9 @@ impl WallSet {
         surface_velocity: V3,
     ) -> Result<WallHandle, WallError> {
         let h = u16::try_from(self.walls.len()).map_err(|_| WallError::TooMany)?;
+        if self.walls.iter().any(|w| w.name == name) {
+            return Err(WallError::DuplicateName(name.to_string()));
+        }
         let pivot = match &motion {
             Motion::Fixed => V3::zeros(),
             Motion::Steady { pivot, .. }
@@ -685,10 +688,10 @@ mod tests {
             V3::zeros(),
         )
         .unwrap();
-        let t = set.surface_triangles(V3::new(3.0, 4.0, 7.0), 2.0, 16);
+        let t = set.surface_triangles((V3::new(2.0, 3.0, 6.0), V3::new(4.0, 5.0, 8.0)), 16);
         // 2 for the plane, 2 per facet of the drum, the mesh's own 2
         assert_eq!(t.len(), 2 + 32 + 2);
-        // the plane's square is centred under `around`, in z = 0
+        // the plane is drawn where the view box's footprint falls on it, in z = 0
         let plane: Vec<_> = t.iter().filter(|x| x.0 == 0).flat_map(|x| x.1).collect();
         assert!(
             plane

@@ -140,6 +140,11 @@ pub enum WallError {
     /// a mesh with no triangles
     #[error("the mesh has no triangles")]
     EmptyMesh,
+    /// another wall has this name (outputs name their columns after the walls)
+    #[error(
+        "the name \"{0}\" is taken by another wall (energy.csv names its force columns after the walls)"
+    )]
+    DuplicateName(String),
 }
 
 /// A user-level wall shape, in the reference frame.

@@ -257,6 +257,10 @@ fn a_stiffness_that_overflows_the_critical_step_is_refused_naming_the_step() {
         for dt in ["dt = 1e-6", "dt = \"auto\""] {
             let scene = text.replace("dt = 1e-6", dt);
             match load(&scene) {
+                // a finite but tiny critical step makes the run too long instead
+                Err(SceneError::Invalid { key, reason, .. }) if key == "simulation.duration" => {
+                    assert!(reason.contains("steps"), "{name}, {dt}: {reason}");
+                }
                 Err(SceneError::Invalid { key, reason, .. }) => {
                     assert_eq!(key, "simulation.dt", "{name}, {dt}");
                     assert!(reason.contains("critical step"), "{name}, {dt}: {reason}");
