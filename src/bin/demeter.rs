@@ -451,7 +451,7 @@ fn checkpoints_in(dir: &Path) -> Vec<PathBuf> {
             Some((step, e.path()))
         })
         .collect();
-    steps.sort_by(|a, b| b.0.cmp(&a.0));
+    steps.sort_by_key(|s| std::cmp::Reverse(s.0));
     let fin = dir.join("final.ckpt");
     fin.is_file()
         .then_some(fin)

@@ -421,7 +421,7 @@ impl Simulation {
                 lo = lo.inf(&S::to_3(s.min));
                 hi = hi.sup(&S::to_3(s.max));
             }
-            if !(lo.x <= hi.x) {
+            if lo.x > hi.x || lo.x.is_nan() {
                 (lo, hi) = (
                     nalgebra::Vector3::repeat(-0.5),
                     nalgebra::Vector3::repeat(0.5),

@@ -1055,7 +1055,7 @@ impl Scene {
         self.check_periodic_reach(&world, rmax, skin, reach)?;
         let (crit, dt, overridden) = self.time_step(&mut world)?;
         let steps = sim.duration / dt;
-        if !(steps <= MAX_STEPS) {
+        if steps.is_nan() || steps > MAX_STEPS {
             return Err(self.err(
                 "simulation.duration",
                 format!(

@@ -924,3 +924,249 @@ fn advise_without_a_variant_under_the_tolerance_exits_2_and_still_writes_the_evi
     assert!(out.join("advice.csv").exists() && out.join("advice.svg").exists());
     assert!(!dir.path().join("never.toml").exists());
 }
+
+/// FALLING_SPHERES, 5000 steps, with outputs every few steps: csv every 10 steps, VTK every
+/// 50, checkpoints every 100 (the newest three kept).
+fn frequent_outputs() -> String {
+    FALLING_SPHERES.replace("duration = 0.02", "duration = 0.05").replace(
+        "csv_interval = 0.001\ncheckpoint_interval = 0.01\nvtk_interval = 0.005",
+        "csv_interval = 0.0001\ncheckpoint_interval = 0.001\nvtk_interval = 0.0005\nkeep_last = 3",
+    )
+}
+
+/// The files of a run folder that an uninterrupted run and a killed-and-resumed one must share
+/// byte for byte: energy.csv, the collections, every frame and the final checkpoint.
+fn run_files(dir: &Path) -> std::collections::BTreeMap<String, Vec<u8>> {
+    std::fs::read_dir(dir)
+        .expect("run folder")
+        .flatten()
+        .filter_map(|e| {
+            let name = e.file_name().into_string().ok()?;
+            let keep = name == "energy.csv"
+                || name == "final.ckpt"
+                || name.ends_with(".pvd")
+                || name.ends_with(".vtp");
+            keep.then(|| (name, std::fs::read(e.path()).expect("read output")))
+        })
+        .collect()
+}
+
+#[test]
+fn twenty_kills_at_random_moments_each_resume_to_the_uninterrupted_outputs() {
+    let dir = TempDir::new("kill");
+    let text = frequent_outputs();
+    assert!(text.contains("keep_last = 3"), "scene template changed");
+    let scene = dir.write("spheres.toml", &text);
+    let reference = dir.path().join("reference");
+    let t0 = std::time::Instant::now();
+    let o = demeter(&[
+        "run".as_ref(),
+        scene.as_os_str(),
+        "--out".as_ref(),
+        reference.as_os_str(),
+        "--quiet".as_ref(),
+    ]);
+    assert!(o.status.success(), "stderr: {}", stderr(&o));
+    // a second run times the warm case (the first one pays for cold caches)
+    let t1 = std::time::Instant::now();
+    let again = dir.path().join("again");
+    let o = demeter(&[
+        "run".as_ref(),
+        scene.as_os_str(),
+        "--out".as_ref(),
+        again.as_os_str(),
+        "--quiet".as_ref(),
+    ]);
+    assert!(o.status.success(), "stderr: {}", stderr(&o));
+    let full = t1.elapsed().min(t1 - t0);
+    let want = run_files(&reference);
+    assert!(run_files(&again) == want, "two uninterrupted runs differ");
+    assert!(want.len() > 40, "{} output files", want.len());
+    // keep_last: the three newest periodic checkpoints and the final one
+    let ckpts: Vec<String> = std::fs::read_dir(&reference)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().into_string().unwrap())
+        .filter(|n| n.ends_with(".ckpt"))
+        .collect();
+    assert_eq!(ckpts.len(), 4, "{ckpts:?}");
+    for n in [
+        "checkpoint_0000004900",
+        "checkpoint_0000004800",
+        "checkpoint_0000004700",
+    ] {
+        assert!(ckpts.contains(&format!("{n}.ckpt")), "{ckpts:?}");
+    }
+
+    // kill moments spread over the whole run, from a fixed seed: after a random number of
+    // frames (0–95 of 101, read from the collection), plus a random 0–10 ms, so that the
+    // moments follow the run's progress however loaded the machine is
+    let mut x: u64 = 0x2545F4914F6CDD1D;
+    let mut resumed_from_checkpoint = 0;
+    let mut finished_before_kill = 0;
+    for trial in 0..20 {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        let frames_before = (x % 96) as usize;
+        let extra = std::time::Duration::from_micros((x >> 32) % 10_000);
+        let out = dir.path().join(format!("killed{trial}"));
+        let mut child = std::process::Command::new(BIN)
+            .args([
+                "run".as_ref(),
+                scene.as_os_str(),
+                "--out".as_ref(),
+                out.as_os_str(),
+            ])
+            .arg("--quiet")
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .expect("start the run");
+        let pvd = out.join("particles.pvd");
+        let listed = || std::fs::read_to_string(&pvd).map_or(0, |s| s.matches("<DataSet").count());
+        let waited = std::time::Instant::now();
+        while listed() < frames_before && waited.elapsed() < 20 * full {
+            std::thread::sleep(std::time::Duration::from_micros(500));
+        }
+        std::thread::sleep(extra);
+        let at = waited.elapsed();
+        // SIGKILL: no chance to flush or clean up
+        let _ = child.kill();
+        let _ = child.wait();
+        if out.join("final.ckpt").exists() {
+            finished_before_kill += 1;
+        }
+        let o = demeter(&[
+            "run".as_ref(),
+            scene.as_os_str(),
+            "--out".as_ref(),
+            out.as_os_str(),
+            "--resume".as_ref(),
+            "latest".as_ref(),
+        ]);
+        assert!(o.status.success(), "trial {trial}: stderr: {}", stderr(&o));
+        if stdout(&o).contains("resumed from") {
+            resumed_from_checkpoint += 1;
+        }
+        let got = run_files(&out);
+        assert_eq!(
+            got.keys().collect::<Vec<_>>(),
+            want.keys().collect::<Vec<_>>(),
+            "trial {trial} (killed after {at:?}): other files"
+        );
+        for (name, bytes) in &want {
+            assert!(
+                got[name] == *bytes,
+                "trial {trial} (killed after {at:?}): {name} differs from the uninterrupted run"
+            );
+        }
+        let _ = std::fs::remove_dir_all(&out);
+    }
+    eprintln!(
+        "uninterrupted run {full:?}; of 20 kills {resumed_from_checkpoint} resumed from a checkpoint, {finished_before_kill} came after the run had ended"
+    );
+    // most kills land after the first checkpoint (a tenth of the run) and before the end
+    assert!(
+        finished_before_kill <= 5,
+        "{finished_before_kill} of 20 kills after the end"
+    );
+    assert!(
+        resumed_from_checkpoint >= 5,
+        "{resumed_from_checkpoint} of 20 resumed from a checkpoint"
+    );
+}
+
+#[test]
+fn a_torn_last_row_of_energy_csv_is_dropped_on_resume() {
+    let dir = TempDir::new("torn");
+    let scene = dir.write("spheres.toml", &frequent_outputs());
+    let out = dir.path().join("run");
+    let run = |resume: Option<&str>| {
+        let mut args = vec![
+            "run".as_ref(),
+            scene.as_os_str(),
+            "--out".as_ref(),
+            out.as_os_str(),
+            "--quiet".as_ref(),
+        ];
+        if let Some(r) = resume {
+            args.push("--resume".as_ref());
+            args.push(r.as_ref());
+        }
+        demeter(&args)
+    };
+    let o = run(None);
+    assert!(o.status.success(), "stderr: {}", stderr(&o));
+    let csv = std::fs::read_to_string(out.join("energy.csv")).unwrap();
+    // as a run killed while writing row 4950 would leave it: the checkpoint of step 4900 is the
+    // newest, and the last row is cut in the middle of a number
+    std::fs::remove_file(out.join("final.ckpt")).unwrap();
+    let cut = csv.find("\n0.0495").expect("row at 0.0495 s") + 12;
+    std::fs::write(out.join("energy.csv"), &csv[..cut]).unwrap();
+    let o = run(Some("latest"));
+    assert!(o.status.success(), "stderr: {}", stderr(&o));
+    assert_eq!(
+        std::fs::read_to_string(out.join("energy.csv")).unwrap(),
+        csv
+    );
+}
+
+#[test]
+fn endless_inputs_on_the_command_line_are_refused_with_the_file_and_reason() {
+    let dir = TempDir::new("endless");
+    let scene = dir.write("spheres.toml", FALLING_SPHERES);
+    let zero_scene = dir.path().join("zero.toml");
+    std::os::unix::fs::symlink("/dev/zero", &zero_scene).unwrap();
+    let o = demeter(&["check".as_ref(), zero_scene.as_os_str()]);
+    assert_one_line_error(&o, &["zero.toml", "not a regular file"]);
+    let out = dir.path().join("out");
+    let o = demeter(&[
+        "run".as_ref(),
+        scene.as_os_str(),
+        "--out".as_ref(),
+        out.as_os_str(),
+        "--resume".as_ref(),
+        "/dev/zero".as_ref(),
+    ]);
+    assert_one_line_error(&o, &["/dev/zero", "not a regular file"]);
+    let o = demeter(&["bench".as_ref(), "--cache".as_ref(), "/dev/zero".as_ref()]);
+    assert_one_line_error(&o, &["/dev/zero", "not a regular file"]);
+}
+
+#[test]
+fn absurd_counts_and_paths_on_the_command_line_are_refused_with_the_reason() {
+    let dir = TempDir::new("absurd");
+    let scene = dir.write("spheres.toml", FALLING_SPHERES);
+    for t in ["0", "100000"] {
+        let o = demeter(&[
+            "bench".as_ref(),
+            "--scene".as_ref(),
+            scene.as_os_str(),
+            "--threads".as_ref(),
+            t.as_ref(),
+            "--steps".as_ref(),
+            "10".as_ref(),
+        ]);
+        assert_one_line_error(&o, &["--threads", t]);
+    }
+    // a billion spheres: refused before any allocation, not aborted by one
+    let cache = dir.path().join("bed.ckpt");
+    let o = demeter(&[
+        "bench".as_ref(),
+        "--n".as_ref(),
+        "1000000000".as_ref(),
+        "--cache".as_ref(),
+        cache.as_os_str(),
+    ]);
+    assert_one_line_error(&o, &["--n 1000000000", "GiB"]);
+    // an output folder that is a file
+    let afile = dir.write("afile", "not a folder");
+    let o = demeter(&[
+        "run".as_ref(),
+        scene.as_os_str(),
+        "--out".as_ref(),
+        afile.as_os_str(),
+    ]);
+    assert_one_line_error(&o, &["afile", "not a folder"]);
+}

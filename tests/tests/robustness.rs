@@ -72,11 +72,11 @@ fn every_single_bit_flip_of_a_checkpoint_is_refused() {
         .unwrap();
     assert_eq!(fresh.state_digest(), sim.state_digest());
     let mut refused = 0usize;
+    let mut target = scene.build().unwrap();
+    let before = target.state_digest();
     for bit in 0..bytes.len() * 8 {
         let mut b = bytes.clone();
         b[bit / 8] ^= 1 << (bit % 8);
-        let mut target = scene.build().unwrap();
-        let before = target.state_digest();
         let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
             target.load_checkpoint_bytes(&b, scene.fingerprint)
         }));
@@ -309,8 +309,8 @@ fn endless_and_device_inputs_are_refused_before_they_are_read() {
         stl.display()
     );
     let e = build(&text)
-        .err()
-        .expect("accepted a device as a mesh")
+        .map(|_| ())
+        .expect_err("accepted a device as a mesh")
         .to_string();
     assert!(
         e.contains("zero.stl") && e.contains("not a regular file"),
