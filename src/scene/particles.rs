@@ -382,8 +382,9 @@ impl Scene {
             None => 0.0,
         };
         let nz = if S::DIM == 3 { count[2] } else { 1 };
-        let total = count[0] as u64 * count[1] as u64 * nz as u64;
-        if total > MAX_GROUP_PARTICLES {
+        // in u128: three counts of up to 2³²−1 cannot overflow it
+        let total = count[0] as u128 * count[1] as u128 * nz as u128;
+        if total > MAX_GROUP_PARTICLES as u128 {
             return Err(self.err(
                 k("count"),
                 format!(
