@@ -596,17 +596,42 @@ impl<S: Space> World<S> {
         Ok(())
     }
 
-    /// Kinetic energy of the particles [J].
+    /// Kinetic energy of the particles at the time of their positions [J].
     ///
-    /// With central difference the velocities are half a step old (Cundall's scheme).
+    /// Central difference (Cundall's leapfrog) keeps the velocities half a step ahead of the
+    /// positions (v at t + Δt/2 beside x at t); the energy of those velocities is off by
+    /// O(Δt) and made a stable run look as if it created energy. The velocity at t is taken
+    /// as v − a Δt/2 with a = F/m of the force evaluation at t (the mean of the two half-step
+    /// velocities, exact without global damping; clump bodies keep their own half-step
+    /// velocities).
     pub fn kinetic_energy(&self) -> f64 {
         let p = &self.state.particles;
+        if self.config.integrator == Integrator::CentralDifference && self.state.initialised {
+            return self.synchronised_kinetic_energy();
+        }
         if self.state.clumps.is_empty() || !p.body.is_on() {
             return p.kinetic_energy();
         }
         let mut e: f64 = self.state.clumps.iter().map(|c| c.kinetic_energy()).sum();
         for i in (0..p.len()).filter(|&i| p.clump_member(i).is_none()) {
             e += p.kinetic_energy_of(i);
+        }
+        e
+    }
+
+    /// [`World::kinetic_energy`] of a central-difference run: the velocities taken back half a
+    /// step with the last forces and torques.
+    fn synchronised_kinetic_energy(&self) -> f64 {
+        let p = &self.state.particles;
+        let h = 0.5 * self.config.dt;
+        let mut e: f64 = self.state.clumps.iter().map(|c| c.kinetic_energy()).sum();
+        for i in 0..p.len() {
+            if p.clump_member(i).is_some() {
+                continue;
+            }
+            let v = p.velocity[i] - p.force[i] * (p.inv_mass[i] * h);
+            let w = p.angular_velocity[i] - p.torque[i] * (p.inv_inertia[i] * h);
+            e += 0.5 * p.mass[i] * v.norm2() + 0.5 * w.norm2() / p.inv_inertia[i];
         }
         e
     }

@@ -441,7 +441,8 @@ pub fn line_chart(
     Ok(font.outcome(dropped))
 }
 
-/// Writes the points as CSV with the header `label,group,cost_s,error,on_front` — the data
+/// Writes the points as CSV with the header `label,group,cost,error,on_front` (the cost in the
+/// chart's unit: particle-steps for an accuracy study) — the data
 /// behind [`error_cost_chart`]; `on_front` (`true`/`false`) is membership of
 /// [`pareto_front`] of all the points. Numbers are written in full precision (`NaN`, `inf`
 /// as such). A missing parent folder is created.
@@ -459,7 +460,7 @@ pub fn write_points_csv(points: &[StudyPoint], path: &Path) -> Result<(), ChartE
         source,
     };
     let mut w = csv::Writer::from_path(path).map_err(csv_err)?;
-    w.write_record(["label", "group", "cost_s", "error", "on_front"])
+    w.write_record(["label", "group", "cost", "error", "on_front"])
         .map_err(csv_err)?;
     for (p, front) in points.iter().zip(&on_front) {
         w.write_record([

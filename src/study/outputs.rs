@@ -7,8 +7,11 @@ use crate::pipeline::Integrator;
 
 /// Writes the outputs of an accuracy study into `dir`: `results.csv` (every variant and
 /// observable), `points.csv` (cost, error, Pareto flag) and the chart `accuracy.png` /
-/// `accuracy.svg` of error against wall time with the Pareto front. Diverged variants (infinite
-/// error) are kept in the CSVs and left out of the chart.
+/// `accuracy.svg` of error against cost with the Pareto front. The cost is counted, not timed:
+/// the particle-steps of the run (for a single impact, its steps), which are exact and
+/// repeatable where the wall time of a run of microseconds is mostly timer noise; the wall time
+/// stays in `results.csv`. Diverged variants (infinite error) are kept in the CSVs and left out
+/// of the chart.
 pub fn write_accuracy_outputs(
     results: &[VariantResult],
     title: &str,
@@ -22,7 +25,7 @@ pub fn write_accuracy_outputs(
         .map(|r| chart::StudyPoint {
             label: r.variant.label(),
             group: format!("{} {}", r.variant.integrator.name(), r.variant.law.name()),
-            cost: r.wall_seconds,
+            cost: r.particle_steps as f64,
             // an exact result would vanish on the log axis: floor at f64 round-off
             error: r.error.max(1e-16),
         })
@@ -37,7 +40,7 @@ pub fn write_accuracy_outputs(
     chart::error_cost_chart(
         &finite,
         title,
-        "wall time [s]",
+        "cost [particle-steps]",
         "largest relative error [-]",
         &dir.join("accuracy.png"),
         &dir.join("accuracy.svg"),

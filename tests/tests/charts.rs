@@ -345,7 +345,7 @@ fn csv_has_header_and_one_row_per_point_with_front_flags_of_pareto_front() {
 
     let text = fs::read_to_string(&path).expect("read csv");
     let mut rows = text.lines();
-    assert_eq!(rows.next(), Some("label,group,cost_s,error,on_front"));
+    assert_eq!(rows.next(), Some("label,group,cost,error,on_front"));
     let front = pareto_front(&pts);
     let rows: Vec<&str> = rows.collect();
     assert_eq!(rows.len(), pts.len());

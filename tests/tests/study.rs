@@ -187,7 +187,7 @@ fn accuracy_study_of_a_reference_case_writes_a_chart_with_every_group_and_the_fr
         "central_difference linear",
         "symplectic_euler linear",
         "Pareto front",
-        "wall time [s]",
+        "cost [particle-steps]",
     ] {
         assert!(svg.contains(g), "SVG lacks {g}");
     }
@@ -295,4 +295,25 @@ fn advise_leaves_softening_out_of_a_bruising_scene_and_says_why() {
             .iter()
             .any(|v| v.softening < 1.0)
     );
+}
+
+#[test]
+fn central_difference_shows_no_energy_creation_on_the_dense_bed_where_velocity_verlet_shows_none() {
+    // the two schemes follow the same trajectory; the energy is now measured with the
+    // velocities at the time of the positions, not half a step ahead
+    for ratio in [0.05, 0.2, 0.5] {
+        let cd = StabilityCase::DenseBed
+            .energy_growth(Integrator::CentralDifference, ratio)
+            .expect("runs");
+        let vv = StabilityCase::DenseBed
+            .energy_growth(Integrator::VelocityVerlet, ratio)
+            .expect("runs");
+        eprintln!(
+            "dt/dt_crit {ratio}: energy growth central difference {cd:.3e}, velocity Verlet {vv:.3e}"
+        );
+        assert!(
+            cd <= vv.max(0.0) + 1e-6,
+            "dt/dt_crit {ratio}: central difference creates {cd:.3e} of the scale, velocity Verlet {vv:.3e}"
+        );
+    }
 }
