@@ -376,3 +376,38 @@ fn box_walls_are_drawn_as_their_faces_and_planes_inside_the_view() {
         }
     }
 }
+
+#[test]
+fn a_duplicated_clump_is_refused_while_one_clump_s_own_members_may_overlap() {
+    // one clump of two overlapping members is fine; the same clump twice at one place is not
+    let clump = "\n[[clumps]]\nmaterial = \"glass\"\nshape = \"spheres\"\nspheres = [[0.0, 0.0, 0.0, 0.002], [0.002, 0.0, 0.0, 0.002]]\nposition = [0.02, 0.02, 0.01]\n";
+    let start = SMALL.find("[[particles]]").unwrap();
+    let end = SMALL.find("[[walls]]").unwrap();
+    let base = format!("{}{}", &SMALL[..start], &SMALL[end..]);
+    let (_, info) = Scene::from_str(&format!("{base}{clump}"), FILE)
+        .unwrap()
+        .build_with_info()
+        .unwrap();
+    assert_eq!(info.overlaps.pairs, 0, "members of one clump counted");
+    let (key, reason) = invalid(&format!("{base}{clump}{clump}"));
+    assert_eq!(key, "clumps");
+    assert!(reason.contains("coincident"), "{reason}");
+}
+
+#[test]
+fn an_endless_motion_table_is_refused_naming_its_key() {
+    let dir = temp("motion");
+    let table = dir.join("motion.csv");
+    std::os::unix::fs::symlink("/dev/zero", &table).unwrap();
+    let text = SMALL.replace(
+        "normal = [0.0, 0.0, 1.0]\n",
+        &format!(
+            "normal = [0.0, 0.0, 1.0]\nmotion = {{ file = \"{}\" }}\n",
+            table.display()
+        ),
+    );
+    let (key, reason) = invalid(&text);
+    assert_eq!(key, "walls[0].motion.file");
+    assert!(reason.contains("not a regular file"), "{reason}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
