@@ -6,7 +6,7 @@
 //! written in the shortest form that reads back to the same bits.
 
 use super::{OutputError, io_err};
-use crate::pipeline::{CheckpointState, ParticleFrame, read_checkpoint_state};
+use crate::pipeline::{CheckpointState, ParticleFrame, read_checkpoint_state_file};
 use std::io::Write;
 use std::path::Path;
 
@@ -46,8 +46,7 @@ pub fn read_state_export(path: &Path) -> Result<StateExport, ExportError> {
         path: path.to_path_buf(),
         source,
     };
-    let mut f = std::fs::File::open(path).map_err(|e| ck(e.into()))?;
-    Ok(match read_checkpoint_state(&mut f).map_err(ck)? {
+    Ok(match read_checkpoint_state_file(path).map_err(ck)? {
         CheckpointState::Planar(s) => StateExport {
             frame: ParticleFrame::of(&s.particles),
             materials: s.material_names.clone(),

@@ -18,7 +18,7 @@
 use super::{ParticleSection, Scene, SceneError};
 use crate::data::MaterialSet;
 use crate::math::Space;
-use crate::pipeline::{CheckpointState, WorldState, read_checkpoint_state};
+use crate::pipeline::{CheckpointState, WorldState, read_checkpoint_state_file};
 use serde::Deserialize;
 use std::path::Path;
 
@@ -93,8 +93,7 @@ impl Scene {
         };
         let path = self.relative(&g.file);
         let file_err = |why: String| self.err(k("file"), format!("{}: {why}", path.display()));
-        let mut input = std::fs::File::open(&path).map_err(|e| file_err(e.to_string()))?;
-        let c = read_checkpoint_state(&mut input).map_err(|e| file_err(e.to_string()))?;
+        let c = read_checkpoint_state_file(&path).map_err(|e| file_err(e.to_string()))?;
         let mut st = of_space::<S>(c).map_err(|dim| {
             file_err(format!(
                 "the checkpoint holds a {dim}-D state; this scene is {}-D",
