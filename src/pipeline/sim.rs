@@ -749,7 +749,7 @@ impl Simulation {
     }
 }
 
-/// The state of a checkpoint of any scene, in its dimension (see [`read_checkpoint_state`]).
+/// The state of a checkpoint of any scene, in its dimension (see [`read_checkpoint_state_file`]).
 #[derive(Clone, Debug)]
 pub enum CheckpointState {
     /// a 2-D state
@@ -762,19 +762,12 @@ pub enum CheckpointState {
 /// the decoding of [`Simulation::load_checkpoint`] without its check that the checkpoint
 /// belongs to the same scene (for `[[particles]] kind = "state"` and `demeter export`; the
 /// caller checks the state against its own scene).
-pub fn read_checkpoint_state(input: &mut impl Read) -> Result<CheckpointState, CheckpointError> {
-    let mut bytes = Vec::new();
-    input.read_to_end(&mut bytes)?;
-    read_checkpoint_state_bytes(&bytes)
-}
-
-/// [`read_checkpoint_state`] of a checkpoint file, read through the size limit (a device or a
-/// pipe is refused before it is read).
+/// The file is read through the size limit (a device or a pipe is refused before it is read).
 pub fn read_checkpoint_state_file(path: &Path) -> Result<CheckpointState, CheckpointError> {
     read_checkpoint_state_bytes(&read_bounded(path, CHECKPOINT_LIMIT)?)
 }
 
-/// [`read_checkpoint_state`] of the bytes of a checkpoint file (the envelope checked first).
+/// [`read_checkpoint_state_file`] of the bytes of a checkpoint file (the envelope checked first).
 pub fn read_checkpoint_state_bytes(bytes: &[u8]) -> Result<CheckpointState, CheckpointError> {
     let payload = checkpoint_payload(bytes)?;
     let ((dim, _), _) = postcard::take_from_bytes::<(usize, u64)>(payload)

@@ -86,7 +86,7 @@ pub struct WorldState<S: Space> {
     #[serde(default)]
     pub bruise: crate::features::BruiseState,
     /// name of each material, by index (so that another scene can read the state and match
-    /// its materials by name, see [`crate::pipeline::read_checkpoint_state`])
+    /// its materials by name, see [`crate::pipeline::read_checkpoint_state_file`])
     #[serde(default)]
     pub material_names: Vec<String>,
 }

@@ -934,6 +934,18 @@ fn frequent_outputs() -> String {
     )
 }
 
+/// `demeter run SCENE --out OUT EXTRA…`.
+fn run_into(scene: &Path, out: &Path, extra: &[&str]) -> Output {
+    let mut args = vec![
+        "run".as_ref(),
+        scene.as_os_str(),
+        "--out".as_ref(),
+        out.as_os_str(),
+    ];
+    args.extend(extra.iter().map(|a| std::ffi::OsStr::new(*a)));
+    demeter(&args)
+}
+
 /// The files of a run folder that an uninterrupted run and a killed-and-resumed one must share
 /// byte for byte: energy.csv, the collections, every frame and the final checkpoint.
 fn run_files(dir: &Path) -> std::collections::BTreeMap<String, Vec<u8>> {
@@ -959,24 +971,12 @@ fn twenty_kills_at_random_moments_each_resume_to_the_uninterrupted_outputs() {
     let scene = dir.write("spheres.toml", &text);
     let reference = dir.path().join("reference");
     let t0 = std::time::Instant::now();
-    let o = demeter(&[
-        "run".as_ref(),
-        scene.as_os_str(),
-        "--out".as_ref(),
-        reference.as_os_str(),
-        "--quiet".as_ref(),
-    ]);
+    let o = run_into(&scene, &reference, &["--quiet"]);
     assert!(o.status.success(), "stderr: {}", stderr(&o));
     // a second run times the warm case (the first one pays for cold caches)
     let t1 = std::time::Instant::now();
     let again = dir.path().join("again");
-    let o = demeter(&[
-        "run".as_ref(),
-        scene.as_os_str(),
-        "--out".as_ref(),
-        again.as_os_str(),
-        "--quiet".as_ref(),
-    ]);
+    let o = run_into(&scene, &again, &["--quiet"]);
     assert!(o.status.success(), "stderr: {}", stderr(&o));
     let full = t1.elapsed().min(t1 - t0);
     let want = run_files(&reference);
@@ -1037,14 +1037,7 @@ fn twenty_kills_at_random_moments_each_resume_to_the_uninterrupted_outputs() {
         if out.join("final.ckpt").exists() {
             finished_before_kill += 1;
         }
-        let o = demeter(&[
-            "run".as_ref(),
-            scene.as_os_str(),
-            "--out".as_ref(),
-            out.as_os_str(),
-            "--resume".as_ref(),
-            "latest".as_ref(),
-        ]);
+        let o = run_into(&scene, &out, &["--resume", "latest"]);
         assert!(o.status.success(), "trial {trial}: stderr: {}", stderr(&o));
         if stdout(&o).contains("resumed from") {
             resumed_from_checkpoint += 1;
@@ -1082,19 +1075,9 @@ fn a_torn_last_row_of_energy_csv_is_dropped_on_resume() {
     let dir = TempDir::new("torn");
     let scene = dir.write("spheres.toml", &frequent_outputs());
     let out = dir.path().join("run");
-    let run = |resume: Option<&str>| {
-        let mut args = vec![
-            "run".as_ref(),
-            scene.as_os_str(),
-            "--out".as_ref(),
-            out.as_os_str(),
-            "--quiet".as_ref(),
-        ];
-        if let Some(r) = resume {
-            args.push("--resume".as_ref());
-            args.push(r.as_ref());
-        }
-        demeter(&args)
+    let run = |resume: Option<&str>| match resume {
+        Some(r) => run_into(&scene, &out, &["--quiet", "--resume", r]),
+        None => run_into(&scene, &out, &["--quiet"]),
     };
     let o = run(None);
     assert!(o.status.success(), "stderr: {}", stderr(&o));
