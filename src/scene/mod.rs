@@ -182,8 +182,7 @@ pub struct SimulationSection {
     /// characteristic impact speed of the Hertz time-step estimate: "planes" (particle and
     /// wall speeds, or free fall down to the lowest upward-facing plane wall), "all_walls"
     /// (free fall from the particles and pouring regions to the lowest point of any wall, with
-    /// the initial speed added in energy; the default in a scene with `[[inserts]]`) or a
-    /// speed [m/s]
+    /// the initial speed added in energy; the default) or a speed [m/s]
     pub impact_speed: Option<toml::Value>,
 }
 

@@ -40,13 +40,13 @@ fn top_of_region<S: Space>(
 
 impl Scene {
     /// `simulation.impact_speed`: "planes", "all_walls" or a speed [m/s]; default
-    /// "all_walls" in a scene that pours (`[[inserts]]`), "planes" otherwise.
+    /// "all_walls" in every scene (the largest speed the scene can produce against any wall
+    /// kind, issue 19 item 5).
     pub(super) fn impact_speed(&self) -> Result<crate::pipeline::ImpactSpeed, SceneError> {
         use crate::pipeline::ImpactSpeed;
         let f = &self.file;
         let key = "simulation.impact_speed";
         Ok(match &f.simulation.impact_speed {
-            None if f.inserts.is_empty() => ImpactSpeed::Planes,
             None => ImpactSpeed::AllWalls,
             Some(toml::Value::String(s)) if s == "planes" => ImpactSpeed::Planes,
             Some(toml::Value::String(s)) if s == "all_walls" => ImpactSpeed::AllWalls,
