@@ -83,8 +83,15 @@ pub struct NeighborList<S: Space> {
     pub reach: f64,
     /// skin [m]
     pub skin: f64,
-    /// conservative displacement bound since the last build [m]
+    /// sum over the steps since the last build of the largest particle displacement of each
+    /// step [m]: a bound on every particle's displacement that costs nothing to keep
+    /// (infinite: a rebuild is due)
     pub travelled: f64,
+    /// every wall's pose (pivot displacement [m], rotation) at the last build, for the bound
+    /// on how far wall surfaces moved since ([`WallSet::moved_since`])
+    pub wall_reference: Vec<(nalgebra::Vector3<f64>, nalgebra::UnitQuaternion<f64>)>,
+    /// the particles' positions at the last build [m], for the exact displacement check
+    pub reference: Vec<S::V>,
     /// number of builds so far
     pub builds: u64,
     /// false until the first build
@@ -103,6 +110,8 @@ impl<S: Space> NeighborList<S> {
             reach: 0.0,
             skin,
             travelled: 0.0,
+            wall_reference: Vec::new(),
+            reference: Vec::new(),
             builds: 0,
             valid: false,
         }
@@ -115,9 +124,33 @@ impl<S: Space> NeighborList<S> {
         self.wall_history.set_layout(layout);
     }
 
-    /// True when the list must be rebuilt before the next force evaluation.
-    pub fn needs_rebuild(&self) -> bool {
-        !self.valid || self.travelled > 0.5 * self.skin
+    /// True when the list must be rebuilt before the next force evaluation (`position` [m]:
+    /// the particles' current positions; `walls` at their current poses).
+    ///
+    /// A pair left out at the last build was at least the skin `s` farther apart than touching
+    /// (plus the bridges' reach), so it can touch only when its two particles moved
+    /// `d_i + d_j > s` since; a particle and a wall when `d_i + D > s`, `D` the wall's motion
+    /// bound since the build (its pose then against its pose now, so a spinning pulley or a
+    /// vibrating plate counts what it really moved, not the sum of its steps). So the list is
+    /// rebuilt when the two largest displacements `d₁ + d₂` since the build, or `d₁ + D`,
+    /// exceed the skin (the pair form of LAMMPS' "half the skin" check, which allows
+    /// `d₁ ≤ s/2` only: one fast particle among slow ones may move almost the whole skin
+    /// here). The exact displacements are measured (one pass over the positions) only once
+    /// the free bound [`NeighborList::travelled`] no longer rules a rebuild out.
+    pub fn needs_rebuild(&self, position: &[S::V], walls: &WallSet, threads: usize) -> bool {
+        let s = self.skin;
+        if !self.valid || !self.travelled.is_finite() || self.reference.len() != position.len() {
+            return true;
+        }
+        let wall = walls.moved_since(&self.wall_reference);
+        if wall > s {
+            return true;
+        }
+        if 2.0 * self.travelled <= s && self.travelled + wall <= s {
+            return false;
+        }
+        let (d1, d2) = two_largest_displacements::<S>(position, &self.reference, threads);
+        d1 + d2 > s || d1 + wall > s
     }
 
     /// Returns the liquid of every bridge of a particle whose `keep` entry is false to the
@@ -214,6 +247,13 @@ impl<S: Space> NeighborList<S> {
         }
         self.wall_pairs = pairs;
         self.wall_history = self.wall_history.select(&kept);
+        if self.reference.len() == n {
+            let mut k = 0;
+            self.reference.retain(|_| {
+                k += 1;
+                keep[k - 1]
+            });
+        }
     }
 
     /// Gives `count` particles appended to the set empty rows, and asks for a rebuild (which
@@ -222,6 +262,11 @@ impl<S: Space> NeighborList<S> {
         let last = self.offsets.last().copied().unwrap_or(0);
         self.offsets.extend(std::iter::repeat_n(last, count));
         self.travelled = f64::INFINITY;
+    }
+
+    /// Adds one step's largest particle displacement [m] to [`NeighborList::travelled`].
+    pub fn add_motion(&mut self, particle: f64) {
+        self.travelled += particle;
     }
 
     /// Number of candidate particle pairs.
@@ -252,6 +297,8 @@ pub struct GridScratch {
 #[derive(Clone, Debug, Default)]
 struct RowBlock {
     cells: Vec<usize>,
+    /// the cell whose neighbour cells `cells` holds
+    cells_of: Option<usize>,
     row: Vec<u32>,
     partner: Vec<u32>,
     ends: Vec<u32>,
@@ -321,8 +368,48 @@ pub fn rebuild<S: Space>(
     // 7. wall candidates
     wall_candidates(particles, walls, skin, threads, list, scratch);
     list.travelled = 0.0;
+    list.wall_reference.clear();
+    list.wall_reference.extend(walls.poses());
+    list.reference.clear();
+    list.reference.extend_from_slice(&particles.position);
     list.builds += 1;
     list.valid = true;
+}
+
+/// The two largest distances [m] between `position` and `reference` (rows in step), in
+/// fixed blocks: a maximum is exact, so the result does not depend on `threads`.
+fn two_largest_displacements<S: Space>(
+    position: &[S::V],
+    reference: &[S::V],
+    threads: usize,
+) -> (f64, f64) {
+    let bounds = crate::math::row_blocks(position.len(), threads, crate::math::PARALLEL_ROWS);
+    let mut out = vec![(0.0f64, 0.0f64); bounds.len() - 1];
+    crate::math::for_blocks(&bounds, &mut out, |rows, top| {
+        let (mut a, mut b) = (0.0f64, 0.0f64);
+        for i in rows {
+            let d = (position[i] - reference[i]).norm2();
+            if d > a {
+                b = a;
+                a = d;
+            } else if d > b {
+                b = d;
+            }
+        }
+        *top = (a, b);
+    });
+    let (mut a, mut b) = (0.0f64, 0.0f64);
+    for &(x, y) in &out {
+        for d in [x, y] {
+            if d > a {
+                b = a;
+                a = d;
+            } else if d > b {
+                b = d;
+            }
+        }
+    }
+    (a.sqrt(), b.sqrt())
 }
 
 /// Wraps every position [m] into the periodic box `[lo, lo + period)` on the periodic axes
@@ -356,9 +443,18 @@ struct Grid {
     inv: [f64; 3],
 }
 
+/// Most cells of the grid over `n` particles: `2 n + 1024`, or up to 64 cells a particle and
+/// 2²⁰ cells in all (8 MiB of cell runs) for a sparse scene. Cells larger than the cutoff make
+/// every row search visit more candidates (a grid coarsened by 1.8 on each axis, as a conveyor
+/// along a 2.5 m line with 10⁴ grains was, visits 6 times as many), so a sparse scene gets
+/// empty cells rather than coarse ones.
+fn max_cells(n: usize) -> usize {
+    (2 * n + 1024).max((64 * n).min(1 << 20))
+}
+
 impl Grid {
     /// The grid over the particles (or the period on periodic axes) with cells no smaller
-    /// than `cutoff` [m], coarsened until it has at most `2 n + 1024` cells.
+    /// than `cutoff` [m], coarsened until it has at most [`max_cells`] cells.
     fn new<S: Space>(
         particles: &ParticleSet<S>,
         domain: &Domain<S>,
@@ -394,7 +490,7 @@ impl Grid {
                 nc[k] = ((len[k] / cell).floor() as usize).max(1);
                 total = total.saturating_mul(nc[k]);
             }
-            if total <= 2 * n + 1024 {
+            if total <= max_cells(n) {
                 break;
             }
             cell *= 1.5;
@@ -550,8 +646,17 @@ fn build_rows<S: Space>(
     crate::math::for_blocks(&bounds, &mut scratch.blocks, |rows, block| {
         block.partner.clear();
         block.ends.clear();
+        block.cells_of = None;
         for i in rows {
-            search.row(i, &mut block.cells, &mut block.row);
+            // rows sorted by cell share their neighbour cells
+            let c = search.cell_of[i] as usize;
+            if block.cells_of != Some(c) {
+                search
+                    .grid
+                    .neighbour_cells::<S>(c, search.periods, &mut block.cells);
+                block.cells_of = Some(c);
+            }
+            search.row(i, &block.cells, &mut block.row);
             block.partner.extend_from_slice(&block.row);
             block.ends.push(block.partner.len() as u32);
         }
@@ -580,11 +685,10 @@ struct RowSearch<'a, S: Space> {
 }
 
 impl<S: Space> RowSearch<'_, S> {
-    /// The partners `j > i` of row `i`, sorted, into `row` (`cells`: scratch).
+    /// The partners `j > i` of row `i`, sorted, into `row` (`cells`: the neighbour cells of
+    /// its cell).
     #[inline]
-    fn row(&self, i: usize, cells: &mut Vec<usize>, row: &mut Vec<u32>) {
-        let c = self.cell_of[i] as usize;
-        self.grid.neighbour_cells::<S>(c, self.periods, cells);
+    fn row(&self, i: usize, cells: &[usize], row: &mut Vec<u32>) {
         row.clear();
         let xi = self.pos[i];
         let ri = self.rad[i];
@@ -936,6 +1040,62 @@ mod tests {
         assert!(serial.2.len() > 1000, "too few pairs for a strong test");
         for threads in [2, 3, 8] {
             assert!(run(threads) == serial, "{threads} threads");
+        }
+    }
+
+    #[test]
+    fn one_fast_particle_may_move_almost_the_whole_skin_and_no_touching_pair_is_missed() {
+        let skin = 0.3;
+        let domain = Domain::<Spatial> {
+            lo: Vector3::zeros(),
+            hi: Vector3::new(10.0, 10.0, 10.0),
+            periodic: [false; 3],
+        };
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(17);
+        for trial in 0..40 {
+            let mut p = cloud(300, trial, 10.0);
+            let mut l = NeighborList::new(skin);
+            let walls = WallSet::default();
+            rebuild(
+                &mut p,
+                &walls,
+                &domain,
+                &mut l,
+                &mut GridScratch::default(),
+                true,
+                1,
+            );
+            assert!(!l.needs_rebuild(&p.position, &walls, 1));
+            // every particle a little, one fast particle far: the pair form allows d₁ + d₂ ≤ s
+            let fast = trial as usize % p.len();
+            for i in 0..p.len() {
+                let dir = Vector3::new(
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(-1.0..1.0),
+                    rng.random_range(-1.0..1.0),
+                )
+                .normalize();
+                let d = if i == fast { 0.85 * skin } else { 0.1 * skin };
+                p.position[i] += dir * d;
+            }
+            // the cheap bound alone (the sum of the steps' largest moves) would rebuild now
+            l.add_motion(0.85 * skin);
+            assert!(2.0 * l.travelled > skin);
+            assert!(!l.needs_rebuild(&p.position, &walls, 1), "trial {trial}");
+            // so every touching pair must be listed (brute force with no skin)
+            let listed = listed_pairs(&p, &l);
+            for pair in brute_pairs(&p, 0.0, &[0.0; 3]) {
+                assert!(
+                    listed.binary_search(&pair).is_ok(),
+                    "trial {trial}: {pair:?}"
+                );
+            }
+            // a second particle past the rest of the skin: rebuild
+            let other = (fast + 1) % p.len();
+            p.position[other] = l.reference[other] + Vector3::new(0.2 * skin, 0.0, 0.0);
+            assert!(l.needs_rebuild(&p.position, &walls, 1), "trial {trial}");
+            // the same answer on several threads (a maximum is exact)
+            assert!(l.needs_rebuild(&p.position, &walls, 3));
         }
     }
 }

@@ -635,6 +635,18 @@ impl Machine {
                     body: b.name.clone(),
                     source,
                 })?;
+            if let ColliderShape::Cylinder { radius, .. } = &c.shape {
+                // the faceted prism lies within R (1 − cos(π/n)) of its true cylinder
+                let iso = b.pose * c.offset;
+                let shell =
+                    radius * (1.0 - (std::f64::consts::PI / CYLINDER_SEGMENTS as f64).cos());
+                walls.declare_axis_symmetry(
+                    wh,
+                    iso.translation.vector,
+                    iso.rotation * V3::y(),
+                    shell,
+                );
+            }
             wall_handles.push(wh);
         }
         Ok(BodyLink {

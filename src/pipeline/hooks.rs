@@ -116,8 +116,8 @@ impl<S: Space> StepHooks<S> for CouplingHook {
             && w.state.step % m.substeps == 0
         {
             // a coupling window begins: body poses and twists into their walls
-            let jump = m.begin_window(&mut w.state.walls, w.state.time, dt);
-            w.state.neighbors.travelled += jump;
+            // (the neighbour check sees the jump in the walls' poses)
+            m.begin_window(&mut w.state.walls, w.state.time, dt);
             lap.lap(&mut w.pipeline.stage_seconds, Stage::Coupling);
         }
     }

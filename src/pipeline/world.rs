@@ -414,7 +414,11 @@ impl<S: Space> World<S> {
     /// forces [N] of prescribed positions from `state.particles.force` (gravity included).
     /// Adhesive state changes as in a step: bridges form and rupture.
     pub fn probe_forces(&mut self) -> ContactStats {
-        if !self.state.neighbors.valid || self.state.neighbors.needs_rebuild() {
+        if self.state.neighbors.needs_rebuild(
+            &self.state.particles.position,
+            &self.state.walls,
+            self.config.threads,
+        ) {
             self.rebuild_neighbors();
         }
         let g = self.config.gravity;
@@ -528,8 +532,8 @@ impl<S: Space> World<S> {
             self.initialise();
         }
         let kicks = self.config.integrator.kick_weights();
-        let wall_dx = self
-            .state
+        // (the neighbour check bounds the walls' motion from their poses at the last build)
+        self.state
             .walls
             .advance((self.state.step + 1) as f64 * dt, dt);
         lap.lap(&mut self.pipeline.stage_seconds, Stage::WallKinematics);
@@ -548,11 +552,15 @@ impl<S: Space> World<S> {
         let l = &mut self.state.ledger;
         l.gravity_work += gravity_work;
         l.released = l.released.max(l.gravity_work);
-        self.state.neighbors.travelled += max_dx2.sqrt() + wall_dx;
+        self.state.neighbors.add_motion(max_dx2.sqrt());
         if !sum_dx2.is_finite() {
             return Err(self.trip(InstabilityCause::NonFinite));
         }
-        if self.state.neighbors.needs_rebuild() {
+        if self.state.neighbors.needs_rebuild(
+            &self.state.particles.position,
+            &self.state.walls,
+            self.config.threads,
+        ) {
             self.rebuild_neighbors();
         }
         lap.lap(&mut self.pipeline.stage_seconds, Stage::NeighborCheck);

@@ -22,9 +22,11 @@ mod motion;
 mod queries;
 mod set;
 mod shapes;
+mod sweep;
 
 pub use mesh::*;
 pub use motion::*;
 pub use queries::*;
 pub use set::*;
 pub use shapes::*;
+pub use sweep::*;

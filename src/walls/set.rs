@@ -3,7 +3,7 @@
 
 use super::*;
 use crate::geometry::TriMesh;
-use nalgebra::Vector3;
+use nalgebra::{UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
 type V3 = Vector3<f64>;
@@ -118,7 +118,7 @@ impl WallSet {
             | Motion::Table { pivot, .. }
             | Motion::Driven { pivot, .. } => *pivot,
         };
-        let (extent, symmetric) = self.push_prims(h, shape, &motion, pivot)?;
+        let sweep = self.push_prims(h, shape, &motion, pivot)?;
         if u32::try_from(self.prims.len()).is_err() {
             return Err(WallError::TooMany);
         }
@@ -130,8 +130,8 @@ impl WallSet {
             motion,
             surface_velocity,
             pose,
-            symmetric_rotation: symmetric,
-            extent,
+            extent: sweep.extent,
+            sweep,
             force: V3::zeros(),
             torque: V3::zeros(),
             impulse: V3::zeros(),
@@ -141,18 +141,18 @@ impl WallSet {
     }
 
     /// Appends the primitives of wall `h` of `shape` moving by `motion` about `pivot` [m];
-    /// returns the wall's extent (largest distance of its surface from the pivot [m],
-    /// infinite for planes) and whether it only spins about its own axis of symmetry.
+    /// returns what bounds its surface's motion when it turns (bounding box and extent about
+    /// the pivot [m], infinite for planes, and its axis of symmetry).
     fn push_prims(
         &mut self,
         h: u16,
         shape: Shape,
         motion: &Motion,
         pivot: V3,
-    ) -> Result<(f64, bool), WallError> {
+    ) -> Result<SweepBound, WallError> {
         let rotates = !motion.is_translation_only();
-        let mut symmetric = false;
-        let extent = match shape {
+        let unbounded = || SweepBound::boxed(V3::zeros(), V3::zeros(), f64::INFINITY);
+        Ok(match shape {
             Shape::Plane { point, normal } => {
                 if rotates {
                     return Err(WallError::InfiniteRotation);
@@ -164,7 +164,7 @@ impl WallSet {
                         normal: normal.normalize(),
                     },
                 );
-                f64::INFINITY
+                unbounded()
             }
             Shape::Box { min, max, dim } => {
                 if rotates {
@@ -188,7 +188,7 @@ impl WallSet {
                         },
                     );
                 }
-                f64::INFINITY
+                unbounded()
             }
             Shape::Rect {
                 corner,
@@ -203,16 +203,32 @@ impl WallSet {
                 side,
             } => {
                 let ax = axis.normalize();
-                symmetric = spins_about_own_axis(motion, origin, ax, pivot);
                 self.push_revolved(h, origin, ax, [a, b], side, pivot)
             }
             Shape::Capsule { a, b, radius } => {
                 self.push_prim(h, Prim::Capsule { a, b, radius });
-                (a - pivot).norm().max((b - pivot).norm()) + radius
+                let r = V3::repeat(radius);
+                let (ya, yb) = (a - pivot, b - pivot);
+                let mut sweep = SweepBound::boxed(
+                    ya.inf(&yb) - r,
+                    ya.sup(&yb) + r,
+                    ya.norm().max(yb.norm()) + radius,
+                );
+                let along = yb - ya;
+                sweep.symmetry = if along.norm() > 0.0 {
+                    let dir = along.normalize();
+                    Symmetry::Axis {
+                        dir,
+                        foot: ya - dir * ya.dot(&dir),
+                        shell: 0.0,
+                    }
+                } else {
+                    Symmetry::Point { centre: ya }
+                };
+                sweep
             }
             Shape::Mesh(mesh) => self.push_mesh(h, &mesh, pivot)?,
-        };
-        Ok((extent, symmetric))
+        })
     }
 
     fn push_prim(&mut self, wall: u16, prim: Prim) {
@@ -220,8 +236,16 @@ impl WallSet {
     }
 
     /// A finite rectangle (or a strip infinite along z without `edge_v`) of wall `h`; returns
-    /// its extent about `pivot` [m].
-    fn push_rect(&mut self, h: u16, corner: V3, edge_u: V3, edge_v: Option<V3>, pivot: V3) -> f64 {
+    /// its sweep bound about `pivot` (a strip's box spans only its corner's z: it turns only
+    /// about z).
+    fn push_rect(
+        &mut self,
+        h: u16,
+        corner: V3,
+        edge_u: V3,
+        edge_v: Option<V3>,
+        pivot: V3,
+    ) -> SweepBound {
         let (u, lu) = unit_or(edge_u, V3::x());
         let (v, lv, center) = match edge_v {
             Some(ev) => {
@@ -233,6 +257,12 @@ impl WallSet {
         let half_v = 0.5 * lv;
         let extent =
             (center - pivot).norm() + 0.5 * lu + if half_v.is_finite() { half_v } else { 0.0 };
+        let ev = edge_v.unwrap_or_else(V3::zeros);
+        let (mut lo, mut hi) = (corner - pivot, corner - pivot);
+        for c in [edge_u, ev, edge_u + ev] {
+            lo = lo.inf(&(corner + c - pivot));
+            hi = hi.sup(&(corner + c - pivot));
+        }
         self.push_prim(
             h,
             Prim::Rect {
@@ -243,11 +273,12 @@ impl WallSet {
                 half_v,
             },
         );
-        extent
+        SweepBound::boxed(lo, hi, extent)
     }
 
     /// A surface of revolution of wall `h` about the unit axis `ax` through `origin` [m], its
-    /// meridian the segment `ab` in (ρ, z) [m]; returns its extent about `pivot` [m].
+    /// meridian the segment `ab` in (ρ, z) [m]; returns its sweep bound about `pivot`: the
+    /// box of the two end circles of the largest radius, and the axis of symmetry.
     fn push_revolved(
         &mut self,
         h: u16,
@@ -256,13 +287,28 @@ impl WallSet {
         [a, b]: [[f64; 2]; 2],
         side: Side,
         pivot: V3,
-    ) -> f64 {
+    ) -> SweepBound {
         // a unit vector perpendicular to the axis
         let trial = if ax.x.abs() < 0.9 { V3::x() } else { V3::y() };
         let e1 = (trial - ax * trial.dot(&ax)).normalize();
         let rmax = a[0].max(b[0]);
         let zmax = a[1].abs().max(b[1].abs());
         let extent = (origin - pivot).norm() + (rmax * rmax + zmax * zmax).sqrt();
+        // a circle of radius rmax about the axis reaches rmax·√(1 − ax_k²) along axis k
+        let half = V3::from_fn(|k, _| rmax * (1.0 - ax[k] * ax[k]).max(0.0).sqrt());
+        let y0 = origin - pivot;
+        let (ca, cb) = (y0 + ax * a[1], y0 + ax * b[1]);
+        let foot = y0 - ax * y0.dot(&ax);
+        let sweep = SweepBound {
+            lo: ca.inf(&cb) - half,
+            hi: ca.sup(&cb) + half,
+            extent,
+            symmetry: Symmetry::Axis {
+                dir: ax,
+                foot,
+                shell: 0.0,
+            },
+        };
         self.push_prim(
             h,
             Prim::Revolved {
@@ -274,11 +320,12 @@ impl WallSet {
                 side,
             },
         );
-        extent
+        sweep
     }
 
-    /// The triangles of mesh wall `h`; returns its extent about `pivot` [m].
-    fn push_mesh(&mut self, h: u16, mesh: &TriMesh, pivot: V3) -> Result<f64, WallError> {
+    /// The triangles of mesh wall `h`; returns its sweep bound about `pivot` (the vertices'
+    /// box).
+    fn push_mesh(&mut self, h: u16, mesh: &TriMesh, pivot: V3) -> Result<SweepBound, WallError> {
         if mesh.triangles.is_empty() {
             return Err(WallError::EmptyMesh);
         }
@@ -286,14 +333,17 @@ impl WallSet {
         let first = u32::try_from(self.prims.len()).map_err(|_| WallError::TooMany)?;
         let geom = MeshGeom::new(h, mesh, first);
         let mut extent: f64 = 0.0;
+        let (mut lo, mut hi) = (V3::repeat(f64::INFINITY), V3::repeat(f64::NEG_INFINITY));
         for v in &geom.vertices {
             extent = extent.max((v - pivot).norm());
+            lo = lo.inf(&(v - pivot));
+            hi = hi.sup(&(v - pivot));
         }
         for t in 0..geom.triangles.len() as u32 {
             self.push_prim(h, Prim::Triangle { mesh: m, tri: t });
         }
         self.meshes.push(geom);
-        Ok(extent)
+        Ok(SweepBound::boxed(lo, hi, extent))
     }
 
     /// Gives wall `h` the pose `pose` at time `t` [s] (its displacement, rotation and rates;
@@ -315,8 +365,7 @@ impl WallSet {
         };
         w.pose = Pose { pivot, ..pose };
         let shift = (w.pose.displacement - old.displacement).norm();
-        let turn = (w.pose.rotation * old.rotation.inverse()).angle() * w.extent;
-        Some(shift + if turn.is_finite() { turn } else { 0.0 })
+        Some(shift + w.sweep.turn(&old.rotation, &w.pose.rotation))
     }
 
     /// Adds `weight` [s] times each wall's current force and torque to its impulse sums
@@ -348,14 +397,59 @@ impl WallSet {
             w.pose = w.motion.pose(t, dt);
             let shift = (w.pose.displacement - old.displacement).norm();
             // (a translating wall has no turn; a rotating one is finite, see `insert`)
-            let turn = if w.symmetric_rotation || w.motion.is_translation_only() {
+            let turn = if w.motion.is_translation_only() {
                 0.0
             } else {
-                (w.pose.rotation * old.rotation.inverse()).angle() * w.extent
+                w.sweep.turn(&old.rotation, &w.pose.rotation)
             };
             max_move = max_move.max(shift + turn);
         }
         max_move
+    }
+
+    /// Declares that wall `h` is (nearly) a surface of revolution about the axis through
+    /// `point` along `dir` (reference frame [m]), within `shell` [m] of the true surface: a
+    /// rapier cylinder drawn as a faceted mesh. The rebuild trigger then counts its spin about
+    /// that axis as at most `shell`.
+    pub fn declare_axis_symmetry(&mut self, h: WallHandle, point: V3, dir: V3, shell: f64) {
+        let Some(w) = self.walls.get_mut(h.0 as usize) else {
+            return;
+        };
+        let (dir, l) = unit_or(dir, V3::z());
+        if l == 0.0 || !shell.is_finite() || shell < 0.0 {
+            return;
+        }
+        let y = point - w.pose.pivot;
+        w.sweep.symmetry = Symmetry::Axis {
+            dir,
+            foot: y - dir * y.dot(&dir),
+            shell,
+        };
+    }
+
+    /// Every wall's pose (pivot displacement [m], rotation) now: the reference of
+    /// [`WallSet::moved_since`].
+    pub fn poses(&self) -> impl Iterator<Item = (V3, UnitQuaternion<f64>)> + '_ {
+        self.walls
+            .iter()
+            .map(|w| (w.pose.displacement, w.pose.rotation))
+    }
+
+    /// A bound on how far any wall surface moved since the walls had the poses `reference`
+    /// ([`WallSet::poses`]) [m]; infinite when the walls are not those of the reference.
+    pub fn moved_since(&self, reference: &[(V3, UnitQuaternion<f64>)]) -> f64 {
+        if reference.len() != self.walls.len() {
+            return f64::INFINITY;
+        }
+        let mut out: f64 = 0.0;
+        for (w, (d, r)) in self.walls.iter().zip(reference) {
+            if matches!(w.motion, Motion::Fixed) {
+                continue;
+            }
+            let shift = (w.pose.displacement - d).norm();
+            out = out.max(shift + w.sweep.turn(r, &w.pose.rotation));
+        }
+        out
     }
 
     /// Number of walls.
@@ -382,22 +476,6 @@ impl WallSet {
             })
             .fold(0.0, f64::max)
     }
-}
-
-/// True when `motion` spins a surface of revolution about its own axis `ax` (unit) through
-/// `origin` [m] while standing still (the pivot on that axis), so the shape stays put.
-fn spins_about_own_axis(motion: &Motion, origin: V3, ax: V3, pivot: V3) -> bool {
-    let Motion::Steady {
-        velocity, omega, ..
-    } = motion
-    else {
-        return false;
-    };
-    let w = omega.norm();
-    velocity.norm_squared() == 0.0
-        && w > 0.0
-        && (omega / w).cross(&ax).norm() < 1e-12
-        && (origin - pivot).cross(&ax).norm() < 1e-12 * (1.0 + origin.norm())
 }
 
 #[cfg(test)]

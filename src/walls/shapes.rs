@@ -109,11 +109,10 @@ pub struct Wall {
     pub surface_velocity: V3,
     /// current pose
     pub pose: Pose,
-    /// true when the wall's geometry maps onto itself under its rotation (a cylinder or cone
-    /// spinning about its own axis): its surface moves but its shape does not
-    pub symmetric_rotation: bool,
     /// largest distance of the wall's geometry from its pivot [m] (infinite for planes)
     pub extent: f64,
+    /// what bounds the surface's motion when the wall turns (see [`SweepBound`])
+    pub sweep: SweepBound,
     /// force the particles exerted on the wall in the last force evaluation [N]
     pub force: V3,
     /// torque the particles exerted on the wall about its current pivot [N·m]

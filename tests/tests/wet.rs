@@ -43,7 +43,9 @@ fn state_hash(sim: &Simulation) -> u64 {
 /// Simulated time of the golden runs [s].
 const T_GOLDEN: f64 = 0.15;
 
-/// The dry scenes whose hashes were recorded with the build before the wet code existed.
+/// The dry scenes whose hashes were recorded with the build before the wet code existed
+/// (re-recorded when the neighbour list's rebuild trigger changed, issue 15: rebuilds at other
+/// steps regroup the force sums, so the hashes move by round-off).
 fn dry_cases() -> Vec<(&'static str, String, u64)> {
     let dry30 = replace_once(DRY_30, "duration = 0.6 ", "duration = 0.15 ");
     let epsr = replace_once(
@@ -93,16 +95,16 @@ max = [0.04, 0.06]
 "#
     .to_string();
     vec![
-        ("dry_decline_30 (0.15 s)", dry30, 0x6aef77557e394e1f),
+        ("dry_decline_30 (0.15 s)", dry30, 0x010cc01087c9ce10),
         (
             "dry_decline_30, elastic-plastic rolling, 2 threads",
             epsr,
-            0xc132cb3c64922f2d,
+            0x3af40b94c39cd937,
         ),
         (
             "2-D linear discs with shear cohesion",
             lin2d,
-            0x35e22fb582c4321d,
+            0x9558e4a0ae2dc9b0,
         ),
     ]
 }
