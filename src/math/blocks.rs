@@ -46,6 +46,10 @@ pub const PARALLEL_ROWS: usize = 4096;
 /// runs in blocks on several threads.
 pub const PARALLEL_CONTACTS: usize = 256;
 
+/// Fewest listed pairs for which the contact pair pass (~50 ns a pair) runs in blocks on
+/// several threads: below it, a 2-thread run of a small scene was slower than a serial one.
+pub const PARALLEL_PAIRS: usize = 2048;
+
 /// [`block_bounds`] of a pass over `n` rows on `threads` threads: one block below `min_rows`
 /// rows ([`PARALLEL_ROWS`], [`PARALLEL_CONTACTS`]).
 pub fn row_blocks(n: usize, threads: usize, min_rows: usize) -> Vec<usize> {

@@ -566,7 +566,14 @@ pub fn contact_forces<
             e.clear();
         }
     }
-    let stats = pair_pass::<S, N, T, R, A, PERIODIC>(&set, p, vn_eval, list, threads, buffers);
+    // a short list runs serially: below PARALLEL_PAIRS pairs waking the pool costs more than
+    // the second thread saves
+    let pair_threads = if list.partner.len() < crate::math::PARALLEL_PAIRS {
+        1
+    } else {
+        threads
+    };
+    let stats = pair_pass::<S, N, T, R, A, PERIODIC>(&set, p, vn_eval, list, pair_threads, buffers);
     let reach = list.reach;
     if A::ACTIVE
         && let Some(liquid) = p.liquid.values_mut()

@@ -99,7 +99,7 @@ max = [0.04, 0.06]
         (
             "dry_decline_30, elastic-plastic rolling, 2 threads",
             epsr,
-            0x3af40b94c39cd937,
+            0xbf72847ff4827962,
         ),
         (
             "2-D linear discs with shear cohesion",
