@@ -1060,6 +1060,16 @@ fn check(path: &Path) -> Result<(), CliError> {
         if sim.dim() == 2 { "discs" } else { "spheres" }
     );
     println!("particles: {}", sim.particle_count());
+    if let Some(c) = &scene.coarse {
+        let frame = sim.frame();
+        let ids: Vec<u16> = c
+            .materials
+            .iter()
+            .filter_map(|n| sim.materials().find(n).map(|m| m.0))
+            .collect();
+        let coarse = frame.material.iter().filter(|m| ids.contains(m)).count();
+        println!("{}", c.line(sim.particle_count(), coarse));
+    }
     if let Some(h) = &info.handover {
         println!("{}", handover_line(h));
     }

@@ -154,6 +154,71 @@ pub struct BodyDef {
     pub linear_damping: f64,
     /// rapier's angular damping [1/s]
     pub angular_damping: f64,
+    /// the motion table a driven body follows when no master commands it
+    pub program: Option<BodyProgram>,
+}
+
+/// A motion table for a driven body: piecewise-linear displacement of the body origin from
+/// its pose at t = 0 [m] and rotation angle [rad] about a fixed unit `axis` through the body
+/// origin (world frame), at `times` [s]; held at the first row before the table and at the
+/// last after it. Each coupling window that no master commands, the body is driven as a
+/// master would drive it: to the table's pose at the window's start `t = n H` (window `n`,
+/// `H = substeps · dt`) with the twist that reaches the table's pose at `t + H`:
+/// `v = (d(t + H) − d(t)) / H`, `ω = axis (θ(t + H) − θ(t)) / H`. A master that sends the
+/// same poses and twists (computed the same way) reproduces the run bit for bit.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BodyProgram {
+    /// sample times [s], strictly increasing
+    pub times: Vec<f64>,
+    /// displacement of the body origin from its pose at t = 0, at each time [m]
+    pub displacement: Vec<V3>,
+    /// rotation angle about `axis` at each time [rad]
+    pub angle: Vec<f64>,
+    /// unit rotation axis (world frame), through the body origin
+    pub axis: V3,
+}
+
+impl BodyProgram {
+    /// Displacement [m] and angle [rad] at time `t` [s], interpolated linearly.
+    pub fn at(&self, t: f64) -> (V3, f64) {
+        let (times, d, a) = (&self.times, &self.displacement, &self.angle);
+        let n = times.len();
+        if n == 0 {
+            return (V3::zeros(), 0.0);
+        }
+        if t <= times[0] {
+            return (d[0], a[0]);
+        }
+        if t >= times[n - 1] {
+            return (d[n - 1], a[n - 1]);
+        }
+        let k = times.partition_point(|&x| x <= t).clamp(1, n - 1);
+        let s = (t - times[k - 1]) / (times[k] - times[k - 1]);
+        (
+            d[k - 1] + (d[k] - d[k - 1]) * s,
+            a[k - 1] + (a[k] - a[k - 1]) * s,
+        )
+    }
+
+    /// The command of the window `[t, t + h]` [s] for a body whose origin is at `origin` [m]
+    /// with rotation `rot0` at t = 0: the pose at `t`, the origin's velocity [m/s] and the
+    /// angular velocity [rad/s] over the window.
+    pub fn command(
+        &self,
+        origin: V3,
+        rot0: UnitQuaternion<f64>,
+        t: f64,
+        h: f64,
+    ) -> (Isometry3<f64>, V3, V3) {
+        let (d0, a0) = self.at(t);
+        let (d1, a1) = self.at(t + h);
+        let axis = nalgebra::Unit::new_unchecked(self.axis);
+        let pose = Isometry3::from_parts(
+            Translation3::from(origin + d0),
+            UnitQuaternion::from_axis_angle(&axis, a0) * rot0,
+        );
+        (pose, (d1 - d0) / h, self.axis * ((a1 - a0) / h))
+    }
 }
 
 /// A joint motor (rapier's joint motor on the joint's free axis).
@@ -287,6 +352,10 @@ pub struct BodyLink {
     pub impulse: V3,
     /// pose and twist a master set for the next window (driven bodies)
     command: Option<(Isometry3<f64>, V3, V3)>,
+    /// origin of the body frame at t = 0, world [m]
+    origin0: V3,
+    /// the motion table a driven body follows when no master commands it
+    program: Option<BodyProgram>,
 }
 
 /// State of one body, for outputs and masters.
@@ -649,6 +718,8 @@ impl Machine {
             torque: V3::zeros(),
             impulse: V3::zeros(),
             command: None,
+            origin0: b.pose.translation.vector,
+            program: b.program.clone(),
         })
     }
 
@@ -864,6 +935,13 @@ impl Machine {
             let Some(rb) = self.world.bodies.get_mut(l.handle) else {
                 continue;
             };
+            if l.command.is_none()
+                && let Some(p) = &l.program
+            {
+                // the window's start on the window clock, so that a master counting windows
+                // computes the same instant
+                l.command = Some(p.command(l.origin0, l.rot0, self.windows as f64 * h, h));
+            }
             if let Some((pose, v, w)) = l.command.take() {
                 let com = pose * nalgebra::Point3::from(l.local_com);
                 let v_com = v + w.cross(&(com.coords - pose.translation.vector));

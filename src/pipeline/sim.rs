@@ -125,7 +125,7 @@ pub enum CheckpointError {
 /// First bytes of every checkpoint (see [`crate::io::unframe`] for the envelope).
 const MAGIC: &[u8; 8] = b"DEMETERC";
 /// Format version of the state inside the envelope; bump it when [`WorldState`] changes shape.
-const FORMAT_VERSION: u32 = 4;
+const FORMAT_VERSION: u32 = 5;
 
 /// The state bytes of a checkpoint file, after its envelope (magic, version, length, CRC-32)
 /// has been checked: a damaged or foreign file is an error, never a state.

@@ -12,6 +12,9 @@
 //! rotation = [0.0, 0.0, 0.0]    # rotation vector: axis × angle [deg]
 //! velocity = [0.0, 0.0, 0.0]    # of the body origin [m/s]
 //! angular_velocity = [0.0, 0.0, 0.0]   # [rad/s]
+//! # driven bodies: a motion table followed when no master commands the body
+//! # motion = { times = [0, 1], displacement = [[0,0,0],[0.1,0,0]], angle = [0, 30], axis = [0, 1, 0] }
+//! # or: motion = { file = "dig.csv" }   # columns t, dx, dy, dz [, angle_deg]; about the body origin
 //! [[bodies.colliders]]
 //! shape = "cuboid"              # ball | cuboid | cylinder | capsule | convex_hull | mesh
 //! half_extents = [0.05, 0.05, 0.01]    # cuboid [m]
@@ -35,7 +38,7 @@
 
 use super::{Scene, SceneError};
 use crate::coupling::{
-    BodyDef, BodyKind, ColliderDef, ColliderShape, JointDef, JointKind, Machine, MotorDef,
+    BodyDef, BodyKind, BodyProgram, ColliderDef, ColliderShape, JointDef, JointKind, Machine, MotorDef,
 };
 use crate::data::MaterialSet;
 use crate::geometry;
@@ -109,6 +112,10 @@ pub struct BodySection {
     pub linear_damping: Option<f64>,
     /// rapier angular damping [1/s]
     pub angular_damping: Option<f64>,
+    /// driven bodies: a motion table the body follows when no master commands it (times [s],
+    /// displacement of the body origin [m], angle [deg] about `axis` through the body origin;
+    /// inline or a CSV file `t, dx, dy, dz[, angle_deg]`)
+    pub motion: Option<super::MotionSection>,
     /// colliders
     pub colliders: Vec<ColliderSection>,
 }
@@ -372,6 +379,10 @@ impl Scene {
             colliders: cols,
             linear_damping: damping(b.linear_damping, "linear_damping")?,
             angular_damping: damping(b.angular_damping, "angular_damping")?,
+            program: match &b.motion {
+                None => None,
+                Some(m) => Some(self.body_program(i, b, m, kind)?),
+            },
         };
         if kind == BodyKind::Fixed
             && (def.velocity.norm() > 0.0 || def.angular_velocity.norm() > 0.0)
@@ -379,6 +390,53 @@ impl Scene {
             return Err(self.err(k("velocity"), "a fixed body cannot move; use kinematic"));
         }
         Ok(def)
+    }
+
+    /// `bodies[i].motion`: the motion table of a driven body (see [`BodyProgram`]).
+    fn body_program(
+        &self,
+        i: usize,
+        b: &BodySection,
+        m: &super::MotionSection,
+        kind: BodyKind,
+    ) -> Result<BodyProgram, SceneError> {
+        let k = |x: &str| format!("bodies[{i}].{x}");
+        if kind != BodyKind::Driven {
+            return Err(self.err(
+                k("motion"),
+                format!(
+                    "only a driven body follows a motion table (body \"{}\" is {})",
+                    b.name, b.kind
+                ),
+            ));
+        }
+        if m.pivot.is_some() {
+            return Err(self.err(
+                k("motion.pivot"),
+                "a body's table turns it about its own origin (bodies[].position); give no pivot",
+            ));
+        }
+        if b.velocity.is_some() || b.angular_velocity.is_some() {
+            return Err(self.err(
+                k("velocity"),
+                "a body with a motion table takes its velocity from the table",
+            ));
+        }
+        match self.table_motion::<crate::math::Spatial>(&format!("bodies[{i}]"), m, V3::zeros())? {
+            crate::walls::Motion::Table {
+                times,
+                displacement,
+                angle,
+                axis,
+                ..
+            } => Ok(BodyProgram {
+                times,
+                displacement,
+                angle,
+                axis,
+            }),
+            _ => Err(self.err(k("motion"), "not a motion table")),
+        }
     }
 
     /// `joints[i]`: a joint between two bodies (the first may be `"world"`) with its kind,

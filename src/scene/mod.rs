@@ -16,6 +16,8 @@ mod bodies;
 mod bruising;
 pub use bodies::{BodySection, ColliderSection, CouplingSection, JointSection, MotorSection};
 mod clumps;
+mod coarse;
+pub use coarse::{CoarseGrainingSection, CoarseReport, MAX_COARSE_FACTOR};
 mod contact;
 pub use clumps::ClumpSection;
 mod domain;
@@ -560,6 +562,9 @@ pub struct SceneFile {
     pub cosim: Option<CosimSection>,
     /// `[stop]`: conditions that end the run before its duration
     pub stop: Option<StopSection>,
+    /// `[coarse_graining]`: fewer, larger particles standing for the real grains (applied when
+    /// the scene is loaded; see [`CoarseGrainingSection`])
+    pub coarse_graining: Option<CoarseGrainingSection>,
 }
 
 /// `[cosim]`: names of the scene's inputs, outputs and parameters (see [`crate::coupling`]).
@@ -598,8 +603,11 @@ pub const MAX_STEPS: f64 = 1e12;
 /// A parsed scene, ready to build.
 #[derive(Clone, Debug)]
 pub struct Scene {
-    /// the parsed file
+    /// the parsed file, with `[coarse_graining]` applied (the radii, counts and rates of the
+    /// coarse-grained materials scaled; see [`CoarseGrainingSection`])
     pub file: SceneFile,
+    /// what `[coarse_graining]` did (None without it)
+    pub coarse: Option<CoarseReport>,
     /// where it came from (for messages and relative paths)
     pub path: PathBuf,
     /// hash of the parsed scene without its `[output]` section ([`scene_fingerprint`]), to
@@ -763,11 +771,16 @@ impl Scene {
         // the text parsed above: a failure here cannot happen, and would only weaken the
         // fingerprint to that of an empty scene
         let doc: toml::Table = toml::from_str(text).unwrap_or_default();
-        Ok(Scene {
+        let mut scene = Scene {
             file,
+            coarse: None,
             path: PathBuf::from(name),
             fingerprint: scene_fingerprint(&doc),
-        })
+        };
+        let (file, coarse) = scene.coarse_grained(&scene.file)?;
+        scene.file = file;
+        scene.coarse = coarse;
+        Ok(scene)
     }
 
     /// Name of the scene (file stem).

@@ -184,7 +184,10 @@ pub struct MeshWall {
     pub file: String,
     /// metres per file unit (0.001 for a file in millimetres; default 1)
     pub scale: Option<f64>,
-    /// offset added to every vertex after scaling [m]
+    /// orientation of the mesh: a rotation about the file's origin after scaling, as a rotation vector
+    /// (axis × angle) [deg]; applied before `offset`
+    pub orientation: Option<Vec<f64>>,
+    /// offset added to every vertex after scaling and rotation [m]
     pub offset: Option<Vec<f64>>,
 }
 
@@ -325,7 +328,7 @@ impl Scene {
                 pivot: V3::zeros(),
             }),
             (Some(r), None) => self.rotation_motion::<S>(i, r, velocity),
-            (None, Some(m)) => self.table_motion::<S>(i, m, velocity),
+            (None, Some(m)) => self.table_motion::<S>(&format!("walls[{i}]"), m, velocity),
         }
     }
 
@@ -400,15 +403,16 @@ impl Scene {
         })
     }
 
-    /// `motion`: wall `i` following a table of times [s], displacements [m] and angles [°]
-    /// (inline or from a file) about its axis through the pivot [m].
-    fn table_motion<S: Space>(
+    /// `motion`: the wall or body under key `prefix` (`walls[3]`) following a table of times
+    /// [s], displacements [m] and angles [°] (inline or from a file) about its axis through the
+    /// pivot [m].
+    pub(super) fn table_motion<S: Space>(
         &self,
-        i: usize,
+        prefix: &str,
         m: &MotionSection,
         velocity: V3,
     ) -> Result<Motion, SceneError> {
-        let k = |s: &str| format!("walls[{i}].{s}");
+        let k = |s: &str| format!("{prefix}.{s}");
         if velocity.norm() > 0.0 {
             return Err(self.err(
                 k("velocity"),
@@ -428,7 +432,7 @@ impl Scene {
                 ));
             }
             (Some(file), None) => self.motion_file::<S>(&k("motion.file"), file)?,
-            (None, Some(times)) => self.motion_rows::<S>(i, m, times)?,
+            (None, Some(times)) => self.motion_rows::<S>(prefix, m, times)?,
         };
         if times.is_empty() {
             return Err(self.err(k("motion.times"), "needs at least one row"));
@@ -461,11 +465,11 @@ impl Scene {
     #[allow(clippy::type_complexity)]
     fn motion_rows<S: Space>(
         &self,
-        i: usize,
+        prefix: &str,
         m: &MotionSection,
         times: &[f64],
     ) -> Result<(Vec<f64>, Vec<V3>, Vec<f64>), SceneError> {
-        let k = |s: &str| format!("walls[{i}].{s}");
+        let k = |s: &str| format!("{prefix}.{s}");
         let n = times.len();
         let disp = match &m.displacement {
             Some(d) => {
@@ -776,7 +780,9 @@ impl Scene {
         })
     }
 
-    /// `kind = "mesh"` (3-D): a triangle mesh from `file`, scaled and offset [m]; skipped degenerate triangles go to `warnings`.
+    /// `kind = "mesh"` (3-D): a triangle mesh from `file`, scaled, rotated about the file's
+    /// origin (`orientation`, a rotation vector [deg]) and offset [m]; skipped degenerate triangles go to
+    /// `warnings`.
     fn mesh_wall<S: Space>(
         &self,
         i: usize,
@@ -795,6 +801,16 @@ impl Scene {
             };
             self.err(key, e.to_string())
         })?;
+        if let Some(r) = &me.orientation {
+            let r = self.v3::<S>(&k("orientation"), r)?;
+            let q = nalgebra::UnitQuaternion::from_scaled_axis(r * (std::f64::consts::PI / 180.0));
+            for v in &mut mesh.vertices {
+                let p = q * V3::new(v[0], v[1], v[2]);
+                for d in 0..3 {
+                    v[d] = p[d];
+                }
+            }
+        }
         if let Some(o) = &me.offset {
             let o = self.v3::<S>(&k("offset"), o)?;
             for v in &mut mesh.vertices {
