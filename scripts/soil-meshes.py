@@ -1,14 +1,13 @@
 #!/usr/bin/env python3
-"""Writes the shipped meshes of the soil scenes (ASCII STL, metres) into scenes/meshes/.
+"""Writes the shipped mesh of the soil scenes (ASCII STL) into scenes/meshes/.
 
-blade.stl  a flat cutting blade: a closed plate 3 mm thick, 200 mm wide (y, centred on 0)
-           and 120 mm long; its cutting edge lies along the y axis at the origin, its front
-           face (the face the soil sees) is the plane x = 0 and it rises along +z, so as
-           written it is a vertical blade (rake angle 90°); a scene tilts it to a rake angle
-           alpha with `rotation = [0, alpha - 90, 0]` [deg] and places the edge with `offset`.
-bucket.stl an excavator bucket: a curved shell (floor and back as a circular arc of radius
-           120 mm over 150°, 3 mm thick) between two side plates, 160 mm wide; the opening
-           faces +x at t = 0 with the cutting lip at the origin.
+blade.stl  a flat cutting blade of unit length: a closed plate 0.05 thick and 4 wide (y,
+           centred on 0) rising from its cutting edge, which lies along the y axis at the
+           origin; its front face (the face the soil sees) is the plane x = 0. As written it
+           is a vertical blade (rake angle 90°) 1 long: a scene sets its length [m] with
+           `scale` (a 63 mm blade: scale = 0.063, 3.2 mm thick, 252 mm wide), tilts it to a
+           rake angle alpha with `orientation = [0, alpha - 90, 0]` [deg] and places the edge
+           with `offset` [m].
 
 Run `python3 scripts/soil-meshes.py` from the checkout; the output is deterministic.
 """
@@ -56,59 +55,7 @@ def box(lo, hi):
 
 
 def blade():
-    return box((-0.003, -0.1, 0.0), (0.0, 0.1, 0.12))
-
-
-def bucket():
-    """Shell of an arc (centre (0, 0, R) seen from the side, the lip at the origin) swept
-    along y, closed by two side plates; every face is outward."""
-    r_in, t, half_w, n = 0.12, 0.003, 0.08, 30
-    r_out = r_in + t
-    # the arc runs from the lip (angle -90°, straight below the centre: the origin) back and
-    # up over 150° of the circle around the centre (0, 0, r_in)
-    a0, a1 = -math.pi / 2, -math.pi / 2 - math.radians(150.0)
-    cz = r_in
-
-    def pt(r, a, y):
-        return (r * math.cos(a) + (0.0 if r == r_in else 0.0), y, cz + r * math.sin(a))
-
-    # shift so the inner lip point is at x = 0: cos(-90°) = 0 already
-    tri = []
-    angles = [a0 + (a1 - a0) * i / n for i in range(n + 1)]
-    for i in range(n):
-        a, b = angles[i], angles[i + 1]
-        # inner face (normal towards the centre): seen from the centre, counter-clockwise
-        tri += quad(pt(r_in, a, -half_w), pt(r_in, a, half_w), pt(r_in, b, half_w), pt(r_in, b, -half_w))
-        # outer face (normal away from the centre)
-        tri += quad(pt(r_out, a, -half_w), pt(r_out, b, -half_w), pt(r_out, b, half_w), pt(r_out, a, half_w))
-    # the two ends of the shell (lip and top edge)
-    for a in (a0, a1):
-        tri += quad(pt(r_in, a, -half_w), pt(r_out, a, -half_w), pt(r_out, a, half_w), pt(r_in, a, half_w))
-    # side plates: a fan over the circular segment between the arc and its chord, 3 mm thick
-    for y0, y1 in ((-half_w - t, -half_w), (half_w, half_w + t)):
-        chord_mid = None
-        for y in (y0, y1):
-            c = (0.0, y, cz)
-            for i in range(n):
-                a, b = angles[i], angles[i + 1]
-                pa = (r_out * math.cos(a), y, cz + r_out * math.sin(a))
-                pb = (r_out * math.cos(b), y, cz + r_out * math.sin(b))
-                tri.append((c, pa, pb) if y == y0 else (c, pb, pa))
-            # close the plate along its edge: the chord from the lip to the top edge through
-            # the centre is left as the plate's straight edges (centre to both ends)
-        for i in range(n):
-            a, b = angles[i], angles[i + 1]
-            pa0 = (r_out * math.cos(a), y0, cz + r_out * math.sin(a))
-            pb0 = (r_out * math.cos(b), y0, cz + r_out * math.sin(b))
-            pa1 = (r_out * math.cos(a), y1, cz + r_out * math.sin(a))
-            pb1 = (r_out * math.cos(b), y1, cz + r_out * math.sin(b))
-            tri += quad(pa0, pb0, pb1, pa1)
-        for a in (a0, a1):
-            c0, c1 = (0.0, y0, cz), (0.0, y1, cz)
-            p0 = (r_out * math.cos(a), y0, cz + r_out * math.sin(a))
-            p1 = (r_out * math.cos(a), y1, cz + r_out * math.sin(a))
-            tri += quad(c0, p0, p1, c1)
-    return tri
+    return box((-0.05, -2.0, 0.0), (0.0, 2.0, 1.0))
 
 
 if __name__ == "__main__":

@@ -38,7 +38,8 @@
 
 use super::{Scene, SceneError};
 use crate::coupling::{
-    BodyDef, BodyKind, BodyProgram, ColliderDef, ColliderShape, JointDef, JointKind, Machine, MotorDef,
+    BodyDef, BodyKind, BodyProgram, ColliderDef, ColliderShape, JointDef, JointKind, Machine,
+    MotorDef,
 };
 use crate::data::MaterialSet;
 use crate::geometry;

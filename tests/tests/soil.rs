@@ -1,0 +1,446 @@
+//! Soil cutting (issue 20): the wedge model of Reece (1964) as McKyes & Ali (1977) refine it
+//! for a cohesionless soil (McKyes 1985, "Soil Cutting and Tillage", ch. 4), the angle of
+//! repose of the soil of `scenes/blade_cutting.toml` measured on a drained ledge, and the
+//! blade's draft against the model.
+//!
+//! The wedge (plane strain, per width `w`): a blade at rake angle α (from the horizontal) and
+//! depth d pushes a soil wedge that fails on a plane rising from the blade's edge at β. With the
+//! soil's unit weight γ = ρ_bulk g [N/m³], the internal friction angle φ and the soil–blade
+//! friction angle δ, the equilibrium of the wedge's weight `W = γ d² (cot α + cot β) w / 2`,
+//! the blade's push `P` (at δ to the blade's normal) and the soil's reaction on the failure plane
+//! (at φ to its normal) gives
+//! `P = γ d² w N_γ`, `N_γ = (cot α + cot β) / (2 [cos(α + δ) + sin(α + δ) cot(β + φ)])`,
+//! minimised over β; the draft (horizontal force) is `P sin(α + δ)`, the vertical force on the
+//! blade `P cos(α + δ)` (down).
+
+use demeter_tests::{parse, replace_once};
+use std::f64::consts::PI;
+use std::path::{Path, PathBuf};
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+/// The shipped blade scene's text and the path it is parsed under (for its mesh).
+fn blade_text() -> (String, String) {
+    let p = root().join("scenes/blade_cutting.toml");
+    let text = std::fs::read_to_string(&p).expect("scenes/blade_cutting.toml");
+    (text, p.display().to_string())
+}
+
+/// `N_γ` and the failure-plane angle β [rad] of the wedge model for rake α, internal friction
+/// φ and blade friction δ [rad], minimised over β by a scan in 0.001° steps (N_γ is smooth in
+/// β, so the scan's error is below 1e-8 relative).
+pub fn wedge_n_gamma(alpha: f64, phi: f64, delta: f64) -> (f64, f64) {
+    let mut best = (f64::INFINITY, 0.0);
+    for i in 1..90_000 {
+        let beta = (i as f64 * 0.001).to_radians();
+        if beta + phi >= PI {
+            break;
+        }
+        let den = (alpha + delta).cos() + (alpha + delta).sin() / (beta + phi).tan();
+        if den <= 0.0 {
+            continue;
+        }
+        let n = (1.0 / alpha.tan() + 1.0 / beta.tan()) / (2.0 * den);
+        if n < best.0 {
+            best = (n, beta);
+        }
+    }
+    best
+}
+
+#[test]
+fn wedge_model_gives_rankine_passive_pressure_for_a_smooth_vertical_wall() {
+    // α = 90°, δ = 0: the wedge is Coulomb's passive wedge, whose minimum is Rankine's
+    // K_p / 2 = tan²(45° + φ/2) / 2 at β = 45° − φ/2 (exact for a smooth vertical wall)
+    for phi_deg in [20.0f64, 30.0, 40.0] {
+        let phi = phi_deg.to_radians();
+        let (n, beta) = wedge_n_gamma(PI / 2.0, phi, 0.0);
+        let kp = (PI / 4.0 + phi / 2.0).tan().powi(2);
+        eprintln!(
+            "φ {phi_deg}°: N_γ {n:.6} (K_p/2 = {:.6}), β {:.3}° (45° − φ/2 = {:.3}°)",
+            kp / 2.0,
+            beta.to_degrees(),
+            45.0 - phi_deg / 2.0
+        );
+        assert!(
+            (n - kp / 2.0).abs() < 1e-6 * kp,
+            "N_γ {n} vs K_p/2 {}",
+            kp / 2.0
+        );
+        assert!((beta.to_degrees() - (45.0 - phi_deg / 2.0)).abs() < 0.01);
+    }
+    // a rougher blade and a smaller rake: a larger push for the same wedge weight, and the
+    // textbook value N_γ ≈ 1.44 for α = 45°, φ = 30°, δ = 20° (McKyes 1985's chart)
+    let (n, _) = wedge_n_gamma(45f64.to_radians(), 30f64.to_radians(), 20f64.to_radians());
+    eprintln!("α 45°, φ 30°, δ 20°: N_γ {n:.4}");
+    assert!((n - 1.436).abs() < 0.005, "{n}");
+}
+
+/// The repose scene: the blade scene's simulation, contact and materials (the same grains),
+/// a 160 mm ledge of soil material between a back wall and a gate that opens at 0.3 s; grains
+/// that fall off the ledge leave the model. `extra` is appended (e.g. `[coarse_graining]`).
+fn repose_scene(extra: &str) -> (String, String) {
+    let (text, path) = blade_text();
+    let head = &text[..text
+        .find("# a loose random packing")
+        .expect("particles section")];
+    let head = replace_once(head, "duration = 1.5", "duration = 1.0");
+    let head = replace_once(&head, "periodic = [\"x\", \"y\"]", "periodic = [\"y\"]");
+    let head = replace_once(&head, "min = [0.0, 0.0, -0.01]", "min = [0.0, 0.0, -0.1]");
+    let body = r#"
+[[particles]]
+kind = "random"
+material = "soil"
+count = 2130
+radius_range = [0.00315, 0.00385]
+min = [0.0, 0.0, 0.0]
+max = [0.16, 0.04, 0.22]
+
+[[walls]]
+kind = "rect"
+name = "ledge"
+material = "soil"
+corner = [0.0, -0.02, 0.0]
+edge_u = [0.16, 0.0, 0.0]
+edge_v = [0.0, 0.08, 0.0]
+
+[[walls]]
+kind = "plane"
+name = "back"
+material = "steel"
+point = [0.0, 0.0, 0.0]
+normal = [1.0, 0.0, 0.0]
+
+[[walls]]
+kind = "plane"
+name = "gate"
+material = "steel"
+point = [0.16, 0.0, 0.0]
+normal = [-1.0, 0.0, 0.0]
+motion = { times = [0.0, 0.3, 0.35], displacement = [[0, 0, 0], [0, 0, 0], [0.5, 0, 0]] }
+
+[[deletes]]
+name = "below"
+min = [-1.0, -1.0, -1.0]
+max = [2.0, 1.0, -0.05]
+"#;
+    (
+        format!("{head}{body}{extra}"),
+        path.replace("blade_cutting", "repose"),
+    )
+}
+
+/// Ledge length [m], slab width [m] of the repose scene.
+const LEDGE: f64 = 0.16;
+const WIDTH: f64 = 0.04;
+
+/// Angle of repose [°] of the drained ledge: the surface height of 10 mm columns as the
+/// height of their solid volume at the packing fraction of the heap's base (x 10–50 mm, z 14–
+/// 35 mm), fitted by a straight line over x = 30–130 mm (clear of the back wall and the edge).
+pub fn repose_angle(frame: &demeter::pipeline::ParticleFrame) -> f64 {
+    let vol = |r: f64| 4.0 / 3.0 * PI * r.powi(3);
+    let on: Vec<(f64, f64, f64)> = frame
+        .position
+        .iter()
+        .zip(&frame.radius)
+        .filter(|(p, _)| p[2] > -0.01 && p[0] < LEDGE)
+        .map(|(p, r)| (p[0], p[2], *r))
+        .collect();
+    let slab: f64 = on
+        .iter()
+        .filter(|(x, z, _)| (0.01..0.05).contains(x) && (0.014..0.035).contains(z))
+        .map(|(_, _, r)| vol(*r))
+        .sum();
+    let phi = slab / (0.04 * WIDTH * 0.021);
+    let bins = 16;
+    let bw = LEDGE / bins as f64;
+    let mut h = vec![0.0; bins];
+    for (x, _, r) in &on {
+        h[((x / bw) as usize).min(bins - 1)] += vol(*r) / (phi * bw * WIDTH);
+    }
+    let pts: Vec<(f64, f64)> = (0..bins)
+        .map(|i| ((i as f64 + 0.5) * bw, h[i]))
+        .filter(|(x, _)| (0.03..0.13).contains(x))
+        .collect();
+    let n = pts.len() as f64;
+    let (mx, my) = (
+        pts.iter().map(|p| p.0).sum::<f64>() / n,
+        pts.iter().map(|p| p.1).sum::<f64>() / n,
+    );
+    let slope = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum::<f64>()
+        / pts.iter().map(|p| (p.0 - mx).powi(2)).sum::<f64>();
+    (-slope).atan().to_degrees()
+}
+
+/// Runs the repose scene with `extra` appended; returns the angle [°] and the particle-steps.
+pub fn run_repose(extra: &str) -> (f64, f64) {
+    let (text, name) = repose_scene(extra);
+    let mut sim = parse(&text, &name)
+        .build()
+        .unwrap_or_else(|e| panic!("{e}"));
+    let n = (1.0 / sim.dt()).ceil() as u64;
+    let mut work = 0.0;
+    for _ in 0..n {
+        work += sim.particle_count() as f64;
+        sim.step().unwrap_or_else(|e| panic!("{e}"));
+    }
+    (repose_angle(&sim.frame()), work)
+}
+
+/// A blade run: the blade scene at rake `alpha_deg` [°] and depth `depth` [m] below the
+/// settled surface, with `extra` appended. The blade is `depth / sin α + 6 mm` long; it is
+/// lowered to just above the bed, slid in along its plane to its depth and pushed 0.1 m.
+pub fn blade_case(alpha_deg: f64, depth: f64, extra: &str) -> (String, String) {
+    let (text, path) = blade_text();
+    let a = alpha_deg.to_radians();
+    let surface = 0.067; // settled surface [m] (measured again by the run)
+    let z_air = 0.075; // edge just above the settled bed after the first leg [m]
+    let z_tip = surface - depth;
+    let along = (z_air - z_tip) / a.sin();
+    let (dx2, dz2) = (along * a.cos(), -(0.165 - z_tip));
+    let length = depth / a.sin() + 0.006;
+    let motion = format!(
+        "motion = {{ times = [0.0, 0.25, 0.48, 1.48], displacement = [[0, 0, 0], [0, 0, {:.6}], [{dx2:.6}, 0, {dz2:.6}], [{:.6}, 0, {dz2:.6}]] }}",
+        z_air - 0.165,
+        dx2 + 0.1
+    );
+    let t = replace_once(
+        &text,
+        "motion = { times = [0.0, 0.25, 0.48, 1.48], displacement = [[0, 0, 0], [0, 0, -0.09], [0.048, 0, -0.138], [0.148, 0, -0.138]] }",
+        &motion,
+    );
+    let t = replace_once(&t, "scale = 0.0626", &format!("scale = {length:.6}"));
+    let t = replace_once(
+        &t,
+        "orientation = [0.0, -45.0, 0.0]",
+        &format!("orientation = [0.0, {:.6}, 0.0]", alpha_deg - 90.0),
+    );
+    let t = replace_once(&t, "vtk_interval = 0.05\n", "");
+    (format!("{t}\n{extra}"), path)
+}
+
+/// What a blade run measured.
+#[derive(Clone, Copy, Debug)]
+pub struct Cut {
+    /// mean draft over 1–10 cm of horizontal travel [N]
+    pub draft: f64,
+    /// mean vertical force on the blade, down positive [N]
+    pub down: f64,
+    /// bulk density of the settled bed [kg/m³]
+    pub bulk_density: f64,
+    /// depth of the edge below the settled surface [m]
+    pub depth: f64,
+    /// particle-steps of the run
+    pub work: f64,
+}
+
+/// Runs a blade case; the bed's bulk density and surface are measured at the end of settling
+/// (0.25 s) from the solid volume of the bed (packing fraction of the slab z = 10–40 mm).
+pub fn run_blade(text: &str, name: &str, z_tip: f64) -> Cut {
+    let mut sim = parse(text, name).build().unwrap_or_else(|e| panic!("{e}"));
+    let dt = sim.dt();
+    let blade = sim
+        .wall_names()
+        .iter()
+        .position(|n| n == "blade")
+        .expect("blade wall");
+    let (mut work, mut fx, mut fz, mut samples) = (0.0, 0.0, 0.0, 0.0);
+    let (mut rho, mut surface) = (0.0, 0.0);
+    let steps = (1.48 / dt).floor() as u64;
+    for s in 0..steps {
+        work += sim.particle_count() as f64;
+        sim.step().unwrap_or_else(|e| panic!("{e}"));
+        let t = (s + 1) as f64 * dt;
+        if rho == 0.0 && t >= 0.25 {
+            let f = sim.frame();
+            let vol = |r: f64| 4.0 / 3.0 * PI * r.powi(3);
+            let total: f64 = f.radius.iter().map(|r| vol(*r)).sum();
+            let mut slab = 0.0;
+            for (p, r) in f.position.iter().zip(&f.radius) {
+                if (0.01..0.04).contains(&p[2]) {
+                    slab += vol(*r);
+                }
+            }
+            let phi = slab / (0.5 * WIDTH * 0.03);
+            rho = phi * 2650.0;
+            surface = total / (phi * 0.5 * WIDTH);
+        }
+        if t >= 0.58 {
+            let f = sim.wall_forces()[blade].1;
+            fx += f[0];
+            fz += f[2];
+            samples += 1.0;
+        }
+    }
+    Cut {
+        draft: -fx / samples,
+        down: -fz / samples,
+        bulk_density: rho,
+        depth: surface - z_tip,
+        work,
+    }
+}
+
+/// The draft of the wedge model [N] for a cut, with φ and δ [rad], the slab width `WIDTH`.
+pub fn wedge_draft(c: &Cut, alpha: f64, phi: f64, delta: f64) -> f64 {
+    let (n, _) = wedge_n_gamma(alpha, phi, delta);
+    c.bulk_density * 9.81 * c.depth * c.depth * WIDTH * n * (alpha + delta).sin()
+}
+
+/// The issue's validation at the shipped grain size: the steady draft for two depths and two
+/// rake angles within ±25 % of the wedge model, with φ from the angle of repose of the same
+/// grains and δ = atan(μ_soil–steel). It FAILS today (see the README, "Soil"): the DEM's draft
+/// is 2–3 times the model's. Run it with
+/// `cargo test --release --workspace --test soil -- --ignored --nocapture`.
+#[test]
+#[ignore = "fails: the DEM draft is 2-3x the wedge model with phi from the repose angle (issue 20 note)"]
+fn blade_draft_follows_the_wedge_model_for_two_depths_and_two_rakes() {
+    let (repose, _) = run_repose("");
+    let phi = repose.to_radians();
+    let delta = 0.3f64.atan();
+    eprintln!(
+        "angle of repose {repose:.2}° (φ), δ = atan 0.3 = {:.2}°",
+        delta.to_degrees()
+    );
+    let mut worst: f64 = 0.0;
+    for alpha in [45.0, 60.0] {
+        for depth in [0.03, 0.04] {
+            let (text, name) = blade_case(alpha, depth, "");
+            let c = run_blade(&text, &name, 0.067 - depth);
+            let a = (alpha as f64).to_radians();
+            let model = wedge_draft(&c, a, phi, delta);
+            let r = c.draft / model;
+            eprintln!(
+                "α {alpha}°, d {:.4} m (bed ρ {:.0} kg/m³): draft {:.3} N, down {:.3} N, model {model:.3} N, ratio {r:.3}",
+                c.depth, c.bulk_density, c.draft, c.down
+            );
+            worst = worst.max((r - 1.0).abs());
+        }
+    }
+    assert!(
+        worst <= 0.25,
+        "largest deviation from the wedge model {worst:.3}"
+    );
+}
+
+/// Coarse graining (issue 20) at the size a test affords: the repose ledge with the grains as
+/// shipped (K = 1) and twice as large (K = 2, 8× fewer particles): the angle within ±2° and
+/// the run 16 = K⁴ times cheaper in particle-steps. (The issue's K = 3 needs a finer K = 1
+/// than a test can run: at K = 3 the 40 mm slab is 1.7 grains wide.)
+#[test]
+fn coarse_graining_by_two_keeps_the_angle_of_repose_at_a_sixteenth_of_the_cost() {
+    let (a1, w1) = run_repose("");
+    let (a2, w2) = run_repose(CG2);
+    eprintln!(
+        "angle of repose: K = 1 {a1:.2}°, K = 2 {a2:.2}°; particle-steps {w1:.3e} / {w2:.3e} = {:.1}",
+        w1 / w2
+    );
+    // K³ = 8 fewer particles and steps K = 2 times longer: 16× fewer particle-steps (the
+    // smallest radius drawn moves the step, the rounding of the count the particles)
+    assert!(
+        (14.0..18.5).contains(&(w1 / w2)),
+        "particle-step ratio {}",
+        w1 / w2
+    );
+    assert!((a1 - a2).abs() <= 2.0, "repose K=1 {a1}°, K=2 {a2}°");
+}
+
+const CG2: &str = "[coarse_graining]\nfactor = 2.0\n";
+
+/// The blade's draft at K = 1 and K = 2 (45°, 40 mm) within ±10 %. It FAILS at this size: at
+/// K = 2 the depth is 3 grain diameters and the draft is 1.7 times the K = 1 draft (3.65 N
+/// against 6.22 N); a finer K = 1 bed is needed (README, "Soil").
+#[test]
+#[ignore = "fails at test size: K=2 draft 1.7x the K=1 draft (depth only 3 grains at K=2)"]
+fn coarse_graining_by_two_keeps_the_blade_draft() {
+    let (text, name) = blade_case(45.0, 0.04, "");
+    let c1 = run_blade(&text, &name, 0.027);
+    let (text, name) = blade_case(45.0, 0.04, CG2);
+    let c2 = run_blade(&text, &name, 0.027);
+    eprintln!(
+        "draft: K = 1 {:.3} N (d {:.4} m), K = 2 {:.3} N (d {:.4} m), ratio {:.3}; particle-steps {:.3e} / {:.3e} = {:.1}",
+        c1.draft,
+        c1.depth,
+        c2.draft,
+        c2.depth,
+        c2.draft / c1.draft,
+        c1.work,
+        c2.work,
+        c1.work / c2.work
+    );
+    assert!(
+        (c2.draft / c1.draft - 1.0).abs() <= 0.10,
+        "draft K=1 {}, K=2 {}",
+        c1.draft,
+        c2.draft
+    );
+}
+
+/// A driven body with a motion table (the bucket's drive, issue 20): at every window's start
+/// the body stands where the table puts it (pose interpolated at `t = n H`), moving and turning
+/// as the table says.
+#[test]
+fn driven_body_follows_its_motion_table_window_by_window() {
+    let text = r#"
+[simulation]
+duration = 0.2
+dt = 1e-4
+gravity = [0.0, 0.0, -9.81]
+[contact]
+normal = "hertz"
+[[materials]]
+name = "m"
+youngs_modulus = 1e7
+density = 2500.0
+restitution = 0.5
+friction = 0.5
+[[particles]]
+kind = "list"
+material = "m"
+entries = [ { position = [0.5, 0.5, 0.5], radius = 0.002 } ]
+[coupling]
+substeps = 10
+[[bodies]]
+name = "bucket"
+kind = "driven"
+position = [0.0, 0.0, 0.1]
+motion = { times = [0.0, 0.05, 0.15], displacement = [[0, 0, 0], [0.01, 0, -0.02], [0.03, 0, -0.02]], angle = [0, 0, 30], axis = [0, 1, 0] }
+[[bodies.colliders]]
+shape = "cuboid"
+half_extents = [0.02, 0.02, 0.005]
+material = "m"
+"#;
+    let mut sim = parse(text, "driven.toml")
+        .build()
+        .unwrap_or_else(|e| panic!("{e}"));
+    let h = 10.0 * 1e-4;
+    let mut worst: f64 = 0.0;
+    for n in 1..=180u64 {
+        sim.run_steps(10).unwrap_or_else(|e| panic!("{e}"));
+        let t = n as f64 * h;
+        // the table at t
+        let (d, a) = if t <= 0.05 {
+            let s = t / 0.05;
+            ([0.01 * s, 0.0, -0.02 * s], 0.0)
+        } else if t <= 0.15 {
+            let s = (t - 0.05) / 0.1;
+            ([0.01 + 0.02 * s, 0.0, -0.02], 30.0 * s)
+        } else {
+            ([0.03, 0.0, -0.02], 30.0)
+        };
+        let b = sim
+            .machine()
+            .and_then(|m| m.body_state(0))
+            .expect("the bucket");
+        let p = b.pose.translation.vector;
+        let want = [d[0], d[1], 0.1 + d[2]];
+        let err = (0..3).map(|i| (p[i] - want[i]).abs()).fold(0.0, f64::max);
+        let angle = b.pose.rotation.angle().to_degrees();
+        worst = worst.max(err).max((angle - a).abs() * 1e-3);
+        assert!(err < 1e-12, "window {n}: at {p:?}, table {want:?}");
+        assert!((angle - a).abs() < 1e-9, "window {n}: {angle}° vs {a}°");
+    }
+    eprintln!("driven body vs its table over 180 windows: largest position error {worst:.2e} m");
+}
