@@ -17,7 +17,8 @@ fn coarse_graining_scales_radii_counts_and_the_time_step_as_documented() {
     let (text, name) = blade();
     let (fine, _) = parse(&text, &name).build_with_info().expect("K = 1");
     // K = 3 needs a wider slab than the shipped 40 mm (23 mm grains do not pack in it)
-    for k in [2.0f64] {
+    {
+        let k = 2.0f64;
         let t = replace_once(
             &text,
             "# [coarse_graining]\n# factor = 2.0",
@@ -192,8 +193,8 @@ entries = [ { position = [0.0, 0.0, 0.0], radius = 0.001 } ]
 factor = 2.0
 "#;
     let e = try_build(list, "list.toml")
-        .err()
-        .expect("refused")
+        .map(|_| ())
+        .expect_err("refused")
         .to_string();
     eprintln!("{e}");
     assert!(

@@ -305,11 +305,11 @@ fn blade_draft_follows_the_wedge_model_for_two_depths_and_two_rakes() {
         delta.to_degrees()
     );
     let mut worst: f64 = 0.0;
-    for alpha in [45.0, 60.0] {
+    for alpha in [45.0f64, 60.0] {
         for depth in [0.03, 0.04] {
             let (text, name) = blade_case(alpha, depth, "");
             let c = run_blade(&text, &name, 0.067 - depth);
-            let a = (alpha as f64).to_radians();
+            let a = alpha.to_radians();
             let model = wedge_draft(&c, a, phi, delta);
             let r = c.draft / model;
             eprintln!(
