@@ -3,7 +3,12 @@
 
 blade.stl  a flat cutting blade of unit length: a closed plate 0.05 thick and 4 wide (y,
            centred on 0) rising from its cutting edge, which lies along the y axis at the
-           origin; its front face (the face the soil sees) is the plane x = 0. As written it
+           origin; its front face (the face the soil sees) is the plane x = 0. The edge is
+           sharpened: the back is bevelled at 15 degrees to the front face over the lowest
+           0.187, so the lowest face of the blade (the bevel) faces down and back at any rake
+           above 15 degrees and moves away from the soil below the cut (a square 0.05 edge
+           bears on the soil like a footing: 3.1-3.9 N of the 45-degree blade's draft
+           against 1.9-3.8 N sharpened, tests/tests/soil.rs). As written it
            is a vertical blade (rake angle 90°) 1 long: a scene sets its length [m] with
            `scale` (a 63 mm blade: scale = 0.063, 3.2 mm thick, 252 mm wide), tilts it to a
            rake angle alpha with `orientation = [0, alpha - 90, 0]` [deg] and places the edge
@@ -54,8 +59,24 @@ def box(lo, hi):
     return t
 
 
+def prism(poly, y0, y1):
+    """The outward triangles of the prism of the convex polygon `poly` [(x, z), ...], listed
+    clockwise in the (x, z) plane (counter-clockwise seen from -y), between y0 and y1."""
+    t = []
+    n = len(poly)
+    for i in range(n):
+        (xa, za), (xb, zb) = poly[i], poly[(i + 1) % n]
+        t += quad((xa, y0, za), (xb, y0, zb), (xb, y1, zb), (xa, y1, za))
+    for i in range(1, n - 1):
+        a, b, c = poly[0], poly[i], poly[i + 1]
+        t.append(((a[0], y0, a[1]), (c[0], y0, c[1]), (b[0], y0, b[1])))
+        t.append(((a[0], y1, a[1]), (b[0], y1, b[1]), (c[0], y1, c[1])))
+    return t
+
+
 def blade():
-    return box((-0.05, -2.0, 0.0), (0.0, 2.0, 1.0))
+    zb = 0.05 / math.tan(math.radians(15.0))
+    return prism([(0.0, 0.0), (-0.05, zb), (-0.05, 1.0), (0.0, 1.0)], -2.0, 2.0)
 
 
 if __name__ == "__main__":

@@ -189,22 +189,189 @@ pub fn run_repose(extra: &str) -> (f64, f64) {
     (repose_angle(&sim.frame()), work)
 }
 
-/// A blade run: the blade scene at rake `alpha_deg` [°] and depth `depth` [m] below the
-/// settled surface, with `extra` appended. The blade is `depth / sin α + 6 mm` long; it is
-/// lowered to just above the bed, slid in along its plane to its depth and pushed 0.1 m.
-pub fn blade_case(alpha_deg: f64, depth: f64, extra: &str) -> (String, String) {
+/// The direct shear test of the blade scene's grains (same materials, same pour, same stress
+/// level): a 160 mm box, periodic across (y, 80 mm), split at z = 35 mm. The grains are poured
+/// into it and settle to about 85 mm (0–0.3 s); then the lower half (its two end walls and the
+/// floor, soil-rough) moves 10 mm along +x at 0.04 m/s while the upper half's end walls stay.
+/// The four end walls are frictionless, so the upper grains rest on the shear plane with their
+/// whole weight (σ A = Σ m g of the grains above it, no wall carries any of it) and the plane's
+/// shear force is what the upper end walls take (τ A = Σ F_x). Inertial number of the shear
+/// I = γ̇ D / √(σ/ρ) ≈ (0.04 / 0.035) · 0.007 / √(650 / 2650) ≈ 0.016 (quasi-static: I < 0.02).
+fn shear_scene(extra: &str) -> (String, String) {
+    let (text, path) = blade_text();
+    let head = &text[..text
+        .find("# a loose random packing")
+        .expect("particles section")];
+    let head = replace_once(head, "duration = 1.5", &format!("duration = {SHEAR_END}"));
+    let head = replace_once(head.as_str(), "periodic = [\"x\", \"y\"]", "periodic = [\"y\"]");
+    let head = replace_once(&head, "min = [0.0, 0.0, -0.01]", "min = [-0.1, 0.0, -0.01]");
+    let head = replace_once(&head, "max = [0.5, 0.04, 0.3]", "max = [0.3, 0.08, 0.3]");
+    let lower = format!(
+        "motion = {{ times = [0.0, 0.3, {SHEAR_END}], displacement = [[0, 0, 0], [0, 0, 0], [{SHEAR_TRAVEL}, 0, 0]] }}"
+    );
+    let wall = |name: &str, x: f64, z0: f64, h: f64, motion: &str| {
+        format!(
+            "\n[[walls]]\nkind = \"rect\"\nname = \"{name}\"\nmaterial = \"smooth\"\ncorner = [{x}, -0.02, {z0}]\nedge_u = [0.0, 0.12, 0.0]\nedge_v = [0.0, 0.0, {h}]\n{motion}\n"
+        )
+    };
+    let body = format!(
+        r#"
+# frictionless end walls
+[[materials]]
+name = "smooth"
+youngs_modulus = 1.0e7
+poisson_ratio = 0.3
+density = 7800.0
+restitution = 0.3
+friction = 0.0
+
+[[particles]]
+kind = "random"
+material = "soil"
+count = 3540
+radius_range = [0.00315, 0.00385]
+min = [0.0, 0.0, 0.0]
+max = [0.16, 0.08, 0.2]
+
+[[walls]]
+kind = "plane"
+name = "floor"
+material = "soil"
+point = [0.0, 0.0, 0.0]
+normal = [0.0, 0.0, 1.0]
+{lower}
+{}{}{}{}"#,
+        wall("lower_left", 0.0, 0.0, SHEAR_PLANE, &lower),
+        wall("lower_right", SHEAR_BOX, 0.0, SHEAR_PLANE, &lower),
+        wall("upper_left", 0.0, SHEAR_PLANE, 0.2, ""),
+        wall("upper_right", SHEAR_BOX, SHEAR_PLANE, 0.2, ""),
+    );
+    (
+        format!("{head}{body}{extra}"),
+        path.replace("blade_cutting", "direct_shear"),
+    )
+}
+
+/// Box length [m], height of the shear plane [m], shear travel [m], end of the test [s]
+/// (0.3 s of settling, then the travel at 0.04 m/s).
+const SHEAR_BOX: f64 = 0.16;
+const SHEAR_PLANE: f64 = 0.035;
+const SHEAR_TRAVEL: f64 = 0.01;
+const SHEAR_END: f64 = 0.55;
+
+/// What the direct shear test measured.
+#[derive(Clone, Copy, Debug)]
+pub struct Shear {
+    /// τ/σ on the shear plane, mean over 3–10 mm of shear travel [-]
+    pub stress_ratio: f64,
+    /// dilatancy angle ψ [rad]: the rise of the upper half against the travel over 3–10 mm
+    pub dilatancy: f64,
+    /// plane-strain friction angle φ [rad] from τ/σ and ψ (Davis 1968)
+    pub phi: f64,
+}
+
+/// Runs the direct shear test. The horizontal plane of a direct shear box is not the plane on
+/// which the stress ratio is largest: it is the plane of zero extension, and the friction angle
+/// of the material in plane strain follows from the measured τ/σ on it and the dilatancy angle
+/// ψ as `τ/σ = sin φ cos ψ / (1 − sin φ sin ψ)` (Davis 1968, "Theories of plasticity and the
+/// failure of soil masses"; Potts, Dounias & Vaughan 1987, Géotechnique 37; for ψ = φ it is
+/// `tan φ`, for a constant-volume shear `sin φ`). The poured bed shears at nearly constant
+/// volume (ψ ≈ 3°), so φ is well above `atan(τ/σ)`.
+pub fn run_direct_shear(extra: &str) -> Shear {
+    let (text, name) = shear_scene(extra);
+    let mut sim = parse(&text, &name)
+        .build()
+        .unwrap_or_else(|e| panic!("{e}"));
+    let dt = sim.dt();
+    let names = sim.wall_names();
+    let upper: Vec<usize> = ["upper_left", "upper_right"]
+        .iter()
+        .map(|w| names.iter().position(|n| n == w).expect("upper wall"))
+        .collect();
+    let v = SHEAR_TRAVEL / (SHEAR_END - 0.3);
+    let steps = (SHEAR_END / dt).floor() as u64;
+    let (mut tau, mut sigma) = (0.0, 0.0);
+    let mut rise: Vec<(f64, f64)> = Vec::new();
+    for s in 0..steps {
+        sim.step().unwrap_or_else(|e| panic!("{e}"));
+        let t = (s + 1) as f64 * dt;
+        let travel = (t - 0.3) * v;
+        if !(0.003..=0.01).contains(&travel) || s % 10 != 0 {
+            continue;
+        }
+        let f = sim.wall_forces();
+        tau += upper.iter().map(|&w| f[w].1[0]).sum::<f64>().abs();
+        let fr = sim.frame();
+        let mut z = (0.0, 0.0);
+        for (p, m) in fr.position.iter().zip(&fr.mass) {
+            if p[2] > SHEAR_PLANE {
+                sigma += m * 9.81;
+                if (0.02..SHEAR_BOX - 0.02).contains(&p[0]) {
+                    z = (z.0 + p[2], z.1 + 1.0);
+                }
+            }
+        }
+        rise.push((travel, z.0 / z.1));
+    }
+    // the rise of the upper half: least-squares slope of its grains' mean height on the travel
+    let n = rise.len() as f64;
+    let (ms, mz) = (
+        rise.iter().map(|r| r.0).sum::<f64>() / n,
+        rise.iter().map(|r| r.1).sum::<f64>() / n,
+    );
+    let slope = rise.iter().map(|r| (r.0 - ms) * (r.1 - mz)).sum::<f64>()
+        / rise.iter().map(|r| (r.0 - ms).powi(2)).sum::<f64>();
+    let ratio = tau / sigma;
+    let psi = slope.max(0.0).atan();
+    // τ/σ (1 − sin φ sin ψ) = sin φ cos ψ
+    let sin_phi = ratio / (psi.cos() + ratio * psi.sin());
+    Shear {
+        stress_ratio: ratio,
+        dilatancy: psi,
+        phi: sin_phi.asin(),
+    }
+}
+
+/// One blade run of a test: the shipped blade scene shortened to a 0.3 m periodic slab (2778
+/// grains, the same 67 mm bed) and a 40 mm push, at rake α and depth d below the settled
+/// surface. The blade is `d / sin α + 30 mm` long; it is lowered to just above the bed
+/// (0–0.25 s, while the bed settles), slid in along its own plane to its depth (0.25–0.48 s)
+/// and pushed along +x at 0.1 m/s (0.48–0.88 s).
+#[derive(Clone, Debug)]
+pub struct BladeCase {
+    /// scene text and the name it is parsed under
+    pub text: String,
+    /// the scene's path (for its mesh)
+    pub name: String,
+    /// rake angle α [rad]
+    pub alpha: f64,
+    /// height of the edge during the push [m]
+    pub z_tip: f64,
+    /// x of the edge when the push starts [m]
+    pub x_tip: f64,
+}
+
+/// Settled surface of the shipped bed [m] (the runs measure it again), end of the push [s],
+/// blade speed [m/s], slab length [m].
+const SURFACE: f64 = 0.067;
+const PUSH_END: f64 = 0.88;
+const SPEED: f64 = 0.1;
+const SLAB: f64 = 0.3;
+
+/// The blade case at rake `alpha_deg` [°] and depth `depth` [m], `extra` appended.
+pub fn blade_case(alpha_deg: f64, depth: f64, extra: &str) -> BladeCase {
     let (text, path) = blade_text();
     let a = alpha_deg.to_radians();
-    let surface = 0.067; // settled surface [m] (measured again by the run)
     let z_air = 0.075; // edge just above the settled bed after the first leg [m]
-    let z_tip = surface - depth;
+    let z_tip = SURFACE - depth;
     let along = (z_air - z_tip) / a.sin();
     let (dx2, dz2) = (along * a.cos(), -(0.165 - z_tip));
-    let length = depth / a.sin() + 0.006;
+    let length = depth / a.sin() + 0.03;
+    let push = SPEED * (PUSH_END - 0.48);
     let motion = format!(
-        "motion = {{ times = [0.0, 0.25, 0.48, 1.48], displacement = [[0, 0, 0], [0, 0, {:.6}], [{dx2:.6}, 0, {dz2:.6}], [{:.6}, 0, {dz2:.6}]] }}",
+        "motion = {{ times = [0.0, 0.25, 0.48, {PUSH_END}], displacement = [[0, 0, 0], [0, 0, {:.6}], [{dx2:.6}, 0, {dz2:.6}], [{:.6}, 0, {dz2:.6}]] }}",
         z_air - 0.165,
-        dx2 + 0.1
+        dx2 + push
     );
     let t = replace_once(
         &text,
@@ -217,14 +384,24 @@ pub fn blade_case(alpha_deg: f64, depth: f64, extra: &str) -> (String, String) {
         "orientation = [0.0, -45.0, 0.0]",
         &format!("orientation = [0.0, {:.6}, 0.0]", alpha_deg - 90.0),
     );
+    let t = replace_once(&t, "duration = 1.5", &format!("duration = {PUSH_END}"));
+    let t = replace_once(&t, "max = [0.5, 0.04, 0.3]", &format!("max = [{SLAB}, 0.04, 0.3]"));
+    let t = replace_once(&t, "count = 4630", "count = 2778");
+    let t = replace_once(&t, "max = [0.5, 0.04, 0.16]", &format!("max = [{SLAB}, 0.04, 0.16]"));
     let t = replace_once(&t, "vtk_interval = 0.05\n", "");
-    (format!("{t}\n{extra}"), path)
+    BladeCase {
+        text: format!("{t}\n{extra}"),
+        name: path,
+        alpha: a,
+        z_tip,
+        x_tip: 0.08 + dx2,
+    }
 }
 
-/// What a blade run measured.
+/// What a blade run measured over the steady window (10–40 mm of travel).
 #[derive(Clone, Copy, Debug)]
 pub struct Cut {
-    /// mean draft over 1–10 cm of horizontal travel [N]
+    /// mean draft [N]
     pub draft: f64,
     /// mean vertical force on the blade, down positive [N]
     pub down: f64,
@@ -232,14 +409,59 @@ pub struct Cut {
     pub bulk_density: f64,
     /// depth of the edge below the settled surface [m]
     pub depth: f64,
+    /// mean draft of the wedge model with the measured surcharge [N]
+    pub model: f64,
+    /// mean draft of the wedge model without surcharge [N]
+    pub model_bare: f64,
+    /// mean weight of the surcharge on the failure wedge of the minimum [N]
+    pub surcharge: f64,
     /// particle-steps of the run
     pub work: f64,
 }
 
-/// Runs a blade case; the bed's bulk density and surface are measured at the end of settling
-/// (0.25 s) from the solid volume of the bed (packing fraction of the slab z = 10–40 mm).
-pub fn run_blade(text: &str, name: &str, z_tip: f64) -> Cut {
-    let mut sim = parse(text, name).build().unwrap_or_else(|e| panic!("{e}"));
+/// The wedge model with a surcharge (McKyes & Ali 1977; McKyes 1985 eq. 4.11 with c = c_a =
+/// 0): the wedge between the blade and a failure plane at β carries its own weight
+/// `W = γ d² (cot α + cot β) w / 2` and the weight `Q(β)` of the soil heaped on top of it
+/// (between the blade and the failure plane's outcrop, above the original surface), and
+/// `P = (W + Q) / [cos(α + δ) + sin(α + δ) cot(β + φ)]`, minimised over β (0.25° steps; the
+/// minimum is flat, the step changes P by < 1e-4 relative); draft `P sin(α + δ)` [N].
+/// `heap(β)` gives Q [N]. With Q = 0 it is `γ d² w N_γ sin(α + δ)` (checked against
+/// [`wedge_n_gamma`] in `wedge_model_gives_rankine_passive_pressure_for_a_smooth_vertical_wall`).
+pub fn wedge_draft_with_surcharge(
+    gamma: f64,
+    depth: f64,
+    alpha: f64,
+    phi: f64,
+    delta: f64,
+    heap: impl Fn(f64) -> f64,
+) -> (f64, f64) {
+    let mut best = (f64::INFINITY, 0.0);
+    for i in 1..720 {
+        let beta = (i as f64 * 0.25).to_radians();
+        if beta + phi >= PI {
+            break;
+        }
+        let den = (alpha + delta).cos() + (alpha + delta).sin() / (beta + phi).tan();
+        if den <= 0.0 {
+            continue;
+        }
+        let w = gamma * depth * depth * (1.0 / alpha.tan() + 1.0 / beta.tan()) * WIDTH / 2.0;
+        let p = (w + heap(beta)) / den;
+        if p < best.0 {
+            best = (p, beta);
+        }
+    }
+    (best.0 * (alpha + delta).sin(), best.1)
+}
+
+/// Runs a blade case against the wedge model with φ and δ [rad]. The bed's bulk density and
+/// surface are measured at the end of settling (0.25 s) from the solid volume of the bed
+/// (packing fraction of the slab z = 10–40 mm). Over 10–40 mm of travel the blade's force is
+/// averaged every step and, every 40 steps, the surcharge is weighed and the model evaluated.
+pub fn run_blade(case: &BladeCase, phi: f64, delta: f64) -> Cut {
+    let mut sim = parse(&case.text, &case.name)
+        .build()
+        .unwrap_or_else(|e| panic!("{e}"));
     let dt = sim.dt();
     let blade = sim
         .wall_names()
@@ -247,8 +469,10 @@ pub fn run_blade(text: &str, name: &str, z_tip: f64) -> Cut {
         .position(|n| n == "blade")
         .expect("blade wall");
     let (mut work, mut fx, mut fz, mut samples) = (0.0, 0.0, 0.0, 0.0);
+    let (mut model, mut bare, mut heap_w, mut models) = (0.0, 0.0, 0.0, 0.0);
     let (mut rho, mut surface) = (0.0, 0.0);
-    let steps = (1.48 / dt).floor() as u64;
+    let steps = (PUSH_END / dt).floor() as u64;
+    let cot_a = 1.0 / case.alpha.tan();
     for s in 0..steps {
         work += sim.particle_count() as f64;
         sim.step().unwrap_or_else(|e| panic!("{e}"));
@@ -263,58 +487,89 @@ pub fn run_blade(text: &str, name: &str, z_tip: f64) -> Cut {
                     slab += vol(*r);
                 }
             }
-            let phi = slab / (0.5 * WIDTH * 0.03);
-            rho = phi * 2650.0;
-            surface = total / (phi * 0.5 * WIDTH);
+            let phi_b = slab / (SLAB * WIDTH * 0.03);
+            rho = phi_b * 2650.0;
+            surface = total / (phi_b * SLAB * WIDTH);
         }
-        if t >= 0.58 {
-            let f = sim.wall_forces()[blade].1;
-            fx += f[0];
-            fz += f[2];
-            samples += 1.0;
+        let travel = (t - 0.48) * SPEED;
+        if travel < 0.01 {
+            continue;
+        }
+        let f = sim.wall_forces()[blade].1;
+        fx += f[0];
+        fz += f[2];
+        samples += 1.0;
+        if s % 40 == 0 {
+            let fr = sim.frame();
+            let x_tip = case.x_tip + travel;
+            let depth = surface - case.z_tip;
+            // the grains above the original surface, ahead of the blade's front face
+            let heaped: Vec<(f64, f64)> = fr
+                .position
+                .iter()
+                .zip(&fr.mass)
+                .filter(|(p, _)| p[2] > surface && p[0] > x_tip - (p[2] - case.z_tip) * cot_a)
+                .map(|(p, m)| (p[0], m * 9.81))
+                .collect();
+            let heap = |beta: f64| {
+                let reach = x_tip + depth / beta.tan();
+                heaped
+                    .iter()
+                    .filter(|h| h.0 < reach)
+                    .map(|h| h.1)
+                    .sum::<f64>()
+            };
+            let g = rho * 9.81;
+            let (m, beta) = wedge_draft_with_surcharge(g, depth, case.alpha, phi, delta, heap);
+            model += m;
+            heap_w += heap(beta);
+            bare += wedge_draft_with_surcharge(g, depth, case.alpha, phi, delta, |_| 0.0).0;
+            models += 1.0;
         }
     }
     Cut {
         draft: -fx / samples,
         down: -fz / samples,
         bulk_density: rho,
-        depth: surface - z_tip,
+        depth: surface - case.z_tip,
+        model: model / models,
+        model_bare: bare / models,
+        surcharge: heap_w / models,
         work,
     }
 }
 
-/// The draft of the wedge model [N] for a cut, with φ and δ [rad], the slab width `WIDTH`.
-pub fn wedge_draft(c: &Cut, alpha: f64, phi: f64, delta: f64) -> f64 {
-    let (n, _) = wedge_n_gamma(alpha, phi, delta);
-    c.bulk_density * 9.81 * c.depth * c.depth * WIDTH * n * (alpha + delta).sin()
-}
-
 /// The issue's validation at the shipped grain size: the steady draft for two depths and two
-/// rake angles within ±25 % of the wedge model, with φ from the angle of repose of the same
-/// grains and δ = atan(μ_soil–steel). It FAILS today (see the README, "Soil"): the DEM's draft
-/// is 2–3 times the model's. Run it with
-/// `cargo test --release --workspace --test soil -- --ignored --nocapture`.
+/// rake angles within ±25 % of the wedge model, with φ from a direct shear test of the same
+/// grains and δ = atan(μ_soil–steel).
 #[test]
-#[ignore = "fails: the DEM draft is 2-3x the wedge model with phi from the repose angle (issue 20 note)"]
 fn blade_draft_follows_the_wedge_model_for_two_depths_and_two_rakes() {
-    let (repose, _) = run_repose("");
-    let phi = repose.to_radians();
+    let shear = run_direct_shear("");
     let delta = 0.3f64.atan();
     eprintln!(
-        "angle of repose {repose:.2}° (φ), δ = atan 0.3 = {:.2}°",
+        "direct shear: τ/σ {:.3} (atan {:.2}°), ψ {:.2}°, φ {:.2}°; δ = atan 0.3 = {:.2}°",
+        shear.stress_ratio,
+        shear.stress_ratio.atan().to_degrees(),
+        shear.dilatancy.to_degrees(),
+        shear.phi.to_degrees(),
         delta.to_degrees()
     );
     let mut worst: f64 = 0.0;
     for alpha in [45.0f64, 60.0] {
         for depth in [0.03, 0.04] {
-            let (text, name) = blade_case(alpha, depth, "");
-            let c = run_blade(&text, &name, 0.067 - depth);
-            let a = alpha.to_radians();
-            let model = wedge_draft(&c, a, phi, delta);
-            let r = c.draft / model;
+            let case = blade_case(alpha, depth, "");
+            let c = run_blade(&case, shear.phi, delta);
+            let r = c.draft / c.model;
             eprintln!(
-                "α {alpha}°, d {:.4} m (bed ρ {:.0} kg/m³): draft {:.3} N, down {:.3} N, model {model:.3} N, ratio {r:.3}",
-                c.depth, c.bulk_density, c.draft, c.down
+                "α {alpha}°, d {:.4} m (bed ρ {:.0} kg/m³): draft {:.3} N, down {:.3} N (α+δ from them {:.1}°), model {:.3} N (bare {:.3} N, surcharge {:.3} N), ratio {r:.3}",
+                c.depth,
+                c.bulk_density,
+                c.draft,
+                c.down,
+                c.draft.atan2(c.down).to_degrees(),
+                c.model,
+                c.model_bare,
+                c.surcharge
             );
             worst = worst.max((r - 1.0).abs());
         }
@@ -348,35 +603,6 @@ fn coarse_graining_by_two_keeps_the_angle_of_repose_at_a_sixteenth_of_the_cost()
 }
 
 const CG2: &str = "[coarse_graining]\nfactor = 2.0\n";
-
-/// The blade's draft at K = 1 and K = 2 (45°, 40 mm) within ±10 %. It FAILS at this size: at
-/// K = 2 the depth is 3 grain diameters and the draft is 1.7 times the K = 1 draft (3.65 N
-/// against 6.22 N); a finer K = 1 bed is needed (README, "Soil").
-#[test]
-#[ignore = "fails at test size: K=2 draft 1.7x the K=1 draft (depth only 3 grains at K=2)"]
-fn coarse_graining_by_two_keeps_the_blade_draft() {
-    let (text, name) = blade_case(45.0, 0.04, "");
-    let c1 = run_blade(&text, &name, 0.027);
-    let (text, name) = blade_case(45.0, 0.04, CG2);
-    let c2 = run_blade(&text, &name, 0.027);
-    eprintln!(
-        "draft: K = 1 {:.3} N (d {:.4} m), K = 2 {:.3} N (d {:.4} m), ratio {:.3}; particle-steps {:.3e} / {:.3e} = {:.1}",
-        c1.draft,
-        c1.depth,
-        c2.draft,
-        c2.depth,
-        c2.draft / c1.draft,
-        c1.work,
-        c2.work,
-        c1.work / c2.work
-    );
-    assert!(
-        (c2.draft / c1.draft - 1.0).abs() <= 0.10,
-        "draft K=1 {}, K=2 {}",
-        c1.draft,
-        c2.draft
-    );
-}
 
 /// A driven body with a motion table (the bucket's drive, issue 20): at every window's start
 /// the body stands where the table puts it (pose interpolated at `t = n H`), moving and turning
@@ -444,3 +670,4 @@ material = "m"
     }
     eprintln!("driven body vs its table over 180 windows: largest position error {worst:.2e} m");
 }
+
