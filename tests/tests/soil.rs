@@ -1,0 +1,926 @@
+//! Soil cutting (issue 20): the wedge model of Reece (1964) as McKyes & Ali (1977) refine it
+//! for a cohesionless soil (McKyes 1985, "Soil Cutting and Tillage", ch. 4), the angle of
+//! repose of the soil of `scenes/blade_cutting.toml` measured on a drained ledge, and the
+//! blade's draft against the model.
+//!
+//! The wedge (plane strain, per width `w`): a blade at rake angle α (from the horizontal) and
+//! depth d pushes a soil wedge that fails on a plane rising from the blade's edge at β. With the
+//! soil's unit weight γ = ρ_bulk g [N/m³], the internal friction angle φ and the soil–blade
+//! friction angle δ, the equilibrium of the wedge's weight `W = γ d² (cot α + cot β) w / 2`,
+//! the blade's push `P` (at δ to the blade's normal) and the soil's reaction on the failure plane
+//! (at φ to its normal) gives
+//! `P = γ d² w N_γ`, `N_γ = (cot α + cot β) / (2 [cos(α + δ) + sin(α + δ) cot(β + φ)])`,
+//! minimised over β; the draft (horizontal force) is `P sin(α + δ)`, the vertical force on the
+//! blade `P cos(α + δ)` (down).
+
+use demeter_tests::{parse, replace_once};
+use std::f64::consts::PI;
+use std::path::{Path, PathBuf};
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+/// The shipped blade scene's text and the path it is parsed under (for its mesh).
+fn blade_text() -> (String, String) {
+    let p = root().join("scenes/blade_cutting.toml");
+    let text = std::fs::read_to_string(&p).expect("scenes/blade_cutting.toml");
+    (text, p.display().to_string())
+}
+
+/// `N_γ` and the failure-plane angle β [rad] of the wedge model for rake α, internal friction
+/// φ and blade friction δ [rad], minimised over β by a scan in 0.001° steps (N_γ is smooth in
+/// β, so the scan's error is below 1e-8 relative).
+pub fn wedge_n_gamma(alpha: f64, phi: f64, delta: f64) -> (f64, f64) {
+    let mut best = (f64::INFINITY, 0.0);
+    for i in 1..90_000 {
+        let beta = (i as f64 * 0.001).to_radians();
+        if beta + phi >= PI {
+            break;
+        }
+        let den = (alpha + delta).cos() + (alpha + delta).sin() / (beta + phi).tan();
+        if den <= 0.0 {
+            continue;
+        }
+        let n = (1.0 / alpha.tan() + 1.0 / beta.tan()) / (2.0 * den);
+        if n < best.0 {
+            best = (n, beta);
+        }
+    }
+    best
+}
+
+#[test]
+fn wedge_model_gives_rankine_passive_pressure_for_a_smooth_vertical_wall() {
+    // α = 90°, δ = 0: the wedge is Coulomb's passive wedge, whose minimum is Rankine's
+    // K_p / 2 = tan²(45° + φ/2) / 2 at β = 45° − φ/2 (exact for a smooth vertical wall)
+    for phi_deg in [20.0f64, 30.0, 40.0] {
+        let phi = phi_deg.to_radians();
+        let (n, beta) = wedge_n_gamma(PI / 2.0, phi, 0.0);
+        let kp = (PI / 4.0 + phi / 2.0).tan().powi(2);
+        eprintln!(
+            "φ {phi_deg}°: N_γ {n:.6} (K_p/2 = {:.6}), β {:.3}° (45° − φ/2 = {:.3}°)",
+            kp / 2.0,
+            beta.to_degrees(),
+            45.0 - phi_deg / 2.0
+        );
+        assert!(
+            (n - kp / 2.0).abs() < 1e-6 * kp,
+            "N_γ {n} vs K_p/2 {}",
+            kp / 2.0
+        );
+        assert!((beta.to_degrees() - (45.0 - phi_deg / 2.0)).abs() < 0.01);
+    }
+    // a rougher blade and a smaller rake: a larger push for the same wedge weight, and the
+    // textbook value N_γ ≈ 1.44 for α = 45°, φ = 30°, δ = 20° (McKyes 1985's chart)
+    let (n, _) = wedge_n_gamma(45f64.to_radians(), 30f64.to_radians(), 20f64.to_radians());
+    eprintln!("α 45°, φ 30°, δ 20°: N_γ {n:.4}");
+    assert!((n - 1.436).abs() < 0.005, "{n}");
+}
+
+/// The repose scene: the blade scene's simulation, contact and materials (the same grains),
+/// a 160 mm ledge of soil material between a back wall and a gate that opens at 0.3 s; grains
+/// that fall off the ledge leave the model. `extra` is appended (e.g. `[coarse_graining]`).
+fn repose_scene(extra: &str) -> (String, String) {
+    let (text, path) = blade_text();
+    let head = &text[..text
+        .find("# a loose random packing")
+        .expect("particles section")];
+    let head = replace_once(head, "duration = 1.5", "duration = 1.0");
+    let head = replace_once(&head, "periodic = [\"x\", \"y\"]", "periodic = [\"y\"]");
+    let head = replace_once(&head, "min = [0.0, 0.0, -0.01]", "min = [0.0, 0.0, -0.1]");
+    let body = r#"
+[[particles]]
+kind = "random"
+material = "soil"
+count = 2130
+radius_range = [0.00315, 0.00385]
+min = [0.0, 0.0, 0.0]
+max = [0.16, 0.04, 0.22]
+
+[[walls]]
+kind = "rect"
+name = "ledge"
+material = "soil"
+corner = [0.0, -0.02, 0.0]
+edge_u = [0.16, 0.0, 0.0]
+edge_v = [0.0, 0.08, 0.0]
+
+[[walls]]
+kind = "plane"
+name = "back"
+material = "steel"
+point = [0.0, 0.0, 0.0]
+normal = [1.0, 0.0, 0.0]
+
+[[walls]]
+kind = "plane"
+name = "gate"
+material = "steel"
+point = [0.16, 0.0, 0.0]
+normal = [-1.0, 0.0, 0.0]
+motion = { times = [0.0, 0.3, 0.35], displacement = [[0, 0, 0], [0, 0, 0], [0.5, 0, 0]] }
+
+[[deletes]]
+name = "below"
+min = [-1.0, -1.0, -1.0]
+max = [2.0, 1.0, -0.05]
+"#;
+    (
+        format!("{head}{body}{extra}"),
+        path.replace("blade_cutting", "repose"),
+    )
+}
+
+/// Ledge length [m], slab width [m] of the repose scene.
+const LEDGE: f64 = 0.16;
+const WIDTH: f64 = 0.04;
+
+/// Angle of repose [°] of the drained ledge: the surface height of 10 mm columns as the
+/// height of their solid volume at the packing fraction of the heap's base (x 10–50 mm, z 14–
+/// 35 mm), fitted by a straight line over x = 30–130 mm (clear of the back wall and the edge).
+pub fn repose_angle(frame: &demeter::pipeline::ParticleFrame) -> f64 {
+    let vol = |r: f64| 4.0 / 3.0 * PI * r.powi(3);
+    let on: Vec<(f64, f64, f64)> = frame
+        .position
+        .iter()
+        .zip(&frame.radius)
+        .filter(|(p, _)| p[2] > -0.01 && p[0] < LEDGE)
+        .map(|(p, r)| (p[0], p[2], *r))
+        .collect();
+    let slab: f64 = on
+        .iter()
+        .filter(|(x, z, _)| (0.01..0.05).contains(x) && (0.014..0.035).contains(z))
+        .map(|(_, _, r)| vol(*r))
+        .sum();
+    let phi = slab / (0.04 * WIDTH * 0.021);
+    let bins = 16;
+    let bw = LEDGE / bins as f64;
+    let mut h = vec![0.0; bins];
+    for (x, _, r) in &on {
+        h[((x / bw) as usize).min(bins - 1)] += vol(*r) / (phi * bw * WIDTH);
+    }
+    let pts: Vec<(f64, f64)> = (0..bins)
+        .map(|i| ((i as f64 + 0.5) * bw, h[i]))
+        .filter(|(x, _)| (0.03..0.13).contains(x))
+        .collect();
+    let n = pts.len() as f64;
+    let (mx, my) = (
+        pts.iter().map(|p| p.0).sum::<f64>() / n,
+        pts.iter().map(|p| p.1).sum::<f64>() / n,
+    );
+    let slope = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum::<f64>()
+        / pts.iter().map(|p| (p.0 - mx).powi(2)).sum::<f64>();
+    (-slope).atan().to_degrees()
+}
+
+/// Runs the repose scene with `extra` appended; returns the angle [°] and the particle-steps.
+pub fn run_repose(extra: &str) -> (f64, f64) {
+    let (text, name) = repose_scene(extra);
+    let mut sim = parse(&text, &name)
+        .build()
+        .unwrap_or_else(|e| panic!("{e}"));
+    let n = (1.0 / sim.dt()).ceil() as u64;
+    let mut work = 0.0;
+    for _ in 0..n {
+        work += sim.particle_count() as f64;
+        sim.step().unwrap_or_else(|e| panic!("{e}"));
+    }
+    (repose_angle(&sim.frame()), work)
+}
+
+/// The direct shear test of the blade scene's grains (same materials, same pour, same stress
+/// level): a 160 mm box, periodic across (y, 80 mm), split at z = 35 mm. The grains are poured
+/// into it and settle to about 85 mm (0–0.3 s); then the lower half (its two end walls and the
+/// floor, soil-rough) moves 10 mm along +x at 0.04 m/s while the upper half's end walls stay.
+/// The four end walls are frictionless, so the upper grains rest on the shear plane with their
+/// whole weight (σ A = Σ m g of the grains above it, no wall carries any of it) and the plane's
+/// shear force is what the upper end walls take (τ A = Σ F_x). Inertial number of the shear
+/// I = γ̇ D / √(σ/ρ) ≈ (0.04 / 0.035) · 0.007 / √(650 / 2650) ≈ 0.016 (quasi-static: I < 0.02).
+fn shear_scene(extra: &str, grain: f64) -> (String, String) {
+    let (text, path) = blade_text();
+    let head = &text[..text
+        .find("# a loose random packing")
+        .expect("particles section")];
+    let head = replace_once(head, "duration = 1.5", &format!("duration = {SHEAR_END}"));
+    let head = replace_once(head.as_str(), "periodic = [\"x\", \"y\"]", "periodic = [\"y\"]");
+    let head = replace_once(&head, "min = [0.0, 0.0, -0.01]", "min = [-0.1, 0.0, -0.01]");
+    let head = replace_once(&head, "max = [0.5, 0.04, 0.3]", "max = [0.3, 0.08, 0.3]");
+    let lower = format!(
+        "motion = {{ times = [0.0, 0.3, {SHEAR_END}], displacement = [[0, 0, 0], [0, 0, 0], [{SHEAR_TRAVEL}, 0, 0]] }}"
+    );
+    let wall = |name: &str, x: f64, z0: f64, h: f64, motion: &str| {
+        format!(
+            "\n[[walls]]\nkind = \"rect\"\nname = \"{name}\"\nmaterial = \"smooth\"\ncorner = [{x}, -0.02, {z0}]\nedge_u = [0.0, 0.12, 0.0]\nedge_v = [0.0, 0.0, {h}]\n{motion}\n"
+        )
+    };
+    let body = format!(
+        r#"
+# frictionless end walls
+[[materials]]
+name = "smooth"
+youngs_modulus = 1.0e7
+poisson_ratio = 0.3
+density = 7800.0
+restitution = 0.3
+friction = 0.0
+
+[[particles]]
+kind = "random"
+material = "soil"
+count = 3540
+radius_range = [0.00315, 0.00385]
+min = [0.0, 0.0, 0.0]
+max = [0.16, 0.08, 0.2]
+
+[[walls]]
+kind = "plane"
+name = "floor"
+material = "soil"
+point = [0.0, 0.0, 0.0]
+normal = [0.0, 0.0, 1.0]
+{lower}
+{}{}{}{}"#,
+        wall("lower_left", 0.0, 0.0, SHEAR_PLANE, &lower),
+        wall("lower_right", SHEAR_BOX, 0.0, SHEAR_PLANE, &lower),
+        wall("upper_left", 0.0, SHEAR_PLANE, 0.2, ""),
+        wall("upper_right", SHEAR_BOX, SHEAR_PLANE, 0.2, ""),
+    );
+    (
+        with_grain(&format!("{head}{body}{extra}"), 3540, grain),
+        path.replace("blade_cutting", "direct_shear"),
+    )
+}
+
+/// `text` with the soil's radii × `grain` and the packing's `count` ÷ grain³ (a finer or
+/// coarser soil in the same box; not coarse graining: every grain is a grain).
+fn with_grain(text: &str, count: u32, grain: f64) -> String {
+    if grain == 1.0 {
+        return text.to_string();
+    }
+    replace_once(
+        text,
+        &format!("count = {count}\nradius_range = [0.00315, 0.00385]"),
+        &format!(
+            "count = {}\nradius_range = [{:.6}, {:.6}]",
+            (count as f64 / grain.powi(3)).round(),
+            0.00315 * grain,
+            0.00385 * grain
+        ),
+    )
+}
+
+/// Box length [m], height of the shear plane [m], shear travel [m], end of the test [s]
+/// (0.3 s of settling, then the travel at 0.04 m/s).
+const SHEAR_BOX: f64 = 0.16;
+const SHEAR_PLANE: f64 = 0.035;
+const SHEAR_TRAVEL: f64 = 0.01;
+const SHEAR_END: f64 = 0.55;
+
+/// What the direct shear test measured.
+#[derive(Clone, Copy, Debug)]
+pub struct Shear {
+    /// τ/σ on the shear plane, mean over 3–10 mm of shear travel [-]
+    pub stress_ratio: f64,
+    /// dilatancy angle ψ [rad]: the rise of the upper half against the travel over 3–10 mm
+    pub dilatancy: f64,
+    /// plane-strain friction angle φ [rad] from τ/σ and ψ (Davis 1968)
+    pub phi: f64,
+}
+
+/// Runs the direct shear test. The horizontal plane of a direct shear box is not the plane on
+/// which the stress ratio is largest: it is the plane of zero extension, and the friction angle
+/// of the material in plane strain follows from the measured τ/σ on it and the dilatancy angle
+/// ψ as `τ/σ = sin φ cos ψ / (1 − sin φ sin ψ)` (Davis 1968, "Theories of plasticity and the
+/// failure of soil masses"; Potts, Dounias & Vaughan 1987, Géotechnique 37; for ψ = φ it is
+/// `tan φ`, for a constant-volume shear `sin φ`). The poured bed shears at nearly constant
+/// volume (ψ ≈ 3°), so φ is well above `atan(τ/σ)`.
+pub fn run_direct_shear(extra: &str, grain: f64) -> Shear {
+    let (text, name) = shear_scene(extra, grain);
+    let mut sim = parse(&text, &name)
+        .build()
+        .unwrap_or_else(|e| panic!("{e}"));
+    let dt = sim.dt();
+    let names = sim.wall_names();
+    let upper: Vec<usize> = ["upper_left", "upper_right"]
+        .iter()
+        .map(|w| names.iter().position(|n| n == w).expect("upper wall"))
+        .collect();
+    let v = SHEAR_TRAVEL / (SHEAR_END - 0.3);
+    let steps = (SHEAR_END / dt).floor() as u64;
+    let (mut tau, mut sigma) = (0.0, 0.0);
+    let mut rise: Vec<(f64, f64)> = Vec::new();
+    for s in 0..steps {
+        sim.step().unwrap_or_else(|e| panic!("{e}"));
+        let t = (s + 1) as f64 * dt;
+        let travel = (t - 0.3) * v;
+        if !(0.003..=0.01).contains(&travel) || s % 10 != 0 {
+            continue;
+        }
+        let f = sim.wall_forces();
+        tau += upper.iter().map(|&w| f[w].1[0]).sum::<f64>().abs();
+        let fr = sim.frame();
+        let mut z = (0.0, 0.0);
+        for (p, m) in fr.position.iter().zip(&fr.mass) {
+            if p[2] > SHEAR_PLANE {
+                sigma += m * 9.81;
+                if (0.02..SHEAR_BOX - 0.02).contains(&p[0]) {
+                    z = (z.0 + p[2], z.1 + 1.0);
+                }
+            }
+        }
+        rise.push((travel, z.0 / z.1));
+    }
+    // the rise of the upper half: least-squares slope of its grains' mean height on the travel
+    let n = rise.len() as f64;
+    let (ms, mz) = (
+        rise.iter().map(|r| r.0).sum::<f64>() / n,
+        rise.iter().map(|r| r.1).sum::<f64>() / n,
+    );
+    let slope = rise.iter().map(|r| (r.0 - ms) * (r.1 - mz)).sum::<f64>()
+        / rise.iter().map(|r| (r.0 - ms).powi(2)).sum::<f64>();
+    let ratio = tau / sigma;
+    let psi = slope.max(0.0).atan();
+    // τ/σ (1 − sin φ sin ψ) = sin φ cos ψ
+    let sin_phi = ratio / (psi.cos() + ratio * psi.sin());
+    Shear {
+        stress_ratio: ratio,
+        dilatancy: psi,
+        phi: sin_phi.asin(),
+    }
+}
+
+/// The slab, the grains and the timing of a blade run, all made from the shipped scene. The
+/// blade hangs above the pour, is lowered to just above the settled bed (until `settle`), slid
+/// in along its own plane to its depth (until `slide`) and pushed along +x at 0.1 m/s for
+/// `travel`; the steady window starts after `start` of travel.
+#[derive(Clone, Copy, Debug)]
+pub struct Slab {
+    /// periodic length along the travel, x [m]
+    pub length: f64,
+    /// periodic width across it, y [m]
+    pub width: f64,
+    /// grains of the pour (before any coarse graining)
+    pub count: u32,
+    /// top of the pour's region [m]
+    pub pour_top: f64,
+    /// expected settled surface [m] (the run measures it)
+    pub surface: f64,
+    /// end of the settling [s]
+    pub settle: f64,
+    /// end of the slide-in [s]
+    pub slide: f64,
+    /// push distance [m]
+    pub travel: f64,
+    /// travel before the steady window [m]
+    pub start: f64,
+    /// x of the edge while the blade hangs [m]
+    pub x_edge: f64,
+}
+
+/// The test slab: the shipped bed (the same grains per footprint, 67 mm deep) cut to 0.3 m of
+/// travel axis, a 40 mm push, the window from 10 mm of travel.
+pub const TEST_SLAB: Slab = Slab {
+    length: 0.3,
+    width: 0.04,
+    count: 2778,
+    pour_top: 0.16,
+    surface: 0.067,
+    settle: 0.25,
+    slide: 0.48,
+    travel: 0.04,
+    start: 0.01,
+    x_edge: 0.08,
+};
+
+/// The slab of the coarse-graining test: a 90 mm bed, 0.4 m × 0.06 m, 6900 grains at K = 1
+/// (a 60 mm cut is 8.6 grain diameters at K = 1, 4.3 at K = 2, the slab 4.3 K = 2 grains
+/// wide), a 40 mm push, the window from 10 mm of travel.
+pub const MID_SLAB: Slab = Slab {
+    length: 0.4,
+    width: 0.06,
+    count: 6900,
+    pour_top: 0.2,
+    surface: 0.09,
+    settle: 0.3,
+    slide: 0.55,
+    travel: 0.04,
+    start: 0.01,
+    x_edge: 0.08,
+};
+
+/// The deep slab of the coarse-graining study: a 0.18 m bed, 0.7 m × 0.1 m, 40 300 grains at
+/// K = 1 (a 120 mm cut is 17 grain diameters at K = 1, 5.7 at K = 3, and the slab 4.8 K = 3
+/// grains wide), a 100 mm push, the window from 30 mm of travel.
+pub const DEEP_SLAB: Slab = Slab {
+    length: 0.7,
+    width: 0.1,
+    count: 40300,
+    pour_top: 0.4,
+    surface: 0.18,
+    settle: 0.55,
+    slide: 0.85,
+    travel: 0.1,
+    start: 0.03,
+    x_edge: 0.1,
+};
+
+/// Blade speed during the push [m/s] (the shipped scene's).
+const SPEED: f64 = 0.1;
+
+/// One blade run: the scene text, the name it is parsed under, and where the edge is.
+#[derive(Clone, Debug)]
+pub struct BladeCase {
+    /// scene text
+    pub text: String,
+    /// the scene's path (for its mesh)
+    pub name: String,
+    /// the slab
+    pub slab: Slab,
+    /// rake angle α [rad]
+    pub alpha: f64,
+    /// height of the edge during the push [m]
+    pub z_tip: f64,
+    /// x of the edge when the push starts [m]
+    pub x_tip: f64,
+}
+
+impl BladeCase {
+    /// End of the push [s].
+    pub fn end(&self) -> f64 {
+        self.slab.slide + self.slab.travel / SPEED
+    }
+
+    /// The same case with a frictionless blade (a "smooth" material on the blade only).
+    pub fn smooth(mut self) -> Self {
+        self.text = replace_once(
+            &self.text,
+            "name = \"blade\"\nmaterial = \"steel\"",
+            "name = \"blade\"\nmaterial = \"smooth\"",
+        );
+        self.text.push_str(
+            "\n[[materials]]\nname = \"smooth\"\nyoungs_modulus = 1.0e7\npoisson_ratio = 0.3\ndensity = 7800.0\nrestitution = 0.3\nfriction = 0.0\n",
+        );
+        self
+    }
+}
+
+/// The blade case in `slab` at rake `alpha_deg` [°] and depth `depth` [m] below the expected
+/// surface, `extra` appended, grains × `grain` (1: as shipped). The blade is
+/// `depth / sin α + 30 mm` long (+ 50 mm in the deep slab).
+pub fn blade_case(slab: Slab, alpha_deg: f64, depth: f64, extra: &str, grain: f64) -> BladeCase {
+    let (text, path) = blade_text();
+    let a = alpha_deg.to_radians();
+    let z0 = slab.pour_top + 0.005;
+    let z_air = slab.surface + 0.008; // edge just above the settled bed [m]
+    let z_tip = slab.surface - depth;
+    let dx2 = (z_air - z_tip) / a.tan();
+    let length = depth / a.sin() + if slab.width > 0.05 { 0.05 } else { 0.03 };
+    let end = slab.slide + slab.travel / SPEED;
+    let motion = format!(
+        "motion = {{ times = [0.0, {}, {}, {end}], displacement = [[0, 0, 0], [0, 0, {:.6}], [{dx2:.6}, 0, {:.6}], [{:.6}, 0, {:.6}]] }}",
+        slab.settle,
+        slab.slide,
+        z_air - z0,
+        z_tip - z0,
+        dx2 + slab.travel,
+        z_tip - z0
+    );
+    let t = replace_once(
+        &text,
+        "motion = { times = [0.0, 0.25, 0.48, 1.48], displacement = [[0, 0, 0], [0, 0, -0.09], [0.048, 0, -0.138], [0.148, 0, -0.138]] }",
+        &motion,
+    );
+    let t = replace_once(&t, "scale = 0.0626", &format!("scale = {length:.6}"));
+    let t = replace_once(
+        &t,
+        "orientation = [0.0, -45.0, 0.0]",
+        &format!("orientation = [0.0, {:.6}, 0.0]", alpha_deg - 90.0),
+    );
+    let t = replace_once(
+        &t,
+        "offset = [0.08, 0.02, 0.165]",
+        &format!("offset = [{}, {}, {z0}]", slab.x_edge, slab.width / 2.0),
+    );
+    let t = replace_once(&t, "duration = 1.5", &format!("duration = {end}"));
+    let t = replace_once(
+        &t,
+        "max = [0.5, 0.04, 0.3]",
+        &format!("max = [{}, {}, {}]", slab.length, slab.width, z0 + 0.3),
+    );
+    let t = replace_once(&t, "count = 4630", &format!("count = {}", slab.count));
+    let t = replace_once(
+        &t,
+        "max = [0.5, 0.04, 0.16]",
+        &format!("max = [{}, {}, {}]", slab.length, slab.width, slab.pour_top),
+    );
+    let t = replace_once(&t, "vtk_interval = 0.05\n", "");
+    BladeCase {
+        text: with_grain(&format!("{t}\n{extra}"), slab.count, grain),
+        name: path,
+        slab,
+        alpha: a,
+        z_tip,
+        x_tip: slab.x_edge + dx2,
+    }
+}
+
+/// What a blade run measured over its steady window.
+#[derive(Clone, Debug)]
+pub struct Cut {
+    /// mean draft [N]
+    pub draft: f64,
+    /// mean vertical force on the blade, down positive [N]
+    pub down: f64,
+    /// bulk density of the settled bed [kg/m³]
+    pub bulk_density: f64,
+    /// depth of the edge below the settled surface [m]
+    pub depth: f64,
+    /// slab width [m]
+    pub width: f64,
+    /// every 40 steps of the window: the edge's x [m] and the heap ahead of the blade's front
+    /// face above the settled surface, each grain's x [m] and weight [N]
+    pub heaps: Vec<(f64, Vec<(f64, f64)>)>,
+    /// particle-steps of the run
+    pub work: f64,
+}
+
+/// The wedge model with a surcharge (McKyes & Ali 1977; McKyes 1985 eq. 4.11 with c = c_a =
+/// 0), per width `w`: the wedge between the blade and a failure plane at β carries its own
+/// weight `W = γ d² (cot α + cot β) w / 2` and the weight `Q(β)` of the soil heaped on it
+/// (between the blade and the failure plane's outcrop, above the original surface), and
+/// `P = (W + Q) / [cos(α + δ) + sin(α + δ) cot(β + φ)]`, minimised over β (0.25° steps: the
+/// minimum is flat, the step changes P by < 1e-4 relative); draft `P sin(α + δ)` [N], returned
+/// with the minimising β [rad]. With Q = 0 it is `γ d² w N_γ sin(α + δ)` of [`wedge_n_gamma`].
+pub fn wedge_draft_with_surcharge(
+    gamma: f64,
+    depth: f64,
+    width: f64,
+    (alpha, phi, delta): (f64, f64, f64),
+    heap: impl Fn(f64) -> f64,
+) -> (f64, f64) {
+    let mut best = (f64::INFINITY, 0.0);
+    for i in 1..720 {
+        let beta = (i as f64 * 0.25).to_radians();
+        if beta + phi >= PI {
+            break;
+        }
+        let den = (alpha + delta).cos() + (alpha + delta).sin() / (beta + phi).tan();
+        if den <= 0.0 {
+            continue;
+        }
+        let w = gamma * depth * depth * (1.0 / alpha.tan() + 1.0 / beta.tan()) * width / 2.0;
+        let p = (w + heap(beta)) / den;
+        if p < best.0 {
+            best = (p, beta);
+        }
+    }
+    (best.0 * (alpha + delta).sin(), best.1)
+}
+
+impl Cut {
+    /// `γ d² w` [N]: the scale of the wedge's draft (the drafts of two pours whose surfaces
+    /// differ by a few mm compare as multiples of it).
+    pub fn specific(&self) -> f64 {
+        self.bulk_density * 9.81 * self.depth * self.depth * self.width
+    }
+
+    /// The wedge model's mean draft over the window [N] at rake α, friction angles φ and δ
+    /// [rad]: with the heap weighed at each sample, without it, and the mean heap weight on
+    /// the minimising wedge [N].
+    pub fn model(&self, alpha: f64, phi: f64, delta: f64) -> (f64, f64, f64) {
+        let g = self.bulk_density * 9.81;
+        let (mut with, mut heap_w) = (0.0, 0.0);
+        for (x_tip, heaped) in &self.heaps {
+            let heap = |beta: f64| {
+                let reach = x_tip + self.depth / beta.tan();
+                heaped
+                    .iter()
+                    .filter(|h| h.0 < reach)
+                    .map(|h| h.1)
+                    .sum::<f64>()
+            };
+            let (m, beta) =
+                wedge_draft_with_surcharge(g, self.depth, self.width, (alpha, phi, delta), heap);
+            with += m;
+            heap_w += heap(beta);
+        }
+        let n = self.heaps.len() as f64;
+        let bare =
+            wedge_draft_with_surcharge(g, self.depth, self.width, (alpha, phi, delta), |_| 0.0).0;
+        (with / n, bare, heap_w / n)
+    }
+
+    /// The friction angle φ [rad] for which the model's draft of a smooth vertical wall
+    /// (α = 90°, δ = 0: Rankine's passive wedge, exact there) equals this run's draft; the
+    /// model grows with φ, so bisection to 1e-6 rad.
+    pub fn passive_friction_angle(&self) -> f64 {
+        let (mut lo, mut hi) = (5f64.to_radians(), 70f64.to_radians());
+        while hi - lo > 1e-6 {
+            let mid = 0.5 * (lo + hi);
+            if self.model(PI / 2.0, mid, 0.0).0 < self.draft {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        0.5 * (lo + hi)
+    }
+}
+
+/// Runs a blade case. The bed's bulk density and surface are measured at the end of settling
+/// from the solid volume of the bed (the packing fraction of the slab between 15 % and 55 % of
+/// the expected surface height, the surface as the height of the whole solid volume at that
+/// packing). Over the window the blade's force is averaged every step and, every 40 steps,
+/// the heap is recorded for the model.
+pub fn run_blade(case: &BladeCase) -> Cut {
+    let mut sim = parse(&case.text, &case.name)
+        .build()
+        .unwrap_or_else(|e| panic!("{e}"));
+    let dt = sim.dt();
+    let slab = case.slab;
+    let blade = sim
+        .wall_names()
+        .iter()
+        .position(|n| n == "blade")
+        .expect("blade wall");
+    let (mut work, mut fx, mut fz, mut samples) = (0.0, 0.0, 0.0, 0.0);
+    let (mut rho, mut surface) = (0.0, 0.0);
+    let mut heaps = Vec::new();
+    let steps = (case.end() / dt).floor() as u64;
+    let cot_a = 1.0 / case.alpha.tan();
+    let area = slab.length * slab.width;
+    for s in 0..steps {
+        work += sim.particle_count() as f64;
+        sim.step().unwrap_or_else(|e| panic!("{e}"));
+        let t = (s + 1) as f64 * dt;
+        if rho == 0.0 && t >= slab.settle {
+            let f = sim.frame();
+            let vol = |r: f64| 4.0 / 3.0 * PI * r.powi(3);
+            let total: f64 = f.radius.iter().map(|r| vol(*r)).sum();
+            let (z0, z1) = (0.15 * slab.surface, 0.55 * slab.surface);
+            let mut solid = 0.0;
+            for (p, r) in f.position.iter().zip(&f.radius) {
+                if (z0..z1).contains(&p[2]) {
+                    solid += vol(*r);
+                }
+            }
+            let packing = solid / (area * (z1 - z0));
+            rho = packing * 2650.0;
+            surface = total / (packing * area);
+        }
+        let travel = (t - slab.slide) * SPEED;
+        if travel < slab.start {
+            continue;
+        }
+        let f = sim.wall_forces()[blade].1;
+        fx += f[0];
+        fz += f[2];
+        samples += 1.0;
+        if s % 40 == 0 {
+            let fr = sim.frame();
+            let x_tip = case.x_tip + travel;
+            let heaped: Vec<(f64, f64)> = fr
+                .position
+                .iter()
+                .zip(&fr.mass)
+                .filter(|(p, _)| p[2] > surface && p[0] > x_tip - (p[2] - case.z_tip) * cot_a)
+                .map(|(p, m)| (p[0], m * 9.81))
+                .collect();
+            heaps.push((x_tip, heaped));
+        }
+    }
+    Cut {
+        draft: -fx / samples,
+        down: -fz / samples,
+        bulk_density: rho,
+        depth: surface - case.z_tip,
+        width: slab.width,
+        heaps,
+        work,
+    }
+}
+
+/// The issue's validation at the shipped grain size: the steady draft for two depths and two
+/// rake angles within ±25 % of the wedge model, with φ measured from the same bed.
+#[test]
+fn blade_draft_follows_the_wedge_model_for_two_depths_and_two_rakes() {
+    let delta = 0.3f64.atan();
+    let passive = run_blade(&blade_case(TEST_SLAB, 90.0, 0.04, "", 1.0).smooth());
+    let phi = passive.passive_friction_angle();
+    eprintln!(
+        "smooth vertical wall, d {:.4} m: draft {:.3} N, down {:.3} N → φ {:.2}°",
+        passive.depth,
+        passive.draft,
+        passive.down,
+        phi.to_degrees()
+    );
+    let mut worst: f64 = 0.0;
+    for alpha in [45.0f64, 60.0] {
+        for depth in [0.03, 0.04] {
+            let case = blade_case(TEST_SLAB, alpha, depth, "", 1.0);
+            let c = run_blade(&case);
+            let (model, bare, heap) = c.model(case.alpha, phi, delta);
+            let r = c.draft / model;
+            eprintln!(
+                "α {alpha}°, d {:.4} m (bed ρ {:.0} kg/m³): draft {:.3} N, down {:.3} N (α+δ from them {:.1}°), model {model:.3} N (bare {bare:.3} N, heap {heap:.3} N), ratio {r:.3}",
+                c.depth,
+                c.bulk_density,
+                c.draft,
+                c.down,
+                c.draft.atan2(c.down).to_degrees(),
+            );
+            worst = worst.max((r - 1.0).abs());
+        }
+    }
+    assert!(
+        worst <= 0.25,
+        "largest deviation from the wedge model {worst:.3}"
+    );
+}
+
+/// The direct shear test of the blade's soil ([`run_direct_shear`]): figures for the README.
+#[test]
+#[ignore = "figures: the direct shear friction angle of the blade soil (README, Soil)"]
+fn direct_shear_friction_angle_of_the_blade_soil() {
+    let s = run_direct_shear("", 1.0);
+    eprintln!(
+        "direct shear: τ/σ {:.3} (atan {:.2}°), ψ {:.2}°, φ (Davis) {:.2}°",
+        s.stress_ratio,
+        s.stress_ratio.atan().to_degrees(),
+        s.dilatancy.to_degrees(),
+        s.phi.to_degrees()
+    );
+    assert!((0.4..0.6).contains(&s.stress_ratio), "{s:?}");
+}
+
+/// Coarse graining of the deep slab (a 45° blade, 120 mm deep): K = 2 and K = 3 give the
+/// K = 1 draft per `γ d²` within ±10 % (each pour settles to its own surface, a few mm apart,
+/// so the depths differ by a few per cent), at K⁻⁴ of the cost or better. Run it with
+/// `cargo test --release --workspace --test soil -- --ignored coarse_graining_by_two_and_three --nocapture`.
+#[test]
+#[ignore = "figures: about 8 minutes on one core (K = 1 has 40 300 grains)"]
+fn coarse_graining_by_two_and_three_keeps_the_deep_blade_draft() {
+    let mut runs = Vec::new();
+    for k in [3.0f64, 2.0, 1.0] {
+        let extra = if k == 1.0 {
+            String::new()
+        } else {
+            format!("[coarse_graining]\nfactor = {k}\n")
+        };
+        let t0 = std::time::Instant::now();
+        let c = run_blade(&blade_case(DEEP_SLAB, 45.0, 0.12, &extra, 1.0));
+        eprintln!(
+            "K = {k}: d {:.4} m, ρ {:.0} kg/m³, draft {:.3} N, down {:.3} N, particle-steps {:.3e}, {:.0} s",
+            c.depth,
+            c.bulk_density,
+            c.draft,
+            c.down,
+            c.work,
+            t0.elapsed().as_secs_f64()
+        );
+        runs.push((k, c));
+    }
+    let fine = &runs[2].1;
+    let per = |c: &Cut| c.draft / c.specific();
+    for (k, c) in &runs[..2] {
+        eprintln!(
+            "K = {k}: draft / K = 1 draft {:.3}, per γd² {:.3}; K = 1 particle-steps / these {:.1} (K⁴ = {})",
+            c.draft / fine.draft,
+            per(c) / per(fine),
+            fine.work / c.work,
+            k.powi(4)
+        );
+    }
+    for (k, c) in &runs[..2] {
+        assert!(
+            (per(c) / per(fine) - 1.0).abs() <= 0.10,
+            "K = {k}: draft {} vs K = 1 {} (per γd²)",
+            c.draft,
+            fine.draft
+        );
+        assert!(fine.work / c.work >= 0.8 * k.powi(4), "K = {k}: cost");
+    }
+}
+
+/// Coarse graining (issue 20) at the size a test affords: the repose ledge with the grains as
+/// shipped (K = 1) and twice as large (K = 2, 8× fewer particles): the angle within ±2° and
+/// the run 16 = K⁴ times cheaper in particle-steps. (The issue's K = 3 needs a finer K = 1
+/// than a test can run: at K = 3 the 40 mm slab is 1.7 grains wide.)
+#[test]
+fn coarse_graining_by_two_keeps_the_angle_of_repose_at_a_sixteenth_of_the_cost() {
+    let (a1, w1) = run_repose("");
+    let (a2, w2) = run_repose(CG2);
+    eprintln!(
+        "angle of repose: K = 1 {a1:.2}°, K = 2 {a2:.2}°; particle-steps {w1:.3e} / {w2:.3e} = {:.1}",
+        w1 / w2
+    );
+    // K³ = 8 fewer particles and steps K = 2 times longer: 16× fewer particle-steps (the
+    // smallest radius drawn moves the step, the rounding of the count the particles)
+    assert!(
+        (14.0..18.5).contains(&(w1 / w2)),
+        "particle-step ratio {}",
+        w1 / w2
+    );
+    assert!((a1 - a2).abs() <= 2.0, "repose K=1 {a1}°, K=2 {a2}°");
+}
+
+const CG2: &str = "[coarse_graining]\nfactor = 2.0\n";
+
+/// Coarse graining at the size a test affords: the 45° blade 60 mm deep in [`MID_SLAB`], the
+/// grains as shipped (K = 1) and twice as large (K = 2): the draft per unit `γ d²` (the
+/// settled surface, hence the depth, differs by a few mm between the two pours) within ±10 %,
+/// at a sixteenth of the cost or better. The full K = 1, 2, 3 study is
+/// `coarse_graining_by_two_and_three_keeps_the_deep_blade_draft`.
+#[test]
+fn coarse_graining_by_two_keeps_the_blade_draft() {
+    let mut runs = Vec::new();
+    for extra in ["", CG2] {
+        let c = run_blade(&blade_case(MID_SLAB, 45.0, 0.06, extra, 1.0));
+        eprintln!(
+            "K {}: d {:.4} m, ρ {:.0} kg/m³, draft {:.3} N ({:.4e} per γd²), down {:.3} N, particle-steps {:.3e}",
+            if extra.is_empty() { 1 } else { 2 },
+            c.depth,
+            c.bulk_density,
+            c.draft,
+            c.draft / c.specific(),
+            c.down,
+            c.work
+        );
+        runs.push(c);
+    }
+    let r = (runs[1].draft / runs[1].specific()) / (runs[0].draft / runs[0].specific());
+    let cost = runs[0].work / runs[1].work;
+    eprintln!("K = 2 / K = 1: draft per γd² {r:.3}, cost ratio {cost:.1}");
+    assert!((r - 1.0).abs() <= 0.10, "draft per γd² K=2 / K=1 {r}");
+    assert!(cost >= 0.8 * 16.0, "cost ratio {cost}");
+}
+
+/// A driven body with a motion table (the bucket's drive, issue 20): at every window's start
+/// the body stands where the table puts it (pose interpolated at `t = n H`), moving and turning
+/// as the table says.
+#[test]
+fn driven_body_follows_its_motion_table_window_by_window() {
+    let text = r#"
+[simulation]
+duration = 0.2
+dt = 1e-4
+gravity = [0.0, 0.0, -9.81]
+[contact]
+normal = "hertz"
+[[materials]]
+name = "m"
+youngs_modulus = 1e7
+density = 2500.0
+restitution = 0.5
+friction = 0.5
+[[particles]]
+kind = "list"
+material = "m"
+entries = [ { position = [0.5, 0.5, 0.5], radius = 0.002 } ]
+[coupling]
+substeps = 10
+[[bodies]]
+name = "bucket"
+kind = "driven"
+position = [0.0, 0.0, 0.1]
+motion = { times = [0.0, 0.05, 0.15], displacement = [[0, 0, 0], [0.01, 0, -0.02], [0.03, 0, -0.02]], angle = [0, 0, 30], axis = [0, 1, 0] }
+[[bodies.colliders]]
+shape = "cuboid"
+half_extents = [0.02, 0.02, 0.005]
+material = "m"
+"#;
+    let mut sim = parse(text, "driven.toml")
+        .build()
+        .unwrap_or_else(|e| panic!("{e}"));
+    let h = 10.0 * 1e-4;
+    let mut worst: f64 = 0.0;
+    for n in 1..=180u64 {
+        sim.run_steps(10).unwrap_or_else(|e| panic!("{e}"));
+        let t = n as f64 * h;
+        // the table at t
+        let (d, a) = if t <= 0.05 {
+            let s = t / 0.05;
+            ([0.01 * s, 0.0, -0.02 * s], 0.0)
+        } else if t <= 0.15 {
+            let s = (t - 0.05) / 0.1;
+            ([0.01 + 0.02 * s, 0.0, -0.02], 30.0 * s)
+        } else {
+            ([0.03, 0.0, -0.02], 30.0)
+        };
+        let b = sim
+            .machine()
+            .and_then(|m| m.body_state(0))
+            .expect("the bucket");
+        let p = b.pose.translation.vector;
+        let want = [d[0], d[1], 0.1 + d[2]];
+        let err = (0..3).map(|i| (p[i] - want[i]).abs()).fold(0.0, f64::max);
+        let angle = b.pose.rotation.angle().to_degrees();
+        worst = worst.max(err).max((angle - a).abs() * 1e-3);
+        assert!(err < 1e-12, "window {n}: at {p:?}, table {want:?}");
+        assert!((angle - a).abs() < 1e-9, "window {n}: {angle}° vs {a}°");
+    }
+    eprintln!("driven body vs its table over 180 windows: largest position error {worst:.2e} m");
+}
+
+
