@@ -160,7 +160,44 @@ impl Scene {
                 ),
             ));
         }
-        let names: Vec<String> = match &cg.materials {
+        let names = self.coarse_materials(file, cg.materials.as_deref())?;
+        let dim: i32 = match file.simulation.dimension {
+            2 => 2,
+            _ => 3,
+        };
+        let per = k.powi(dim);
+        let coarse = |m: &str| names.iter().any(|n| n == m);
+        let mut f = file.clone();
+        f.coarse_graining = None;
+        scale_contacts(&mut f, k, dim, &coarse);
+        self.scale_particles(&mut f, k, per, &coarse)?;
+        self.scale_flow_and_stop(&mut f, k, per, &coarse)?;
+        let materials = f
+            .materials
+            .iter()
+            .filter(|m| coarse(&m.name))
+            .map(|m| m.name.clone())
+            .collect();
+        Ok((
+            f,
+            Some(CoarseReport {
+                factor: k,
+                materials,
+                dim: dim as u8,
+                grains_per_particle: per,
+                saving: per * k,
+            }),
+        ))
+    }
+
+    /// The materials `[coarse_graining]` names (all when `list` is `None`), checked: each
+    /// defined, none twice.
+    fn coarse_materials(
+        &self,
+        file: &SceneFile,
+        list: Option<&[String]>,
+    ) -> Result<Vec<String>, SceneError> {
+        Ok(match list {
             None => file.materials.iter().map(|m| m.name.clone()).collect(),
             Some(list) => {
                 if list.is_empty() {
@@ -183,58 +220,21 @@ impl Scene {
                         ));
                     }
                 }
-                list.clone()
+                list.to_vec()
             }
-        };
-        let dim: i32 = match file.simulation.dimension {
-            2 => 2,
-            _ => 3,
-        };
-        let per = k.powi(dim);
-        let coarse = |m: &str| names.iter().any(|n| n == m);
-        let mut f = file.clone();
-        f.coarse_graining = None;
-        // contact parameters of every coarse-grained pair follow the pair's real contacts
-        if let Some(x) = &mut f.contact.kn {
-            *x *= k;
-        }
-        if let Some(x) = &mut f.contact.ks {
-            *x *= k;
-        }
-        if let Some(x) = &mut f.contact.beta {
-            *x *= k;
-        }
-        if let DtSpec::Fixed(dt) = &mut f.simulation.dt {
-            *dt *= k;
-        }
-        if let Some(s) = &mut f.simulation.skin {
-            *s *= k;
-        }
-        let force_scale = k.powi(dim - 1);
-        for m in f.materials.iter_mut().filter(|m| coarse(&m.name)) {
-            m.cohesion *= force_scale;
-            let preset = m.preset.as_deref().and_then(crate::features::preset);
-            let bridge = m
-                .liquid_bridge
-                .or(preset.map(|p| p.liquid_bridge))
-                .unwrap_or(m.surface_tension.is_some());
-            if bridge {
-                let ratio = m
-                    .equivalent_sphere_size_ratio
-                    .or(preset.and_then(|p| p.equivalent_sphere_size_ratio))
-                    .unwrap_or(1.0);
-                m.equivalent_sphere_size_ratio = Some(ratio * k);
-            }
-        }
-        for p in f
-            .pairs
-            .iter_mut()
-            .filter(|p| coarse(&p.materials[0]) || coarse(&p.materials[1]))
-        {
-            if let Some(c) = &mut p.cohesion {
-                *c *= force_scale;
-            }
-        }
+        })
+    }
+
+    /// Scales the particle sections of the coarse-grained materials by `k` (`per` = k^dim
+    /// grains a particle); refuses sections that cannot be scaled (lists, CSV, states,
+    /// clumps, fruit).
+    fn scale_particles(
+        &self,
+        f: &mut SceneFile,
+        k: f64,
+        per: f64,
+        coarse: &dyn Fn(&str) -> bool,
+    ) -> Result<(), SceneError> {
         for (i, p) in f.particles.iter_mut().enumerate() {
             let key = |x: &str| format!("particles[{i}].{x}");
             match p {
@@ -315,6 +315,17 @@ impl Scene {
                 ));
             }
         }
+        Ok(())
+    }
+
+    /// Scales the pouring sources and the `[stop]` counts of the coarse-grained materials.
+    fn scale_flow_and_stop(
+        &self,
+        f: &mut SceneFile,
+        k: f64,
+        per: f64,
+        coarse: &dyn Fn(&str) -> bool,
+    ) -> Result<(), SceneError> {
         for ins in f.inserts.iter_mut().filter(|s| coarse(&s.material)) {
             if let Some(x) = &mut ins.radius {
                 *x *= k;
@@ -354,21 +365,52 @@ impl Scene {
                 *c = fewer(*c as f64, per) as u64;
             }
         }
-        let materials = f
-            .materials
-            .iter()
-            .filter(|m| coarse(&m.name))
-            .map(|m| m.name.clone())
-            .collect();
-        Ok((
-            f,
-            Some(CoarseReport {
-                factor: k,
-                materials,
-                dim: dim as u8,
-                grains_per_particle: per,
-                saving: per * k,
-            }),
-        ))
+        Ok(())
+    }
+}
+
+/// Scales the contact parameters and material properties of the coarse-grained materials by
+/// `k` in `dim` dimensions (see the module docs).
+fn scale_contacts(f: &mut SceneFile, k: f64, dim: i32, coarse: &dyn Fn(&str) -> bool) {
+    // contact parameters of every coarse-grained pair follow the pair's real contacts
+    if let Some(x) = &mut f.contact.kn {
+        *x *= k;
+    }
+    if let Some(x) = &mut f.contact.ks {
+        *x *= k;
+    }
+    if let Some(x) = &mut f.contact.beta {
+        *x *= k;
+    }
+    if let DtSpec::Fixed(dt) = &mut f.simulation.dt {
+        *dt *= k;
+    }
+    if let Some(s) = &mut f.simulation.skin {
+        *s *= k;
+    }
+    let force_scale = k.powi(dim - 1);
+    for m in f.materials.iter_mut().filter(|m| coarse(&m.name)) {
+        m.cohesion *= force_scale;
+        let preset = m.preset.as_deref().and_then(crate::features::preset);
+        let bridge = m
+            .liquid_bridge
+            .or(preset.map(|p| p.liquid_bridge))
+            .unwrap_or(m.surface_tension.is_some());
+        if bridge {
+            let ratio = m
+                .equivalent_sphere_size_ratio
+                .or(preset.and_then(|p| p.equivalent_sphere_size_ratio))
+                .unwrap_or(1.0);
+            m.equivalent_sphere_size_ratio = Some(ratio * k);
+        }
+    }
+    for p in f
+        .pairs
+        .iter_mut()
+        .filter(|p| coarse(&p.materials[0]) || coarse(&p.materials[1]))
+    {
+        if let Some(c) = &mut p.cohesion {
+            *c *= force_scale;
+        }
     }
 }

@@ -203,7 +203,11 @@ fn shear_scene(extra: &str, grain: f64) -> (String, String) {
         .find("# a loose random packing")
         .expect("particles section")];
     let head = replace_once(head, "duration = 1.5", &format!("duration = {SHEAR_END}"));
-    let head = replace_once(head.as_str(), "periodic = [\"x\", \"y\"]", "periodic = [\"y\"]");
+    let head = replace_once(
+        head.as_str(),
+        "periodic = [\"x\", \"y\"]",
+        "periodic = [\"y\"]",
+    );
     let head = replace_once(&head, "min = [0.0, 0.0, -0.01]", "min = [-0.1, 0.0, -0.01]");
     let head = replace_once(&head, "max = [0.5, 0.04, 0.3]", "max = [0.3, 0.08, 0.3]");
     let lower = format!(
@@ -922,5 +926,3 @@ material = "m"
     }
     eprintln!("driven body vs its table over 180 windows: largest position error {worst:.2e} m");
 }
-
-
