@@ -376,6 +376,11 @@ pub struct Slab {
     pub start: f64,
     /// x of the edge while the blade hangs [m]
     pub x_edge: f64,
+    /// blade speed during the push [m/s]
+    pub speed: f64,
+    /// the blade stands at its depth from the start and the grains are poured around it
+    /// (instead of being slid in along its plane into the settled bed)
+    pub buried: bool,
 }
 
 /// The test slab: the shipped bed (the same grains per footprint, 67 mm deep) cut to 0.3 m of
@@ -391,6 +396,27 @@ pub const TEST_SLAB: Slab = Slab {
     travel: 0.04,
     start: 0.01,
     x_edge: 0.08,
+    speed: 0.1,
+    buried: false,
+};
+
+/// The slab of the wedge-model test: the shipped grains in a 100 mm bed (0.4 m × 0.04 m, 5600
+/// grains), the blade buried at its depth while they settle (0–0.35 s), a 40 mm push from
+/// 0.4 s, the window from 10 mm of travel. The cuts are 50 and 60 mm deep (7 and 8.5 grain
+/// diameters) with 40–50 mm of bed below the edge.
+pub const MODEL_SLAB: Slab = Slab {
+    length: 0.4,
+    width: 0.04,
+    count: 5600,
+    pour_top: 0.24,
+    surface: 0.1,
+    settle: 0.35,
+    slide: 0.4,
+    travel: 0.04,
+    start: 0.01,
+    x_edge: 0.08,
+    speed: 0.1,
+    buried: true,
 };
 
 /// The slab of the coarse-graining test: a 90 mm bed, 0.4 m × 0.06 m, 6900 grains at K = 1
@@ -407,11 +433,14 @@ pub const MID_SLAB: Slab = Slab {
     travel: 0.04,
     start: 0.01,
     x_edge: 0.08,
+    speed: 0.1,
+    buried: false,
 };
 
 /// The deep slab of the coarse-graining study: a 0.18 m bed, 0.7 m × 0.1 m, 40 300 grains at
-/// K = 1 (a 120 mm cut is 17 grain diameters at K = 1, 5.7 at K = 3, and the slab 4.8 K = 3
-/// grains wide), a 100 mm push, the window from 30 mm of travel.
+/// K = 1, the blade buried at its depth while they settle (0–0.55 s), a 100 mm push from
+/// 0.6 s, the window from 30 mm of travel. A 120 mm cut is 17 grain diameters at K = 1, 8.6 at
+/// K = 2, 5.7 at K = 3; the slab is 4.8 K = 3 grains wide.
 pub const DEEP_SLAB: Slab = Slab {
     length: 0.7,
     width: 0.1,
@@ -419,14 +448,13 @@ pub const DEEP_SLAB: Slab = Slab {
     pour_top: 0.4,
     surface: 0.18,
     settle: 0.55,
-    slide: 0.85,
+    slide: 0.6,
     travel: 0.1,
     start: 0.03,
     x_edge: 0.1,
+    speed: 0.1,
+    buried: true,
 };
-
-/// Blade speed during the push [m/s] (the shipped scene's).
-const SPEED: f64 = 0.1;
 
 /// One blade run: the scene text, the name it is parsed under, and where the edge is.
 #[derive(Clone, Debug)]
@@ -443,12 +471,15 @@ pub struct BladeCase {
     pub z_tip: f64,
     /// x of the edge when the push starts [m]
     pub x_tip: f64,
+    /// the x range [m] of the blade and its surroundings at the end of settling, left out of
+    /// the bed's packing and surface
+    pub column: (f64, f64),
 }
 
 impl BladeCase {
     /// End of the push [s].
     pub fn end(&self) -> f64 {
-        self.slab.slide + self.slab.travel / SPEED
+        self.slab.slide + self.slab.travel / self.slab.speed
     }
 
     /// The same case with a frictionless blade (a "smooth" material on the blade only).
@@ -476,7 +507,7 @@ pub fn blade_case(slab: Slab, alpha_deg: f64, depth: f64, extra: &str, grain: f6
     let z_tip = slab.surface - depth;
     let dx2 = (z_air - z_tip) / a.tan();
     let length = depth / a.sin() + if slab.width > 0.05 { 0.05 } else { 0.03 };
-    let end = slab.slide + slab.travel / SPEED;
+    let end = slab.slide + slab.travel / slab.speed;
     let motion = format!(
         "motion = {{ times = [0.0, {}, {}, {end}], displacement = [[0, 0, 0], [0, 0, {:.6}], [{dx2:.6}, 0, {:.6}], [{:.6}, 0, {:.6}]] }}",
         slab.settle,
@@ -515,13 +546,88 @@ pub fn blade_case(slab: Slab, alpha_deg: f64, depth: f64, extra: &str, grain: f6
         &format!("max = [{}, {}, {}]", slab.length, slab.width, slab.pour_top),
     );
     let t = replace_once(&t, "vtk_interval = 0.05\n", "");
+    let x_tip = slab.x_edge + dx2;
+    if !slab.buried {
+        return BladeCase {
+            text: with_grain(&format!("{t}\n{extra}"), slab.count, grain),
+            name: path,
+            slab,
+            alpha: a,
+            z_tip,
+            x_tip,
+            column: (0.0, 0.0),
+        };
+    }
+    // buried: the blade stands at (x_tip, z_tip) from t = 0 and waits until `slide`. The pour
+    // fills three boxes clear of it at the pour's density (left of it, right of it, below its
+    // edge) and a fourth above it with the grains of the level bed in front of its face (the
+    // triangle between the face, the surface and the edge's vertical, and the margin): what
+    // is poured there lands on the face and slides to its toe, the space under the blade's
+    // back fills from the sides
+    let held = format!(
+        "motion = {{ times = [0.0, {}, {end}], displacement = [[0, 0, 0], [0, 0, 0], [{}, 0, 0]] }}",
+        slab.slide, slab.travel
+    );
+    let t = replace_once(&t, &motion, &held);
+    let t = replace_once(
+        &t,
+        &format!("offset = [{}, {}, {z0}]", slab.x_edge, slab.width / 2.0),
+        &format!("offset = [{x_tip}, {}, {z_tip}]", slab.width / 2.0),
+    );
+    let m = 0.005;
+    let thick = 0.05 * length;
+    let x_back = x_tip - length * a.cos() - thick * a.sin() - m;
+    let (x_front, z_low) = (x_tip + m, z_tip - m);
+    let z_top = z_tip + length * a.sin() + m;
+    let per_pour = slab.count as f64 / (slab.length * slab.pour_top);
+    let per_bed = slab.count as f64 / (slab.length * slab.surface);
+    let front = depth * depth / a.tan() / 2.0 + (m + m) * depth;
+    // the fourth box as tall as it must be to hold its grains at the pour's density
+    let h_c = 1.2 * per_bed * front / (per_pour * (x_front - x_back));
+    let boxes = [
+        ([0.0, 0.0], [x_back, slab.pour_top], per_pour),
+        ([x_front, 0.0], [slab.length, slab.pour_top], per_pour),
+        ([x_back, 0.0], [x_front, z_low], per_pour),
+        (
+            [x_back, z_top],
+            [x_front, z_top + h_c],
+            per_bed * front / ((x_front - x_back) * h_c),
+        ),
+    ];
+    let mut pour = String::new();
+    for (lo, hi, per) in boxes {
+        let n = (per * (hi[0] - lo[0]) * (hi[1] - lo[1])).round() as u32;
+        let block = format!(
+            "[[particles]]\nkind = \"random\"\nmaterial = \"soil\"\ncount = {n}\nradius_range = [0.00315, 0.00385]\nmin = [{}, 0.0, {}]\nmax = [{}, {}, {}]\n\n",
+            lo[0], lo[1], hi[0], slab.width, hi[1]
+        );
+        pour.push_str(&with_grain(&block, n, grain));
+    }
+    let start = t.find("[[particles]]").expect("particles");
+    let stop = start + t[start..].find("\n\n").expect("end of particles");
+    let t = format!(
+        "{}{pour}{}",
+        &t[..start],
+        &t[stop + 2..]
+    );
+    let t = replace_once(
+        &t,
+        &format!("max = [{}, {}, {}]", slab.length, slab.width, z0 + 0.3),
+        &format!(
+            "max = [{}, {}, {}]",
+            slab.length,
+            slab.width,
+            z_top + h_c + 0.3
+        ),
+    );
     BladeCase {
-        text: with_grain(&format!("{t}\n{extra}"), slab.count, grain),
+        text: format!("{t}\n{extra}"),
         name: path,
         slab,
         alpha: a,
         z_tip,
-        x_tip: slab.x_edge + dx2,
+        x_tip,
+        column: (x_back - 0.02, x_front + 0.02),
     }
 }
 
@@ -657,19 +763,23 @@ pub fn run_blade(case: &BladeCase) -> Cut {
         if rho == 0.0 && t >= slab.settle {
             let f = sim.frame();
             let vol = |r: f64| 4.0 / 3.0 * PI * r.powi(3);
-            let total: f64 = f.radius.iter().map(|r| vol(*r)).sum();
             let (z0, z1) = (0.15 * slab.surface, 0.55 * slab.surface);
-            let mut solid = 0.0;
+            let (mut solid, mut total) = (0.0, 0.0);
             for (p, r) in f.position.iter().zip(&f.radius) {
+                if (case.column.0..case.column.1).contains(&p[0]) {
+                    continue;
+                }
+                total += vol(*r);
                 if (z0..z1).contains(&p[2]) {
                     solid += vol(*r);
                 }
             }
+            let area = area - (case.column.1 - case.column.0) * slab.width;
             let packing = solid / (area * (z1 - z0));
             rho = packing * 2650.0;
             surface = total / (packing * area);
         }
-        let travel = (t - slab.slide) * SPEED;
+        let travel = (t - slab.slide) * slab.speed;
         if travel < slab.start {
             continue;
         }
@@ -706,7 +816,7 @@ pub fn run_blade(case: &BladeCase) -> Cut {
 #[test]
 fn blade_draft_follows_the_wedge_model_for_two_depths_and_two_rakes() {
     let delta = 0.3f64.atan();
-    let passive = run_blade(&blade_case(TEST_SLAB, 90.0, 0.04, "", 1.0).smooth());
+    let passive = run_blade(&blade_case(MODEL_SLAB, 90.0, 0.055, "", 1.0).smooth());
     let phi = passive.passive_friction_angle();
     eprintln!(
         "smooth vertical wall, d {:.4} m: draft {:.3} N, down {:.3} N → φ {:.2}°",
@@ -717,8 +827,8 @@ fn blade_draft_follows_the_wedge_model_for_two_depths_and_two_rakes() {
     );
     let mut worst: f64 = 0.0;
     for alpha in [45.0f64, 60.0] {
-        for depth in [0.03, 0.04] {
-            let case = blade_case(TEST_SLAB, alpha, depth, "", 1.0);
+        for depth in [0.05, 0.06] {
+            let case = blade_case(MODEL_SLAB, alpha, depth, "", 1.0);
             let c = run_blade(&case);
             let (model, bare, heap) = c.model(case.alpha, phi, delta);
             let r = c.draft / model;
@@ -762,14 +872,16 @@ fn direct_shear_friction_angle_of_the_blade_soil() {
 #[ignore = "figures: about 8 minutes on one core (K = 1 has 40 300 grains)"]
 fn coarse_graining_by_two_and_three_keeps_the_deep_blade_draft() {
     let mut runs = Vec::new();
-    for k in [3.0f64, 2.0, 1.0] {
+    let ks: Vec<f64> = std::env::var("DEEP_K").map(|s| s.split(',').map(|k| k.parse().expect("K")).collect()).unwrap_or(vec![3.0, 2.0, 1.0]);
+    let speed: f64 = std::env::var("DEEP_SPEED").map(|s| s.parse().expect("speed")).unwrap_or(0.1);
+    for k in ks {
         let extra = if k == 1.0 {
             String::new()
         } else {
             format!("[coarse_graining]\nfactor = {k}\n")
         };
         let t0 = std::time::Instant::now();
-        let c = run_blade(&blade_case(DEEP_SLAB, 45.0, 0.12, &extra, 1.0));
+        let c = run_blade(&blade_case(Slab { speed, ..DEEP_SLAB }, 45.0, 0.12, &extra, 1.0));
         eprintln!(
             "K = {k}: d {:.4} m, ρ {:.0} kg/m³, draft {:.3} N, down {:.3} N, particle-steps {:.3e}, {:.0} s",
             c.depth,
