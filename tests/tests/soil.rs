@@ -458,10 +458,11 @@ pub const MID_SLAB: Slab = Slab {
     buried: false,
 };
 
-/// The deep slab of the coarse-graining study: a 0.18 m bed, 0.7 m × 0.1 m, 40 300 grains at
-/// K = 1, the blade buried at its depth while they settle (0–0.55 s), a 100 mm push from
-/// 0.6 s, the window from 30 mm of travel. A 120 mm cut is 17 grain diameters at K = 1, 8.6 at
-/// K = 2, 5.7 at K = 3; the slab is 4.8 K = 3 grains wide.
+/// The deep slab of the coarse-graining study: a 0.7 m × 0.1 m slab, 40 300 grains at K = 1,
+/// the blade buried 120 mm below the expected 0.18 m surface while they settle (0–0.55 s), a
+/// 100 mm push from 0.6 s, the window from 30 mm of travel. The bed settles to ≈ 0.16 m (the
+/// blade's column is poured with the soil in front of its face only), so the cut is ≈ 100 mm:
+/// 14 grain diameters at K = 1, 7 at K = 2, 4.7 at K = 3; the slab is 4.8 K = 3 grains wide.
 pub const DEEP_SLAB: Slab = Slab {
     length: 0.7,
     width: 0.1,
@@ -887,34 +888,26 @@ fn direct_shear_friction_angle_of_the_blade_soil() {
     assert!((0.4..0.6).contains(&s.stress_ratio), "{s:?}");
 }
 
-/// Coarse graining of the deep slab (a 45° blade, 120 mm deep): K = 2 and K = 3 give the
-/// K = 1 draft per `γ d²` within ±10 % (each pour settles to its own surface, a few mm apart,
-/// so the depths differ by a few per cent), at K⁻⁴ of the cost or better. Run it with
+/// Coarse graining of the deep slab (a 45° blade, 120 mm below the expected surface): K = 2
+/// and K = 3 give the K = 1 draft per `γ d²` within ±10 % (each pour settles to its own
+/// surface, a few mm apart, so the depths differ by a few per cent), at K⁻⁴ of the cost or
+/// better. Measured: K = 1 31.78 N at 99.5 mm, K = 2 34.02 N at 98.5 mm, K = 3 34.54 N at
+/// 100.4 mm: per γd² 1.086 (K = 2) and 1.074 (K = 3) times K = 1 (raw 1.070, 1.087); cost
+/// ratios 16.0 and 81.1 (K⁴ = 16, 81); K = 1 took 716 s. (With the blade slid in instead of
+/// buried, the same study gave 1.13 and 1.14 per γd².) Run it with
 /// `cargo test --release --workspace --test soil -- --ignored coarse_graining_by_two_and_three --nocapture`.
 #[test]
 #[ignore = "figures: about 8 minutes on one core (K = 1 has 40 300 grains)"]
 fn coarse_graining_by_two_and_three_keeps_the_deep_blade_draft() {
     let mut runs = Vec::new();
-    let ks: Vec<f64> = std::env::var("DEEP_K")
-        .map(|s| s.split(',').map(|k| k.parse().expect("K")).collect())
-        .unwrap_or(vec![3.0, 2.0, 1.0]);
-    let speed: f64 = std::env::var("DEEP_SPEED")
-        .map(|s| s.parse().expect("speed"))
-        .unwrap_or(0.1);
-    for k in ks {
+    for k in [3.0f64, 2.0, 1.0] {
         let extra = if k == 1.0 {
             String::new()
         } else {
             format!("[coarse_graining]\nfactor = {k}\n")
         };
         let t0 = std::time::Instant::now();
-        let c = run_blade(&blade_case(
-            Slab { speed, ..DEEP_SLAB },
-            45.0,
-            0.12,
-            &extra,
-            1.0,
-        ));
+        let c = run_blade(&blade_case(DEEP_SLAB, 45.0, 0.12, &extra, 1.0));
         eprintln!(
             "K = {k}: d {:.4} m, ρ {:.0} kg/m³, draft {:.3} N, down {:.3} N, particle-steps {:.3e}, {:.0} s",
             c.depth,
@@ -971,6 +964,33 @@ fn coarse_graining_by_two_keeps_the_angle_of_repose_at_a_sixteenth_of_the_cost()
 }
 
 const CG2: &str = "[coarse_graining]\nfactor = 2.0\n";
+
+/// Coarse graining between two resolved coarse levels, at the size a test affords: the deep
+/// slab at K = 2 and K = 3 (the K = 1 run of the same slab takes 12 minutes, see
+/// `coarse_graining_by_two_and_three_keeps_the_deep_blade_draft`, where both are within 9 % of
+/// it): the draft per `γ d²` within ±10 % at (3/2)⁴ = 5.06 times less cost (±5 %: the count
+/// rounds). Measured: 34.54 N / 34.02 N, per γd² 0.989; cost ratio 5.06; about 35 s.
+#[test]
+fn coarse_graining_from_two_to_three_keeps_the_deep_blade_draft() {
+    let mut runs = Vec::new();
+    for k in [2.0f64, 3.0] {
+        let extra = format!("[coarse_graining]\nfactor = {k}\n");
+        let c = run_blade(&blade_case(DEEP_SLAB, 45.0, 0.12, &extra, 1.0));
+        eprintln!(
+            "K = {k}: d {:.4} m, ρ {:.0} kg/m³, draft {:.3} N, particle-steps {:.3e}",
+            c.depth, c.bulk_density, c.draft, c.work
+        );
+        runs.push(c);
+    }
+    let r = (runs[1].draft / runs[1].specific()) / (runs[0].draft / runs[0].specific());
+    let cost = runs[0].work / runs[1].work;
+    eprintln!("K = 3 / K = 2: draft per γd² {r:.3}, cost ratio {cost:.2}");
+    assert!((r - 1.0).abs() <= 0.10, "draft per γd² K=3 / K=2 {r}");
+    assert!(
+        (cost / 1.5f64.powi(4) - 1.0).abs() <= 0.05,
+        "cost ratio {cost}"
+    );
+}
 
 /// Coarse graining at the size a test could afford: the 45° blade slid 60 mm deep into
 /// [`MID_SLAB`], the grains as shipped (K = 1) and twice as large (K = 2): the draft per unit
