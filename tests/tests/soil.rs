@@ -31,15 +31,20 @@
 //!    wedge mobilises: a smooth vertical wall pushed through the same bed (α = 90°, δ = 0,
 //!    where the wedge is Rankine's exact solution) gives 33.4° at 46 mm and 31.0° at 60 mm.
 //!    The tests take φ from that passive test of the same bed.
-//! 4. **The slide-in.** Sliding the blade in along its plane compacts the soil around its edge;
-//!    the blade now stands at its depth while the bed settles around it.
+//! 4. **The set-up.** The blade now stands at its depth while the bed settles around it instead
+//!    of being slid in along its plane. For the wedge test this is not what matters (slid in,
+//!    42 and 52 mm: ratios 1.25, 1.17 at 45° and 1.02, 1.10 at 60°, as buried); for coarse
+//!    graining it is (deep slab, K = 2 and 3 against K = 1 per γd²: slid in 1.13, 1.14; buried
+//!    1.09, 1.07).
 //! 5. **The depth in grains.** At 35–45 mm (5–6.5 grain diameters) the shallow cuts deviate
 //!    most (ratio 1.34 at 5.3 D); the model test cuts 48–60 mm (7–8.6 D) in a 100 mm bed.
 //!
 //! Checked and not the cause: the soil–steel friction on mesh walls is the pair's 0.3
 //! ([`mesh_wall_takes_the_pair_friction_of_its_material`]); a rough floor (soil instead of
-//! steel) moves the draft by 2 % (2.52 → 2.58 N); grains 0.7 times as large give the same
-//! ratios (1.24, 1.26 at 45°); half the blade speed changes the deep-slab drafts by < 5 %.
+//! steel) moves the draft by 2 % (2.52 → 2.58 N); grains 0.7 times as large (slid in, φ
+//! from their own direct shear) give ratios 1.24 and 1.26 at 45° where the shipped grains gave
+//! 1.42 and 1.22, so no clear grain-size trend at 5–9 grains of depth; half the blade speed
+//! changes the deep-slab drafts by < 5 % (K = 2: 40.0 → 38.2 N, K = 3: 38.7 → 39.0 N).
 //!
 //! What remains: the DEM's draft is 8–25 % above the model (largest at 45°, the shallower
 //! cut), and its force is tilted 65–82° from the vertical where `α + δ` is 61.7° (45°) and
