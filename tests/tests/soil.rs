@@ -24,7 +24,7 @@
 //!    45°, 40 mm draft per cm of travel went from 3.1–3.9 N to 1.9–3.8 N.
 //! 2. **The heap.** The draft grows with travel (1.9 → 3.8 N over 10 cm) as the cut soil heaps
 //!    on the wedge; McKyes' surcharge term needs the heap's weight, now weighed in the run
-//!    every 40 steps (0.7–1.3 N of heap on the wedge in the tests below).
+//!    every 40 steps (1.0–1.3 N of heap on the wedge in the wedge test).
 //! 3. **The friction angle.** The drained angle of repose (24.8°) and a direct shear test of
 //!    the same grains ([`run_direct_shear`]: τ/σ = 0.499, i.e. 26.5°, or 29.1° read as plane
 //!    strain with the measured 3° dilatancy) are well below the friction angle the passive
