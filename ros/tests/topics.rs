@@ -706,10 +706,21 @@ fn free_mode_over_iceoryx2_paced_to_real_time_publishes_results_and_takes_comman
     );
     assert!(r["received"].as_u64().unwrap_or(0) > 100, "{r}");
     assert_eq!(r["z_before"], -0.005);
+    // the heights the peer saw after sending the command: in free real-time mode the first
+    // result may still be from the window before the command took effect, but the last one is
+    // the commanded height, and nothing else appears
+    let after: Vec<f64> = r["z_after"]
+        .as_array()
+        .map(|a| a.iter().filter_map(|v| v.as_f64()).collect())
+        .unwrap_or_default();
     assert_eq!(
-        r["z_after"],
-        serde_json::json!([-0.00499]),
-        "the command moved the plate"
+        after.last(),
+        Some(&-0.00499),
+        "the command moved the plate: {r}"
+    );
+    assert!(
+        after.iter().all(|&z| z == -0.005 || z == -0.00499),
+        "only the old and the commanded height: {r}"
     );
     println!(
         "free over iceoryx2: {sim} s simulated in {wall} s; peer received {} results, {} missing (found by sequence number)",
