@@ -138,18 +138,47 @@ impl<S: Space> NeighborList<S> {
     /// here). The exact displacements are measured (one pass over the positions) only once
     /// the free bound [`NeighborList::travelled`] no longer rules a rebuild out.
     pub fn needs_rebuild(&self, position: &[S::V], walls: &WallSet, threads: usize) -> bool {
+        match self.rebuild_bound(position, walls) {
+            RebuildBound::Now => true,
+            RebuildBound::Free => false,
+            RebuildBound::Measure => {
+                let (d1, d2) = self.largest_displacements(position, threads);
+                self.exceeds_skin(d1, d2, walls)
+            }
+        }
+    }
+
+    /// The first, free part of [`NeighborList::needs_rebuild`] (`position` [m]: every row of
+    /// the list): whether the list is out of date already, or
+    /// the bound [`NeighborList::travelled`] rules a rebuild out, or only the exact
+    /// displacements can tell.
+    pub fn rebuild_bound(&self, position: &[S::V], walls: &WallSet) -> RebuildBound {
         let s = self.skin;
         if !self.valid || !self.travelled.is_finite() || self.reference.len() != position.len() {
-            return true;
+            return RebuildBound::Now;
         }
         let wall = walls.moved_since(&self.wall_reference);
         if wall > s {
-            return true;
+            return RebuildBound::Now;
         }
         if 2.0 * self.travelled <= s && self.travelled + wall <= s {
-            return false;
+            return RebuildBound::Free;
         }
-        let (d1, d2) = two_largest_displacements::<S>(position, &self.reference, threads);
+        RebuildBound::Measure
+    }
+
+    /// The two largest distances [m] of the rows of `position` [m] from their positions at
+    /// the last build.
+    pub fn largest_displacements(&self, position: &[S::V], threads: usize) -> (f64, f64) {
+        let n = position.len().min(self.reference.len());
+        two_largest_displacements::<S>(&position[..n], &self.reference[..n], threads)
+    }
+
+    /// Whether particles that moved `d1 ≥ d2` [m] (the two largest displacements since the
+    /// build) may have brought a pair, or a particle and a wall, into touch.
+    pub fn exceeds_skin(&self, d1: f64, d2: f64, walls: &WallSet) -> bool {
+        let s = self.skin;
+        let wall = walls.moved_since(&self.wall_reference);
         d1 + d2 > s || d1 + wall > s
     }
 
@@ -275,6 +304,17 @@ impl<S: Space> NeighborList<S> {
     }
 }
 
+/// What the free bound of the rebuild check says (see [`NeighborList::rebuild_bound`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RebuildBound {
+    /// rebuild now (the list is out of date, or a wall moved the whole skin)
+    Now,
+    /// no rebuild: the bound on the motion since the build rules it out
+    Free,
+    /// the exact displacements decide
+    Measure,
+}
+
 /// Scratch of the cell grid, kept between builds to avoid allocation.
 #[derive(Clone, Debug, Default)]
 pub struct GridScratch {
@@ -284,7 +324,7 @@ pub struct GridScratch {
     new_offsets: Vec<u32>,
     new_partner: Vec<u32>,
     cell_len: Vec<u32>,
-    keys: Vec<(u64, u32)>,
+    keys: Vec<(bool, u64, u32)>,
     old_slot: Vec<u32>,
     pos3: Vec<nalgebra::Vector3<f64>>,
     wall_found: Vec<(u32, u32)>,
@@ -347,6 +387,46 @@ pub fn rebuild<S: Space>(
     sort: bool,
     threads: usize,
 ) {
+    rebuild_on_rank(particles, walls, domain, list, scratch, sort, threads, None);
+}
+
+/// Where the rows of a rank's new particle set come from, and the contact histories that
+/// migrated with particles from other ranks (see [`crate::pipeline::ranks`]).
+#[derive(Clone, Debug)]
+pub struct RankRows<S: Space> {
+    /// slot in the list being replaced of each row of the new set, [`NEW_ORIGIN`] for a
+    /// row this rank did not hold
+    pub origin: Vec<u32>,
+    /// pair histories that arrived: `(row id, partner id)` → entry of `history`, stored as the
+    /// sender's row particle's displacement relative to its partner
+    pub pairs: std::collections::HashMap<(u64, u64), usize>,
+    /// the arrived pair histories
+    pub history: ContactHistory<S>,
+    /// wall histories that arrived: `(particle id, wall primitive)` → entry of `wall_history`
+    pub walls: std::collections::HashMap<(u64, u32), usize>,
+    /// the arrived wall histories
+    pub wall_history: ContactHistory<S>,
+}
+
+/// [`RankRows::origin`] of a row the rank did not hold.
+pub const NEW_ORIGIN: u32 = u32::MAX;
+
+/// [`rebuild`] on one rank of a decomposed run: the particles' last
+/// [`ParticleSet::ghosts`] rows are ghosts, sorted behind the owned rows; ghost rows list no
+/// partner (a ghost pair is computed by its owners) and no wall; histories are carried from
+/// the old list through `rows.origin`, else from the histories that arrived with migrating
+/// particles. `rows = None` is the one-rank rebuild.
+#[allow(clippy::too_many_arguments)]
+pub fn rebuild_on_rank<S: Space>(
+    particles: &mut ParticleSet<S>,
+    walls: &WallSet,
+    domain: &Domain<S>,
+    list: &mut NeighborList<S>,
+    scratch: &mut GridScratch,
+    sort: bool,
+    threads: usize,
+    rows: Option<&RankRows<S>>,
+) {
     let periods = domain.periods();
     let threads = threads.clamp(1, 64).min(particles.len().max(1));
     // 1. wrap periodic axes
@@ -364,9 +444,9 @@ pub fn rebuild<S: Space>(
     // 5. new CSR
     build_rows(particles, &grid, &periods, skin, scratch, threads);
     // 6. carry histories over by pair identity
-    carry_pair_history(list, scratch, threads);
+    carry_pair_history(list, scratch, threads, &particles.id, rows);
     // 7. wall candidates
-    wall_candidates(particles, walls, skin, threads, list, scratch);
+    wall_candidates(particles, walls, skin, threads, list, scratch, rows);
     list.travelled = 0.0;
     list.wall_reference.clear();
     list.wall_reference.extend(walls.poses());
@@ -566,6 +646,7 @@ fn sort_by_cell<S: Space>(
     sort: bool,
 ) {
     let n = particles.len();
+    let owned = particles.owned();
     let nc = &grid.nc;
     scratch.cell_of.clear();
     scratch.keys.clear();
@@ -578,11 +659,14 @@ fn sort_by_cell<S: Space>(
             c = c * nc[k] + ck;
         }
         scratch.cell_of.push(c as u32);
-        scratch.keys.push((morton(q, S::DIM), i as u32));
+        // ghosts sort behind the owned rows (none on one rank)
+        scratch.keys.push((i >= owned, morton(q, S::DIM), i as u32));
     }
     scratch.keys.sort_unstable();
     scratch.order.clear();
-    scratch.order.extend(scratch.keys.iter().map(|&(_, i)| i));
+    scratch
+        .order
+        .extend(scratch.keys.iter().map(|&(_, _, i)| i));
     // 4. reorder particles; old_slot[new] = old
     scratch.old_slot.clear();
     if sort {
@@ -597,6 +681,19 @@ fn sort_by_cell<S: Space>(
         }
     } else {
         scratch.old_slot.extend(0..n as u32);
+    }
+    if owned < n {
+        // ghost rows sort behind the owned ones, so a cell's rows are two runs: the cell runs
+        // take the rows in cell order across both (slot as the tie-break)
+        let mut by_cell: Vec<(u64, u32)> = scratch
+            .keys
+            .iter()
+            .enumerate()
+            .map(|(k, &(_, m, i))| (m, if sort { k as u32 } else { i }))
+            .collect();
+        by_cell.sort_unstable();
+        scratch.order.clear();
+        scratch.order.extend(by_cell.iter().map(|&(_, slot)| slot));
     }
     // cell c holds order[cell_start[c] .. cell_start[c] + cell_len[c]]
     scratch.cell_start.clear();
@@ -630,6 +727,7 @@ fn build_rows<S: Space>(
     scratch.new_partner.clear();
     scratch.new_offsets.push(0);
     let search = RowSearch::<S> {
+        owned: particles.owned(),
         grid,
         periods,
         skin,
@@ -672,6 +770,8 @@ fn build_rows<S: Space>(
 
 /// What the row search of [`build_rows`] reads.
 struct RowSearch<'a, S: Space> {
+    /// rows from here on are ghosts: they list no partner (every partner is a later row)
+    owned: usize,
     grid: &'a Grid,
     periods: &'a [f64; 3],
     skin: f64,
@@ -690,6 +790,9 @@ impl<S: Space> RowSearch<'_, S> {
     #[inline]
     fn row(&self, i: usize, cells: &[usize], row: &mut Vec<u32>) {
         row.clear();
+        if i >= self.owned {
+            return;
+        }
         let xi = self.pos[i];
         let ri = self.rad[i];
         for &nb in cells.iter() {
@@ -719,6 +822,22 @@ impl<S: Space> RowSearch<'_, S> {
     }
 }
 
+/// Row of the list being replaced that the particle in sorted-input slot `slot` held
+/// ([`NEW_ROW`] for none): the slot itself on one rank, else through the rank's origins.
+#[inline]
+fn slot_before(slot: u32, origin: Option<&[u32]>) -> usize {
+    match origin {
+        None => slot as usize,
+        Some(o) => match o[slot as usize] {
+            NEW_ORIGIN => NEW_ROW,
+            v => v as usize,
+        },
+    }
+}
+
+/// [`slot_before`] of a row new to this rank.
+const NEW_ROW: usize = usize::MAX;
+
 /// Step 6 of [`rebuild`]: carries the pair histories over to the new list by pair identity
 /// (the old index of each new pair, and whether the sort put the pair the other way round: a
 /// history is body a's displacement or rotation relative to b, so it then belongs to the
@@ -727,8 +846,16 @@ fn carry_pair_history<S: Space>(
     list: &mut NeighborList<S>,
     scratch: &mut GridScratch,
     threads: usize,
+    ids: &[u64],
+    rows_in: Option<&RankRows<S>>,
 ) {
     let n = scratch.new_offsets.len() - 1;
+    // histories that arrived with migrating particles follow the old list's entries
+    let arrived_at = list.history.len();
+    if let Some(r) = rows_in {
+        list.history.append(&r.history);
+    }
+    let origin = rows_in.map(|r| &r.origin[..]);
     let mut source: Vec<Option<(usize, bool)>> = vec![None; scratch.new_partner.len()];
     let rows = crate::math::block_bounds(n, threads);
     let at: Vec<usize> = rows
@@ -742,18 +869,29 @@ fn carry_pair_history<S: Space>(
         &scratch.new_partner,
     );
     let list_ref = &*list;
+    let arrived = rows_in;
     crate::math::for_blocks(&rows, &mut chunks, |rows, chunk| {
         let base = new_offsets[rows.start] as usize;
         for i in rows {
-            let oi = old[i] as usize;
+            let oi = slot_before(old[i], origin);
             for k in new_offsets[i] as usize..new_offsets[i + 1] as usize {
-                let oj = old[new_partner[k] as usize] as usize;
+                let j = new_partner[k] as usize;
+                let oj = slot_before(old[j], origin);
                 let (a, b) = if oi < oj { (oi, oj) } else { (oj, oi) };
-                if list_ref.valid && a + 1 < list_ref.offsets.len() {
+                if list_ref.valid && b != NEW_ROW && a + 1 < list_ref.offsets.len() {
                     let start = list_ref.offsets[a] as usize;
                     let row = &list_ref.partner[start..list_ref.offsets[a + 1] as usize];
                     if let Ok(p) = row.binary_search(&(b as u32)) {
                         chunk[k - base] = Some((start + p, oi > oj));
+                        continue;
+                    }
+                }
+                if let Some(r) = arrived {
+                    let (ii, ij) = (ids[i], ids[j]);
+                    if let Some(&e) = r.pairs.get(&(ii, ij)) {
+                        chunk[k - base] = Some((arrived_at + e, false));
+                    } else if let Some(&e) = r.pairs.get(&(ij, ii)) {
+                        chunk[k - base] = Some((arrived_at + e, true));
                     }
                 }
             }
@@ -773,27 +911,39 @@ fn wall_candidates<S: Space>(
     threads: usize,
     list: &mut NeighborList<S>,
     scratch: &mut GridScratch,
+    rows: Option<&RankRows<S>>,
 ) {
     let mut wall_pairs = Vec::with_capacity(list.wall_pairs.len());
     let mut wall_source = Vec::with_capacity(list.wall_pairs.len());
+    // ghosts touch no wall here: their owners compute their wall contacts
+    let owned = particles.owned();
     scratch.pos3.clear();
     scratch
         .pos3
-        .extend(particles.position.iter().map(|&x| S::to_3(x)));
+        .extend(particles.position[..owned].iter().map(|&x| S::to_3(x)));
     walls.candidates(
         &scratch.pos3,
-        &particles.radius,
+        &particles.radius[..owned],
         skin,
         threads,
         &mut scratch.wall_found,
     );
+    let arrived_at = list.wall_history.len();
+    if let Some(r) = rows {
+        list.wall_history.append(&r.wall_history);
+    }
+    let origin = rows.map(|r| &r.origin[..]);
     for &(i, pi) in &scratch.wall_found {
-        let old = scratch.old_slot[i as usize];
-        let found = if list.valid {
-            list.wall_pairs.binary_search(&(old, pi)).ok()
+        let old = slot_before(scratch.old_slot[i as usize], origin);
+        let found = if list.valid && old != NEW_ROW {
+            list.wall_pairs.binary_search(&(old as u32, pi)).ok()
         } else {
             None
         };
+        let found = found.or_else(|| {
+            rows.and_then(|r| r.walls.get(&(particles.id[i as usize], pi)))
+                .map(|&e| arrived_at + e)
+        });
         wall_pairs.push((i, pi));
         wall_source.push(found.map(|k| (k, false)));
     }

@@ -247,6 +247,21 @@ impl<S: Space> ContactHistory<S> {
         out
     }
 
+    /// Appends the entries of `other` (of the same layout) after this history's.
+    pub fn append(&mut self, other: &Self) {
+        let l = self.layout;
+        self.shear.extend_from_slice(&other.shear);
+        if l.rolling {
+            self.rolling.extend_from_slice(&other.rolling);
+        }
+        if l.bond {
+            self.bond.extend_from_slice(&other.bond);
+        }
+        if l.normal {
+            self.normal.extend_from_slice(&other.normal);
+        }
+    }
+
     /// A new history of the entries `keep` (in that order), for compaction.
     pub fn select(&self, keep: &[usize]) -> Self {
         let source: Vec<Option<(usize, bool)>> = keep.iter().map(|&k| Some((k, false))).collect();

@@ -80,6 +80,11 @@ pub struct ParticleSet<S: Space> {
     #[serde(default)]
     pub liquid: OptionalColumn<f64>,
     next_id: u64,
+    /// copies of other ranks' particles at the end of the columns (domain decomposition, see
+    /// [`crate::pipeline::ranks`]): rows `owned()..len()` are ghosts, refreshed from their
+    /// owners every step and never integrated here; 0 in a run on one rank
+    #[serde(default)]
+    ghosts: usize,
 }
 
 impl<S: Space> Default for ParticleSet<S> {
@@ -100,6 +105,7 @@ impl<S: Space> Default for ParticleSet<S> {
             body: OptionalColumn::off(),
             liquid: OptionalColumn::off(),
             next_id: 0,
+            ghosts: 0,
         }
     }
 }
@@ -113,6 +119,76 @@ impl<S: Space> ParticleSet<S> {
     /// True when the set holds no particle.
     pub fn is_empty(&self) -> bool {
         self.position.is_empty()
+    }
+
+    /// Number of rows this rank integrates (every row but the ghosts at the end).
+    #[inline]
+    pub fn owned(&self) -> usize {
+        self.position.len() - self.ghosts
+    }
+
+    /// Number of ghost rows (copies of other ranks' particles) at the end of the columns.
+    #[inline]
+    pub fn ghosts(&self) -> usize {
+        self.ghosts
+    }
+
+    /// Declares the last `n` rows ghosts (clamped to the length).
+    pub fn set_ghosts(&mut self, n: usize) {
+        self.ghosts = n.min(self.len());
+    }
+
+    /// The particles in `rows` (in that order) as a new set of owned rows; its next id is
+    /// this set's.
+    pub fn gather(&self, rows: &[u32]) -> Self {
+        let mut out = self.clone_empty();
+        out.extend_rows(self, rows);
+        out
+    }
+
+    /// Appends the rows `rows` of `other` (whose optional columns must be on exactly when this
+    /// set's are), as owned rows when this set has no ghosts.
+    pub fn extend_rows(&mut self, other: &Self, rows: &[u32]) {
+        fn ext<T: Copy>(col: &mut Vec<T>, src: &[T], rows: &[u32]) {
+            col.extend(rows.iter().map(|&r| src[r as usize]));
+        }
+        ext(&mut self.id, &other.id, rows);
+        ext(&mut self.position, &other.position, rows);
+        ext(&mut self.velocity, &other.velocity, rows);
+        ext(&mut self.angular_velocity, &other.angular_velocity, rows);
+        ext(&mut self.force, &other.force, rows);
+        ext(&mut self.torque, &other.torque, rows);
+        ext(&mut self.radius, &other.radius, rows);
+        ext(&mut self.mass, &other.mass, rows);
+        ext(&mut self.inv_mass, &other.inv_mass, rows);
+        ext(&mut self.inv_inertia, &other.inv_inertia, rows);
+        ext(&mut self.material, &other.material, rows);
+        for &r in rows {
+            let r = r as usize;
+            self.side.push(other.side.get(r).unwrap_or(0));
+            self.body
+                .push(other.body.get(r).unwrap_or(ClumpMember::FREE));
+            self.liquid.push(other.liquid.get(r).unwrap_or(0.0));
+        }
+        self.next_id = self.next_id.max(other.next_id);
+    }
+
+    /// An empty set with the same optional columns switched on and the same next id.
+    pub fn clone_empty(&self) -> Self {
+        let mut out = Self {
+            next_id: self.next_id,
+            ..Self::default()
+        };
+        if self.side.is_on() {
+            out.side = OptionalColumn::on(Vec::new());
+        }
+        if self.body.is_on() {
+            out.body = OptionalColumn::on(Vec::new());
+        }
+        if self.liquid.is_on() {
+            out.liquid = OptionalColumn::on(Vec::new());
+        }
+        out
     }
 
     /// Appends a particle and returns its slot.
@@ -136,9 +212,9 @@ impl<S: Space> ParticleSet<S> {
         slot
     }
 
-    /// Translational plus rotational kinetic energy [J].
+    /// Translational plus rotational kinetic energy of the owned rows [J].
     pub fn kinetic_energy(&self) -> f64 {
-        (0..self.len()).map(|i| self.kinetic_energy_of(i)).sum()
+        (0..self.owned()).map(|i| self.kinetic_energy_of(i)).sum()
     }
 
     /// Kinetic energy of the particle in slot `i` [J]: `½ m v² + ½ I ω²`.

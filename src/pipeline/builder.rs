@@ -159,6 +159,7 @@ impl<S: Space> WorldBuilder<S> {
             flow: self.flow,
             bruising: self.bruising,
             snapshot: crate::pipeline::LastGood::default(),
+            ranks: None,
         };
         crate::features::prepare(&mut world);
         world

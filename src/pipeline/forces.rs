@@ -1161,7 +1161,8 @@ pub fn elastic_energy<S: Space, N: NormalLaw, T: TangentialLaw, R: RollingLaw, A
         if N::HISTORY { h.normal[k] } else { 0.0 }
     };
     let mut e = 0.0;
-    for i in 0..p.len() {
+    let owned = p.owned();
+    for i in 0..owned {
         for k in list.offsets[i] as usize..list.offsets[i + 1] as usize {
             let j = list.partner[k] as usize;
             let mut d = p.position[j] - p.position[i];
@@ -1176,8 +1177,14 @@ pub fn elastic_energy<S: Space, N: NormalLaw, T: TangentialLaw, R: RollingLaw, A
                 let delta = rsum - dist;
                 let hn = normal_hist(&list.history, k);
                 let (en, et) = law.stored_energy(pp, delta, r_eff, hn, list.history.shear[k]);
-                e += en;
-                e += et;
+                if j < owned {
+                    e += en;
+                    e += et;
+                } else {
+                    // a pair with a ghost: its owner's rank counts the other half
+                    e += 0.5 * en;
+                    e += 0.5 * et;
+                }
             }
         }
     }

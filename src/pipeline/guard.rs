@@ -81,6 +81,11 @@ pub enum InstabilityCause {
         /// displacement / smallest radius [-]
         ratio: f64,
     },
+    /// another rank of a decomposed run became unstable (its report names the cause)
+    OnRank {
+        /// the first rank that tripped
+        rank: usize,
+    },
     /// the numerics created energy (see [`EnergyLedger`])
     EnergyGrowth {
         /// energy created beyond the budget [J]
@@ -133,6 +138,10 @@ impl std::fmt::Display for InstabilityReport {
             InstabilityCause::ExcessiveDisplacement { ratio } => write!(
                 f,
                 "a particle moved {ratio:.3} × the smallest radius in one step, so contacts can no longer be resolved (lower dt, or raise guard.max_step_displacement_ratio for fast free flight)"
+            )?,
+            InstabilityCause::OnRank { rank } => write!(
+                f,
+                "rank {rank} of the decomposed run became unstable (see its report)"
             )?,
             InstabilityCause::EnergyGrowth {
                 excess,
@@ -218,6 +227,23 @@ impl<S: Space> World<S> {
             })
         } else {
             Ok(())
+        };
+        // on several ranks every rank trips when one does (and the energy check below is
+        // collective, so all must reach it alike)
+        let result = match (&self.ranks, result) {
+            (Some(r), result) => {
+                let flags = r
+                    .comm
+                    .all_gather(&[if result.is_err() { 1.0 } else { 0.0 }]);
+                match result {
+                    Err(c) => Err(c),
+                    Ok(()) => match flags.iter().position(|&f| f > 0.0) {
+                        Some(rank) => Err(InstabilityCause::OnRank { rank }),
+                        None => Ok(()),
+                    },
+                }
+            }
+            (None, result) => result,
         };
         let check = g.snapshot_interval > 0 && self.state.step % g.snapshot_interval == 0;
         let result = match result {

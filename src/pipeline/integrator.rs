@@ -217,7 +217,8 @@ fn drift_pass<S: Space>(
     threads: usize,
     update: impl Fn(S::V, S::A, f64, f64, &mut S::V, &mut S::A, &mut S::V) -> S::V + Sync,
 ) -> (f64, f64, f64) {
-    let bounds = pass_blocks(p.len(), threads);
+    // ghost rows (copies of other ranks' particles) are their owners' to move
+    let bounds = pass_blocks(p.owned(), threads);
     let predicted = !vpred.is_empty();
     let mut vp_chunks = if predicted {
         split_blocks(vpred, &bounds)
@@ -290,7 +291,8 @@ fn drift_pass<S: Space>(
 /// v += (F/m) h, ω += (T/I) h, with Cundall's centred global damping when `alpha` > 0; in
 /// fixed blocks on `threads` threads (rows are independent: the serial bits).
 fn kick<S: Space>(p: &mut ParticleSet<S>, h: f64, alpha: f64, threads: usize) {
-    let bounds = pass_blocks(p.len(), threads);
+    // ghost rows (copies of other ranks' particles) are their owners' to move
+    let bounds = pass_blocks(p.owned(), threads);
     let mut rows: Vec<_> = split_blocks(&mut p.velocity, &bounds)
         .into_iter()
         .zip(split_blocks(&mut p.angular_velocity, &bounds))

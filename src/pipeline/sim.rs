@@ -49,9 +49,10 @@ pub struct ParticleFrame {
 }
 
 impl ParticleFrame {
-    /// The particles of `p` in 3-D components, ordered by stable id.
+    /// The particles of `p` in 3-D components (its owned rows), ordered by stable id.
     pub fn of<S: Space>(p: &crate::data::ParticleSet<S>) -> ParticleFrame {
-        let mut idx: Vec<usize> = (0..p.len()).collect();
+        // a rank's ghost rows are other ranks' particles
+        let mut idx: Vec<usize> = (0..p.owned()).collect();
         idx.sort_by_key(|&i| p.id[i]);
         let mut f = ParticleFrame::default();
         for i in idx {
@@ -596,6 +597,30 @@ impl Simulation {
                 .collect()
         }
         dispatch!(self, w => get(w))
+    }
+
+    /// Splits the world over `comm`'s ranks (see [`World::decompose`]); every rank calls it
+    /// on the same freshly built world.
+    pub fn decompose(
+        &mut self,
+        comm: std::sync::Arc<dyn crate::pipeline::Comm>,
+    ) -> Result<(), crate::pipeline::RanksError> {
+        dispatch!(self, w => w.decompose(comm))
+    }
+
+    /// Particles owned by this rank (all of them on one rank).
+    pub fn owned_count(&self) -> usize {
+        dispatch!(self, w => w.state.particles.owned())
+    }
+
+    /// The decomposition's traffic counts on this rank (`None` on one rank).
+    pub fn rank_traffic(&self) -> Option<crate::pipeline::ranks::Traffic> {
+        dispatch!(self, w => w.ranks.as_ref().map(|r| r.traffic))
+    }
+
+    /// Sum over the ranks of this rank's `x` (in rank order; `x` on one rank). Collective.
+    pub fn summed_over_ranks(&self, x: f64) -> f64 {
+        dispatch!(self, w => w.summed_over_ranks(x))
     }
 
     /// Critical step of the current configuration.

@@ -199,7 +199,7 @@ impl<S: Space> WorldState<S> {
 /// Scratch and timings of the pipeline; never part of the state.
 #[derive(Clone, Debug)]
 pub struct DemPipeline<S: Space> {
-    grid: GridScratch,
+    pub(super) grid: GridScratch,
     /// velocities the force evaluation uses [m/s] (predicted to the force time, see
     /// [`Integrator::predicts_velocity`])
     pub(super) vel_eval: Vec<S::V>,
@@ -252,6 +252,9 @@ pub struct World<S: Space> {
     pub bruising: crate::features::BruiseConfig,
     /// the guard's last good state
     pub(crate) snapshot: crate::pipeline::LastGood,
+    /// the domain decomposition when the world runs on several ranks (see
+    /// [`crate::pipeline::ranks`]); `None` on one rank
+    pub ranks: Option<crate::pipeline::Ranks>,
 }
 
 impl<S: Space> World<S> {
@@ -365,6 +368,33 @@ impl<S: Space> World<S> {
         })
     }
 
+    /// On several ranks: the walls' forces and torques and the power sums of the force
+    /// evaluation `st`, summed over the ranks (in rank order), so every rank holds the
+    /// whole domain's wall loads.
+    fn reduce_wall_loads(&mut self, st: &mut ContactStats) {
+        let Some(r) = &self.ranks else { return };
+        let walls = &mut self.state.walls.walls;
+        let mut mine = Vec::with_capacity(2 + 6 * walls.len());
+        mine.extend_from_slice(&[st.wall_power, st.adhesion_power]);
+        for w in walls.iter() {
+            mine.extend_from_slice(&[w.force.x, w.force.y, w.force.z]);
+            mine.extend_from_slice(&[w.torque.x, w.torque.y, w.torque.z]);
+        }
+        let all = r.comm.all_gather(&mine);
+        let mut sum = vec![0.0; mine.len()];
+        for row in all.chunks_exact(mine.len()) {
+            for (s, v) in sum.iter_mut().zip(row) {
+                *s += v;
+            }
+        }
+        st.wall_power = sum[0];
+        st.adhesion_power = sum[1];
+        for (w, c) in walls.iter_mut().zip(sum[2..].chunks_exact(6)) {
+            w.force = nalgebra::Vector3::new(c[0], c[1], c[2]);
+            w.torque = nalgebra::Vector3::new(c[3], c[4], c[5]);
+        }
+    }
+
     /// Impacts of fruit in the last force evaluation at time `t` [s] (see [`crate::features`]).
     pub(super) fn observe_impacts(&mut self, predicted: bool, t: f64) {
         let periods = self.config.domain.periods();
@@ -414,11 +444,7 @@ impl<S: Space> World<S> {
     /// forces [N] of prescribed positions from `state.particles.force` (gravity included).
     /// Adhesive state changes as in a step: bridges form and rupture.
     pub fn probe_forces(&mut self) -> ContactStats {
-        if self.state.neighbors.needs_rebuild(
-            &self.state.particles.position,
-            &self.state.walls,
-            self.config.threads,
-        ) {
+        if self.needs_rebuild() {
             self.rebuild_neighbors();
         }
         let g = self.config.gravity;
@@ -463,7 +489,42 @@ impl<S: Space> World<S> {
         }
     }
 
+    /// Whether the neighbour list must be rebuilt now (see
+    /// [`NeighborList::needs_rebuild`]); on several ranks every rank gets the answer of the
+    /// whole domain (the two largest displacements over all ranks).
+    fn needs_rebuild(&self) -> bool {
+        let l = &self.state.neighbors;
+        let p = &self.state.particles;
+        let Some(r) = &self.ranks else {
+            return l.needs_rebuild(&p.position, &self.state.walls, self.config.threads);
+        };
+        let owned = p.owned();
+        let local = match l.rebuild_bound(&p.position, &self.state.walls) {
+            crate::collision::RebuildBound::Now => [f64::INFINITY, 0.0],
+            crate::collision::RebuildBound::Free => [0.0, 0.0],
+            crate::collision::RebuildBound::Measure => {
+                let (a, b) = l.largest_displacements(&p.position[..owned], self.config.threads);
+                [a, b]
+            }
+        };
+        let all = r.comm.all_gather(&local);
+        let (mut d1, mut d2) = (0.0f64, 0.0f64);
+        for &d in &all {
+            if d > d1 {
+                d2 = d1;
+                d1 = d;
+            } else if d > d2 {
+                d2 = d;
+            }
+        }
+        l.exceeds_skin(d1, d2, &self.state.walls)
+    }
+
     fn rebuild_neighbors(&mut self) {
+        if self.ranks.is_some() {
+            self.rebuild_on_ranks();
+            return;
+        }
         let st = &mut self.state;
         rebuild(
             &mut st.particles,
@@ -496,7 +557,10 @@ impl<S: Space> World<S> {
             p.force[i] = g * p.mass[i];
             p.torque[i] = S::A::zero();
         }
-        let st = self.evaluate_forces(false);
+        let mut st = self.evaluate_forces(false);
+        if self.ranks.is_some() {
+            self.reduce_wall_loads(&mut st);
+        }
         self.body_forces(false);
         let w = self.config.integrator.kick_weights();
         if w.start != 0.0 {
@@ -549,6 +613,18 @@ impl<S: Space> World<S> {
             self.state.walls.accumulate_impulses(kicks.next * dt);
         }
         lap.lap(&mut self.pipeline.stage_seconds, Stage::KickDrift);
+        let (max_dx2, sum_dx2, gravity_work) = match &self.ranks {
+            // every rank takes the same global figures, so all decide alike
+            Some(r) => {
+                let all = r.comm.all_gather(&[max_dx2, sum_dx2, gravity_work]);
+                let (mut m, mut s, mut g) = (0.0f64, 0.0, 0.0);
+                for c in all.chunks_exact(3) {
+                    (m, s, g) = (m.max(c[0]), s + c[1], g + c[2]);
+                }
+                (m, s, g)
+            }
+            None => (max_dx2, sum_dx2, gravity_work),
+        };
         let l = &mut self.state.ledger;
         l.gravity_work += gravity_work;
         l.released = l.released.max(l.gravity_work);
@@ -556,16 +632,17 @@ impl<S: Space> World<S> {
         if !sum_dx2.is_finite() {
             return Err(self.trip(InstabilityCause::NonFinite));
         }
-        if self.state.neighbors.needs_rebuild(
-            &self.state.particles.position,
-            &self.state.walls,
-            self.config.threads,
-        ) {
+        if self.needs_rebuild() {
             self.rebuild_neighbors();
+        } else {
+            self.refresh_ghosts();
         }
         lap.lap(&mut self.pipeline.stage_seconds, Stage::NeighborCheck);
         let predicted = self.config.integrator.predicts_velocity();
-        let st = self.evaluate_forces(predicted);
+        let mut st = self.evaluate_forces(predicted);
+        if self.ranks.is_some() {
+            self.reduce_wall_loads(&mut st);
+        }
         self.pipeline.contact_evaluations += st.particle_contacts as u64;
         features.after_forces(self, predicted);
         // walls (and belt surfaces) do work on the particles
@@ -620,6 +697,21 @@ impl<S: Space> World<S> {
     /// velocities, exact without global damping; clump bodies keep their own half-step
     /// velocities).
     pub fn kinetic_energy(&self) -> f64 {
+        let e = self.local_kinetic_energy();
+        self.summed_over_ranks(e)
+    }
+
+    /// The sum over every rank of this rank's share `x` (added in rank order), or `x` itself
+    /// on one rank. Collective on several ranks: every rank must call it.
+    pub fn summed_over_ranks(&self, x: f64) -> f64 {
+        match &self.ranks {
+            Some(r) => crate::pipeline::ranks::sum_over(&*r.comm, x),
+            None => x,
+        }
+    }
+
+    /// [`World::kinetic_energy`] of this rank's particles [J].
+    fn local_kinetic_energy(&self) -> f64 {
         let p = &self.state.particles;
         if self.config.integrator == Integrator::CentralDifference && self.state.initialised {
             return self.synchronised_kinetic_energy();
@@ -640,7 +732,7 @@ impl<S: Space> World<S> {
         let p = &self.state.particles;
         let h = 0.5 * self.config.dt;
         let mut e: f64 = self.state.clumps.iter().map(|c| c.kinetic_energy()).sum();
-        for i in 0..p.len() {
+        for i in 0..p.owned() {
             if p.clump_member(i).is_some() {
                 continue;
             }
@@ -680,16 +772,18 @@ impl<S: Space> World<S> {
                 )
             }
         }
-        self.contact.dispatch(Energy(self, periods, periodic))
+        let e = self.contact.dispatch(Energy(self, periods, periodic));
+        self.summed_over_ranks(e)
     }
 
     /// Gravitational potential energy −Σ m g·x [J].
     pub fn potential_energy(&self) -> f64 {
         let g = self.config.gravity;
         let p = &self.state.particles;
-        (0..p.len())
+        let e = (0..p.owned())
             .map(|i| -p.mass[i] * g.inner(p.position[i]))
-            .sum()
+            .sum();
+        self.summed_over_ranks(e)
     }
 }
 

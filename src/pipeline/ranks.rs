@@ -1,0 +1,824 @@
+//! Domain decomposition: ranks own boxes of space, ghosts cover the interaction range, and
+//! particles migrate with their contact history (the scheme of LAMMPS and LIGGGHTS; Plimpton
+//! 1995, "Fast parallel algorithms for short-range molecular dynamics", J. Comput. Phys. 117).
+//!
+//! - **Boxes**: recursive coordinate bisection on particle counts ([`Boxes::bisect`]): the rank
+//!   range is halved, the particles are cut across the axis of their largest extent at the
+//!   count that matches the halves, and so on down to one rank per box. The outer boxes reach
+//!   to infinity, so every point has exactly one owner ([`Boxes::owner`]). At every
+//!   [`Ranks::balance_every`]-th rebuild the cuts are re-made when the busiest rank holds more
+//!   than `1 + `[`Ranks::imbalance`] times the mean.
+//! - **Ghosts**: at a rebuild every rank sends every other rank a copy of each particle it owns
+//!   within the ghost width of that rank's box (the list cutoff `2 r_max + skin + reach`, so
+//!   every pair the list can hold has both particles on the rank of either), and between
+//!   rebuilds refreshes those copies every step (positions, velocities, spins and the predicted
+//!   velocities of the half-step schemes). Ghost rows sit behind the owned rows of the columns
+//!   ([`crate::data::ParticleSet::ghosts`]); the integrator never moves them.
+//! - **Pairs across a boundary are computed on both sides** (LAMMPS' `newton off`): each rank
+//!   computes the force on its own particle from the ghost and keeps the pair's history itself,
+//!   so no force goes back. The two ranks may store the pair the other way round (their slot
+//!   orders differ), so their histories agree to round-off, not bit for bit; the elastic
+//!   energy counts such a pair half on each side. Ghosts list no pair among themselves and no
+//!   wall.
+//! - **Migration**: at a rebuild each particle goes to the owner of its position with every
+//!   history entry it has (its pairs by the partners' stable ids, its wall contacts by
+//!   primitive), so a contact that crosses a boundary keeps its shear spring, rolling moment
+//!   and liquid bridge.
+//! - **Reductions** (energies, the guard, the rebuild check) gather one value per rank and add
+//!   them in rank order, so every rank gets the same bits and a run repeats bit for bit for a
+//!   given rank count.
+//!
+//! Walls and meshes are on every rank (each rank's index holds every primitive). Scenes with
+//! features that need global state each step (the rapier machine, clumps, pouring and
+//! deletion, bruising) or periodic axes are refused on more than one rank
+//! ([`RanksError::Unsupported`]).
+
+use crate::collision::{NEW_ORIGIN, RankRows};
+use crate::contact::ContactHistory;
+use crate::data::ParticleSet;
+use crate::math::Space;
+use crate::pipeline::World;
+use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
+use std::sync::Arc;
+
+/// The message passing a decomposed run needs: every call is collective (all ranks make it,
+/// in the same order).
+pub trait Comm: Send + Sync + std::fmt::Debug {
+    /// This rank, `0..size()`.
+    fn rank(&self) -> usize;
+    /// Number of ranks.
+    fn size(&self) -> usize;
+    /// Sends `send[r]` to rank `r` (`send.len() == size()`) and returns what each rank sent to
+    /// this one, by source rank.
+    fn exchange_bytes(&self, send: Vec<Vec<u8>>) -> Vec<Vec<u8>>;
+    /// As [`Comm::exchange_bytes`], for floats.
+    fn exchange_floats(&self, send: Vec<Vec<f64>>) -> Vec<Vec<f64>>;
+    /// Every rank's `values` (the same length on every rank), concatenated in rank order.
+    fn all_gather(&self, values: &[f64]) -> Vec<f64>;
+}
+
+/// Sum over the ranks of one value per rank, added in rank order (the same bits everywhere).
+pub fn sum_over(comm: &dyn Comm, x: f64) -> f64 {
+    comm.all_gather(&[x]).iter().sum()
+}
+
+/// Sums over the ranks of several values per rank, each added in rank order.
+pub fn sums_over<const K: usize>(comm: &dyn Comm, x: [f64; K]) -> [f64; K] {
+    let all = comm.all_gather(&x);
+    let mut out = [0.0; K];
+    for row in all.chunks_exact(K) {
+        for (o, v) in out.iter_mut().zip(row) {
+            *o += v;
+        }
+    }
+    out
+}
+
+/// Error setting a world up on several ranks.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RanksError {
+    /// the scene uses a feature the decomposition does not carry yet
+    #[error("the scene cannot run on {ranks} ranks: {what} (run it on one rank)")]
+    Unsupported {
+        /// rank count asked for
+        ranks: usize,
+        /// the feature
+        what: String,
+    },
+    /// fewer particles than ranks: some box would be empty from the start
+    #[error(
+        "{ranks} ranks cannot split a domain of {particles} particles (at most one rank per particle)"
+    )]
+    TooManyRanks {
+        /// rank count asked for
+        ranks: usize,
+        /// particles in the scene
+        particles: usize,
+    },
+}
+
+/// One cut of the bisection tree: ranks `lo..mid` lie below `at` on `axis`, `mid..hi` above.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+struct Cut {
+    axis: usize,
+    at: f64,
+    lo: usize,
+    mid: usize,
+    hi: usize,
+    /// child cuts (indices into [`Boxes::cuts`]) of the lower and upper halves
+    below: Option<usize>,
+    above: Option<usize>,
+}
+
+/// The boxes of space the ranks own, from recursive coordinate bisection.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Boxes {
+    cuts: Vec<Cut>,
+    /// lower corner of each rank's box [m] (−∞ on an outer face)
+    pub lo: Vec<[f64; 3]>,
+    /// upper corner of each rank's box [m] (+∞ on an outer face)
+    pub hi: Vec<[f64; 3]>,
+}
+
+impl Boxes {
+    /// Bisects `points` [m] (of dimension `dim`) over `ranks` ranks so that each box holds
+    /// `⌊n/ranks⌋` or `⌈n/ranks⌉` of them.
+    pub fn bisect(points: &[[f64; 3]], dim: usize, ranks: usize) -> Boxes {
+        let ranks = ranks.max(1);
+        let mut b = Boxes {
+            cuts: Vec::new(),
+            lo: vec![[f64::NEG_INFINITY; 3]; ranks],
+            hi: vec![[f64::INFINITY; 3]; ranks],
+        };
+        let mut idx: Vec<u32> = (0..points.len() as u32).collect();
+        let lo = [f64::NEG_INFINITY; 3];
+        let hi = [f64::INFINITY; 3];
+        b.split(points, dim, &mut idx, 0, ranks, lo, hi);
+        b
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn split(
+        &mut self,
+        points: &[[f64; 3]],
+        dim: usize,
+        idx: &mut [u32],
+        r0: usize,
+        r1: usize,
+        lo: [f64; 3],
+        hi: [f64; 3],
+    ) -> Option<usize> {
+        if r1 - r0 <= 1 {
+            self.lo[r0] = lo;
+            self.hi[r0] = hi;
+            return None;
+        }
+        let mid = r0 + (r1 - r0) / 2;
+        // the axis of the points' largest extent (the first on a tie)
+        let mut axis = 0;
+        let mut widest = f64::NEG_INFINITY;
+        for k in 0..dim {
+            let (mut a, mut z) = (f64::INFINITY, f64::NEG_INFINITY);
+            for &i in idx.iter() {
+                let x = points[i as usize][k];
+                a = a.min(x);
+                z = z.max(x);
+            }
+            if z - a > widest {
+                widest = z - a;
+                axis = k;
+            }
+        }
+        // the count below the cut matches the ranks below it; ties broken by index, so the
+        // cut is the same on every rank
+        let n = idx.len();
+        let below = n * (mid - r0) / (r1 - r0);
+        idx.sort_unstable_by(|&a, &b| {
+            points[a as usize][axis]
+                .total_cmp(&points[b as usize][axis])
+                .then(a.cmp(&b))
+        });
+        let at = match (below.checked_sub(1).map(|k| idx[k]), idx.get(below)) {
+            (Some(a), Some(&b)) => 0.5 * (points[a as usize][axis] + points[b as usize][axis]),
+            (None, Some(&b)) => points[b as usize][axis],
+            (Some(a), None) => points[a as usize][axis],
+            (None, None) => 0.0,
+        };
+        // points on the cut go above it (see `owner`): move the split to match
+        let split = idx.partition_point(|&i| points[i as usize][axis] < at);
+        let k = self.cuts.len();
+        self.cuts.push(Cut {
+            axis,
+            at,
+            lo: r0,
+            mid,
+            hi: r1,
+            below: None,
+            above: None,
+        });
+        let (a, b) = idx.split_at_mut(split);
+        let mut hi_b = hi;
+        hi_b[axis] = at;
+        let mut lo_a = lo;
+        lo_a[axis] = at;
+        let below_cut = self.split(points, dim, a, r0, mid, lo, hi_b);
+        let above_cut = self.split(points, dim, b, mid, r1, lo_a, hi);
+        self.cuts[k].below = below_cut;
+        self.cuts[k].above = above_cut;
+        Some(k)
+    }
+
+    /// Number of ranks.
+    pub fn ranks(&self) -> usize {
+        self.lo.len()
+    }
+
+    /// The rank whose box holds `x` [m] (a point on a cut belongs to the box above it).
+    pub fn owner(&self, x: [f64; 3]) -> usize {
+        let mut c = if self.cuts.is_empty() { None } else { Some(0) };
+        let mut rank = 0;
+        while let Some(k) = c {
+            let cut = &self.cuts[k];
+            if x[cut.axis] < cut.at {
+                rank = cut.lo;
+                c = cut.below;
+            } else {
+                rank = cut.mid;
+                c = cut.above;
+            }
+        }
+        rank
+    }
+
+    /// Distance [m] from `x` [m] to the box of `rank` (0 inside).
+    pub fn distance(&self, rank: usize, x: [f64; 3]) -> f64 {
+        let (lo, hi) = (self.lo[rank], self.hi[rank]);
+        let mut d2 = 0.0;
+        for k in 0..3 {
+            let e = (lo[k] - x[k]).max(x[k] - hi[k]).max(0.0);
+            d2 += e * e;
+        }
+        d2.sqrt()
+    }
+}
+
+/// Per-step traffic of a decomposed run, for the scaling model (counted on this rank).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Traffic {
+    /// ghost refreshes sent (messages to ranks with at least one ghost)
+    pub ghost_messages: u64,
+    /// floats sent in ghost refreshes
+    pub ghost_floats: u64,
+    /// collective reductions (one value or a few per rank)
+    pub reductions: u64,
+    /// rebuilds with migration
+    pub migrations: u64,
+    /// bytes sent at migrations (particles, histories and new ghosts)
+    pub migration_bytes: u64,
+    /// steps counted
+    pub steps: u64,
+}
+
+/// The decomposition state of one rank: its communicator, the boxes, and whom it sends ghost
+/// copies to. Not part of the checkpointed state (a resumed run re-decomposes).
+#[derive(Clone, Debug)]
+pub struct Ranks {
+    /// the communicator
+    pub comm: Arc<dyn Comm>,
+    /// the boxes of space of every rank
+    pub boxes: Boxes,
+    /// re-cut the boxes at every this many rebuilds when imbalanced (0: never)
+    pub balance_every: u64,
+    /// tolerated excess of the busiest rank over the mean particle count [-]
+    pub imbalance: f64,
+    /// rows (owned) whose copies go to each rank at each refresh, in that rank's order
+    send_rows: Vec<Vec<u32>>,
+    /// ghost rows filled from each rank at each refresh, in the sender's order
+    recv_rows: Vec<Vec<u32>>,
+    /// message counts and volumes
+    pub traffic: Traffic,
+    rebuilds: u64,
+}
+
+/// Migrating particles and the ghosts sent at a rebuild, as one message to one rank.
+#[derive(Serialize, Deserialize)]
+#[serde(bound = "")]
+struct Parcel<S: Space> {
+    particles: ParticleSet<S>,
+    /// predicted velocities of the particles [m/s] (empty for schemes that predict none)
+    vel_eval: Vec<S::V>,
+    /// `(row id, partner id)` of each pair history
+    pair_keys: Vec<(u64, u64)>,
+    pairs: ContactHistory<S>,
+    /// `(particle id, primitive)` of each wall history
+    wall_keys: Vec<(u64, u32)>,
+    walls: ContactHistory<S>,
+}
+
+fn pos3<S: Space>(x: S::V) -> [f64; 3] {
+    let v = S::to_3(x);
+    [v.x, v.y, v.z]
+}
+
+impl Ranks {
+    /// The decomposition of `particles` over `comm`'s ranks (every rank passes the same
+    /// particles: each then keeps its own with [`World::decompose`]).
+    pub fn new<S: Space>(comm: Arc<dyn Comm>, particles: &ParticleSet<S>) -> Ranks {
+        let pts: Vec<[f64; 3]> = particles.position.iter().map(|&x| pos3::<S>(x)).collect();
+        let boxes = Boxes::bisect(&pts, S::DIM, comm.size());
+        let size = comm.size();
+        Ranks {
+            comm,
+            boxes,
+            balance_every: 10,
+            imbalance: 0.1,
+            send_rows: vec![Vec::new(); size],
+            recv_rows: vec![Vec::new(); size],
+            traffic: Traffic::default(),
+            rebuilds: 0,
+        }
+    }
+}
+
+impl<S: Space> World<S> {
+    /// Splits this world over `comm`'s ranks: every rank builds the same world from the scene
+    /// and keeps the particles in its box. Refuses scenes whose features the decomposition
+    /// does not carry yet. On one rank nothing changes (the run is today's, bit for bit).
+    pub fn decompose(&mut self, comm: Arc<dyn Comm>) -> Result<(), RanksError> {
+        let size = comm.size();
+        if size <= 1 {
+            return Ok(());
+        }
+        let unsupported = |what: &str| {
+            Err(RanksError::Unsupported {
+                ranks: size,
+                what: what.to_string(),
+            })
+        };
+        let st = &self.state;
+        if st.machine.is_some() {
+            return unsupported("rigid bodies (the rapier machine) are not decomposed yet");
+        }
+        if !st.clumps.is_empty() {
+            return unsupported("clumps are not decomposed yet");
+        }
+        if !self.flow.is_empty() {
+            return unsupported("pouring, deletion and measurement planes are not decomposed yet");
+        }
+        if self.bruising.is_on() {
+            return unsupported("bruising is not decomposed yet");
+        }
+        if self.config.domain.any_periodic() {
+            return unsupported("periodic axes across ranks are not built yet");
+        }
+        if st.particles.len() < size {
+            return Err(RanksError::TooManyRanks {
+                ranks: size,
+                particles: st.particles.len(),
+            });
+        }
+        let ranks = Ranks::new(comm, &st.particles);
+        let me = ranks.comm.rank();
+        let p = &self.state.particles;
+        let keep: Vec<u32> = (0..p.len() as u32)
+            .filter(|&i| ranks.boxes.owner(pos3::<S>(p.position[i as usize])) == me)
+            .collect();
+        self.state.particles = p.gather(&keep);
+        self.state.neighbors.valid = false;
+        self.pipeline.vel_eval.clear();
+        self.ranks = Some(ranks);
+        self.snapshot.keep(&self.state);
+        Ok(())
+    }
+
+    /// Ghost width [m]: the largest pair distance the neighbour list can hold.
+    fn ghost_width(&self) -> f64 {
+        let rmax = self.state.particles.max_radius().unwrap_or(0.0);
+        let r = match &self.ranks {
+            Some(r) => crate::pipeline::ranks::max_over(&*r.comm, rmax),
+            None => rmax,
+        };
+        let l = &self.state.neighbors;
+        2.0 * r + l.skin + l.reach
+    }
+
+    /// Refreshes the ghost copies from their owners (positions, velocities, spins, predicted
+    /// velocities) between rebuilds.
+    pub(super) fn refresh_ghosts(&mut self) {
+        let Some(r) = &mut self.ranks else { return };
+        let p = &mut self.state.particles;
+        let ev = &mut self.pipeline.vel_eval;
+        let predicted = ev.len() == p.len();
+        let width = 9 + if predicted { 3 } else { 0 };
+        let mut send = Vec::with_capacity(r.send_rows.len());
+        for rows in &r.send_rows {
+            let mut buf = Vec::with_capacity(rows.len() * width);
+            for &i in rows {
+                let i = i as usize;
+                let (x, v, w) = (
+                    S::to_3(p.position[i]),
+                    S::to_3(p.velocity[i]),
+                    S::ang_to_3(p.angular_velocity[i]),
+                );
+                buf.extend_from_slice(&[x.x, x.y, x.z, v.x, v.y, v.z, w.x, w.y, w.z]);
+                if predicted {
+                    let e = S::to_3(ev[i]);
+                    buf.extend_from_slice(&[e.x, e.y, e.z]);
+                }
+            }
+            if !rows.is_empty() {
+                r.traffic.ghost_messages += 1;
+                r.traffic.ghost_floats += buf.len() as u64;
+            }
+            send.push(buf);
+        }
+        let got = r.comm.exchange_floats(send);
+        for (rows, buf) in r.recv_rows.iter().zip(&got) {
+            for (&i, c) in rows.iter().zip(buf.chunks_exact(width)) {
+                let i = i as usize;
+                let v3 = |a: &[f64]| nalgebra::Vector3::new(a[0], a[1], a[2]);
+                p.position[i] = S::from_3(v3(&c[0..3]));
+                p.velocity[i] = S::from_3(v3(&c[3..6]));
+                p.angular_velocity[i] = S::ang_from_3(v3(&c[6..9]));
+                if predicted {
+                    ev[i] = S::from_3(v3(&c[9..12]));
+                }
+            }
+        }
+        r.traffic.steps += 1;
+    }
+
+    /// The rebuild of a decomposed run: re-cuts the boxes when due, migrates particles to the
+    /// owners of their positions with their histories, exchanges the new ghosts, and rebuilds
+    /// the local list over owned rows and ghosts.
+    pub(super) fn rebuild_on_ranks(&mut self) {
+        let width = self.ghost_width();
+        let Some(mut r) = self.ranks.take() else {
+            return;
+        };
+        let (me, size) = (r.comm.rank(), r.comm.size());
+        r.rebuilds += 1;
+        self.maybe_rebalance(&mut r);
+        let p = &self.state.particles;
+        let owned = p.owned();
+        let predicted = self.pipeline.vel_eval.len() == p.len();
+        let dest: Vec<usize> = (0..owned)
+            .map(|i| r.boxes.owner(pos3::<S>(p.position[i])))
+            .collect();
+        // 1. migrants with their histories
+        let parcels = self.migrant_parcels(&dest, size, me, predicted);
+        let bytes: Vec<Vec<u8>> = parcels
+            .iter()
+            .map(|pc| postcard::to_stdvec(pc).unwrap_or_default())
+            .collect();
+        r.traffic.migration_bytes += bytes.iter().map(|b| b.len() as u64).sum::<u64>();
+        let arrived: Vec<Parcel<S>> = r
+            .comm
+            .exchange_bytes(bytes)
+            .iter()
+            .map(|b| postcard::from_bytes(b).unwrap_or_else(|_| self.empty_parcel()))
+            .collect();
+        // 2. the new owned rows: those kept, then the arrivals by source rank
+        let p = &self.state.particles;
+        let kept: Vec<u32> = (0..owned as u32)
+            .filter(|&i| dest[i as usize] == me)
+            .collect();
+        let mut next = p.gather(&kept);
+        let mut next_ev: Vec<S::V> = if predicted {
+            kept.iter()
+                .map(|&i| self.pipeline.vel_eval[i as usize])
+                .collect()
+        } else {
+            Vec::new()
+        };
+        for pc in &arrived {
+            let all: Vec<u32> = (0..pc.particles.len() as u32).collect();
+            next.extend_rows(&pc.particles, &all);
+            next_ev.extend_from_slice(&pc.vel_eval);
+        }
+        // 3. ghosts of the new owned rows for every other rank
+        let new_owned = next.len();
+        let mut ghost_send: Vec<Vec<u32>> = vec![Vec::new(); size];
+        for i in 0..new_owned {
+            let x = pos3::<S>(next.position[i]);
+            for (q, rows) in ghost_send.iter_mut().enumerate() {
+                if q != me && r.boxes.distance(q, x) < width {
+                    rows.push(i as u32);
+                }
+            }
+        }
+        let gbytes: Vec<Vec<u8>> = ghost_send
+            .iter()
+            .map(|rows| {
+                let pc = Parcel::<S> {
+                    particles: next.gather(rows),
+                    vel_eval: if predicted {
+                        rows.iter().map(|&i| next_ev[i as usize]).collect()
+                    } else {
+                        Vec::new()
+                    },
+                    ..self.empty_parcel()
+                };
+                postcard::to_stdvec(&pc).unwrap_or_default()
+            })
+            .collect();
+        r.traffic.migration_bytes += gbytes.iter().map(|b| b.len() as u64).sum::<u64>();
+        r.traffic.migrations += 1;
+        let ghosts: Vec<Parcel<S>> = r
+            .comm
+            .exchange_bytes(gbytes)
+            .iter()
+            .map(|b| postcard::from_bytes(b).unwrap_or_else(|_| self.empty_parcel()))
+            .collect();
+        let mut ghost_from = Vec::new();
+        for (q, pc) in ghosts.iter().enumerate() {
+            let all: Vec<u32> = (0..pc.particles.len() as u32).collect();
+            next.extend_rows(&pc.particles, &all);
+            next_ev.extend_from_slice(&pc.vel_eval);
+            ghost_from.extend(std::iter::repeat_n(q as u32, pc.particles.len()));
+        }
+        next.set_ghosts(next.len() - new_owned);
+        // 4. where each new row was in the list being replaced, and the arrived histories
+        let rows = self.rank_rows(&next, &arrived);
+        self.state.particles = next;
+        self.pipeline.vel_eval = next_ev;
+        let st = &mut self.state;
+        crate::collision::rebuild_on_rank(
+            &mut st.particles,
+            &st.walls,
+            &self.config.domain,
+            &mut st.neighbors,
+            &mut self.pipeline.grid,
+            self.config.sort_particles,
+            self.config.threads,
+            Some(&rows),
+        );
+        let order = self.pipeline.grid.last_order().to_vec();
+        if self.config.sort_particles && self.pipeline.vel_eval.len() == order.len() {
+            let old = std::mem::take(&mut self.pipeline.vel_eval);
+            self.pipeline
+                .vel_eval
+                .extend(order.iter().map(|&o| old[o as usize]));
+        }
+        // 5. refresh lists after the sort, ordered by stable id on both sides
+        self.ghost_lists(&mut r, &ghost_send, &ghost_from, &order, new_owned);
+        self.pipeline.min_radius = None;
+        self.ranks = Some(r);
+    }
+
+    fn empty_parcel(&self) -> Parcel<S> {
+        let layout = self.state.neighbors.history.layout();
+        Parcel {
+            particles: self.state.particles.clone_empty(),
+            vel_eval: Vec::new(),
+            pair_keys: Vec::new(),
+            pairs: ContactHistory::new(layout),
+            wall_keys: Vec::new(),
+            walls: ContactHistory::new(layout),
+        }
+    }
+
+    /// One parcel per rank with the owned particles leaving for it (`dest`: each owned row's
+    /// new owner) and every history entry they have.
+    fn migrant_parcels(
+        &self,
+        dest: &[usize],
+        size: usize,
+        me: usize,
+        predicted: bool,
+    ) -> Vec<Parcel<S>> {
+        let p = &self.state.particles;
+        let l = &self.state.neighbors;
+        let mut rows: Vec<Vec<u32>> = vec![Vec::new(); size];
+        for (i, &d) in dest.iter().enumerate() {
+            if d != me {
+                rows[d].push(i as u32);
+            }
+        }
+        let mut out: Vec<Parcel<S>> = rows
+            .iter()
+            .map(|rs| Parcel {
+                particles: p.gather(rs),
+                vel_eval: if predicted {
+                    rs.iter()
+                        .map(|&i| self.pipeline.vel_eval[i as usize])
+                        .collect()
+                } else {
+                    Vec::new()
+                },
+                ..self.empty_parcel()
+            })
+            .collect();
+        if !l.valid {
+            return out;
+        }
+        let leaving = |i: usize| (i < dest.len() && dest[i] != me).then(|| dest[i]);
+        let mut pair_src: Vec<Vec<usize>> = vec![Vec::new(); size];
+        for i in 0..l.offsets.len().saturating_sub(1) {
+            for k in l.offsets[i] as usize..l.offsets[i + 1] as usize {
+                let j = l.partner[k] as usize;
+                let (di, dj) = (leaving(i), leaving(j));
+                let key = (p.id[i], p.id[j]);
+                if let Some(d) = di {
+                    out[d].pair_keys.push(key);
+                    pair_src[d].push(k);
+                }
+                if let Some(d) = dj
+                    && Some(d) != di
+                {
+                    out[d].pair_keys.push(key);
+                    pair_src[d].push(k);
+                }
+            }
+        }
+        let mut wall_src: Vec<Vec<usize>> = vec![Vec::new(); size];
+        for (k, &(i, prim)) in l.wall_pairs.iter().enumerate() {
+            if let Some(d) = leaving(i as usize) {
+                out[d].wall_keys.push((p.id[i as usize], prim));
+                wall_src[d].push(k);
+            }
+        }
+        for (d, pc) in out.iter_mut().enumerate() {
+            pc.pairs = l.history.select(&pair_src[d]);
+            pc.walls = l.wall_history.select(&wall_src[d]);
+        }
+        out
+    }
+
+    /// The origins of the rows of `next` in the list being replaced (by stable id: a row this
+    /// rank held, owned or ghost) and the histories that arrived in `arrived`.
+    fn rank_rows(&self, next: &ParticleSet<S>, arrived: &[Parcel<S>]) -> RankRows<S> {
+        let p = &self.state.particles;
+        let valid = self.state.neighbors.valid;
+        let slot: HashMap<u64, u32> = if valid {
+            p.id.iter()
+                .enumerate()
+                .map(|(k, &id)| (id, k as u32))
+                .collect()
+        } else {
+            HashMap::new()
+        };
+        let origin = next
+            .id
+            .iter()
+            .map(|id| slot.get(id).copied().unwrap_or(NEW_ORIGIN))
+            .collect();
+        let layout = self.state.neighbors.history.layout();
+        let mut rows = RankRows {
+            origin,
+            pairs: HashMap::new(),
+            history: ContactHistory::new(layout),
+            walls: HashMap::new(),
+            wall_history: ContactHistory::new(layout),
+        };
+        for pc in arrived {
+            let base = rows.history.len();
+            for (e, &key) in pc.pair_keys.iter().enumerate() {
+                rows.pairs.entry(key).or_insert(base + e);
+            }
+            rows.history.append(&pc.pairs);
+            let base = rows.wall_history.len();
+            for (e, &key) in pc.wall_keys.iter().enumerate() {
+                rows.walls.entry(key).or_insert(base + e);
+            }
+            rows.wall_history.append(&pc.walls);
+        }
+        rows
+    }
+
+    /// The refresh lists after the local rebuild's sort (`order[new] = row before the sort`):
+    /// the owned rows sent to each rank and the ghost rows filled from each, both by stable id.
+    fn ghost_lists(
+        &self,
+        r: &mut Ranks,
+        sent: &[Vec<u32>],
+        ghost_from: &[u32],
+        order: &[u32],
+        new_owned: usize,
+    ) {
+        let p = &self.state.particles;
+        let n = p.len();
+        // row before the sort → row after
+        let mut after = vec![0u32; n];
+        if order.len() == n {
+            for (k, &o) in order.iter().enumerate() {
+                after[o as usize] = k as u32;
+            }
+        } else {
+            for (k, a) in after.iter_mut().enumerate() {
+                *a = k as u32;
+            }
+        }
+        let by_id = |mut rows: Vec<u32>| {
+            rows.sort_unstable_by_key(|&i| p.id[i as usize]);
+            rows
+        };
+        r.send_rows = sent
+            .iter()
+            .map(|rows| by_id(rows.iter().map(|&i| after[i as usize]).collect()))
+            .collect();
+        let mut recv: Vec<Vec<u32>> = vec![Vec::new(); r.send_rows.len()];
+        for (g, &q) in ghost_from.iter().enumerate() {
+            recv[q as usize].push(after[new_owned + g]);
+        }
+        r.recv_rows = recv.into_iter().map(by_id).collect();
+    }
+
+    /// Re-cuts the boxes at every `balance_every`-th rebuild when the busiest rank holds more
+    /// than `1 + imbalance` times the mean (every rank gathers every owned position).
+    fn maybe_rebalance(&self, r: &mut Ranks) {
+        if r.balance_every == 0 || r.rebuilds % r.balance_every != 0 {
+            return;
+        }
+        let p = &self.state.particles;
+        let counts = r.comm.all_gather(&[p.owned() as f64]);
+        r.traffic.reductions += 1;
+        let total: f64 = counts.iter().sum();
+        let mean = total / counts.len() as f64;
+        let busiest = counts.iter().copied().fold(0.0, f64::max);
+        if mean <= 0.0 || busiest <= (1.0 + r.imbalance) * mean {
+            return;
+        }
+        let mine: Vec<f64> = p.position[..p.owned()]
+            .iter()
+            .flat_map(|&x| pos3::<S>(x))
+            .collect();
+        // the positions of every rank, in rank order (gathered as equal-length slices)
+        let longest = counts.iter().copied().fold(0.0, f64::max) as usize;
+        let mut padded = mine;
+        padded.resize(3 * longest, f64::NAN);
+        let all = r.comm.all_gather(&padded);
+        let pts: Vec<[f64; 3]> = all
+            .chunks_exact(3)
+            .filter(|c| !c[0].is_nan())
+            .map(|c| [c[0], c[1], c[2]])
+            .collect();
+        r.boxes = Boxes::bisect(&pts, S::DIM, r.comm.size());
+    }
+}
+
+/// Largest value over the ranks.
+pub fn max_over(comm: &dyn Comm, x: f64) -> f64 {
+    comm.all_gather(&[x])
+        .into_iter()
+        .fold(f64::NEG_INFINITY, f64::max)
+}
+
+/// Ranks as threads of one process, for tests and for running a decomposition without MPI:
+/// [`LocalComm::group`] makes one communicator per rank.
+#[derive(Debug)]
+pub struct LocalComm {
+    rank: usize,
+    shared: Arc<LocalShared>,
+}
+
+#[derive(Debug)]
+struct LocalShared {
+    size: usize,
+    barrier: std::sync::Barrier,
+    /// mailboxes: `slots[to][from]`
+    bytes: std::sync::Mutex<Vec<Vec<Vec<u8>>>>,
+    floats: std::sync::Mutex<Vec<Vec<Vec<f64>>>>,
+}
+
+impl LocalComm {
+    /// Communicators of `size` ranks sharing one process.
+    pub fn group(size: usize) -> Vec<Arc<dyn Comm>> {
+        let shared = Arc::new(LocalShared {
+            size,
+            barrier: std::sync::Barrier::new(size),
+            bytes: std::sync::Mutex::new(vec![vec![Vec::new(); size]; size]),
+            floats: std::sync::Mutex::new(vec![vec![Vec::new(); size]; size]),
+        });
+        (0..size)
+            .map(|rank| {
+                Arc::new(LocalComm {
+                    rank,
+                    shared: shared.clone(),
+                }) as Arc<dyn Comm>
+            })
+            .collect()
+    }
+
+    fn swap<T: Default + Clone>(
+        &self,
+        boxes: &std::sync::Mutex<Vec<Vec<T>>>,
+        send: Vec<T>,
+    ) -> Vec<T> {
+        let me = self.rank;
+        {
+            let mut b = boxes.lock().unwrap_or_else(|e| e.into_inner());
+            for (to, msg) in send.into_iter().enumerate() {
+                b[to][me] = msg;
+            }
+        }
+        self.shared.barrier.wait();
+        let got = {
+            let mut b = boxes.lock().unwrap_or_else(|e| e.into_inner());
+            std::mem::replace(&mut b[me], vec![T::default(); self.shared.size])
+        };
+        // nobody writes the next round before every rank took its mail
+        self.shared.barrier.wait();
+        got
+    }
+}
+
+impl Comm for LocalComm {
+    fn rank(&self) -> usize {
+        self.rank
+    }
+    fn size(&self) -> usize {
+        self.shared.size
+    }
+    fn exchange_bytes(&self, send: Vec<Vec<u8>>) -> Vec<Vec<u8>> {
+        self.swap(&self.shared.bytes, send)
+    }
+    fn exchange_floats(&self, send: Vec<Vec<f64>>) -> Vec<Vec<f64>> {
+        self.swap(&self.shared.floats, send)
+    }
+    fn all_gather(&self, values: &[f64]) -> Vec<f64> {
+        let got = self.exchange_floats(vec![values.to_vec(); self.shared.size]);
+        got.concat()
+    }
+}

@@ -1,0 +1,287 @@
+//! Domain decomposition (issue 16): a world split over ranks gives the one-rank run to
+//! round-off, repeats bit for bit, and carries contact history across rank boundaries. The
+//! ranks here are threads of the test process ([`LocalComm`]); `tests/cli/mpi.rs` runs the
+//! same decomposition under `mpirun` when the `mpi` feature is built.
+
+use demeter::pipeline::{Comm, LocalComm, ParticleFrame, Simulation};
+use demeter_tests::build;
+use std::sync::Arc;
+
+/// 1500 frictional Hertz spheres falling into a box and piling up: boundary crossings,
+/// migrations, rebuilds with sorting, shear history between particles and with the walls.
+const POUR: &str = r#"
+[simulation]
+dimension = 3
+duration = 1.0
+dt = 2.0e-5
+integrator = "velocity_verlet"
+gravity = [0.0, 0.0, -9.81]
+seed = 7
+[contact]
+normal = "hertz"
+tangential = "spring"
+damping = "restitution"
+[[materials]]
+name = "glass"
+youngs_modulus = 1.0e7
+poisson_ratio = 0.3
+density = 2500.0
+restitution = 0.5
+friction = 0.5
+[[particles]]
+kind = "random"
+material = "glass"
+count = 1500
+radius_range = [0.0008, 0.0012]
+min = [0.0, 0.0, 0.0]
+max = [0.03, 0.03, 0.03]
+velocity = [0.05, -0.02, -0.3]
+[[walls]]
+kind = "box"
+name = "box"
+material = "glass"
+min = [0.0, 0.0, 0.0]
+max = [0.03, 0.03, 0.05]
+"#;
+
+/// What one step of a run shows: owned particles over all ranks, kinetic energy [J], the
+/// box's force along z [N].
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Sample {
+    count: f64,
+    kinetic: f64,
+    floor: f64,
+}
+
+/// Runs `steps` steps of `text` on `ranks` ranks (threads), sampling every step; returns the
+/// samples of rank 0 and the final particles of all ranks ordered by id.
+fn run(text: &str, ranks: usize, steps: u64) -> (Vec<Sample>, ParticleFrame) {
+    let comms = LocalComm::group(ranks);
+    let handles: Vec<_> = comms
+        .into_iter()
+        .map(|comm| {
+            let text = text.to_string();
+            std::thread::spawn(move || rank_run(&text, comm, steps))
+        })
+        .collect();
+    let mut out: Vec<(Vec<Sample>, ParticleFrame)> = handles
+        .into_iter()
+        .map(|h| h.join().expect("a rank panicked"))
+        .collect();
+    let samples = std::mem::take(&mut out[0].0);
+    (samples, merge(out.into_iter().map(|o| o.1).collect()))
+}
+
+fn rank_run(text: &str, comm: Arc<dyn Comm>, steps: u64) -> (Vec<Sample>, ParticleFrame) {
+    let (mut sim, _) = build(text, "pour");
+    sim.decompose(comm).expect("decomposes");
+    let mut samples = Vec::new();
+    for _ in 0..steps {
+        sim.step().expect("stable");
+        let count = sim.summed_over_ranks(sim.owned_count() as f64);
+        let kinetic = sim.kinetic_energy();
+        let floor = sim.wall_forces()[0].1[2];
+        samples.push(Sample {
+            count,
+            kinetic,
+            floor,
+        });
+    }
+    (samples, sim.frame())
+}
+
+/// The particles of every rank in one frame, ordered by id.
+fn merge(frames: Vec<ParticleFrame>) -> ParticleFrame {
+    let mut rows: Vec<(usize, usize)> = frames
+        .iter()
+        .enumerate()
+        .flat_map(|(r, f)| (0..f.id.len()).map(move |k| (r, k)))
+        .collect();
+    rows.sort_by_key(|&(r, k)| frames[r].id[k]);
+    let mut out = ParticleFrame::default();
+    for (r, k) in rows {
+        let f = &frames[r];
+        out.id.push(f.id[k]);
+        out.position.push(f.position[k]);
+        out.velocity.push(f.velocity[k]);
+        out.angular_velocity.push(f.angular_velocity[k]);
+        out.mass.push(f.mass[k]);
+        out.radius.push(f.radius[k]);
+    }
+    out
+}
+
+fn largest_position_gap(a: &ParticleFrame, b: &ParticleFrame) -> f64 {
+    assert_eq!(a.id, b.id, "the same particles, each owned once");
+    a.position
+        .iter()
+        .zip(&b.position)
+        .map(|(p, q)| {
+            ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt()
+        })
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn two_ranks_give_the_one_rank_run_to_round_off_and_repeat_bit_for_bit() {
+    let steps = 400;
+    let (one, f1) = run(POUR, 1, steps);
+    let (two, f2) = run(POUR, 2, steps);
+    let (again, f2b) = run(POUR, 2, steps);
+    assert_eq!(
+        two, again,
+        "two runs on 2 ranks give the same samples bit for bit"
+    );
+    assert_eq!(
+        f2.position, f2b.position,
+        "and the same particles bit for bit"
+    );
+    // Pairs across the cut are computed on both ranks (their sums in another order), so
+    // the runs part at round-off, 1e-16 relative per step; a granular pile amplifies such
+    // differences (each collision multiplies them), but over 400 steps (8 ms, a few
+    // collisions per particle) they stay far below 1e-9 relative: the tolerance is set
+    // there, a lost history or a missed ghost pair would show at 1e-3 or more.
+    for (k, (a, b)) in one.iter().zip(&two).enumerate() {
+        assert_eq!(a.count, b.count, "particle count at step {k}");
+        let ke = (a.kinetic - b.kinetic).abs() / a.kinetic.abs().max(1e-300);
+        assert!(
+            ke < 1e-9,
+            "kinetic energy at step {k}: {} vs {} ({ke:e})",
+            a.kinetic,
+            b.kinetic
+        );
+        let scale = one.iter().map(|s| s.floor.abs()).fold(1e-12, f64::max);
+        let fl = (a.floor - b.floor).abs() / scale;
+        assert!(
+            fl < 1e-9,
+            "floor force at step {k}: {} vs {} ({fl:e})",
+            a.floor,
+            b.floor
+        );
+    }
+    let gap = largest_position_gap(&f1, &f2);
+    assert!(
+        gap < 1e-12,
+        "positions after {steps} steps differ by {gap:e} m"
+    );
+}
+
+#[test]
+fn one_rank_through_the_decomposition_is_the_plain_run_bit_for_bit() {
+    let (mut plain, _) = build(POUR, "pour");
+    plain.run_steps(200).expect("stable");
+    let (samples, frame) = run(POUR, 1, 200);
+    assert_eq!(frame.position, plain.frame().position);
+    assert_eq!(
+        samples.last().map(|s| s.kinetic),
+        Some(plain.kinetic_energy())
+    );
+}
+
+/// Spheres rolling without slipping down a tilted floor (gravity tilted by θ, friction μ >
+/// (2/7) tan θ): the floor's tangential spring holds the friction force `(2/7) m g sin θ`
+/// and the centre accelerates at `(5/7) g sin θ` (a solid sphere, I = 2/5 m r²). One sphere
+/// rolls across the cut between the ranks; if its wall history were lost at the migration
+/// the spring would restart from zero and the friction force drop for some steps.
+const ROLL: &str = r#"
+[simulation]
+dimension = 3
+duration = 1.0
+dt = 1.0e-5
+integrator = "velocity_verlet"
+gravity = [1.6947, 0.0, -9.6625]
+[contact]
+normal = "hertz"
+tangential = "spring"
+damping = "restitution"
+[[materials]]
+name = "steel"
+youngs_modulus = 1.0e8
+poisson_ratio = 0.3
+density = 7800.0
+restitution = 0.3
+friction = 0.5
+[[particles]]
+kind = "list"
+material = "steel"
+entries = [
+  { position = [0.13, 0.0, 0.004999], radius = 0.005 },
+  { position = [0.20, 0.0, 0.004999], radius = 0.005 },
+]
+[[walls]]
+kind = "plane"
+name = "floor"
+material = "steel"
+point = [0.0, 0.0, 0.0]
+normal = [0.0, 0.0, 1.0]
+"#;
+
+#[test]
+fn a_sphere_rolling_across_the_rank_cut_keeps_its_wall_shear_history() {
+    let g = (1.6947f64 * 1.6947 + 9.6625 * 9.6625).sqrt();
+    let sin = 1.6947 / g;
+    let r: f64 = 0.005;
+    let m = 4.0 / 3.0 * std::f64::consts::PI * r.powi(3) * 7800.0;
+    let friction = 2.0 / 7.0 * m * 2.0 * g * sin; // both spheres
+    let comms = LocalComm::group(2);
+    let handles: Vec<_> = comms
+        .into_iter()
+        .map(|comm| {
+            std::thread::spawn(move || {
+                let (mut sim, _) = build(ROLL, "roll");
+                sim.decompose(comm).expect("decomposes");
+                let (mut fx, mut owned) = (Vec::new(), Vec::new());
+                for _ in 0..30000 {
+                    sim.step().expect("stable");
+                    fx.push(sim.wall_forces()[0].1[0]);
+                    owned.push(sim.owned_count());
+                }
+                (fx, owned, sim.frame())
+            })
+        })
+        .collect();
+    let out: Vec<_> = handles
+        .into_iter()
+        .map(|h| h.join().expect("rank"))
+        .collect();
+    // the first sphere starts on rank 0 (below the cut at x = 0.165 m) and rolls over the
+    // cut; the boxes may be re-cut later (rank 1 then holds both), which hands one sphere
+    // over again: every hand-over must keep the history
+    let owned0 = &out[0].1;
+    assert_eq!(owned0[0], 1, "rank 0 owns the first sphere at the start");
+    let handovers = owned0.windows(2).filter(|w| w[0] != w[1]).count();
+    assert!(handovers >= 1, "the sphere changes rank at least once");
+    // the same friction as on one rank at every step (a history lost at a hand-over
+    // would restart the spring from zero); after the contact settles (20 ms), the floor's friction force stays at (2/7) m g sin θ
+    // per sphere at every step; the damped normal bounce of the start is gone by then, so
+    // 1 % is the tolerance (the contact's normal oscillation decays below it)
+    let fx = &out[0].0;
+    let (mut one, _) = build(ROLL, "roll");
+    for (k, &f) in fx.iter().enumerate() {
+        one.step().expect("stable");
+        let f1 = one.wall_forces()[0].1[0];
+        let gap = (f - f1).abs() / friction;
+        assert!(
+            gap < 1e-9,
+            "step {k}: friction {f:.9e} N on 2 ranks, {f1:.9e} N on one"
+        );
+    }
+    for (k, &f) in fx.iter().enumerate().skip(2000) {
+        let err = (f - friction).abs() / friction;
+        assert!(
+            err < 0.01,
+            "friction on the floor at step {k}: {f:.6e} N vs {friction:.6e} N"
+        );
+    }
+    // the centres follow x0 + (5/7) g sin θ t² / 2 (to 0.5 %, the start-up transient)
+    let t = 30000.0 * 1.0e-5;
+    let want = 0.5 * 5.0 / 7.0 * g * sin * t * t;
+    let f = &merge(out.iter().map(|o| o.2.clone()).collect());
+    for (k, &x0) in [0.13, 0.20].iter().enumerate() {
+        let dx = f.position[k][0] - x0;
+        assert!(
+            (dx - want).abs() / want < 0.005,
+            "sphere {k} moved {dx:.6e} m, rolling {want:.6e} m"
+        );
+    }
+}
