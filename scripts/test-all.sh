@@ -8,11 +8,23 @@ step() { printf '\n==> %s\n' "$*"; }
 
 rustup component add rustfmt clippy >/dev/null 2>&1 || true
 
+step "Open MPI and libclang for the MPI build (Debian packages, feature demeter/mpi)"
+# rsmpi binds the system's MPI with bindgen: libopenmpi-dev (and mpirun from openmpi-bin for the
+# 2-rank tests), libclang-dev; installed with apt-get when missing
+if ! command -v mpirun >/dev/null || ! dpkg -s libopenmpi-dev libclang-dev >/dev/null 2>&1; then
+  sudo_cmd=""
+  if [ "$(id -u)" != 0 ]; then sudo_cmd="sudo"; fi
+  $sudo_cmd apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $sudo_cmd apt-get install -y -qq libopenmpi-dev openmpi-bin libclang-dev >/dev/null
+fi
+# one feature set for clippy, doc and the tests: one shared build
+features="--features demeter/mpi"
+
 step "cargo fmt --check"
 cargo fmt --all -- --check
 
 step "cargo clippy (warnings are errors)"
-cargo clippy --workspace --all-targets --locked -- -D warnings
+cargo clippy --workspace --all-targets --locked $features -- -D warnings
 
 step "demeter-fmu builds the engine without the CLI's dependencies"
 # the FMU is loaded by other tools: it must not compile clap, indicatif or plotters (feature `cli`)
@@ -23,7 +35,7 @@ if grep -E '\b(clap|indicatif|plotters)\b' <<<"$fmu_tree"; then
 fi
 
 step "cargo doc (warnings are errors)"
-RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --locked
+RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --locked $features
 
 step "Python environment for the FMU and topic-level tests (PyPI packages, in target/pyvenv)"
 # fmpy imports the FMUs; cyclonedds and iceoryx2 are the ROS 2 / shared-memory peers;
@@ -44,6 +56,6 @@ step "FMU library and packager (the fmpy tests load the cdylib, which cargo test
 cargo build --locked -p demeter-fmu
 
 step "cargo test (optimised test profile, one build shared by all test binaries)"
-cargo test --workspace --locked -- --test-threads=2
+cargo test --workspace --locked $features -- --test-threads=2
 
 step "all checks passed"

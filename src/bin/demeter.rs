@@ -227,7 +227,50 @@ impl<E: Into<CliError>> From<E> for Failure {
     }
 }
 
+/// Whether MPI was initialised (a start by `mpirun`, feature `mpi`).
+#[cfg(feature = "mpi")]
+static MPI_ON: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+
+/// Starts MPI when `mpirun` (Open MPI) or a PMI launcher (MPICH, Slurm) started this process;
+/// a plain start runs without it, so a one-rank run never needs an MPI runtime.
+#[cfg(feature = "mpi")]
+fn start_mpi() -> Option<mpi::environment::Universe> {
+    let launched = ["OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_RANK"]
+        .iter()
+        .any(|v| std::env::var_os(v).is_some());
+    let universe = if launched { mpi::initialize() } else { None };
+    let _ = MPI_ON.set(universe.is_some());
+    universe
+}
+
+/// This process's rank and the rank count (`(0, 1)` without MPI).
+fn rank_and_size() -> (usize, usize) {
+    #[cfg(feature = "mpi")]
+    if MPI_ON.get().copied().unwrap_or(false) {
+        use demeter::pipeline::Comm;
+        let c = demeter::pipeline::mpi_comm::MpiComm::world();
+        return (c.rank(), c.size());
+    }
+    (0, 1)
+}
+
+/// Splits the world over the MPI ranks when there are several (feature `mpi`).
+fn decompose(sim: &mut Simulation) -> Result<(), CliError> {
+    #[cfg(feature = "mpi")]
+    if MPI_ON.get().copied().unwrap_or(false) {
+        let comm = demeter::pipeline::mpi_comm::MpiComm::world();
+        return sim
+            .decompose(std::sync::Arc::new(comm))
+            .map_err(|e| CliError::Usage(e.to_string()));
+    }
+    let _ = sim;
+    Ok(())
+}
+
 fn main() -> ExitCode {
+    // MPI lives as long as the program (a run on one rank is today's program)
+    #[cfg(feature = "mpi")]
+    let _universe = start_mpi();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Run {
@@ -255,8 +298,11 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(Failure::Error(e)) => {
-            let msg = e.to_string().replace(['\n', '\r'], " ");
-            eprintln!("error: {msg}");
+            // every rank of a decomposed run fails alike; rank 0 says why
+            if rank_and_size().0 == 0 {
+                let msg = e.to_string().replace(['\n', '\r'], " ");
+                eprintln!("error: {msg}");
+            }
             ExitCode::from(2)
         }
         Err(Failure::Unstable) => ExitCode::from(3),
@@ -686,7 +732,17 @@ fn run(
         scene = scene.with_state(ck);
     }
     let (mut sim, info) = scene.build_with_info()?;
+    let (rank, ranks) = rank_and_size();
+    let quiet = quiet || rank != 0;
     announce(&scene, &sim, &info, quiet);
+    if ranks > 1 {
+        if resume.is_some() {
+            return Err(Failure::Error(CliError::Usage(
+                "--resume on several ranks is not built yet (resume on one rank)".into(),
+            )));
+        }
+        decompose(&mut sim)?;
+    }
     let say = |s: &str| {
         if !quiet {
             println!("{s}");
@@ -743,6 +799,23 @@ fn run(
     // (the state is the same), so fresh and resumed runs share one code path.
     let t_keep = sim.time();
     let csv_path = dir.join("energy.csv");
+    // on several ranks every rank computes the rows (their sums are collective) and rank 0
+    // writes them; VTK frames and checkpoints are one rank's so far
+    let csv_path = if rank == 0 {
+        csv_path
+    } else {
+        dir.join(format!(".energy.rank{rank}.csv"))
+    };
+    let (vtk_every, ckpt_every) = if ranks > 1 {
+        if rank == 0 && (vtk_every.is_some() || ckpt_every.is_some()) {
+            eprintln!(
+                "note: VTK frames and checkpoints are not written on {ranks} ranks yet (energy.csv is)"
+            );
+        }
+        (None, None)
+    } else {
+        (vtk_every, ckpt_every)
+    };
     let (mut csv, mut vtk) =
         open_outputs(resumed.is_some(), &csv_path, &dir, &sim, t_keep, vtk_every)?;
     say(&format!(
@@ -826,11 +899,22 @@ fn run(
     pb.finish_and_clear();
     csv.sync()?;
     let final_path = dir.join("final.ckpt");
-    write_checkpoint(&sim, scene.fingerprint, &final_path)?;
+    if ranks == 1 {
+        write_checkpoint(&sim, scene.fingerprint, &final_path)?;
+    }
     warn_shortfalls(&sim);
 
     if sim.bruising().is_on() {
         demeter::io::write_bruise_csv(&dir.join("bruise.csv"), &sim)?;
+    }
+    // collective sums: every rank takes part, rank 0 reports
+    let energies = (
+        sim.kinetic_energy(),
+        sim.elastic_energy(),
+        sim.potential_energy(),
+    );
+    if rank != 0 {
+        let _ = std::fs::remove_file(&csv_path);
     }
     if !quiet {
         summary(
@@ -838,6 +922,7 @@ fn run(
             (start, particle_steps),
             secs,
             (rows, frames),
+            energies,
             &final_path,
             &reason,
         );
@@ -846,6 +931,12 @@ fn run(
 }
 
 fn unstable(sim: &Simulation, scene: &Scene, dir: &Path, report: &InstabilityReport) -> Failure {
+    let (rank, ranks) = rank_and_size();
+    if ranks > 1 {
+        // every rank trips at once; each reports its own cause, no checkpoint yet
+        eprintln!("error: rank {rank}: {report}");
+        return Failure::Unstable;
+    }
     eprintln!("error: {report}");
     let path = dir.join("unstable-last-good.ckpt");
     match write_checkpoint(sim, scene.fingerprint, &path) {
@@ -861,12 +952,14 @@ fn unstable(sim: &Simulation, scene: &Scene, dir: &Path, report: &InstabilityRep
 }
 
 /// The report after a run: `(start, particle_steps)` are the step the run started at and the
-/// particles present at each step's start, summed; `(rows, frames)` the outputs written.
+/// particles present at each step's start, summed; `(rows, frames)` the outputs written;
+/// `(ke, ee, pe)` the kinetic, elastic and potential energies [J] at the end.
 fn summary(
     sim: &Simulation,
     (start, particle_steps): (u64, u64),
     secs: f64,
     (rows, frames): (usize, usize),
+    (ke, ee, pe): (f64, f64, f64),
     ckpt: &Path,
     reason: &demeter::pipeline::StopReason,
 ) {
@@ -878,11 +971,7 @@ fn summary(
     };
     let (pc, wc) = sim.contact_count();
     // `+ 0.0` prints −0 as 0
-    let (ke, ee, pe) = (
-        sim.kinetic_energy() + 0.0,
-        sim.elastic_energy() + 0.0,
-        sim.potential_energy() + 0.0,
-    );
+    let (ke, ee, pe) = (ke + 0.0, ee + 0.0, pe + 0.0);
     println!(
         "done: {steps} steps (now step {}, t = {:.6e} s) in {secs:.3} s wall, {ps:.3e} particle-steps/s",
         sim.steps(),

@@ -8,6 +8,8 @@ mod guard;
 mod handover;
 mod hooks;
 mod integrator;
+#[cfg(feature = "mpi")]
+pub mod mpi_comm;
 pub mod ranks;
 mod sim;
 mod stages;

@@ -126,7 +126,7 @@ pub enum CheckpointError {
 /// First bytes of every checkpoint (see [`crate::io::unframe`] for the envelope).
 const MAGIC: &[u8; 8] = b"DEMETERC";
 /// Format version of the state inside the envelope; bump it when [`WorldState`] changes shape.
-const FORMAT_VERSION: u32 = 5;
+const FORMAT_VERSION: u32 = 6;
 
 /// The state bytes of a checkpoint file, after its envelope (magic, version, length, CRC-32)
 /// has been checked: a damaged or foreign file is an error, never a state.
@@ -219,7 +219,11 @@ impl Simulation {
 
     /// Number of particles.
     pub fn particle_count(&self) -> usize {
-        dispatch!(self, w => w.len())
+        dispatch!(self, w => match &w.ranks {
+            // every rank's owned particles (collective)
+            Some(_) => w.summed_over_ranks(w.state.particles.owned() as f64) as usize,
+            None => w.len(),
+        })
     }
 
     /// (particle–particle, particle–wall) contacts of the last force evaluation.

@@ -1375,3 +1375,7 @@ fn export_writes_a_checkpoint_as_csv_and_vtk() {
     ]);
     assert_one_line_error(&o, &["bad.ckpt", "checkpoint"]);
 }
+
+/// `mpirun -np 2 demeter run` (feature `mpi`, Open MPI's `mpirun` on the PATH).
+#[cfg(feature = "mpi")]
+mod mpi;

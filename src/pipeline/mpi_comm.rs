@@ -1,0 +1,88 @@
+//! [`Comm`] over MPI (feature `mpi`: rsmpi over the system's Open MPI). The communicator is
+//! `MPI_COMM_WORLD`; the [`mpi::environment::Universe`] that initialised MPI must outlive every
+//! call (the CLI holds it for the whole run).
+
+use crate::pipeline::Comm;
+use mpi::Count;
+use mpi::datatype::{Partition, PartitionMut};
+use mpi::topology::SimpleCommunicator;
+use mpi::traits::{Communicator, CommunicatorCollectives, Equivalence};
+
+/// The ranks of `MPI_COMM_WORLD`.
+#[derive(Debug, Clone, Copy)]
+pub struct MpiComm {
+    rank: usize,
+    size: usize,
+}
+
+impl MpiComm {
+    /// The world communicator (MPI must be initialised).
+    pub fn world() -> MpiComm {
+        let w = SimpleCommunicator::world();
+        MpiComm {
+            rank: w.rank().max(0) as usize,
+            size: w.size().max(1) as usize,
+        }
+    }
+}
+
+/// Counts and displacements of `parts` for a varcount call.
+fn layout<T>(parts: &[Vec<T>]) -> (Vec<Count>, Vec<Count>) {
+    let counts: Vec<Count> = parts.iter().map(|p| p.len() as Count).collect();
+    let displs = displacements(&counts);
+    (counts, displs)
+}
+
+fn displacements(counts: &[Count]) -> Vec<Count> {
+    counts
+        .iter()
+        .scan(0, |acc, &c| {
+            let d = *acc;
+            *acc += c;
+            Some(d)
+        })
+        .collect()
+}
+
+/// `MPI_Alltoallv` of one vector per destination rank.
+fn all_to_all<T: Equivalence + Copy + Default>(send: Vec<Vec<T>>) -> Vec<Vec<T>> {
+    let w = SimpleCommunicator::world();
+    let (counts, displs) = layout(&send);
+    let mut rcounts = vec![0 as Count; counts.len()];
+    w.all_to_all_into(&counts[..], &mut rcounts[..]);
+    let rdispls = displacements(&rcounts);
+    let flat: Vec<T> = send.concat();
+    let total: usize = rcounts.iter().map(|&c| c as usize).sum();
+    let mut recv = vec![T::default(); total];
+    {
+        let sp = Partition::new(&flat[..], &counts[..], &displs[..]);
+        let mut rp = PartitionMut::new(&mut recv[..], &rcounts[..], &rdispls[..]);
+        w.all_to_all_varcount_into(&sp, &mut rp);
+    }
+    rcounts
+        .iter()
+        .zip(&rdispls)
+        .map(|(&c, &d)| recv[d as usize..(d + c) as usize].to_vec())
+        .collect()
+}
+
+impl Comm for MpiComm {
+    fn rank(&self) -> usize {
+        self.rank
+    }
+    fn size(&self) -> usize {
+        self.size
+    }
+    fn exchange_bytes(&self, send: Vec<Vec<u8>>) -> Vec<Vec<u8>> {
+        all_to_all(send)
+    }
+    fn exchange_floats(&self, send: Vec<Vec<f64>>) -> Vec<Vec<f64>> {
+        all_to_all(send)
+    }
+    fn all_gather(&self, values: &[f64]) -> Vec<f64> {
+        let w = SimpleCommunicator::world();
+        let mut out = vec![0.0; values.len() * self.size];
+        w.all_gather_into(values, &mut out[..]);
+        out
+    }
+}

@@ -1,0 +1,156 @@
+//! The decomposition under `mpirun` (issue 16): 2 ranks give the 1-rank `energy.csv` to
+//! round-off, repeat it byte for byte, and a scene the decomposition does not carry stops
+//! with one message and a non-zero exit on every rank.
+
+use super::{BIN, TempDir};
+use std::process::{Command, Output};
+
+/// 1500 spheres falling into a box (the scene of `tests/tests/ranks.rs`), 400 steps.
+const POUR: &str = r#"
+[simulation]
+dimension = 3
+duration = 0.008
+dt = 2.0e-5
+integrator = "velocity_verlet"
+gravity = [0.0, 0.0, -9.81]
+seed = 7
+[contact]
+normal = "hertz"
+tangential = "spring"
+damping = "restitution"
+[[materials]]
+name = "glass"
+youngs_modulus = 1.0e7
+poisson_ratio = 0.3
+density = 2500.0
+restitution = 0.5
+friction = 0.5
+[[particles]]
+kind = "random"
+material = "glass"
+count = 1500
+radius_range = [0.0008, 0.0012]
+min = [0.0, 0.0, 0.0]
+max = [0.03, 0.03, 0.03]
+velocity = [0.05, -0.02, -0.3]
+[[walls]]
+kind = "box"
+name = "box"
+material = "glass"
+min = [0.0, 0.0, 0.0]
+max = [0.03, 0.03, 0.05]
+"#;
+
+/// `mpirun -np <ranks> demeter <args>` (as root where CI runs as root; more ranks than
+/// cores allowed).
+fn mpirun(ranks: usize, args: &[&std::ffi::OsStr]) -> Output {
+    let mut c = Command::new("mpirun");
+    c.args(["--oversubscribe", "--allow-run-as-root", "-np"])
+        .arg(ranks.to_string())
+        .arg(BIN)
+        .args(args)
+        // Open MPI's root check, for the runtime it starts
+        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
+        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1");
+    c.output().expect("mpirun runs (Debian openmpi-bin)")
+}
+
+/// The numeric columns of `energy.csv` rows (time, kinetic, elastic, potential, total, then
+/// the wall forces; the contact counts and front columns are left out: they are per rank).
+fn energy_rows(dir: &std::path::Path) -> Vec<Vec<f64>> {
+    let text = std::fs::read_to_string(dir.join("energy.csv")).expect("energy.csv");
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
+    let keep: Vec<usize> = header
+        .iter()
+        .enumerate()
+        .filter(|(_, h)| h.contains("energy") || h.starts_with("time") || h.ends_with("_N"))
+        .map(|(k, _)| k)
+        .collect();
+    assert!(keep.len() >= 5, "columns of {header:?}");
+    lines
+        .map(|l| {
+            let v: Vec<&str> = l.split(',').collect();
+            keep.iter()
+                .map(|&k| v[k].parse().expect("a number"))
+                .collect()
+        })
+        .collect()
+}
+
+fn run_in(dir: &TempDir, ranks: usize, name: &str) -> std::path::PathBuf {
+    let scene = dir.write("pour.toml", POUR);
+    let out = dir.path().join(name);
+    let o = mpirun(
+        ranks,
+        &[
+            "run".as_ref(),
+            scene.as_os_str(),
+            "--out".as_ref(),
+            out.as_os_str(),
+            "--quiet".as_ref(),
+        ],
+    );
+    assert!(
+        o.status.success(),
+        "{ranks} ranks: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    out
+}
+
+#[test]
+fn two_mpi_ranks_write_the_one_rank_energy_series_to_round_off_and_repeat_it() {
+    let dir = TempDir::new("mpi-pour");
+    let one = energy_rows(&run_in(&dir, 1, "one"));
+    let two_dir = run_in(&dir, 2, "two");
+    let again_dir = run_in(&dir, 2, "again");
+    let csv = |d: &std::path::Path| std::fs::read(d.join("energy.csv")).expect("csv");
+    assert_eq!(
+        csv(&two_dir),
+        csv(&again_dir),
+        "2 ranks twice: the same bytes"
+    );
+    let two = energy_rows(&two_dir);
+    assert_eq!(one.len(), two.len(), "the same rows");
+    // the tolerance of tests/tests/ranks.rs: the sums differ in order only (1e-16 per step)
+    for (k, (a, b)) in one.iter().zip(&two).enumerate() {
+        for (c, (x, y)) in a.iter().zip(b).enumerate() {
+            let scale = one.iter().map(|r| r[c].abs()).fold(1e-30, f64::max);
+            assert!(
+                (x - y).abs() / scale < 1e-9,
+                "row {k} column {c}: {x} on 1 rank, {y} on 2"
+            );
+        }
+    }
+    assert!(
+        !two_dir.join(".energy.rank1.csv").exists(),
+        "rank 1 leaves nothing behind"
+    );
+}
+
+#[test]
+fn a_scene_the_ranks_cannot_split_stops_on_every_rank_with_one_message() {
+    let dir = TempDir::new("mpi-refuse");
+    // 1 particle cannot be split over 2 ranks
+    let one_grain = POUR.replace("count = 1500", "count = 1");
+    let scene = dir.write("one.toml", &one_grain);
+    let out = dir.path().join("out");
+    let o = mpirun(
+        2,
+        &[
+            "run".as_ref(),
+            scene.as_os_str(),
+            "--out".as_ref(),
+            out.as_os_str(),
+            "--quiet".as_ref(),
+        ],
+    );
+    assert!(!o.status.success(), "a non-zero exit");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(
+        err.matches("cannot split").count(),
+        1,
+        "one message (rank 0's): {err}"
+    );
+}
