@@ -156,20 +156,19 @@ impl Boxes {
         }
         let mid = r0 + (r1 - r0) / 2;
         // the axis of the points' largest extent (the first on a tie)
-        let mut axis = 0;
-        let mut widest = f64::NEG_INFINITY;
-        for k in 0..dim {
-            let (mut a, mut z) = (f64::INFINITY, f64::NEG_INFINITY);
-            for &i in idx.iter() {
-                let x = points[i as usize][k];
-                a = a.min(x);
-                z = z.max(x);
-            }
-            if z - a > widest {
-                widest = z - a;
-                axis = k;
-            }
-        }
+        let extent = |k: usize| {
+            let (a, z) = idx
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, z), &i| {
+                    let x = points[i as usize][k];
+                    (a.min(x), z.max(x))
+                });
+            z - a
+        };
+        let (axis, _) = (0..dim).fold((0, f64::NEG_INFINITY), |(best, widest), k| {
+            let e = extent(k);
+            if e > widest { (k, e) } else { (best, widest) }
+        });
         // the count below the cut matches the ranks below it; ties broken by index, so the
         // cut is the same on every rank
         let n = idx.len();

@@ -3,7 +3,7 @@
 //! ranks here are threads of the test process ([`LocalComm`]); `tests/cli/mpi.rs` runs the
 //! same decomposition under `mpirun` when the `mpi` feature is built.
 
-use demeter::pipeline::{Comm, LocalComm, ParticleFrame, Simulation};
+use demeter::pipeline::{Comm, LocalComm, ParticleFrame};
 use demeter_tests::build;
 use std::sync::Arc;
 
