@@ -4,6 +4,9 @@
 #   benches/peers.sh                      # 10^4, 10^5, 10^6 spheres; 1 thread / 1 rank; 3 rounds
 #   SIZES="10000 100000" THREADS="1 2" ROUNDS=5 benches/peers.sh
 #
+# At t > 1 Demeter runs twice: t threads in one process, and t MPI ranks of one thread each
+# (`mpirun -np t demeter bench`, the build with `--features mpi`), as the peers run t ranks.
+#
 # Needs the peers: `apt-get install -y liggghts lammps openmpi-bin` (Debian 12). The beds are
 # built once in target/peers/ (LIGGGHTS pours and settles 10^4 spheres, benches/liggghts/
 # settle.in, and tiles it 2 x 5 and 10 x 10; LAMMPS reads the same bed from the data file and
@@ -25,7 +28,7 @@ mkdir -p "$work"
 for tool in liggghts lmp; do
   command -v "$tool" >/dev/null || { echo "needs $tool: apt-get install -y liggghts lammps openmpi-bin" >&2; exit 2; }
 done
-cargo build --release --locked --quiet
+cargo build --release --locked --quiet --features mpi
 demeter=$root/target/release/demeter
 
 steps_for() { case $1 in 10000) echo 2000 ;; 100000) echo 500 ;; *) echo 100 ;; esac; }
@@ -63,24 +66,29 @@ for round in $(seq 1 "$ROUNDS"); do
     for t in $THREADS; do
       d=$("$demeter" bench --n "$n" --steps "$steps" --threads "$t" --cache "$work/demeter-bed.ckpt" 2>&1 \
         | awk '/^particle-steps\/s:/ {print $2}')
+      r=$d
+      if [ "$t" -gt 1 ]; then
+        r=$(mpi "$t" "$demeter" bench --n "$n" --steps "$steps" --threads 1 --cache "$work/demeter-bed.ckpt" 2>&1 \
+          | awk '/^particle-steps\/s:/ {print $2}')
+      fi
       (cd "$work" && mpi "$t" liggghts -in "$root/benches/liggghts/bench5.in" -var bed "$bed" \
         -var nsteps "$steps" -var warm "$warm" -log liggghts.log >/dev/null)
       l=$(loop_rate "$work/liggghts.log")
       (cd "$work" && mpi "$t" lmp -in "$root/benches/lammps/bench5.in" -var data bed10k.data \
         -var nx "$tx" -var ny "$ty" -var nsteps "$steps" -var warm "$warm" -log lammps.log >/dev/null)
       m=$(loop_rate "$work/lammps.log")
-      echo "$n $t $d $l $m" | tee -a "$results"
+      echo "$n $t $d $l $m $r" | tee -a "$results"
     done
   done
 done
 
 echo
-printf '%-9s %-8s %-12s %-12s %-12s %s\n' N threads Demeter LIGGGHTS LAMMPS "Demeter / better peer"
+printf '%-9s %-8s %-12s %-12s %-12s %-12s %s\n' N t "Demeter thr" "Demeter rks" LIGGGHTS LAMMPS "best Demeter / better peer"
 for n in $SIZES; do
   for t in $THREADS; do
     col() { awk -v n="$n" -v t="$t" -v c="$1" '$1 == n && $2 == t {print $c}' "$results" | median; }
-    d=$(col 3); l=$(col 4); m=$(col 5)
-    ratio=$(awk -v d="$d" -v l="$l" -v m="$m" 'BEGIN {b = (l > m) ? l : m; printf "%.2f", d / b}')
-    printf '%-9s %-8s %-12.3e %-12.3e %-12.3e %s\n' "$n" "$t" "$d" "$l" "$m" "$ratio"
+    d=$(col 3); l=$(col 4); m=$(col 5); r=$(col 6)
+    ratio=$(awk -v d="$d" -v r="$r" -v l="$l" -v m="$m" 'BEGIN {b = (l > m) ? l : m; e = (d > r) ? d : r; printf "%.2f", e / b}')
+    printf '%-9s %-8s %-12.3e %-12.3e %-12.3e %-12.3e %s\n' "$n" "$t" "$d" "$r" "$l" "$m" "$ratio"
   done
 done

@@ -30,6 +30,9 @@ pub struct BenchOptions {
     /// a checkpoint of a run of the timed scene to start from (`run_scene` only): a flowing
     /// scene is timed in its steady state rather than from its empty start
     pub resume: Option<PathBuf>,
+    /// the ranks to split the measured world over (`mpirun`; `None`: one rank); every rank
+    /// runs the benchmark, rank 0 reports
+    pub comm: Option<std::sync::Arc<dyn crate::pipeline::Comm>>,
 }
 
 /// Figures of one benchmark run.
@@ -64,6 +67,12 @@ pub struct BenchReport {
     pub settle_seconds: f64,
     /// threads of the parallel stages
     pub threads: usize,
+    /// MPI ranks the world was split over (1 without a decomposition)
+    pub ranks: usize,
+    /// what rank 0 sent and reduced per measured step (`None` on one rank): all-to-all
+    /// exchanges, their non-empty messages, their bytes, all-gather reductions and the floats
+    /// it contributed to them
+    pub traffic: Option<[f64; 5]>,
     /// each stage's share of the measured wall-clock time, in execution order (stages that
     /// took no time are left out)
     pub stages: Vec<(&'static str, f64)>,
@@ -88,9 +97,16 @@ impl std::fmt::Display for BenchReport {
         }
         writeln!(
             f,
-            "{} steps in {:.3} s, {} neighbour rebuilds, {} thread(s)",
-            self.steps, self.seconds, self.rebuilds, self.threads
+            "{} steps in {:.3} s, {} neighbour rebuilds, {} thread(s), {} rank(s)",
+            self.steps, self.seconds, self.rebuilds, self.threads, self.ranks
         )?;
+        if let Some([ex, msgs, bytes, gathers, floats]) = self.traffic {
+            writeln!(
+                f,
+                "traffic of rank 0 per step: {ex:.2} all-to-all ({msgs:.2} messages, {:.1} kB), {gathers:.2} all-gathers ({floats:.1} floats)",
+                bytes / 1e3
+            )?;
+        }
         writeln!(
             f,
             "particle-steps/s:        {:.3e} (median of 5 rounds; rounds {:.3e} … {:.3e})",
@@ -207,7 +223,8 @@ fn settled_bed(opts: &BenchOptions) -> Result<(Simulation, f64), BenchError> {
         }
     }
     let secs = t0.elapsed().as_secs_f64();
-    if let Some(path) = &opts.cache {
+    let root = opts.comm.as_ref().is_none_or(|c| c.rank() == 0);
+    if let Some(path) = opts.cache.as_ref().filter(|_| root) {
         if let Some(dir) = path.parent() {
             std::fs::create_dir_all(dir)?;
         }
@@ -312,16 +329,19 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport, BenchError> {
         }
         tile(&mut sim, tx, tiles / tx);
     }
-    let mut report = measure(&mut sim, opts.steps, opts.threads, "reference bed".into())?;
+    decompose(&mut sim, opts)?;
+    let mut report = measure(&mut sim, opts, "reference bed".into())?;
     let frame = sim.frame();
-    report.bed_height = Some(
-        frame
-            .position
-            .iter()
-            .zip(&frame.radius)
-            .map(|(p, r)| p[2] + r)
-            .fold(0.0, f64::max),
-    );
+    let top = frame
+        .position
+        .iter()
+        .zip(&frame.radius)
+        .map(|(p, r)| p[2] + r)
+        .fold(0.0, f64::max);
+    report.bed_height = Some(match &opts.comm {
+        Some(c) => crate::pipeline::ranks::max_over(&**c, top),
+        None => top,
+    });
     report.settle_seconds = settle_seconds;
     Ok(report)
 }
@@ -342,7 +362,18 @@ pub fn run_scene(path: &std::path::Path, opts: &BenchOptions) -> Result<BenchRep
             .map_err(|e| BenchError::Invalid(format!("{}: {e}", ck.display())))?;
         label = format!("{label} from step {} ({})", sim.steps(), ck.display());
     }
-    measure(&mut sim, opts.steps, opts.threads, label)
+    decompose(&mut sim, opts)?;
+    measure(&mut sim, opts, label)
+}
+
+/// Splits `sim` over `opts.comm`'s ranks (nothing without one).
+fn decompose(sim: &mut Simulation, opts: &BenchOptions) -> Result<(), BenchError> {
+    match &opts.comm {
+        Some(c) => sim
+            .decompose(c.clone())
+            .map_err(|e| BenchError::Invalid(e.to_string())),
+        None => Ok(()),
+    }
 }
 
 /// One timed round of [`measure`].
@@ -366,11 +397,17 @@ impl Round {
 /// machines are shared VMs, and single rounds scatter by ±10 %).
 fn measure(
     sim: &mut Simulation,
-    steps: u64,
-    threads: usize,
+    opts: &BenchOptions,
     label: String,
 ) -> Result<BenchReport, BenchError> {
-    let threads = threads.max(1);
+    let (steps, threads) = (opts.steps, opts.threads.max(1));
+    // on several ranks the rounds start together and end when the slowest rank is done
+    let barrier = || {
+        if let Some(c) = &opts.comm {
+            c.all_gather(&[0.0]);
+        }
+    };
+    let ranked = opts.comm.is_some();
     sim.set_threads(threads);
     let unstable = |e: crate::pipeline::StepError| BenchError::Unstable(e.to_string());
     sim.run_steps(200).map_err(unstable)?;
@@ -378,19 +415,37 @@ fn measure(
     let stages0 = sim.stage_seconds();
     let rounds = 5u64;
     let per = steps.div_ceil(rounds);
+    let traffic0 = sim.rank_traffic();
     let mut samples = Vec::new();
     for _ in 0..rounds {
         let e0 = sim.contact_evaluations();
         let mut particle_steps = 0u64;
+        barrier();
         let t0 = Instant::now();
-        for _ in 0..per {
-            particle_steps += sim.particle_count() as u64;
-            sim.step().map_err(unstable)?;
+        if ranked {
+            // the decomposed scenes keep their particles (flow is not decomposed): one
+            // collective count a round
+            particle_steps = sim.particle_count() as u64 * per;
+            for _ in 0..per {
+                sim.step().map_err(unstable)?;
+            }
+        } else {
+            for _ in 0..per {
+                particle_steps += sim.particle_count() as u64;
+                sim.step().map_err(unstable)?;
+            }
         }
+        barrier();
+        let seconds = t0.elapsed().as_secs_f64();
+        let evaluations = sim.contact_evaluations() - e0;
+        let evaluations = match &opts.comm {
+            Some(c) => crate::pipeline::ranks::sum_over(&**c, evaluations as f64) as u64,
+            None => evaluations,
+        };
         samples.push(Round {
-            seconds: t0.elapsed().as_secs_f64(),
+            seconds,
             particle_steps,
-            evaluations: sim.contact_evaluations() - e0,
+            evaluations,
         });
     }
     samples.sort_by(|a, b| a.rate().total_cmp(&b.rate()));
@@ -404,6 +459,14 @@ fn measure(
     let total: f64 = spent.iter().map(|(_, t)| t).sum();
     let n = sim.particle_count();
     let (pc, wc) = sim.contact_count();
+    // contacts of every rank (a pair across a cut is counted on both of its ranks)
+    let (pc, wc) = match &opts.comm {
+        Some(c) => {
+            let [a, b] = crate::pipeline::ranks::sums_over(&**c, [pc as f64, wc as f64]);
+            (a as u32, b as u32)
+        }
+        None => (pc, wc),
+    };
     let bytes = match &*sim {
         Simulation::Spatial(w) => state_bytes_per_particle(w),
         Simulation::Planar(w) => state_bytes_per_particle(w),
@@ -423,6 +486,17 @@ fn measure(
         bytes_per_particle: bytes,
         settle_seconds: 0.0,
         threads,
+        ranks: opts.comm.as_ref().map_or(1, |c| c.size()),
+        traffic: traffic0.zip(sim.rank_traffic()).map(|(a, b)| {
+            let steps = (per * rounds).max(1) as f64;
+            [
+                (b.exchanges - a.exchanges) as f64 / steps,
+                (b.exchange_messages - a.exchange_messages) as f64 / steps,
+                (b.exchanged_bytes - a.exchanged_bytes) as f64 / steps,
+                (b.gathers - a.gathers) as f64 / steps,
+                (b.gathered_floats - a.gathered_floats) as f64 / steps,
+            ]
+        }),
         stages: spent
             .into_iter()
             .filter(|(_, t)| *t > 0.0)

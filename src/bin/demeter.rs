@@ -254,17 +254,25 @@ fn rank_and_size() -> (usize, usize) {
     (0, 1)
 }
 
+/// The MPI ranks when there are several (feature `mpi`, started by `mpirun`).
+fn ranks_comm() -> Option<std::sync::Arc<dyn demeter::pipeline::Comm>> {
+    #[cfg(feature = "mpi")]
+    if rank_and_size().1 > 1 {
+        return Some(std::sync::Arc::new(
+            demeter::pipeline::mpi_comm::MpiComm::world(),
+        ));
+    }
+    None
+}
+
 /// Splits the world over the MPI ranks when there are several (feature `mpi`).
 fn decompose(sim: &mut Simulation) -> Result<(), CliError> {
-    #[cfg(feature = "mpi")]
-    if MPI_ON.get().copied().unwrap_or(false) {
-        let comm = demeter::pipeline::mpi_comm::MpiComm::world();
-        return sim
-            .decompose(std::sync::Arc::new(comm))
-            .map_err(|e| CliError::Usage(e.to_string()));
+    match ranks_comm() {
+        Some(comm) => sim
+            .decompose(comm)
+            .map_err(|e| CliError::Usage(e.to_string())),
+        None => Ok(()),
     }
-    let _ = sim;
-    Ok(())
 }
 
 fn main() -> ExitCode {
@@ -806,18 +814,20 @@ fn run(
     } else {
         dir.join(format!(".energy.rank{rank}.csv"))
     };
-    let (vtk_every, ckpt_every) = if ranks > 1 {
-        if rank == 0 && (vtk_every.is_some() || ckpt_every.is_some()) {
-            eprintln!(
-                "note: VTK frames and checkpoints are not written on {ranks} ranks yet (energy.csv is)"
-            );
+    let ckpt_every = if ranks > 1 {
+        if rank == 0 && ckpt_every.is_some() {
+            eprintln!("note: checkpoints are not written on {ranks} ranks yet");
         }
-        (None, None)
+        None
     } else {
-        (vtk_every, ckpt_every)
+        ckpt_every
     };
     let (mut csv, mut vtk) =
         open_outputs(resumed.is_some(), &csv_path, &dir, &sim, t_keep, vtk_every)?;
+    // each rank writes its piece of every frame, rank 0 the .pvtp joining them
+    if let Some(v) = vtk.as_mut() {
+        v.set_pieces(rank, ranks);
+    }
     say(&format!(
         "{total} steps to t = {:.6e} s; output in {} (csv every {csv_every} steps{}{})",
         total as f64 * dt,
@@ -1307,6 +1317,7 @@ fn bench(
         cache: None,
         threads,
         resume,
+        comm: ranks_comm(),
     };
     let report = if let Some(scene) = scene {
         demeter::bench::run_scene(&scene, &opts)?
@@ -1317,7 +1328,9 @@ fn bench(
         opts.cache = Some(cache);
         demeter::bench::run(&opts)?
     };
-    println!("{report}");
+    if rank_and_size().0 == 0 {
+        println!("{report}");
+    }
     Ok(())
 }
 

@@ -494,7 +494,11 @@ fn two_largest_displacements<S: Space>(
 
 /// Wraps every position [m] into the periodic box `[lo, lo + period)` on the periodic axes
 /// (`periods` [m], 0 on open axes).
-fn wrap_periodic<S: Space>(particles: &mut ParticleSet<S>, domain: &Domain<S>, periods: &[f64; 3]) {
+pub fn wrap_periodic<S: Space>(
+    particles: &mut ParticleSet<S>,
+    domain: &Domain<S>,
+    periods: &[f64; 3],
+) {
     for x in particles.position.iter_mut() {
         for (k, &lk) in periods.iter().enumerate().take(S::DIM) {
             if lk > 0.0 {

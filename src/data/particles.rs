@@ -191,6 +191,22 @@ impl<S: Space> ParticleSet<S> {
         out
     }
 
+    /// Takes the next stable id, as [`ParticleSet::push`] would (for a particle another
+    /// rank keeps).
+    pub fn take_id(&mut self) -> u64 {
+        self.next_id += 1;
+        self.next_id - 1
+    }
+
+    /// Appends a particle with the stable id `id` (taken with [`ParticleSet::take_id`] on
+    /// every rank alike) and returns its slot.
+    pub fn push_with_id(&mut self, p: ParticleDesc<S>, id: u64) -> usize {
+        let slot = self.push(p);
+        self.id[slot] = id;
+        self.next_id = self.next_id.max(id + 1);
+        slot
+    }
+
     /// Appends a particle and returns its slot.
     pub fn push(&mut self, p: ParticleDesc<S>) -> usize {
         let slot = self.len();
@@ -265,8 +281,16 @@ impl<S: Space> ParticleSet<S> {
         self.liquid.permute(order);
     }
 
-    /// Keeps the particles whose `keep` entry is true, in their order.
+    /// Keeps the particles whose `keep` entry is true, in their order (ghost rows stay
+    /// behind the owned ones).
     pub fn retain(&mut self, keep: &[bool]) {
+        let owned = self.owned();
+        let dropped_ghosts = keep
+            .iter()
+            .enumerate()
+            .filter(|&(i, &k)| i >= owned && !k)
+            .count();
+        self.ghosts -= dropped_ghosts.min(self.ghosts);
         fn apply<T: Copy>(col: &mut Vec<T>, keep: &[bool]) {
             let mut k = keep.iter();
             col.retain(|_| k.next().copied().unwrap_or(true));

@@ -128,6 +128,46 @@ pub fn frame_file_name(step: u64) -> String {
     format!("particles_{step:010}.vtp")
 }
 
+/// File name of rank `rank`'s piece of the frame after `step` steps in a decomposed run:
+/// `particles_<step>_r<rank>.vtp`.
+pub fn piece_file_name(step: u64, rank: usize) -> String {
+    format!("particles_{step:010}_r{rank}.vtp")
+}
+
+/// File name of the parallel frame that joins the pieces: `particles_<step>.pvtp`.
+pub fn parallel_file_name(step: u64) -> String {
+    format!("particles_{step:010}.pvtp")
+}
+
+/// Writes the parallel PolyData file (`.pvtp`) joining the `ranks` pieces of the frame after
+/// `step` steps (the arrays are those of [`write_vtp`]).
+fn write_pvtp(path: &Path, step: u64, ranks: usize) -> Result<(), OutputError> {
+    let mut s = String::from(
+        "<?xml version=\"1.0\"?>\n<VTKFile type=\"PPolyData\" version=\"0.1\" byte_order=\"LittleEndian\">\n  <PPolyData GhostLevel=\"0\">\n    <PPointData>\n",
+    );
+    for (ty, name, comps) in [
+        ("UInt64", "id", 1),
+        ("Float64", "radius", 1),
+        ("Float64", "velocity", 3),
+        ("Float64", "angular_velocity", 3),
+        ("Float64", "force", 3),
+        ("UInt16", "material", 1),
+    ] {
+        s.push_str(&format!(
+            "      <PDataArray type=\"{ty}\" Name=\"{name}\" NumberOfComponents=\"{comps}\"/>\n"
+        ));
+    }
+    s.push_str("    </PPointData>\n    <PPoints>\n      <PDataArray type=\"Float64\" NumberOfComponents=\"3\"/>\n    </PPoints>\n");
+    for rank in 0..ranks {
+        s.push_str(&format!(
+            "    <Piece Source=\"{}\"/>\n",
+            piece_file_name(step, rank)
+        ));
+    }
+    s.push_str("  </PPolyData>\n</VTKFile>\n");
+    super::replace_file(path, false, |w| w.write_all(s.as_bytes())).map_err(io_err(path))
+}
+
 /// Writes one VTK XML PolyData file (`.vtp`) of the particles in `frame` to `path`.
 pub fn write_vtp(path: &Path, frame: &ParticleFrame) -> Result<(), OutputError> {
     let n = frame.id.len();
@@ -179,6 +219,9 @@ pub struct VtkSeries {
     entries: Vec<(f64, String)>,
     /// true when the frames come with wall frames (`walls.pvd`)
     walls: bool,
+    /// `(rank, ranks)` of a decomposed run: each rank writes its particles as one piece and
+    /// rank 0 the `.pvtp` that joins them (and the walls and collections)
+    pieces: Option<(usize, usize)>,
 }
 
 impl VtkSeries {
@@ -189,7 +232,15 @@ impl VtkSeries {
             dir: dir.to_path_buf(),
             entries: Vec::new(),
             walls: false,
+            pieces: None,
         })
+    }
+
+    /// Writes the frames of rank `rank` of `ranks` as pieces (see [`piece_file_name`]); rank 0
+    /// joins them in a `.pvtp` per frame, which the collection lists, so ParaView opens the
+    /// ranks' particles as one data set.
+    pub fn set_pieces(&mut self, rank: usize, ranks: usize) {
+        self.pieces = (ranks > 1).then_some((rank, ranks));
     }
 
     /// Continues the series in `dir` after a resume at time `t` \[s\]: frames of an existing
@@ -248,6 +299,26 @@ impl VtkSeries {
     ) -> Result<PathBuf, OutputError> {
         let name = frame_file_name(step);
         let path = self.dir.join(&name);
+        if let Some((rank, ranks)) = self.pieces {
+            write_vtp(&self.dir.join(piece_file_name(step, rank)), frame)?;
+            if rank != 0 {
+                return Ok(self.dir.join(piece_file_name(step, rank)));
+            }
+            let name = parallel_file_name(step);
+            let path = self.dir.join(&name);
+            write_pvtp(&path, step, ranks)?;
+            if !walls.triangles.is_empty() {
+                write_walls_vtp(
+                    &self.dir.join(wall_file_name(&frame_file_name(step))),
+                    walls,
+                )?;
+                self.walls = true;
+            }
+            self.entries.retain(|(_, f)| *f != name);
+            self.entries.push((time, name));
+            self.write_pvd()?;
+            return Ok(path);
+        }
         write_vtp(&path, frame)?;
         if !walls.triangles.is_empty() {
             write_walls_vtp(&self.dir.join(wall_file_name(&name)), walls)?;

@@ -21,9 +21,10 @@ impl<S: Space> World<S> {
         let cfg = &self.flow;
         let p = &mut self.state.particles;
         let fs = &mut self.state.flow;
+        // each rank books its own particles (the ledgers are summed when reported)
         fs.initial = Tally {
-            count: p.len() as i64,
-            mass: p.mass.iter().sum(),
+            count: p.owned() as i64,
+            mass: p.mass[..p.owned()].iter().sum(),
         };
         fs.inserted = vec![Tally::default(); cfg.inserts.len()];
         fs.events = vec![0; cfg.inserts.len()];
@@ -46,6 +47,17 @@ impl<S: Space> World<S> {
         let mut gone: Vec<usize> = Vec::new();
         self.count_crossings(&mut gone);
         self.find_deleted(&mut gone);
+        // the kinetic energy leaving with them leaves the guard's budget (on every rank: the
+        // budget is global; a ghost leaves on its owner's rank, which books it)
+        let p = &self.state.particles;
+        let owned = p.owned();
+        let ke: f64 = gone
+            .iter()
+            .filter(|&&i| i < owned)
+            .map(|&i| p.kinetic_energy_of(i))
+            .sum();
+        let ke = self.summed_over_ranks(ke);
+        self.state.ledger.start_free -= ke;
         if !gone.is_empty() {
             self.remove_particles(&gone, n);
         }
@@ -53,7 +65,13 @@ impl<S: Space> World<S> {
         for k in 0..self.flow.inserts.len() {
             added += self.pour(k);
         }
-        if added > 0 {
+        if self.ranks.is_some() {
+            // every rank placed the same spheres and keeps those in its box as pending rows:
+            // a rebuild (on every rank alike) takes them in before the ghosts
+            if added > 0 {
+                self.rebuild_on_ranks();
+            }
+        } else if added > 0 {
             self.state.neighbors.append_rows(added);
             self.pipeline.min_radius = None;
         }
@@ -65,6 +83,8 @@ impl<S: Space> World<S> {
         let cfg = &self.flow;
         let n = self.state.particles.len();
         let p = &mut self.state.particles;
+        // ghosts cross (their copies move as their owners do) but are booked by their owners
+        let owned = p.owned();
         let fs = &mut self.state.flow;
         let Some(sides_of) = p.side.values_mut().filter(|_| !cfg.planes.is_empty()) else {
             return;
@@ -88,11 +108,15 @@ impl<S: Space> World<S> {
                     continue;
                 }
                 let forward = now & (1 << k) != 0;
-                fs.crossed[k].add(if forward { 1 } else { -1 }, p.mass[i]);
+                if i < owned {
+                    fs.crossed[k].add(if forward { 1 } else { -1 }, p.mass[i]);
+                }
                 // clump members stay (a clump leaves as a whole or not at all)
                 let member = p.body.get(i).and_then(ClumpMember::from_word).is_some();
                 if pl.remove && forward && gone.last() != Some(&i) && !member {
-                    fs.removed[k].add(1, p.mass[i]);
+                    if i < owned {
+                        fs.removed[k].add(1, p.mass[i]);
+                    }
                     gone.push(i);
                 }
             }
@@ -114,22 +138,24 @@ impl<S: Space> World<S> {
                 continue;
             }
             if let Some(k) = cfg.deletes.iter().position(|d| d.contains(p.position[i])) {
-                fs.deleted[k].add(1, p.mass[i]);
+                if i < p.owned() {
+                    fs.deleted[k].add(1, p.mass[i]);
+                }
                 gone.push(i);
             }
         }
     }
 
-    /// Removes the slots `gone` of the `n` particles, with their contacts and their kinetic
-    /// energy [J] from the guard's budget.
+    /// Removes the slots `gone` of the `n` particles, with their contacts (and, on several
+    /// ranks, from the ghost refresh lists).
     fn remove_particles(&mut self, gone: &[usize], n: usize) {
-        let p = &self.state.particles;
-        let ke: f64 = gone.iter().map(|&i| p.kinetic_energy_of(i)).sum();
         let mut keep = vec![true; n];
         for &i in gone {
             keep[i] = false;
         }
-        self.state.ledger.start_free -= ke;
+        if let Some(r) = &mut self.ranks {
+            r.drop_rows(&keep);
+        }
         // bridges of leaving particles give their liquid back first (it leaves with them)
         let st = &mut self.state;
         if let Some(liquid) = st.particles.liquid.values_mut() {
@@ -248,7 +274,13 @@ impl<S: Space> World<S> {
     fn blockers(&self, spec: &InsertSpec<S>, rmax: f64) -> Vec<(S::V, f64)> {
         let p = &self.state.particles;
         let mut blockers: Vec<(S::V, f64)> = Vec::new();
-        for i in 0..p.len() {
+        // on several ranks: every rank's own particles, gathered on every rank
+        let rows = if self.ranks.is_some() {
+            p.owned()
+        } else {
+            p.len()
+        };
+        for i in 0..rows {
             let x = p.position[i];
             let reach = p.radius[i] + rmax;
             let near = (0..S::DIM).all(|d| {
@@ -258,6 +290,21 @@ impl<S: Space> World<S> {
             if near {
                 blockers.push((x, p.radius[i]));
             }
+        }
+        if let Some(r) = &self.ranks {
+            let mine: Vec<f64> = blockers
+                .iter()
+                .flat_map(|&(x, rad)| {
+                    let v = S::to_3(x);
+                    [v.x, v.y, v.z, rad]
+                })
+                .collect();
+            let all = r.comm.exchange_floats(vec![mine; r.comm.size()]);
+            blockers = all
+                .iter()
+                .flat_map(|b| b.chunks_exact(4))
+                .map(|c| (S::from_3(nalgebra::Vector3::new(c[0], c[1], c[2])), c[3]))
+                .collect();
         }
         blockers
     }
@@ -269,7 +316,50 @@ impl<S: Space> World<S> {
         let cfg = &self.flow;
         let spec = &cfg.inserts[k];
         let mut ke = 0.0;
+        // on several ranks every rank books every sphere (the ids and the ledger of the
+        // source stay global) and keeps the ones in its box, as pending rows
+        let mut own = self
+            .ranks
+            .as_ref()
+            .map(|_| self.state.particles.clone_empty());
         for &(x, r, m, inertia) in placed {
+            if let (Some(rk), Some(pending)) = (&self.ranks, own.as_mut()) {
+                let v = S::to_3(x);
+                let mine = rk.boxes.owner([v.x, v.y, v.z]) == rk.comm.rank();
+                let p = &mut self.state.particles;
+                let desc = crate::data::ParticleDesc {
+                    position: x,
+                    velocity: spec.velocity,
+                    angular_velocity: S::A::zero(),
+                    radius: r,
+                    mass: m,
+                    inertia,
+                    material: crate::data::MaterialId(spec.material),
+                };
+                let id = p.take_id();
+                if mine {
+                    let slot = pending.push_with_id(desc, id);
+                    pending.force[slot] = g * m;
+                    if let Some(side) = pending.side.values_mut() {
+                        side[slot] = sides(&cfg.planes, x);
+                    }
+                    if let Some(liquid) = pending.liquid.values_mut()
+                        && self.state.neighbors.reach > 0.0
+                    {
+                        let a = self
+                            .materials
+                            .get(crate::data::MaterialId(spec.material))
+                            .map(|m| m.adhesion)
+                            .unwrap_or_default();
+                        if a.wet() {
+                            liquid[slot] = a.water_content * m / spec.density;
+                        }
+                    }
+                }
+                ke += 0.5 * m * spec.velocity.norm2();
+                self.state.flow.inserted[k].add(1, m);
+                continue;
+            }
             let p = &mut self.state.particles;
             let slot = p.push(crate::data::ParticleDesc {
                 position: x,
@@ -306,5 +396,8 @@ impl<S: Space> World<S> {
             self.state.flow.inserted[k].add(1, m);
         }
         self.state.ledger.start_free += ke;
+        if let (Some(rk), Some(pending)) = (self.ranks.as_mut(), own) {
+            rk.add_pending(pending, spec.velocity);
+        }
     }
 }

@@ -28,10 +28,26 @@
 //!   them in rank order, so every rank gets the same bits and a run repeats bit for bit for a
 //!   given rank count.
 //!
-//! Walls and meshes are on every rank (each rank's index holds every primitive). Scenes with
-//! features that need global state each step (the rapier machine, clumps, pouring and
-//! deletion, bruising) or periodic axes are refused on more than one rank
-//! ([`RanksError::Unsupported`]).
+//! - **Periodic axes**: positions are wrapped into the period before the owners are found, a
+//!   rank sends a ghost when any periodic image of the particle lies within the ghost width of
+//!   the receiver's box (the receiver may be the sender's neighbour across the periodic face),
+//!   and ghosts keep their owners' coordinates: pair distances take the minimum image as on one
+//!   rank (the period must exceed twice the list cutoff, as there).
+//!
+//! - **Flow**: measurement planes, outlets and deletion regions act on owned rows and ghosts
+//!   alike (a ghost leaves at the step its owner's particle does: they see the same position),
+//!   each rank books its own particles, and the ledgers are summed when reported.
+//!
+//! - **Pouring**: every rank gathers the particles near a source's region from all ranks,
+//!   places the same spheres with the same random stream (and gives them the same stable
+//!   ids), keeps those in its box and takes them in with a rebuild at once.
+//! - **The rapier machine** is on every rank: the walls' loads are summed over the ranks every
+//!   step, so every rank feeds rapier the same window wrench and steps it alike (rapier is
+//!   deterministic for identical inputs), and the bodies' poses agree bit for bit without a
+//!   broadcast.
+//!
+//! Walls and meshes are on every rank (each rank's index holds every primitive). Clumps and
+//! bruising are refused on more than one rank ([`RanksError::Unsupported`]).
 
 use crate::collision::{NEW_ORIGIN, RankRows};
 use crate::contact::ContactHistory;
@@ -230,6 +246,32 @@ impl Boxes {
         rank
     }
 
+    /// Distance [m] from the nearest periodic image of `x` [m] to the box of `rank` (0
+    /// inside; `periods` [m], 0 on open axes).
+    pub fn periodic_distance(&self, rank: usize, x: [f64; 3], periods: &[f64; 3]) -> f64 {
+        let shifts = |k: usize| -> &'static [f64] {
+            if periods[k] > 0.0 {
+                &[0.0, -1.0, 1.0]
+            } else {
+                &[0.0]
+            }
+        };
+        let mut best = f64::INFINITY;
+        for &a in shifts(0) {
+            for &b in shifts(1) {
+                for &c in shifts(2) {
+                    let y = [
+                        x[0] + a * periods[0],
+                        x[1] + b * periods[1],
+                        x[2] + c * periods[2],
+                    ];
+                    best = best.min(self.distance(rank, y));
+                }
+            }
+        }
+        best
+    }
+
     /// Distance [m] from `x` [m] to the box of `rank` (0 inside).
     pub fn distance(&self, rank: usize, x: [f64; 3]) -> f64 {
         let (lo, hi) = (self.lo[rank], self.hi[rank]);
@@ -239,6 +281,62 @@ impl Boxes {
             d2 += e * e;
         }
         d2.sqrt()
+    }
+}
+
+/// A communicator that counts what passes through it (calls and volumes, this rank's side),
+/// for the scaling model.
+#[derive(Debug)]
+struct Counted {
+    inner: Arc<dyn Comm>,
+    gathers: std::sync::atomic::AtomicU64,
+    gathered_floats: std::sync::atomic::AtomicU64,
+    exchanges: std::sync::atomic::AtomicU64,
+    exchange_messages: std::sync::atomic::AtomicU64,
+    exchanged_bytes: std::sync::atomic::AtomicU64,
+}
+
+impl Counted {
+    fn add(c: &std::sync::atomic::AtomicU64, n: u64) {
+        c.fetch_add(n, std::sync::atomic::Ordering::Relaxed);
+    }
+    fn get(c: &std::sync::atomic::AtomicU64) -> u64 {
+        c.load(std::sync::atomic::Ordering::Relaxed)
+    }
+    fn count_sends<T>(&self, send: &[Vec<T>]) {
+        Self::add(&self.exchanges, 1);
+        Self::add(
+            &self.exchange_messages,
+            send.iter().filter(|m| !m.is_empty()).count() as u64,
+        );
+        Self::add(
+            &self.exchanged_bytes,
+            send.iter()
+                .map(|m| (m.len() * std::mem::size_of::<T>()) as u64)
+                .sum(),
+        );
+    }
+}
+
+impl Comm for Counted {
+    fn rank(&self) -> usize {
+        self.inner.rank()
+    }
+    fn size(&self) -> usize {
+        self.inner.size()
+    }
+    fn exchange_bytes(&self, send: Vec<Vec<u8>>) -> Vec<Vec<u8>> {
+        self.count_sends(&send);
+        self.inner.exchange_bytes(send)
+    }
+    fn exchange_floats(&self, send: Vec<Vec<f64>>) -> Vec<Vec<f64>> {
+        self.count_sends(&send);
+        self.inner.exchange_floats(send)
+    }
+    fn all_gather(&self, values: &[f64]) -> Vec<f64> {
+        Self::add(&self.gathers, 1);
+        Self::add(&self.gathered_floats, values.len() as u64);
+        self.inner.all_gather(values)
     }
 }
 
@@ -257,14 +355,25 @@ pub struct Traffic {
     pub migration_bytes: u64,
     /// steps counted
     pub steps: u64,
+    /// all-gather reductions made (every collective sum, maximum and flag)
+    pub gathers: u64,
+    /// floats this rank contributed to them
+    pub gathered_floats: u64,
+    /// all-to-all exchanges (ghost refreshes and migrations)
+    pub exchanges: u64,
+    /// non-empty messages this rank sent in them
+    pub exchange_messages: u64,
+    /// bytes this rank sent in them
+    pub exchanged_bytes: u64,
 }
 
 /// The decomposition state of one rank: its communicator, the boxes, and whom it sends ghost
 /// copies to. Not part of the checkpointed state (a resumed run re-decomposes).
 #[derive(Clone, Debug)]
-pub struct Ranks {
-    /// the communicator
+pub struct Ranks<S: Space> {
+    /// the communicator (counting its traffic, see [`Ranks::traffic`])
     pub comm: Arc<dyn Comm>,
+    counted: Arc<Counted>,
     /// the boxes of space of every rank
     pub boxes: Boxes,
     /// re-cut the boxes at every this many rebuilds when imbalanced (0: never)
@@ -278,6 +387,9 @@ pub struct Ranks {
     /// message counts and volumes
     pub traffic: Traffic,
     rebuilds: u64,
+    /// poured particles in this rank's box, waiting for the rebuild that takes them in, and
+    /// their predicted velocities [m/s]
+    pending: Option<(ParticleSet<S>, Vec<S::V>)>,
 }
 
 /// Migrating particles and the ghosts sent at a rebuild, as one message to one rank.
@@ -300,15 +412,71 @@ fn pos3<S: Space>(x: S::V) -> [f64; 3] {
     [v.x, v.y, v.z]
 }
 
-impl Ranks {
+impl<S: Space> Ranks<S> {
+    /// Keeps poured particles of this rank's box (velocity `v` [m/s]) for the next rebuild.
+    pub(crate) fn add_pending(&mut self, p: ParticleSet<S>, v: S::V) {
+        let n = p.len();
+        match &mut self.pending {
+            Some((q, vs)) => {
+                let all: Vec<u32> = (0..n as u32).collect();
+                q.extend_rows(&p, &all);
+                vs.extend(std::iter::repeat_n(v, n));
+            }
+            None => self.pending = Some((p, vec![v; n])),
+        }
+    }
+
+    /// Follows a removal of rows (`keep[i]` false for a removed row): the refresh lists drop
+    /// the removed rows and renumber the others. The owner of a removed particle and the
+    /// holders of its ghosts remove it at the same step (they see the same position), so the
+    /// lists stay matched.
+    pub fn drop_rows(&mut self, keep: &[bool]) {
+        let mut new = Vec::with_capacity(keep.len());
+        let mut k = 0u32;
+        for &kept in keep {
+            new.push(if kept { k } else { u32::MAX });
+            k += u32::from(kept);
+        }
+        let remap = |rows: &mut Vec<u32>| {
+            rows.retain(|&i| new.get(i as usize).is_some_and(|&n| n != u32::MAX));
+            for i in rows.iter_mut() {
+                *i = new[*i as usize];
+            }
+        };
+        self.send_rows.iter_mut().for_each(remap);
+        self.recv_rows.iter_mut().for_each(remap);
+    }
+
+    /// What this rank sent and reduced so far.
+    pub fn traffic(&self) -> Traffic {
+        let mut t = self.traffic;
+        let c = &self.counted;
+        t.gathers = Counted::get(&c.gathers);
+        t.gathered_floats = Counted::get(&c.gathered_floats);
+        t.exchanges = Counted::get(&c.exchanges);
+        t.exchange_messages = Counted::get(&c.exchange_messages);
+        t.exchanged_bytes = Counted::get(&c.exchanged_bytes);
+        t
+    }
+
     /// The decomposition of `particles` over `comm`'s ranks (every rank passes the same
     /// particles: each then keeps its own with [`World::decompose`]).
     pub fn new<S: Space>(comm: Arc<dyn Comm>, particles: &ParticleSet<S>) -> Ranks {
+        let counted = Arc::new(Counted {
+            inner: comm,
+            gathers: Default::default(),
+            gathered_floats: Default::default(),
+            exchanges: Default::default(),
+            exchange_messages: Default::default(),
+            exchanged_bytes: Default::default(),
+        });
+        let comm: Arc<dyn Comm> = counted.clone();
         let pts: Vec<[f64; 3]> = particles.position.iter().map(|&x| pos3::<S>(x)).collect();
         let boxes = Boxes::bisect(&pts, S::DIM, comm.size());
         let size = comm.size();
         Ranks {
             comm,
+            counted,
             boxes,
             balance_every: 10,
             imbalance: 0.1,
@@ -316,6 +484,7 @@ impl Ranks {
             recv_rows: vec![Vec::new(); size],
             traffic: Traffic::default(),
             rebuilds: 0,
+            pending: None,
         }
     }
 }
@@ -336,20 +505,11 @@ impl<S: Space> World<S> {
             })
         };
         let st = &self.state;
-        if st.machine.is_some() {
-            return unsupported("rigid bodies (the rapier machine) are not decomposed yet");
-        }
         if !st.clumps.is_empty() {
             return unsupported("clumps are not decomposed yet");
         }
-        if !self.flow.is_empty() {
-            return unsupported("pouring, deletion and measurement planes are not decomposed yet");
-        }
         if self.bruising.is_on() {
             return unsupported("bruising is not decomposed yet");
-        }
-        if self.config.domain.any_periodic() {
-            return unsupported("periodic axes across ranks are not built yet");
         }
         if st.particles.len() < size {
             return Err(RanksError::TooManyRanks {
@@ -438,6 +598,15 @@ impl<S: Space> World<S> {
         };
         let (me, size) = (r.comm.rank(), r.comm.size());
         r.rebuilds += 1;
+        let periods = self.config.domain.periods();
+        if self.config.domain.any_periodic() {
+            // owners are found from the wrapped positions
+            crate::collision::wrap_periodic(
+                &mut self.state.particles,
+                &self.config.domain,
+                &periods,
+            );
+        }
         self.maybe_rebalance(&mut r);
         let p = &self.state.particles;
         let owned = p.owned();
@@ -476,13 +645,21 @@ impl<S: Space> World<S> {
             next.extend_rows(&pc.particles, &all);
             next_ev.extend_from_slice(&pc.vel_eval);
         }
+        // poured particles of this box
+        if let Some((poured, v)) = r.pending.take() {
+            let all: Vec<u32> = (0..poured.len() as u32).collect();
+            next.extend_rows(&poured, &all);
+            if predicted {
+                next_ev.extend_from_slice(&v);
+            }
+        }
         // 3. ghosts of the new owned rows for every other rank
         let new_owned = next.len();
         let mut ghost_send: Vec<Vec<u32>> = vec![Vec::new(); size];
         for i in 0..new_owned {
             let x = pos3::<S>(next.position[i]);
             for (q, rows) in ghost_send.iter_mut().enumerate() {
-                if q != me && r.boxes.distance(q, x) < width {
+                if q != me && r.boxes.periodic_distance(q, x, &periods) < width {
                     rows.push(i as u32);
                 }
             }
@@ -670,7 +847,7 @@ impl<S: Space> World<S> {
     /// the owned rows sent to each rank and the ghost rows filled from each, both by stable id.
     fn ghost_lists(
         &self,
-        r: &mut Ranks,
+        r: &mut Ranks<S>,
         sent: &[Vec<u32>],
         ghost_from: &[u32],
         order: &[u32],
@@ -706,7 +883,7 @@ impl<S: Space> World<S> {
 
     /// Re-cuts the boxes at every `balance_every`-th rebuild when the busiest rank holds more
     /// than `1 + imbalance` times the mean (every rank gathers every owned position).
-    fn maybe_rebalance(&self, r: &mut Ranks) {
+    fn maybe_rebalance(&self, r: &mut Ranks<S>) {
         if r.balance_every == 0 || r.rebuilds % r.balance_every != 0 {
             return;
         }

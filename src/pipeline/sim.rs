@@ -507,9 +507,17 @@ impl Simulation {
     pub fn plane_crossings(&self) -> Vec<(String, f64)> {
         fn get<S: Space>(w: &World<S>) -> Vec<(String, f64)> {
             let crossed = &w.state.flow.crossed;
-            (w.flow.planes.iter().enumerate())
+            let mut out: Vec<(String, f64)> = (w.flow.planes.iter().enumerate())
                 .map(|(k, s)| (s.name.clone(), crossed.get(k).map_or(0.0, |t| t.mass)))
-                .collect()
+                .collect();
+            if let Some(r) = &w.ranks {
+                let mine: Vec<f64> = out.iter().map(|(_, v)| *v).collect();
+                let all = r.comm.all_gather(&mine);
+                for (k, (_, v)) in out.iter_mut().enumerate() {
+                    *v = all.chunks_exact(mine.len().max(1)).map(|c| c[k]).sum();
+                }
+            }
+            out
         }
         dispatch!(self, w => get(w))
     }
@@ -524,14 +532,12 @@ impl Simulation {
                 return Vec::new();
             }
             let fs = &w.state.flow;
+            let p = &w.state.particles;
             let mut out = vec![
-                (
-                    "particles_in_model".to_string(),
-                    w.state.particles.len() as f64,
-                ),
+                ("particles_in_model".to_string(), p.owned() as f64),
                 (
                     "mass_in_model_kg".to_string(),
-                    w.state.particles.mass.iter().sum(),
+                    p.mass[..p.owned()].iter().sum(),
                 ),
             ];
             let tally =
@@ -550,6 +556,19 @@ impl Simulation {
                 let t = tally(&fs.crossed, k);
                 out.push((format!("{}_crossed_count", s.name), t.count as f64));
                 out.push((format!("{}_crossed_mass_kg", s.name), t.mass));
+            }
+            if let Some(r) = &w.ranks {
+                // the ledgers of deletion and planes are kept per rank (each books its own
+                // particles): sum them; every rank books every poured sphere (the sources'
+                // columns, after the first two, are global already)
+                let global = 2..2 + 2 * cfg.inserts.len();
+                let mine: Vec<f64> = out.iter().map(|(_, v)| *v).collect();
+                let all = r.comm.all_gather(&mine);
+                for (k, (_, v)) in out.iter_mut().enumerate() {
+                    if !global.contains(&k) {
+                        *v = all.chunks_exact(mine.len()).map(|c| c[k]).sum();
+                    }
+                }
             }
             for s in &cfg.regions {
                 let c = region_contents(w, &s.region);
@@ -576,16 +595,24 @@ impl Simulation {
     pub fn front_x(&self) -> (f64, f64) {
         fn get<S: Space>(w: &World<S>) -> (f64, f64) {
             let p = &w.state.particles;
-            if p.is_empty() {
-                return (f64::NAN, f64::NAN);
-            }
-            let xs = p.position.iter().map(|&x| S::get(&x, 0));
+            let xs = p.position[..p.owned()].iter().map(|&x| S::get(&x, 0));
             let (mut mx, mut sum) = (f64::NEG_INFINITY, 0.0);
             for x in xs {
                 mx = mx.max(x);
                 sum += x;
             }
-            (mx, sum / p.len() as f64)
+            let mut n = p.owned() as f64;
+            if let Some(r) = &w.ranks {
+                let all = r.comm.all_gather(&[mx, sum, n]);
+                (mx, sum, n) = (f64::NEG_INFINITY, 0.0, 0.0);
+                for c in all.chunks_exact(3) {
+                    (mx, sum, n) = (mx.max(c[0]), sum + c[1], n + c[2]);
+                }
+            }
+            if n == 0.0 {
+                return (f64::NAN, f64::NAN);
+            }
+            (mx, sum / n)
         }
         dispatch!(self, w => get(w))
     }
@@ -619,7 +646,7 @@ impl Simulation {
 
     /// The decomposition's traffic counts on this rank (`None` on one rank).
     pub fn rank_traffic(&self) -> Option<crate::pipeline::ranks::Traffic> {
-        dispatch!(self, w => w.ranks.as_ref().map(|r| r.traffic))
+        dispatch!(self, w => w.ranks.as_ref().map(|r| r.traffic()))
     }
 
     /// Sum over the ranks of this rank's `x` (in rank order; `x` on one rank). Collective.
@@ -826,10 +853,24 @@ fn region_contents<S: Space>(
             std::f64::consts::PI * r * r
         }
     };
-    region.contents(
+    let mut c = region.contents(
         S::DIM,
-        (0..p.len()).map(|i| (S::to_3(p.position[i]), p.mass[i], solid(p.radius[i]))),
-    )
+        (0..p.owned()).map(|i| (S::to_3(p.position[i]), p.mass[i], solid(p.radius[i]))),
+    );
+    if let Some(r) = &w.ranks {
+        // every rank's share (the fraction is linear in the solid volume)
+        let [count, mass, solid, fraction] = crate::pipeline::ranks::sums_over(
+            &*r.comm,
+            [c.count as f64, c.mass, c.solid, c.packing_fraction],
+        );
+        c = crate::features::RegionContents {
+            count: count as usize,
+            mass,
+            solid,
+            packing_fraction: fraction,
+        };
+    }
+    c
 }
 
 fn to3(v: nalgebra::Vector3<f64>) -> [f64; 3] {

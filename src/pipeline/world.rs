@@ -254,7 +254,7 @@ pub struct World<S: Space> {
     pub(crate) snapshot: crate::pipeline::LastGood,
     /// the domain decomposition when the world runs on several ranks (see
     /// [`crate::pipeline::ranks`]); `None` on one rank
-    pub ranks: Option<crate::pipeline::Ranks>,
+    pub ranks: Option<crate::pipeline::Ranks<S>>,
 }
 
 impl<S: Space> World<S> {

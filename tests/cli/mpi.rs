@@ -1,6 +1,6 @@
 //! The decomposition under `mpirun` (issue 16): 2 ranks give the 1-rank `energy.csv` to
-//! round-off, repeat it byte for byte, and a scene the decomposition does not carry stops
-//! with one message and a non-zero exit on every rank.
+//! round-off, repeat it byte for byte, write VTK frames as `.pvtp` pieces, and a scene the
+//! decomposition cannot split stops with one message and a non-zero exit on every rank.
 
 use super::{BIN, TempDir};
 use std::process::{Command, Output};
@@ -39,6 +39,8 @@ name = "box"
 material = "glass"
 min = [0.0, 0.0, 0.0]
 max = [0.03, 0.03, 0.05]
+[output]
+vtk_interval = 0.004
 "#;
 
 /// `mpirun -np <ranks> demeter <args>` (as root where CI runs as root; more ranks than
@@ -127,6 +129,34 @@ fn two_mpi_ranks_write_the_one_rank_energy_series_to_round_off_and_repeat_it() {
         !two_dir.join(".energy.rank1.csv").exists(),
         "rank 1 leaves nothing behind"
     );
+    // the VTK series lists parallel frames whose two pieces hold every particle once
+    let pvd = std::fs::read_to_string(two_dir.join("particles.pvd")).expect("particles.pvd");
+    let frames: Vec<&str> = pvd
+        .lines()
+        .filter_map(|l| l.split("file=\"").nth(1)?.split('"').next())
+        .collect();
+    assert!(!frames.is_empty(), "frames listed: {pvd}");
+    for f in &frames {
+        assert!(f.ends_with(".pvtp"), "a parallel frame: {f}");
+        let pvtp = std::fs::read_to_string(two_dir.join(f)).expect("the .pvtp");
+        let pieces: Vec<&str> = pvtp
+            .lines()
+            .filter_map(|l| l.split("Source=\"").nth(1)?.split('"').next())
+            .collect();
+        assert_eq!(pieces.len(), 2, "{f}: two pieces");
+        let points: usize = pieces
+            .iter()
+            .map(|p| {
+                let text = std::fs::read_to_string(two_dir.join(p)).expect("a piece");
+                text.split("NumberOfPoints=\"")
+                    .nth(1)
+                    .and_then(|t| t.split('"').next())
+                    .and_then(|n| n.parse::<usize>().ok())
+                    .expect("NumberOfPoints")
+            })
+            .sum();
+        assert_eq!(points, 1500, "{f}: every particle in one piece");
+    }
 }
 
 #[test]

@@ -166,6 +166,97 @@ fn two_ranks_give_the_one_rank_run_to_round_off_and_repeat_bit_for_bit() {
     );
 }
 
+/// The pour of [`POUR`] on a floor with a footprint periodic in x and y, thrown sideways so
+/// that grains leave through the periodic faces and meet across them.
+const PERIODIC_POUR: &str = r#"
+[simulation]
+dimension = 3
+duration = 1.0
+dt = 2.0e-5
+integrator = "velocity_verlet"
+gravity = [0.0, 0.0, -9.81]
+seed = 11
+skin = 0.0004
+[domain]
+min = [0.0, 0.0, -0.01]
+max = [0.03, 0.03, 0.1]
+periodic = ["x", "y"]
+[contact]
+normal = "hertz"
+tangential = "spring"
+damping = "restitution"
+[[materials]]
+name = "glass"
+youngs_modulus = 1.0e7
+poisson_ratio = 0.3
+density = 2500.0
+restitution = 0.5
+friction = 0.5
+[[particles]]
+kind = "random"
+material = "glass"
+count = 1500
+radius_range = [0.0008, 0.0012]
+min = [0.0, 0.0, 0.0]
+max = [0.03, 0.03, 0.03]
+velocity = [0.4, -0.3, -0.3]
+[[walls]]
+kind = "plane"
+name = "floor"
+material = "glass"
+point = [0.0, 0.0, 0.0]
+normal = [0.0, 0.0, 1.0]
+"#;
+
+/// Checks `two` against `one` step by step with the tolerance of
+/// [`two_ranks_give_the_one_rank_run_to_round_off_and_repeat_bit_for_bit`].
+fn assert_round_off(one: &[Sample], two: &[Sample], what: &str) {
+    let scale = one.iter().map(|s| s.floor.abs()).fold(1e-12, f64::max);
+    for (k, (a, b)) in one.iter().zip(two).enumerate() {
+        assert_eq!(a.count, b.count, "{what}: particle count at step {k}");
+        let ke = (a.kinetic - b.kinetic).abs() / a.kinetic.abs().max(1e-300);
+        assert!(ke < 1e-9, "{what}: kinetic energy at step {k} ({ke:e})");
+        let fl = (a.floor - b.floor).abs() / scale;
+        assert!(fl < 1e-9, "{what}: floor force at step {k} ({fl:e})");
+    }
+}
+
+#[test]
+fn periodic_axes_across_ranks_give_the_one_rank_run_to_round_off() {
+    let steps = 400;
+    let (one, f1) = run(PERIODIC_POUR, 1, steps);
+    let (two, f2) = run(PERIODIC_POUR, 2, steps);
+    assert_round_off(&one, &two, "periodic, 2 ranks");
+    // positions are wrapped at rebuilds: compare them modulo the period
+    let gap = f1
+        .position
+        .iter()
+        .zip(&f2.position)
+        .map(|(p, q)| {
+            (0..3)
+                .map(|k| {
+                    let mut d = (p[k] - q[k]).abs();
+                    if k < 2 {
+                        d = d.min((d - 0.03).abs());
+                    }
+                    d * d
+                })
+                .sum::<f64>()
+                .sqrt()
+        })
+        .fold(0.0, f64::max);
+    assert!(gap < 1e-12, "periodic positions differ by {gap:e} m");
+    let (three, _) = run(PERIODIC_POUR, 3, steps);
+    assert_round_off(&one, &three, "periodic, 3 ranks");
+}
+
+#[test]
+fn three_ranks_give_the_one_rank_run_to_round_off() {
+    let (one, _) = run(POUR, 1, 300);
+    let (three, _) = run(POUR, 3, 300);
+    assert_round_off(&one, &three, "3 ranks");
+}
+
 #[test]
 fn one_rank_through_the_decomposition_is_the_plain_run_bit_for_bit() {
     let (mut plain, _) = build(POUR, "pour");
@@ -284,4 +375,82 @@ fn a_sphere_rolling_across_the_rank_cut_keeps_its_wall_shear_history() {
             "sphere {k} moved {dx:.6e} m, rolling {want:.6e} m"
         );
     }
+}
+
+/// The hopper of `scenes/hopper.toml`: 600 grains discharge through a cone; an outlet plane
+/// below the orifice takes them out of the model.
+const HOPPER: &str = include_str!("../../scenes/hopper.toml");
+
+/// Runs the hopper on `ranks` ranks for `steps` steps; per step: particles in the model, the
+/// grains and mass taken out by the outlet [kg], and the kinetic energy [J].
+fn hopper_run(ranks: usize, steps: u64) -> Vec<(f64, f64, f64, f64)> {
+    let comms = LocalComm::group(ranks);
+    let handles: Vec<_> = comms
+        .into_iter()
+        .map(|comm| {
+            std::thread::spawn(move || {
+                let (mut sim, _) = build(HOPPER, "hopper");
+                sim.decompose(comm).expect("decomposes");
+                let mut out = Vec::new();
+                for _ in 0..steps {
+                    sim.step().expect("stable");
+                    let cols = sim.flow_columns();
+                    let col = |name: &str| {
+                        cols.iter()
+                            .find(|(n, _)| n == name)
+                            .map(|c| c.1)
+                            .unwrap_or_else(|| panic!("no column {name}"))
+                    };
+                    out.push((
+                        col("particles_in_model"),
+                        col("orifice_crossed_count"),
+                        col("orifice_crossed_mass_kg"),
+                        sim.kinetic_energy(),
+                    ));
+                }
+                out
+            })
+        })
+        .collect();
+    let mut all: Vec<_> = handles
+        .into_iter()
+        .map(|h| h.join().expect("rank"))
+        .collect();
+    all.swap_remove(0)
+}
+
+#[test]
+fn the_hopper_discharges_on_two_ranks_as_on_one_with_an_exact_ledger() {
+    // 0.4 s of discharge (2 500 steps at the automatic step of 1.594e-4 s)
+    let steps = 2500;
+    let one = hopper_run(1, steps);
+    let two = hopper_run(2, steps);
+    let grain = 4.0 / 3.0 * std::f64::consts::PI * 0.002f64.powi(3) * 2600.0;
+    let mut out = 0.0;
+    for (k, (a, b)) in one.iter().zip(&two).enumerate() {
+        assert_eq!(a.0, b.0, "particles in the model at step {k}");
+        assert_eq!(a.1, b.1, "grains out at step {k}");
+        // the ledger closes: in the model + out = the 600 of the start, in count and mass
+        assert_eq!(b.0 + b.1, 600.0, "ledger at step {k}");
+        assert!(
+            (b.2 - b.1 * grain).abs() < 1e-12 * 600.0 * grain,
+            "mass out at step {k}"
+        );
+        // the tolerance of the pour over the first 200 steps (later the dense flow amplifies
+        // the round-off, as any two orders of the sums would)
+        if k < 200 {
+            let ke = (a.3 - b.3).abs() / a.3.abs().max(1e-300);
+            assert!(
+                ke < 1e-9,
+                "kinetic energy at step {k}: {} vs {} ({ke:e})",
+                a.3,
+                b.3
+            );
+        }
+        out = b.1;
+    }
+    assert!(
+        out > 100.0,
+        "the hopper discharges ({out} grains out in 0.4 s)"
+    );
 }
