@@ -461,7 +461,14 @@ impl<S: Space> Ranks<S> {
 
     /// The decomposition of `particles` over `comm`'s ranks (every rank passes the same
     /// particles: each then keeps its own with [`World::decompose`]).
-    pub fn new<S: Space>(comm: Arc<dyn Comm>, particles: &ParticleSet<S>) -> Ranks {
+    pub fn new(comm: Arc<dyn Comm>, particles: &ParticleSet<S>) -> Ranks<S> {
+        let pts: Vec<[f64; 3]> = particles.position.iter().map(|&x| pos3::<S>(x)).collect();
+        Self::over_points(comm, &pts)
+    }
+
+    /// The decomposition of the points `pts` [m] (particles, and sample points of the regions
+    /// material will be poured into) over `comm`'s ranks.
+    pub fn over_points(comm: Arc<dyn Comm>, pts: &[[f64; 3]]) -> Ranks<S> {
         let counted = Arc::new(Counted {
             inner: comm,
             gathers: Default::default(),
@@ -471,8 +478,7 @@ impl<S: Space> Ranks<S> {
             exchanged_bytes: Default::default(),
         });
         let comm: Arc<dyn Comm> = counted.clone();
-        let pts: Vec<[f64; 3]> = particles.position.iter().map(|&x| pos3::<S>(x)).collect();
-        let boxes = Boxes::bisect(&pts, S::DIM, comm.size());
+        let boxes = Boxes::bisect(pts, S::DIM, comm.size());
         let size = comm.size();
         Ranks {
             comm,
@@ -511,13 +517,39 @@ impl<S: Space> World<S> {
         if self.bruising.is_on() {
             return unsupported("bruising is not decomposed yet");
         }
-        if st.particles.len() < size {
+        // the cuts follow the particles, and in a scene that starts (nearly) empty the
+        // regions its sources pour into (8³ sample points each); the re-balancing moves
+        // them where the material goes
+        let mut pts: Vec<[f64; 3]> = st
+            .particles
+            .position
+            .iter()
+            .map(|&x| pos3::<S>(x))
+            .collect();
+        if pts.len() < 64 * size {
+            for spec in &self.flow.inserts {
+                let (lo, hi) = (pos3::<S>(spec.min), pos3::<S>(spec.max));
+                let at = |k: usize, i: usize| lo[k] + (hi[k] - lo[k]) * (i as f64 + 0.5) / 8.0;
+                for a in 0..8 {
+                    for b in 0..8 {
+                        for c in 0..if S::DIM == 3 { 8 } else { 1 } {
+                            pts.push([
+                                at(0, a),
+                                at(1, b),
+                                if S::DIM == 3 { at(2, c) } else { 0.0 },
+                            ]);
+                        }
+                    }
+                }
+            }
+        }
+        if pts.len() < size {
             return Err(RanksError::TooManyRanks {
                 ranks: size,
                 particles: st.particles.len(),
             });
         }
-        let ranks = Ranks::new(comm, &st.particles);
+        let ranks = Ranks::over_points(comm, &pts);
         let me = ranks.comm.rank();
         let p = &self.state.particles;
         let keep: Vec<u32> = (0..p.len() as u32)

@@ -381,9 +381,9 @@ fn a_sphere_rolling_across_the_rank_cut_keeps_its_wall_shear_history() {
 /// below the orifice takes them out of the model.
 const HOPPER: &str = include_str!("../../scenes/hopper.toml");
 
-/// Runs the hopper on `ranks` ranks for `steps` steps; per step: particles in the model, the
+/// Runs the hopper on `ranks` ranks for `seconds` [s] of simulated time; per step: particles in the model, the
 /// grains and mass taken out by the outlet [kg], and the kinetic energy [J].
-fn hopper_run(ranks: usize, steps: u64) -> Vec<(f64, f64, f64, f64)> {
+fn hopper_run(ranks: usize, seconds: f64) -> Vec<(f64, f64, f64, f64)> {
     let comms = LocalComm::group(ranks);
     let handles: Vec<_> = comms
         .into_iter()
@@ -392,6 +392,7 @@ fn hopper_run(ranks: usize, steps: u64) -> Vec<(f64, f64, f64, f64)> {
                 let (mut sim, _) = build(HOPPER, "hopper");
                 sim.decompose(comm).expect("decomposes");
                 let mut out = Vec::new();
+                let steps = (seconds / sim.dt()).round() as u64;
                 for _ in 0..steps {
                     sim.step().expect("stable");
                     let cols = sim.flow_columns();
@@ -421,25 +422,23 @@ fn hopper_run(ranks: usize, steps: u64) -> Vec<(f64, f64, f64, f64)> {
 
 #[test]
 fn the_hopper_discharges_on_two_ranks_as_on_one_with_an_exact_ledger() {
-    // 0.4 s of discharge (2 500 steps at the automatic step of 1.594e-4 s)
-    let steps = 2500;
-    let one = hopper_run(1, steps);
-    let two = hopper_run(2, steps);
+    // 0.4 s: the bed settles, the discharge starts at ≈ 0.14 s
+    let one = hopper_run(1, 0.4);
+    let two = hopper_run(2, 0.4);
+    assert_eq!(one.len(), two.len());
     let grain = 4.0 / 3.0 * std::f64::consts::PI * 0.002f64.powi(3) * 2600.0;
-    let mut out = 0.0;
+    let mut out_in_round_off = 0.0;
     for (k, (a, b)) in one.iter().zip(&two).enumerate() {
-        assert_eq!(a.0, b.0, "particles in the model at step {k}");
-        assert_eq!(a.1, b.1, "grains out at step {k}");
-        // the ledger closes: in the model + out = the 600 of the start, in count and mass
+        // the ledger closes at every step: in the model + out = the 600 of the start, in
+        // count and in mass
         assert_eq!(b.0 + b.1, 600.0, "ledger at step {k}");
         assert!(
             (b.2 - b.1 * grain).abs() < 1e-12 * 600.0 * grain,
             "mass out at step {k}"
         );
-        // the tolerance of the pour over the first 200 steps (later the dense flow amplifies
-        // the round-off, as any two orders of the sums would)
+        let ke = (a.3 - b.3).abs() / a.3.abs().max(1e-300);
+        // the tolerance of the pour over the first 200 steps
         if k < 200 {
-            let ke = (a.3 - b.3).abs() / a.3.abs().max(1e-300);
             assert!(
                 ke < 1e-9,
                 "kinetic energy at step {k}: {} vs {} ({ke:e})",
@@ -447,10 +446,111 @@ fn the_hopper_discharges_on_two_ranks_as_on_one_with_an_exact_ledger() {
                 b.3
             );
         }
-        out = b.1;
+        // while the runs agree to round-off the same grains leave at the same steps; the
+        // discharge then amplifies the round-off (1e-13 at 0.14 s, 1e-9 at 0.15 s, 1e-3 at
+        // 0.17 s: a chaotic flow, as any two orders of the sums would show)
+        if ke < 1e-9 {
+            assert_eq!(a.0, b.0, "particles in the model at step {k}");
+            assert_eq!(a.1, b.1, "grains out at step {k}");
+            out_in_round_off = b.1;
+        }
     }
     assert!(
-        out > 100.0,
-        "the hopper discharges ({out} grains out in 0.4 s)"
+        out_in_round_off >= 1.0,
+        "grains leave while the runs agree to round-off ({out_in_round_off})"
+    );
+    // after 0.4 s the discharged mass agrees statistically (5 %: one realisation each)
+    let (a, b) = (one[one.len() - 1].1, two[two.len() - 1].1);
+    assert!(a > 100.0, "the hopper discharges ({a} grains out in 0.4 s)");
+    assert!(
+        (a - b).abs() / a < 0.05,
+        "grains out after 0.4 s: {a} on 1 rank, {b} on 2"
+    );
+}
+
+/// The conveyor transfer as shipped: pouring at 1 kg/s onto a rapier belt, a pulley, a
+/// chute; every rank steps the same rapier machine with the wall loads summed over the ranks.
+const CONVEYOR: &str = include_str!("../../scenes/conveyor_transfer.toml");
+
+/// One run of the conveyor on `ranks` ranks to 3 s: per coupling window the kinetic energy
+/// [J] and the bodies' force and torque columns [N, N·m]; and the mass through the transfer
+/// plane between 2 s and 3 s [kg].
+fn conveyor_run(ranks: usize) -> (Vec<(f64, Vec<f64>)>, f64) {
+    let comms = LocalComm::group(ranks);
+    let handles: Vec<_> = comms
+        .into_iter()
+        .map(|comm| {
+            std::thread::spawn(move || {
+                let (mut sim, _) = build(CONVEYOR, "conveyor_transfer.toml");
+                sim.decompose(comm).expect("decomposes");
+                let crossed = |sim: &demeter::pipeline::Simulation| {
+                    sim.plane_crossings()
+                        .iter()
+                        .find(|(n, _)| n == "transfer")
+                        .map(|c| c.1)
+                        .expect("transfer plane")
+                };
+                let window = 10;
+                let windows = (3.0 / (window as f64 * sim.dt())).round() as u64;
+                let mut series = Vec::new();
+                let mut m2 = 0.0;
+                for w in 0..windows {
+                    sim.run_steps(window).expect("stable");
+                    let wrench: Vec<f64> = sim
+                        .body_columns()
+                        .iter()
+                        .filter(|(n, _)| n.ends_with("_N") || n.ends_with("_Nm"))
+                        .map(|c| c.1)
+                        .collect();
+                    series.push((sim.kinetic_energy(), wrench));
+                    if w + 1 == windows * 2 / 3 {
+                        m2 = crossed(&sim);
+                    }
+                }
+                (series, crossed(&sim) - m2)
+            })
+        })
+        .collect();
+    let mut all: Vec<_> = handles
+        .into_iter()
+        .map(|h| h.join().expect("rank"))
+        .collect();
+    all.swap_remove(0)
+}
+
+#[test]
+fn the_conveyor_on_two_ranks_gives_the_one_rank_wrench_and_mass_flow() {
+    let (one, flow1) = conveyor_run(1);
+    let (two, flow2) = conveyor_run(2);
+    let scale = one
+        .iter()
+        .flat_map(|(_, w)| w.iter().map(|x| x.abs()))
+        .fold(1e-12, f64::max);
+    // the first 400 windows (0.2 s; material lands on the belt from window 200): the
+    // wrenches agree to round-off (measured: below 1e-13 of the largest wrench; the tumbling
+    // at the transfer then amplifies the round-off, 1e-9 at window 525, 1e-4 at 650)
+    let mut loaded = false;
+    for (k, (a, b)) in one.iter().zip(&two).enumerate().take(400) {
+        for (x, y) in a.1.iter().zip(&b.1) {
+            assert!(
+                (x - y).abs() / scale < 1e-11,
+                "window {k}: body wrench {x} on 1 rank, {y} on 2"
+            );
+            loaded |= x.abs() > 1e-3 * scale;
+        }
+    }
+    assert!(
+        loaded,
+        "material loads the bodies within the first 400 windows"
+    );
+    // steady state: the mass through the transfer between 2 s and 3 s, within 2 % of the
+    // feed (1 kg/s) on both and of each other
+    eprintln!("transfer mass flow 2–3 s: {flow1:.4} kg/s on 1 rank, {flow2:.4} kg/s on 2");
+    for f in [flow1, flow2] {
+        assert!((f - 1.0).abs() < 0.02, "transfer mass flow {f} kg/s");
+    }
+    assert!(
+        (flow1 - flow2).abs() < 0.02,
+        "1 rank {flow1} kg/s, 2 ranks {flow2} kg/s"
     );
 }
