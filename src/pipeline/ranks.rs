@@ -229,6 +229,20 @@ impl Boxes {
         self.lo.len()
     }
 
+    /// Clips the boxes to the period `[lo, lo + L)` on the periodic axes (`span[k] = Some((lo,
+    /// L))`): an outer box reaches to infinity only on an open axis, so that a periodic image
+    /// lands in the box it belongs to and not in an outer box's unbounded half.
+    pub fn clip_to_period(&mut self, span: &[Option<(f64, f64)>; 3]) {
+        for (lo, hi) in self.lo.iter_mut().zip(self.hi.iter_mut()) {
+            for (k, s) in span.iter().enumerate() {
+                if let Some((a, l)) = *s {
+                    lo[k] = lo[k].max(a);
+                    hi[k] = hi[k].min(a + l);
+                }
+            }
+        }
+    }
+
     /// The rank whose box holds `x` [m] (a point on a cut belongs to the box above it).
     pub fn owner(&self, x: [f64; 3]) -> usize {
         let mut c = if self.cuts.is_empty() { None } else { Some(0) };
@@ -390,6 +404,8 @@ pub struct Ranks<S: Space> {
     /// poured particles in this rank's box, waiting for the rebuild that takes them in, and
     /// their predicted velocities [m/s]
     pending: Option<(ParticleSet<S>, Vec<S::V>)>,
+    /// lower end and length [m] of each periodic axis (the boxes are clipped to it)
+    span: [Option<(f64, f64)>; 3],
 }
 
 /// Migrating particles and the ghosts sent at a rebuild, as one message to one rank.
@@ -491,6 +507,7 @@ impl<S: Space> Ranks<S> {
             traffic: Traffic::default(),
             rebuilds: 0,
             pending: None,
+            span: [None; 3],
         }
     }
 }
@@ -549,7 +566,14 @@ impl<S: Space> World<S> {
                 particles: st.particles.len(),
             });
         }
-        let ranks = Ranks::over_points(comm, &pts);
+        let mut ranks = Ranks::over_points(comm, &pts);
+        let periods = self.config.domain.periods();
+        for (k, s) in ranks.span.iter_mut().enumerate().take(S::DIM) {
+            if periods[k] > 0.0 {
+                *s = Some((S::get(&self.config.domain.lo, k), periods[k]));
+            }
+        }
+        ranks.boxes.clip_to_period(&ranks.span);
         let me = ranks.comm.rank();
         let p = &self.state.particles;
         let keep: Vec<u32> = (0..p.len() as u32)
@@ -943,6 +967,7 @@ impl<S: Space> World<S> {
             .map(|c| [c[0], c[1], c[2]])
             .collect();
         r.boxes = Boxes::bisect(&pts, S::DIM, r.comm.size());
+        r.boxes.clip_to_period(&r.span);
     }
 }
 

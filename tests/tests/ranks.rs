@@ -250,6 +250,17 @@ fn periodic_axes_across_ranks_give_the_one_rank_run_to_round_off() {
     assert_round_off(&one, &three, "periodic, 3 ranks");
 }
 
+/// The reference bed of `demeter bench` (10⁴ spheres poured into a 40 mm × 40 mm footprint
+/// periodic in x and y).
+const BED: &str = include_str!("../../scenes/reference_bed.toml");
+
+#[test]
+fn the_reference_bed_on_two_ranks_is_the_one_rank_bed_to_round_off() {
+    let (one, _) = run(BED, 1, 200);
+    let (two, _) = run(BED, 2, 200);
+    assert_round_off(&one, &two, "reference bed, 2 ranks");
+}
+
 #[test]
 fn three_ranks_give_the_one_rank_run_to_round_off() {
     let (one, _) = run(POUR, 1, 300);
