@@ -744,11 +744,8 @@ fn run(
     let quiet = quiet || rank != 0;
     announce(&scene, &sim, &info, quiet);
     if ranks > 1 {
-        if resume.is_some() {
-            return Err(Failure::Error(CliError::Usage(
-                "--resume on several ranks is not built yet (resume on one rank)".into(),
-            )));
-        }
+        // a resume below replaces each rank's part (its piece of a checkpoint of this rank
+        // count, or the joined state split anew)
         decompose(&mut sim)?;
     }
     let say = |s: &str| {
@@ -772,7 +769,10 @@ fn run(
     }
     std::fs::create_dir_all(&dir).map_err(io_err(&dir))?;
     let stop = scene.stop_rule(&sim)?;
-    remove_stale_temporaries(&dir);
+    // the files of the folder are rank 0's to tidy
+    if rank == 0 {
+        remove_stale_temporaries(&dir);
+    }
     let keep_last = scene.file.output.keep_last.map(|k| k as usize);
 
     let resumed = match resume.as_deref() {
@@ -792,7 +792,9 @@ fn run(
         }
         None => None,
     };
-    discard_checkpoints_after(&dir, sim.steps(), resumed.as_deref())?;
+    if rank == 0 {
+        discard_checkpoints_after(&dir, sim.steps(), resumed.as_deref())?;
+    }
     if let Some(ck) = &resumed {
         say(&format!(
             "resumed from {} at step {} (t = {:.6e} s)",
@@ -813,14 +815,6 @@ fn run(
         csv_path
     } else {
         dir.join(format!(".energy.rank{rank}.csv"))
-    };
-    let ckpt_every = if ranks > 1 {
-        if rank == 0 && ckpt_every.is_some() {
-            eprintln!("note: checkpoints are not written on {ranks} ranks yet");
-        }
-        None
-    } else {
-        ckpt_every
     };
     let (mut csv, mut vtk) =
         open_outputs(resumed.is_some(), &csv_path, &dir, &sim, t_keep, vtk_every)?;
@@ -866,7 +860,9 @@ fn run(
             let p = dir.join(format!("checkpoint_{s:010}.ckpt"));
             write_checkpoint(sim, scene.fingerprint, &p)?;
             if let Some(keep) = keep_last {
-                prune_checkpoints(&dir, keep)?;
+                if rank == 0 {
+                    prune_checkpoints(&dir, keep)?;
+                }
             }
         }
         Ok(())
@@ -909,9 +905,8 @@ fn run(
     pb.finish_and_clear();
     csv.sync()?;
     let final_path = dir.join("final.ckpt");
-    if ranks == 1 {
-        write_checkpoint(&sim, scene.fingerprint, &final_path)?;
-    }
+    // collective on several ranks: rank 0 writes every rank's piece
+    write_checkpoint(&sim, scene.fingerprint, &final_path)?;
     warn_shortfalls(&sim);
 
     if sim.bruising().is_on() {
@@ -943,13 +938,15 @@ fn run(
 fn unstable(sim: &Simulation, scene: &Scene, dir: &Path, report: &InstabilityReport) -> Failure {
     let (rank, ranks) = rank_and_size();
     if ranks > 1 {
-        // every rank trips at once; each reports its own cause, no checkpoint yet
+        // every rank trips at once and reports its own cause
         eprintln!("error: rank {rank}: {report}");
-        return Failure::Unstable;
+    } else {
+        eprintln!("error: {report}");
     }
-    eprintln!("error: {report}");
     let path = dir.join("unstable-last-good.ckpt");
+    // collective on several ranks (each kept its last good piece)
     match write_checkpoint(sim, scene.fingerprint, &path) {
+        Ok(()) if rank != 0 => {}
         Ok(()) => eprintln!(
             "note: last good state (step {}, t = {:.6e} s) written to {}",
             report.restored_step,

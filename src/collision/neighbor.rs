@@ -408,6 +408,22 @@ pub struct RankRows<S: Space> {
     pub wall_history: ContactHistory<S>,
 }
 
+impl<S: Space> RankRows<S> {
+    /// Adds the arrived histories of `other` (entries this one has win).
+    pub fn absorb(&mut self, other: RankRows<S>) {
+        let base = self.history.len();
+        for (key, e) in other.pairs {
+            self.pairs.entry(key).or_insert(base + e);
+        }
+        self.history.append(&other.history);
+        let base = self.wall_history.len();
+        for (key, e) in other.walls {
+            self.walls.entry(key).or_insert(base + e);
+        }
+        self.wall_history.append(&other.wall_history);
+    }
+}
+
 /// [`RankRows::origin`] of a row the rank did not hold.
 pub const NEW_ORIGIN: u32 = u32::MAX;
 

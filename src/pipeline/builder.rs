@@ -160,6 +160,7 @@ impl<S: Space> WorldBuilder<S> {
             bruising: self.bruising,
             snapshot: crate::pipeline::LastGood::default(),
             ranks: None,
+            carry: None,
         };
         crate::features::prepare(&mut world);
         world

@@ -51,9 +51,14 @@ fn all_to_all<T: Equivalence + Copy + Default>(send: Vec<Vec<T>>) -> Vec<Vec<T>>
     let mut rcounts = vec![0 as Count; counts.len()];
     w.all_to_all_into(&counts[..], &mut rcounts[..]);
     let rdispls = displacements(&rcounts);
-    let flat: Vec<T> = send.concat();
+    // never an empty buffer: an empty Vec<u8> points at address 1, which Open MPI reads as
+    // MPI_IN_PLACE (the counts still say what is sent)
+    let mut flat: Vec<T> = send.concat();
+    if flat.is_empty() {
+        flat.push(T::default());
+    }
     let total: usize = rcounts.iter().map(|&c| c as usize).sum();
-    let mut recv = vec![T::default(); total];
+    let mut recv = vec![T::default(); total.max(1)];
     {
         let sp = Partition::new(&flat[..], &counts[..], &displs[..]);
         let mut rp = PartitionMut::new(&mut recv[..], &rcounts[..], &rdispls[..]);
@@ -80,6 +85,9 @@ impl Comm for MpiComm {
         all_to_all(send)
     }
     fn all_gather(&self, values: &[f64]) -> Vec<f64> {
+        if values.is_empty() {
+            return Vec::new();
+        }
         let w = SimpleCommunicator::world();
         let mut out = vec![0.0; values.len() * self.size];
         w.all_gather_into(values, &mut out[..]);

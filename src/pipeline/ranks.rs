@@ -408,6 +408,29 @@ pub struct Ranks<S: Space> {
     span: [Option<(f64, f64)>; 3],
 }
 
+/// What a rank's checkpoint piece holds beside its state: its decomposition, so that a resume
+/// on the same rank count continues bit for bit.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct RankPiece {
+    boxes: Boxes,
+    send_rows: Vec<Vec<u32>>,
+    recv_rows: Vec<Vec<u32>>,
+    rebuilds: u64,
+    span: [Option<(f64, f64)>; 3],
+    balance_every: u64,
+    imbalance: f64,
+}
+
+/// How a checkpoint is written on this rank (see [`World::checkpoint_pieces`]).
+pub enum PieceRole {
+    /// one rank: the state is the whole checkpoint
+    Single,
+    /// rank 0 of several: it writes every rank's piece
+    Root(Vec<Vec<u8>>),
+    /// another rank: its piece went to rank 0
+    Other,
+}
+
 /// Migrating particles and the ghosts sent at a rebuild, as one message to one rank.
 #[derive(Serialize, Deserialize)]
 #[serde(bound = "")]
@@ -429,6 +452,11 @@ fn pos3<S: Space>(x: S::V) -> [f64; 3] {
 }
 
 impl<S: Space> Ranks<S> {
+    /// The communicator this decomposition was made over (without the traffic counter).
+    pub fn comm_inner(&self) -> Arc<dyn Comm> {
+        self.counted.inner.clone()
+    }
+
     /// Keeps poured particles of this rank's box (velocity `v` [m/s]) for the next rebuild.
     pub(crate) fn add_pending(&mut self, p: ParticleSet<S>, v: S::V) {
         let n = p.len();
@@ -513,6 +541,72 @@ impl<S: Space> Ranks<S> {
 }
 
 impl<S: Space> World<S> {
+    /// Every rank's checkpoint piece (its state with ghosts and list, and its decomposition),
+    /// gathered on rank 0. Collective on several ranks.
+    pub fn checkpoint_pieces(&self) -> PieceRole {
+        let Some(r) = &self.ranks else {
+            return PieceRole::Single;
+        };
+        let piece = RankPiece {
+            boxes: r.boxes.clone(),
+            send_rows: r.send_rows.clone(),
+            recv_rows: r.recv_rows.clone(),
+            rebuilds: r.rebuilds,
+            span: r.span,
+            balance_every: r.balance_every,
+            imbalance: r.imbalance,
+        };
+        let bytes = postcard::to_stdvec(&(&self.state, &piece)).unwrap_or_default();
+        let mut send = vec![Vec::new(); r.comm.size()];
+        send[0] = bytes;
+        let got = r.comm.exchange_bytes(send);
+        if r.comm.rank() == 0 {
+            PieceRole::Root(got)
+        } else {
+            PieceRole::Other
+        }
+    }
+
+    /// Continues from the checkpoint pieces `pieces` (one per rank of the run that wrote
+    /// them): on the same rank count each rank takes its own piece and the run goes on bit for
+    /// bit; otherwise (one rank, or another count) the pieces are joined into one state whose
+    /// contact histories the next rebuild takes by the particles' stable ids, and a
+    /// decomposed world is split anew.
+    pub(crate) fn resume_from_pieces(&mut self, pieces: &[Vec<u8>]) -> Result<(), String> {
+        let decode = |b: &Vec<u8>| {
+            postcard::from_bytes::<(crate::pipeline::WorldState<S>, RankPiece)>(b)
+                .map_err(|e| format!("a rank's piece of the checkpoint: {e}"))
+        };
+        if let Some(r) = &mut self.ranks
+            && r.comm.size() == pieces.len()
+        {
+            let (state, piece) = decode(&pieces[r.comm.rank()])?;
+            state.validate(self.materials.len())?;
+            r.boxes = piece.boxes;
+            r.send_rows = piece.send_rows;
+            r.recv_rows = piece.recv_rows;
+            r.rebuilds = piece.rebuilds;
+            r.span = piece.span;
+            r.balance_every = piece.balance_every;
+            r.imbalance = piece.imbalance;
+            self.set_state(state);
+            return Ok(());
+        }
+        let mut parts = Vec::with_capacity(pieces.len());
+        for b in pieces {
+            let (state, _) = decode(b)?;
+            state.validate(self.materials.len())?;
+            parts.push(state);
+        }
+        let (state, carry) = join_pieces(parts).ok_or("a checkpoint without pieces")?;
+        self.set_state(state);
+        self.carry = Some(carry);
+        if let Some(r) = self.ranks.take() {
+            self.decompose(r.comm_inner()).map_err(|e| e.to_string())?;
+        }
+        Ok(())
+    }
+
     /// Splits this world over `comm`'s ranks: every rank builds the same world from the scene
     /// and keeps the particles in its box. Refuses scenes whose features the decomposition
     /// does not carry yet. On one rank nothing changes (the run is today's, bit for bit).
@@ -752,7 +846,11 @@ impl<S: Space> World<S> {
         }
         next.set_ghosts(next.len() - new_owned);
         // 4. where each new row was in the list being replaced, and the arrived histories
-        let rows = self.rank_rows(&next, &arrived);
+        // (and those of a resume from another rank count)
+        let mut rows = self.rank_rows(&next, &arrived);
+        if let Some(c) = self.carry.take() {
+            rows.absorb(c);
+        }
         self.state.particles = next;
         self.pipeline.vel_eval = next_ev;
         let st = &mut self.state;
@@ -969,6 +1067,101 @@ impl<S: Space> World<S> {
         r.boxes = Boxes::bisect(&pts, S::DIM, r.comm.size());
         r.boxes.clip_to_period(&r.span);
     }
+}
+
+/// The pieces of a decomposed run's checkpoint joined into one state (see [`join_pieces`];
+/// its neighbour list is empty).
+pub fn joined_state<S: Space>(
+    pieces: &[Vec<u8>],
+) -> Result<crate::pipeline::WorldState<S>, String> {
+    let mut parts = Vec::with_capacity(pieces.len());
+    for b in pieces {
+        let (state, _) = postcard::from_bytes::<(crate::pipeline::WorldState<S>, RankPiece)>(b)
+            .map_err(|e| format!("a rank's piece of the checkpoint: {e}"))?;
+        parts.push(state);
+    }
+    join_pieces(parts)
+        .map(|(s, _)| s)
+        .ok_or_else(|| "a checkpoint without pieces".to_string())
+}
+
+/// One state from the ranks' checkpoint states: their owned particles in rank order, the
+/// per-rank flow tallies and contact counts summed, the rest (time, ledger, sources, machine)
+/// from rank 0's; its neighbour list is empty and the returned [`RankRows`] hold every
+/// contact history by the particles' stable ids (a pair across a cut from the lower rank).
+fn join_pieces<S: Space>(
+    parts: Vec<crate::pipeline::WorldState<S>>,
+) -> Option<(crate::pipeline::WorldState<S>, RankRows<S>)> {
+    let mut it = parts.into_iter();
+    let mut first = it.next()?;
+    let layout = first.neighbors.history.layout();
+    let mut carry = RankRows {
+        origin: Vec::new(),
+        pairs: HashMap::new(),
+        history: ContactHistory::new(layout),
+        walls: HashMap::new(),
+        wall_history: ContactHistory::new(layout),
+    };
+    let collect = |st: &crate::pipeline::WorldState<S>, carry: &mut RankRows<S>| {
+        let (p, l) = (&st.particles, &st.neighbors);
+        if !l.valid {
+            return;
+        }
+        let mut pair_src = Vec::new();
+        for i in 0..l.offsets.len().saturating_sub(1) {
+            for k in l.offsets[i] as usize..l.offsets[i + 1] as usize {
+                let key = (p.id[i], p.id[l.partner[k] as usize]);
+                if !carry.pairs.contains_key(&key) && !carry.pairs.contains_key(&(key.1, key.0)) {
+                    carry
+                        .pairs
+                        .insert(key, carry.history.len() + pair_src.len());
+                    pair_src.push(k);
+                }
+            }
+        }
+        carry.history.append(&l.history.select(&pair_src));
+        let mut wall_src = Vec::new();
+        for (k, &(i, prim)) in l.wall_pairs.iter().enumerate() {
+            let key = (p.id[i as usize], prim);
+            if let std::collections::hash_map::Entry::Vacant(e) = carry.walls.entry(key) {
+                e.insert(carry.wall_history.len() + wall_src.len());
+                wall_src.push(k);
+            }
+        }
+        carry.wall_history.append(&l.wall_history.select(&wall_src));
+    };
+    collect(&first, &mut carry);
+    let owned: Vec<u32> = (0..first.particles.owned() as u32).collect();
+    let mut particles = first.particles.gather(&owned);
+    let sum = |x: &mut crate::features::Tally, y: &crate::features::Tally| {
+        x.count += y.count;
+        x.mass += y.mass;
+    };
+    let add = |a: &mut Vec<crate::features::Tally>, b: &[crate::features::Tally]| {
+        for (x, y) in a.iter_mut().zip(b) {
+            sum(x, y);
+        }
+    };
+    for st in it {
+        collect(&st, &mut carry);
+        let rows: Vec<u32> = (0..st.particles.owned() as u32).collect();
+        particles.extend_rows(&st.particles, &rows);
+        let (f, g) = (&mut first.flow, &st.flow);
+        sum(&mut f.initial, &g.initial);
+        add(&mut f.deleted, &g.deleted);
+        add(&mut f.crossed, &g.crossed);
+        add(&mut f.removed, &g.removed);
+        first.last_contacts.0 += st.last_contacts.0;
+        first.last_contacts.1 += st.last_contacts.1;
+    }
+    carry.origin = vec![NEW_ORIGIN; particles.len()];
+    first.particles = particles;
+    let mut list = crate::collision::NeighborList::new(first.neighbors.skin);
+    list.reach = first.neighbors.reach;
+    list.builds = first.neighbors.builds;
+    list.set_history_layout(layout);
+    first.neighbors = list;
+    Some((first, carry))
 }
 
 /// Largest value over the ranks.

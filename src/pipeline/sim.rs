@@ -145,6 +145,9 @@ struct Checkpoint<S: Space> {
     dim: usize,
     fingerprint: u64,
     state: WorldState<S>,
+    /// a decomposed run's pieces, one per rank (its state and decomposition; empty for a run
+    /// on one rank, whose `state` is the whole checkpoint)
+    pieces: Vec<Vec<u8>>,
 }
 
 /// [`Checkpoint`] borrowing the state, for writing without a copy of the world (the same
@@ -155,6 +158,7 @@ struct CheckpointRef<'a, S: Space> {
     dim: usize,
     fingerprint: u64,
     state: &'a WorldState<S>,
+    pieces: &'a [Vec<u8>],
 }
 
 impl Simulation {
@@ -701,6 +705,16 @@ impl Simulation {
         out: &mut impl Write,
         fingerprint: u64,
     ) -> Result<(), CheckpointError> {
+        self.save_checkpoint_with(out, fingerprint, &[])
+    }
+
+    /// [`Simulation::save_checkpoint`] with a decomposed run's `pieces`.
+    fn save_checkpoint_with(
+        &self,
+        out: &mut impl Write,
+        fingerprint: u64,
+        pieces: &[Vec<u8>],
+    ) -> Result<(), CheckpointError> {
         // streamed through the checksummed envelope: no copy of the state and no buffer of
         // the whole checkpoint
         let mut framed = FramedWriter::new(&mut *out, MAGIC, FORMAT_VERSION)?;
@@ -708,6 +722,7 @@ impl Simulation {
             dim: self.dim(),
             fingerprint,
             state: &w.state,
+            pieces,
         }, &mut framed))
         .map_err(|e| CheckpointError::Format(e.to_string()))?;
         framed.finish()?;
@@ -722,7 +737,28 @@ impl Simulation {
         path: &Path,
         fingerprint: u64,
     ) -> Result<(), CheckpointError> {
-        crate::io::write_atomic(path, |w| self.save_checkpoint(w, fingerprint))
+        use crate::pipeline::ranks::PieceRole;
+        // on several ranks (collective): rank 0 writes every rank's piece and tells the others
+        // whether it could
+        let role = dispatch!(self, w => w.checkpoint_pieces());
+        let result = match &role {
+            PieceRole::Single => {
+                return crate::io::write_atomic(path, |w| self.save_checkpoint(w, fingerprint));
+            }
+            PieceRole::Root(pieces) => {
+                crate::io::write_atomic(path, |w| self.save_checkpoint_with(w, fingerprint, pieces))
+            }
+            PieceRole::Other => Ok(()),
+        };
+        let ok = dispatch!(self, w => w.summed_over_ranks(if result.is_ok() { 0.0 } else { 1.0 }));
+        match result {
+            Err(e) => Err(e),
+            Ok(()) if ok > 0.0 => Err(CheckpointError::Format(format!(
+                "rank 0 could not write the checkpoint {}",
+                path.display()
+            ))),
+            Ok(()) => Ok(()),
+        }
     }
 
     /// Loads a checkpoint file written by [`Simulation::save_checkpoint_file`] for the same
@@ -798,7 +834,18 @@ impl Simulation {
                     "the checkpoint has another number of walls than the scene".into(),
                 ));
             }
+            if !c.pieces.is_empty() {
+                // written by a decomposed run
+                return w
+                    .resume_from_pieces(&c.pieces)
+                    .map_err(CheckpointError::Format);
+            }
             w.set_state(c.state);
+            if let Some(r) = w.ranks.take() {
+                // a one-rank checkpoint on several ranks: split it
+                w.decompose(r.comm_inner())
+                    .map_err(|e| CheckpointError::Format(e.to_string()))?;
+            }
             Ok(())
         }
         dispatch!(self, w => load(w, payload))
@@ -829,13 +876,23 @@ pub fn read_checkpoint_state_bytes(bytes: &[u8]) -> Result<CheckpointState, Chec
     let ((dim, _), _) = postcard::take_from_bytes::<(usize, u64)>(payload)
         .map_err(|e| CheckpointError::Format(e.to_string()))?;
     let format = |e: postcard::Error| CheckpointError::Format(e.to_string());
+    // a decomposed run's checkpoint: its pieces joined into one state
+    fn whole<S: Space>(c: Checkpoint<S>) -> Result<WorldState<S>, CheckpointError> {
+        if c.pieces.is_empty() {
+            Ok(c.state)
+        } else {
+            crate::pipeline::ranks::joined_state(&c.pieces).map_err(CheckpointError::Format)
+        }
+    }
     match dim {
         2 => postcard::from_bytes::<Checkpoint<Planar>>(payload)
-            .map(|c| CheckpointState::Planar(Box::new(c.state)))
-            .map_err(format),
+            .map_err(format)
+            .and_then(whole)
+            .map(|s| CheckpointState::Planar(Box::new(s))),
         3 => postcard::from_bytes::<Checkpoint<Spatial>>(payload)
-            .map(|c| CheckpointState::Spatial(Box::new(c.state)))
-            .map_err(format),
+            .map_err(format)
+            .and_then(whole)
+            .map(|s| CheckpointState::Spatial(Box::new(s))),
         d => Err(CheckpointError::Format(format!("dimension {d}"))),
     }
 }

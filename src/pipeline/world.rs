@@ -5,7 +5,7 @@
 //! [`DemPipeline`] that holds only scratch and stage timings. [`World::step`] advances one time
 //! step through the stages of [`Stage`], in that order.
 
-use crate::collision::{Domain, GridScratch, NeighborList, rebuild};
+use crate::collision::{Domain, GridScratch, NeighborList};
 use crate::contact::{
     AdhesionLaw, ContactModel, Law, LawVisitor, MaterialPairTable, NormalLaw, NormalVisitor,
     RollingLaw, TangentialLaw,
@@ -255,6 +255,9 @@ pub struct World<S: Space> {
     /// the domain decomposition when the world runs on several ranks (see
     /// [`crate::pipeline::ranks`]); `None` on one rank
     pub ranks: Option<crate::pipeline::Ranks<S>>,
+    /// contact histories by stable ids for the next rebuild (a resume from another rank
+    /// count's checkpoint, see [`crate::pipeline::ranks`])
+    pub(crate) carry: Option<crate::collision::RankRows<S>>,
 }
 
 impl<S: Space> World<S> {
@@ -525,8 +528,13 @@ impl<S: Space> World<S> {
             self.rebuild_on_ranks();
             return;
         }
+        let mut carry = self.carry.take();
+        if let Some(c) = &mut carry {
+            // a joined state: no row was in the (empty) list being replaced
+            c.origin = vec![crate::collision::NEW_ORIGIN; self.state.particles.len()];
+        }
         let st = &mut self.state;
-        rebuild(
+        crate::collision::rebuild_on_rank(
             &mut st.particles,
             &st.walls,
             &self.config.domain,
@@ -534,6 +542,7 @@ impl<S: Space> World<S> {
             &mut self.pipeline.grid,
             self.config.sort_particles,
             self.config.threads,
+            carry.as_ref(),
         );
         // the predicted velocities follow the particles' new order
         let order = self.pipeline.grid.last_order();

@@ -184,3 +184,50 @@ fn a_scene_the_ranks_cannot_split_stops_on_every_rank_with_one_message() {
         "one message (rank 0's): {err}"
     );
 }
+
+#[test]
+fn a_two_rank_run_resumed_in_place_on_two_ranks_writes_the_uninterrupted_run_bit_for_bit() {
+    let dir = TempDir::new("mpi-resume");
+    let text = POUR.replace(
+        "vtk_interval = 0.004",
+        "vtk_interval = 0.004\ncheckpoint_interval = 0.004",
+    );
+    let scene = dir.write("pour.toml", &text);
+    let out = dir.path().join("out");
+    let args = |resume: Option<&std::path::Path>| {
+        let mut a: Vec<std::ffi::OsString> = vec![
+            "run".into(),
+            scene.clone().into(),
+            "--out".into(),
+            out.clone().into(),
+            "--quiet".into(),
+        ];
+        if let Some(r) = resume {
+            a.push("--resume".into());
+            a.push(r.into());
+        }
+        a
+    };
+    let run = |resume: Option<&std::path::Path>| {
+        let a = args(resume);
+        let refs: Vec<&std::ffi::OsStr> = a.iter().map(|s| s.as_os_str()).collect();
+        let o = mpirun(2, &refs);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    };
+    run(None);
+    let half = out.join("checkpoint_0000000200.ckpt");
+    assert!(half.exists(), "the half-way checkpoint of the 2-rank run");
+    let csv = std::fs::read(out.join("energy.csv")).expect("csv");
+    let fin = std::fs::read(out.join("final.ckpt")).expect("final checkpoint");
+    run(Some(&half));
+    assert_eq!(
+        std::fs::read(out.join("energy.csv")).expect("csv again"),
+        csv,
+        "energy.csv after the resume equals the uninterrupted run's"
+    );
+    assert_eq!(
+        std::fs::read(out.join("final.ckpt")).expect("final again"),
+        fin,
+        "and the final checkpoint too"
+    );
+}

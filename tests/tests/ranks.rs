@@ -565,3 +565,64 @@ fn the_conveyor_on_two_ranks_gives_the_one_rank_wrench_and_mass_flow() {
         "1 rank {flow1} kg/s, 2 ranks {flow2} kg/s"
     );
 }
+
+/// Runs `text` on `ranks` ranks: `before` steps, then (when `save`) a checkpoint to `path`
+/// (collective), or else (when not `save`) a resume from `path` right after the build; then
+/// `after` steps, sampled every step. Returns rank 0's samples of the last part.
+fn checkpoint_run(
+    text: &str,
+    ranks: usize,
+    path: &std::path::Path,
+    save: bool,
+    (before, after): (u64, u64),
+) -> Vec<Sample> {
+    let comms = LocalComm::group(ranks);
+    let handles: Vec<_> = comms
+        .into_iter()
+        .map(|comm| {
+            let (text, path) = (text.to_string(), path.to_path_buf());
+            std::thread::spawn(move || {
+                let (mut sim, _) = build(&text, "pour");
+                sim.decompose(comm).expect("decomposes");
+                if save {
+                    sim.run_steps(before).expect("stable");
+                    sim.save_checkpoint_file(&path, 7)
+                        .expect("checkpoint written");
+                } else {
+                    sim.load_checkpoint_file(&path, 7).expect("checkpoint read");
+                }
+                let mut samples = Vec::new();
+                for _ in 0..after {
+                    sim.step().expect("stable");
+                    samples.push(Sample {
+                        count: sim.summed_over_ranks(sim.owned_count() as f64),
+                        kinetic: sim.kinetic_energy(),
+                        floor: sim.wall_forces()[0].1[2],
+                    });
+                }
+                samples
+            })
+        })
+        .collect();
+    let mut out: Vec<Vec<Sample>> = handles
+        .into_iter()
+        .map(|h| h.join().expect("rank"))
+        .collect();
+    out.swap_remove(0)
+}
+
+#[test]
+fn a_checkpoint_of_two_ranks_resumes_bit_for_bit_on_two_and_to_round_off_on_one_or_three() {
+    let path = std::env::temp_dir().join(format!("demeter-ranks-{}.ckpt", std::process::id()));
+    let straight = checkpoint_run(POUR, 2, &path, true, (200, 200));
+    let same = checkpoint_run(POUR, 2, &path, false, (0, 200));
+    assert_eq!(
+        straight, same,
+        "2 ranks → 2 ranks: the run goes on bit for bit"
+    );
+    let one = checkpoint_run(POUR, 1, &path, false, (0, 200));
+    assert_round_off(&straight, &one, "2 ranks → 1 rank");
+    let three = checkpoint_run(POUR, 3, &path, false, (0, 200));
+    assert_round_off(&straight, &three, "2 ranks → 3 ranks");
+    let _ = std::fs::remove_file(&path);
+}
