@@ -754,161 +754,55 @@ fn run(
         }
     };
     let dt = info.dt;
-    let Intervals {
-        total,
-        vtk_every,
-        csv_every,
-        ckpt_every,
-    } = Intervals::of(&scene, dt)?;
-    let dir = out.unwrap_or_else(|| scene.output_dir());
-    if dir.exists() && !dir.is_dir() {
-        return Err(Failure::Error(CliError::Usage(format!(
-            "output folder {}: exists and is not a folder (choose another with --out)",
-            dir.display()
-        ))));
-    }
-    std::fs::create_dir_all(&dir).map_err(io_err(&dir))?;
+    let iv = Intervals::of(&scene, dt)?;
+    let dir = output_folder(&scene, out)?;
     let stop = scene.stop_rule(&sim)?;
-    // the files of the folder are rank 0's to tidy
-    if rank == 0 {
-        remove_stale_temporaries(&dir);
-    }
-    let keep_last = scene.file.output.keep_last.map(|k| k as usize);
-
-    let resumed = match resume.as_deref() {
-        Some(p) if p == Path::new("latest") => {
-            let found = resume_latest(&mut sim, &scene, &dir)?;
-            if found.is_none() {
-                say(&format!(
-                    "no checkpoint of this scene in {}: starting from the beginning",
-                    dir.display()
-                ));
-            }
-            found
-        }
-        Some(ck) => {
-            resume_from(&mut sim, &scene, ck)?;
-            Some(ck.to_path_buf())
-        }
-        None => None,
-    };
-    if rank == 0 {
-        discard_checkpoints_after(&dir, sim.steps(), resumed.as_deref())?;
-    }
-    if let Some(ck) = &resumed {
-        say(&format!(
-            "resumed from {} at step {} (t = {:.6e} s)",
-            ck.display(),
-            sim.steps(),
-            sim.time()
-        ));
-    }
+    let resumed = resume_run(&mut sim, &scene, &dir, resume.as_deref(), &say)?;
     initialise(&mut sim);
-    let start = sim.steps();
-    // Outputs strictly before the start are kept on resume; the start step is written again
-    // (the state is the same), so fresh and resumed runs share one code path.
-    let t_keep = sim.time();
-    let csv_path = dir.join("energy.csv");
-    // on several ranks every rank computes the rows (their sums are collective) and rank 0
-    // writes them; VTK frames and checkpoints are one rank's so far
-    let csv_path = if rank == 0 {
-        csv_path
-    } else {
-        dir.join(format!(".energy.rank{rank}.csv"))
-    };
-    let (mut csv, mut vtk) =
-        open_outputs(resumed.is_some(), &csv_path, &dir, &sim, t_keep, vtk_every)?;
-    // each rank writes its piece of every frame, rank 0 the .pvtp joining them
-    if let Some(v) = vtk.as_mut() {
-        v.set_pieces(rank, ranks);
-    }
+    let mut outs = RunOutputs::open(&sim, &scene, &dir, &iv, resumed.is_some(), (rank, ranks))?;
     say(&format!(
-        "{total} steps to t = {:.6e} s; output in {} (csv every {csv_every} steps{}{})",
-        total as f64 * dt,
+        "{} steps to t = {:.6e} s; output in {} (csv every {} steps{}{})",
+        iv.total,
+        iv.total as f64 * dt,
         dir.display(),
-        vtk_every.map_or(String::new(), |n| format!(", vtk every {n}")),
-        ckpt_every.map_or(String::new(), |n| format!(", checkpoint every {n}")),
+        iv.csv_every,
+        iv.vtk_every
+            .map_or(String::new(), |n| format!(", vtk every {n}")),
+        iv.ckpt_every
+            .map_or(String::new(), |n| format!(", checkpoint every {n}")),
     ));
-
-    let pb = progress_bar(quiet, total, start);
-
-    let mut frames = 0usize;
-    let mut rows = 0usize;
-    let emit = |sim: &Simulation,
-                csv: &mut EnergyCsv,
-                vtk: &mut Option<VtkSeries>,
-                frames: &mut usize,
-                rows: &mut usize,
-                last: bool|
-     -> Result<(), CliError> {
-        let s = sim.steps();
-        let last = last || s == total;
-        if s % csv_every == 0 || last {
-            csv.write_row(sim)?;
-            *rows += 1;
-        }
-        if let (Some(every), Some(v)) = (vtk_every, vtk.as_mut()) {
-            if s % every == 0 || last {
-                v.write_frame(s, sim.time(), &sim.frame(), &sim.wall_frame())?;
-                *frames += 1;
-            }
-        }
-        let ckpt_due = ckpt_every.is_some_and(|every| s % every == 0);
-        if ckpt_due && s != 0 && s != start && !last {
-            // the rows before the checkpoint are on disk before it: a resume from it keeps them
-            csv.sync()?;
-            let p = dir.join(format!("checkpoint_{s:010}.ckpt"));
-            write_checkpoint(sim, scene.fingerprint, &p)?;
-            if let Some(keep) = keep_last {
-                if rank == 0 {
-                    prune_checkpoints(&dir, keep)?;
-                }
-            }
-        }
-        Ok(())
-    };
-    emit(&sim, &mut csv, &mut vtk, &mut frames, &mut rows, false)?;
+    let pb = progress_bar(quiet, iv.total, outs.start);
+    outs.emit(&sim, false)?;
     let wall = Instant::now();
     let mut reason = demeter::pipeline::StopReason::Duration;
     // the particles present at each step's start, summed (pours and discharges change N)
     let mut particle_steps = 0u64;
-    while sim.steps() < total {
+    while sim.steps() < iv.total {
         particle_steps += sim.particle_count() as u64;
-        match sim.step() {
-            Ok(()) => {}
-            Err(StepError::Unstable(report)) => {
-                pb.finish_and_clear();
-                csv.flush()?;
-                return Err(unstable(&sim, &scene, &dir, &report));
-            }
+        if let Err(StepError::Unstable(report)) = sim.step() {
+            pb.finish_and_clear();
+            outs.csv.flush()?;
+            return Err(unstable(&sim, &scene, &dir, &report));
         }
         let stopped = stop.check(&sim);
-        emit(
-            &sim,
-            &mut csv,
-            &mut vtk,
-            &mut frames,
-            &mut rows,
-            stopped.is_some(),
-        )?;
+        outs.emit(&sim, stopped.is_some())?;
         if let Some(r) = stopped {
             reason = r;
             break;
         }
         let s = sim.steps();
-        if s % 64 == 0 || s == total {
+        if s % 64 == 0 || s == iv.total {
             pb.set_position(s);
             pb.set_message(format!("{:.4e}", sim.time()));
         }
     }
     let secs = wall.elapsed().as_secs_f64();
     pb.finish_and_clear();
-    csv.sync()?;
+    outs.csv.sync()?;
     let final_path = dir.join("final.ckpt");
     // collective on several ranks: rank 0 writes every rank's piece
     write_checkpoint(&sim, scene.fingerprint, &final_path)?;
     warn_shortfalls(&sim);
-
     if sim.bruising().is_on() {
         demeter::io::write_bruise_csv(&dir.join("bruise.csv"), &sim)?;
     }
@@ -918,21 +812,174 @@ fn run(
         sim.elastic_energy(),
         sim.potential_energy(),
     );
-    if rank != 0 {
-        let _ = std::fs::remove_file(&csv_path);
-    }
+    outs.close();
     if !quiet {
         summary(
             &sim,
-            (start, particle_steps),
+            (outs.start, particle_steps),
             secs,
-            (rows, frames),
+            (outs.rows, outs.frames),
             energies,
             &final_path,
             &reason,
         );
     }
     Ok(())
+}
+
+/// The output folder of a run (`--out`, else the scene's), created.
+fn output_folder(scene: &Scene, out: Option<PathBuf>) -> Result<PathBuf, Failure> {
+    let dir = out.unwrap_or_else(|| scene.output_dir());
+    if dir.exists() && !dir.is_dir() {
+        return Err(Failure::Error(CliError::Usage(format!(
+            "output folder {}: exists and is not a folder (choose another with --out)",
+            dir.display()
+        ))));
+    }
+    std::fs::create_dir_all(&dir).map_err(io_err(&dir))?;
+    // the files of the folder are rank 0's to tidy
+    if rank_and_size().0 == 0 {
+        remove_stale_temporaries(&dir);
+    }
+    Ok(dir)
+}
+
+/// Resumes `sim` from `resume` (a checkpoint, or `latest` in `dir`) and drops the checkpoints
+/// of `dir` after it; returns the checkpoint resumed from.
+fn resume_run(
+    sim: &mut Simulation,
+    scene: &Scene,
+    dir: &Path,
+    resume: Option<&Path>,
+    say: &dyn Fn(&str),
+) -> Result<Option<PathBuf>, Failure> {
+    let resumed = match resume {
+        Some(p) if p == Path::new("latest") => {
+            let found = resume_latest(sim, scene, dir)?;
+            if found.is_none() {
+                say(&format!(
+                    "no checkpoint of this scene in {}: starting from the beginning",
+                    dir.display()
+                ));
+            }
+            found
+        }
+        Some(ck) => {
+            resume_from(sim, scene, ck)?;
+            Some(ck.to_path_buf())
+        }
+        None => None,
+    };
+    if rank_and_size().0 == 0 {
+        discard_checkpoints_after(dir, sim.steps(), resumed.as_deref())?;
+    }
+    if let Some(ck) = &resumed {
+        say(&format!(
+            "resumed from {} at step {} (t = {:.6e} s)",
+            ck.display(),
+            sim.steps(),
+            sim.time()
+        ));
+    }
+    Ok(resumed)
+}
+
+/// The outputs of a run: the CSV series, the VTK series and the checkpoints, written at
+/// their intervals by [`RunOutputs::emit`].
+struct RunOutputs {
+    csv: EnergyCsv,
+    csv_path: PathBuf,
+    vtk: Option<VtkSeries>,
+    dir: PathBuf,
+    fingerprint: u64,
+    keep_last: Option<usize>,
+    total: u64,
+    csv_every: u64,
+    vtk_every: Option<u64>,
+    ckpt_every: Option<u64>,
+    /// the step the run starts at
+    start: u64,
+    /// this process's rank
+    rank: usize,
+    rows: usize,
+    frames: usize,
+}
+
+impl RunOutputs {
+    /// Opens the outputs in `dir` (continued after a resume: what lies before the start is
+    /// kept, the start step is written again). On several ranks every rank computes the CSV
+    /// rows (their sums are collective) and rank 0 writes them; each rank writes its piece
+    /// of every VTK frame, rank 0 the `.pvtp` joining them.
+    fn open(
+        sim: &Simulation,
+        scene: &Scene,
+        dir: &Path,
+        iv: &Intervals,
+        resumed: bool,
+        (rank, ranks): (usize, usize),
+    ) -> Result<RunOutputs, Failure> {
+        let csv_path = if rank == 0 {
+            dir.join("energy.csv")
+        } else {
+            dir.join(format!(".energy.rank{rank}.csv"))
+        };
+        let (csv, mut vtk) = open_outputs(resumed, &csv_path, dir, sim, sim.time(), iv.vtk_every)?;
+        if let Some(v) = vtk.as_mut() {
+            v.set_pieces(rank, ranks);
+        }
+        Ok(RunOutputs {
+            csv,
+            csv_path,
+            vtk,
+            dir: dir.to_path_buf(),
+            fingerprint: scene.fingerprint,
+            keep_last: scene.file.output.keep_last.map(|k| k as usize),
+            total: iv.total,
+            csv_every: iv.csv_every,
+            vtk_every: iv.vtk_every,
+            ckpt_every: iv.ckpt_every,
+            start: sim.steps(),
+            rank,
+            rows: 0,
+            frames: 0,
+        })
+    }
+
+    /// Writes what is due after the current step (everything when `last`).
+    fn emit(&mut self, sim: &Simulation, last: bool) -> Result<(), CliError> {
+        let s = sim.steps();
+        let last = last || s == self.total;
+        if s % self.csv_every == 0 || last {
+            self.csv.write_row(sim)?;
+            self.rows += 1;
+        }
+        if let (Some(every), Some(v)) = (self.vtk_every, self.vtk.as_mut())
+            && (s % every == 0 || last)
+        {
+            v.write_frame(s, sim.time(), &sim.frame(), &sim.wall_frame())?;
+            self.frames += 1;
+        }
+        let ckpt_due = self.ckpt_every.is_some_and(|every| s % every == 0);
+        if ckpt_due && s != 0 && s != self.start && !last {
+            // the rows before the checkpoint are on disk before it: a resume from it keeps them
+            self.csv.sync()?;
+            let p = self.dir.join(format!("checkpoint_{s:010}.ckpt"));
+            write_checkpoint(sim, self.fingerprint, &p)?;
+            if let Some(keep) = self.keep_last
+                && self.rank == 0
+            {
+                prune_checkpoints(&self.dir, keep)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Removes the scratch CSV of a rank other than 0.
+    fn close(&self) {
+        if self.rank != 0 {
+            let _ = std::fs::remove_file(&self.csv_path);
+        }
+    }
 }
 
 fn unstable(sim: &Simulation, scene: &Scene, dir: &Path, report: &InstabilityReport) -> Failure {
