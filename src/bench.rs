@@ -458,15 +458,8 @@ fn measure(
         .collect();
     let total: f64 = spent.iter().map(|(_, t)| t).sum();
     let n = sim.particle_count();
+    // contacts of every rank (collective)
     let (pc, wc) = sim.contact_count();
-    // contacts of every rank (a pair across a cut is counted on both of its ranks)
-    let (pc, wc) = match &opts.comm {
-        Some(c) => {
-            let [a, b] = crate::pipeline::ranks::sums_over(&**c, [pc as f64, wc as f64]);
-            (a as u32, b as u32)
-        }
-        None => (pc, wc),
-    };
     let bytes = match &*sim {
         Simulation::Spatial(w) => state_bytes_per_particle(w),
         Simulation::Planar(w) => state_bytes_per_particle(w),

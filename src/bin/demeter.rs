@@ -807,11 +807,14 @@ fn run(
         demeter::io::write_bruise_csv(&dir.join("bruise.csv"), &sim)?;
     }
     // collective sums: every rank takes part, rank 0 reports
-    let energies = (
-        sim.kinetic_energy(),
-        sim.elastic_energy(),
-        sim.potential_energy(),
-    );
+    let ended = Ended {
+        energies: (
+            sim.kinetic_energy(),
+            sim.elastic_energy(),
+            sim.potential_energy(),
+        ),
+        contacts: sim.contact_count(),
+    };
     outs.close();
     if !quiet {
         summary(
@@ -819,7 +822,7 @@ fn run(
             (outs.start, particle_steps),
             secs,
             (outs.rows, outs.frames),
-            energies,
+            &ended,
             &final_path,
             &reason,
         );
@@ -1005,25 +1008,34 @@ fn unstable(sim: &Simulation, scene: &Scene, dir: &Path, report: &InstabilityRep
     Failure::Unstable
 }
 
+/// The figures of the end of a run that every rank computes together (collective sums).
+struct Ended {
+    /// kinetic, elastic and potential energy [J]
+    energies: (f64, f64, f64),
+    /// particle–particle and particle–wall contacts
+    contacts: (u32, u32),
+}
+
 /// The report after a run: `(start, particle_steps)` are the step the run started at and the
 /// particles present at each step's start, summed; `(rows, frames)` the outputs written;
-/// `(ke, ee, pe)` the kinetic, elastic and potential energies [J] at the end.
+/// `ended` the end's energies and contacts.
 fn summary(
     sim: &Simulation,
     (start, particle_steps): (u64, u64),
     secs: f64,
     (rows, frames): (usize, usize),
-    (ke, ee, pe): (f64, f64, f64),
+    ended: &Ended,
     ckpt: &Path,
     reason: &demeter::pipeline::StopReason,
 ) {
+    let (ke, ee, pe) = ended.energies;
     let steps = sim.steps() - start;
     let ps = if secs > 0.0 {
         particle_steps as f64 / secs
     } else {
         0.0
     };
-    let (pc, wc) = sim.contact_count();
+    let (pc, wc) = ended.contacts;
     // `+ 0.0` prints −0 as 0
     let (ke, ee, pe) = (ke + 0.0, ee + 0.0, pe + 0.0);
     println!(

@@ -52,7 +52,7 @@
 use crate::collision::{NEW_ORIGIN, RankRows};
 use crate::contact::ContactHistory;
 use crate::data::ParticleSet;
-use crate::math::Space;
+use crate::math::{Linear, Space};
 use crate::pipeline::World;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
@@ -541,6 +541,40 @@ impl<S: Space> Ranks<S> {
 }
 
 impl<S: Space> World<S> {
+    /// Particle–particle and particle–wall contacts of the last force evaluation, over every
+    /// rank (collective on several ranks): a pair across a cut, which both of its ranks
+    /// count, is counted once.
+    pub fn contact_count(&self) -> (u32, u32) {
+        let (pc, wc) = self.state.last_contacts;
+        let Some(r) = &self.ranks else {
+            return (pc, wc);
+        };
+        // the pairs with a ghost that touch (the force kernel's test, at the same positions)
+        let (p, l) = (&self.state.particles, &self.state.neighbors);
+        let periods = self.config.domain.periods();
+        let periodic = self.config.domain.any_periodic();
+        let mut cross = 0u64;
+        if l.valid {
+            let owned = p.owned();
+            for i in 0..owned.min(l.offsets.len().saturating_sub(1)) {
+                for k in l.offsets[i] as usize..l.offsets[i + 1] as usize {
+                    let j = l.partner[k] as usize;
+                    if j < owned {
+                        continue;
+                    }
+                    let mut d = p.position[j] - p.position[i];
+                    if periodic {
+                        crate::collision::min_image::<S>(&mut d, &periods);
+                    }
+                    let rsum = p.radius[i] + p.radius[j];
+                    cross += u64::from(d.norm2() < rsum * rsum);
+                }
+            }
+        }
+        let [pc, wc, cross] = sums_over(&*r.comm, [pc as f64, wc as f64, cross as f64]);
+        ((pc - 0.5 * cross) as u32, wc as u32)
+    }
+
     /// Every rank's checkpoint piece (its state with ghosts and list, and its decomposition),
     /// gathered on rank 0. Collective on several ranks.
     pub fn checkpoint_pieces(&self) -> PieceRole {
@@ -1069,7 +1103,7 @@ impl<S: Space> World<S> {
     }
 }
 
-/// The pieces of a decomposed run's checkpoint joined into one state (see [`join_pieces`];
+/// The pieces of a decomposed run's checkpoint joined into one state (owned rows in rank order;
 /// its neighbour list is empty).
 pub fn joined_state<S: Space>(
     pieces: &[Vec<u8>],

@@ -232,7 +232,7 @@ impl Simulation {
 
     /// (particle–particle, particle–wall) contacts of the last force evaluation.
     pub fn contact_count(&self) -> (u32, u32) {
-        dispatch!(self, w => w.state.last_contacts)
+        dispatch!(self, w => w.contact_count())
     }
 
     /// Kinetic energy [J].

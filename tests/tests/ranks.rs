@@ -51,6 +51,8 @@ struct Sample {
     count: f64,
     kinetic: f64,
     floor: f64,
+    /// particle–particle and particle–wall contacts (a pair across a cut counted once)
+    contacts: (u32, u32),
 }
 
 /// Runs `steps` steps of `text` on `ranks` ranks (threads), sampling every step; returns the
@@ -85,6 +87,7 @@ fn rank_run(text: &str, comm: Arc<dyn Comm>, steps: u64) -> (Vec<Sample>, Partic
             count,
             kinetic,
             floor,
+            contacts: sim.contact_count(),
         });
     }
     (samples, sim.frame())
@@ -143,6 +146,7 @@ fn two_ranks_give_the_one_rank_run_to_round_off_and_repeat_bit_for_bit() {
     // there, a lost history or a missed ghost pair would show at 1e-3 or more.
     for (k, (a, b)) in one.iter().zip(&two).enumerate() {
         assert_eq!(a.count, b.count, "particle count at step {k}");
+        assert_eq!(a.contacts, b.contacts, "contacts at step {k}");
         let ke = (a.kinetic - b.kinetic).abs() / a.kinetic.abs().max(1e-300);
         assert!(
             ke < 1e-9,
@@ -214,6 +218,7 @@ fn assert_round_off(one: &[Sample], two: &[Sample], what: &str) {
     let scale = one.iter().map(|s| s.floor.abs()).fold(1e-12, f64::max);
     for (k, (a, b)) in one.iter().zip(two).enumerate() {
         assert_eq!(a.count, b.count, "{what}: particle count at step {k}");
+        assert_eq!(a.contacts, b.contacts, "{what}: contacts at step {k}");
         let ke = (a.kinetic - b.kinetic).abs() / a.kinetic.abs().max(1e-300);
         assert!(ke < 1e-9, "{what}: kinetic energy at step {k} ({ke:e})");
         let fl = (a.floor - b.floor).abs() / scale;
@@ -598,6 +603,7 @@ fn checkpoint_run(
                         count: sim.summed_over_ranks(sim.owned_count() as f64),
                         kinetic: sim.kinetic_energy(),
                         floor: sim.wall_forces()[0].1[2],
+                        contacts: sim.contact_count(),
                     });
                 }
                 samples
