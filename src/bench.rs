@@ -69,10 +69,10 @@ pub struct BenchReport {
     pub threads: usize,
     /// MPI ranks the world was split over (1 without a decomposition)
     pub ranks: usize,
-    /// what rank 0 sent and reduced per measured step (`None` on one rank): all-to-all
-    /// exchanges, their non-empty messages, their bytes, all-gather reductions and the floats
-    /// it contributed to them
-    pub traffic: Option<[f64; 5]>,
+    /// what rank 0 sent and reduced per measured step (`None` on one rank): ghost refreshes
+    /// (neighbour exchanges), their messages and bytes, all-to-all exchanges (rebuilds) and
+    /// their bytes, all-gather reductions and the floats it contributed to them
+    pub traffic: Option<[f64; 7]>,
     /// each stage's share of the measured wall-clock time, in execution order (stages that
     /// took no time are left out)
     pub stages: Vec<(&'static str, f64)>,
@@ -100,10 +100,11 @@ impl std::fmt::Display for BenchReport {
             "{} steps in {:.3} s, {} neighbour rebuilds, {} thread(s), {} rank(s)",
             self.steps, self.seconds, self.rebuilds, self.threads, self.ranks
         )?;
-        if let Some([ex, msgs, bytes, gathers, floats]) = self.traffic {
+        if let Some([nx, nmsgs, nbytes, ex, bytes, gathers, floats]) = self.traffic {
             writeln!(
                 f,
-                "traffic of rank 0 per step: {ex:.2} all-to-all ({msgs:.2} messages, {:.1} kB), {gathers:.2} all-gathers ({floats:.1} floats)",
+                "traffic of rank 0 per step: {nx:.2} ghost refreshes ({nmsgs:.2} messages, {:.1} kB), {ex:.3} all-to-all ({:.1} kB, rebuilds), {gathers:.2} all-gathers ({floats:.1} floats)",
+                nbytes / 1e3,
                 bytes / 1e3
             )?;
         }
@@ -483,8 +484,10 @@ fn measure(
         traffic: traffic0.zip(sim.rank_traffic()).map(|(a, b)| {
             let steps = (per * rounds).max(1) as f64;
             [
+                (b.neighbour_exchanges - a.neighbour_exchanges) as f64 / steps,
+                (b.neighbour_messages - a.neighbour_messages) as f64 / steps,
+                (b.neighbour_bytes - a.neighbour_bytes) as f64 / steps,
                 (b.exchanges - a.exchanges) as f64 / steps,
-                (b.exchange_messages - a.exchange_messages) as f64 / steps,
                 (b.exchanged_bytes - a.exchanged_bytes) as f64 / steps,
                 (b.gathers - a.gathers) as f64 / steps,
                 (b.gathered_floats - a.gathered_floats) as f64 / steps,

@@ -84,6 +84,35 @@ impl Comm for MpiComm {
     fn exchange_floats(&self, send: Vec<Vec<f64>>) -> Vec<Vec<f64>> {
         all_to_all(send)
     }
+    fn neighbour_floats(
+        &self,
+        send: Vec<(usize, Vec<f64>)>,
+        from: &[(usize, usize)],
+    ) -> Vec<Vec<f64>> {
+        use mpi::point_to_point::{Destination, Source};
+        let w = SimpleCommunicator::world();
+        let mut out: Vec<Vec<f64>> = from.iter().map(|&(_, n)| vec![0.0; n]).collect();
+        mpi::request::scope(|scope| {
+            // the sends go out at once; the receives then take what each neighbour sent
+            // (messages between two ranks keep their order, so steps never mix)
+            let pending: Vec<_> = send
+                .iter()
+                .filter(|(_, b)| !b.is_empty())
+                .map(|(r, b)| {
+                    mpi::request::WaitGuard::from(
+                        w.process_at_rank(*r as i32).immediate_send(scope, &b[..]),
+                    )
+                })
+                .collect();
+            for (buf, &(src, n)) in out.iter_mut().zip(from) {
+                if n > 0 {
+                    w.process_at_rank(src as i32).receive_into(&mut buf[..]);
+                }
+            }
+            drop(pending);
+        });
+        out
+    }
     fn all_gather(&self, values: &[f64]) -> Vec<f64> {
         if values.is_empty() {
             return Vec::new();

@@ -72,6 +72,24 @@ pub trait Comm: Send + Sync + std::fmt::Debug {
     fn exchange_floats(&self, send: Vec<Vec<f64>>) -> Vec<Vec<f64>>;
     /// Every rank's `values` (the same length on every rank), concatenated in rank order.
     fn all_gather(&self, values: &[f64]) -> Vec<f64>;
+    /// A neighbour exchange: sends each `(rank, floats)` of `send` and receives from each
+    /// `(rank, count)` of `from` exactly `count` floats, returned in `from`'s order (pairs of
+    /// ranks agree on the counts; an empty message is neither sent nor received). Called by
+    /// every rank at the same point; the default goes through [`Comm::exchange_floats`].
+    fn neighbour_floats(
+        &self,
+        send: Vec<(usize, Vec<f64>)>,
+        from: &[(usize, usize)],
+    ) -> Vec<Vec<f64>> {
+        let mut all = vec![Vec::new(); self.size()];
+        for (r, b) in send {
+            all[r] = b;
+        }
+        let mut got = self.exchange_floats(all);
+        from.iter()
+            .map(|&(r, _)| std::mem::take(&mut got[r]))
+            .collect()
+    }
 }
 
 /// Sum over the ranks of one value per rank, added in rank order (the same bits everywhere).
@@ -308,6 +326,9 @@ struct Counted {
     exchanges: std::sync::atomic::AtomicU64,
     exchange_messages: std::sync::atomic::AtomicU64,
     exchanged_bytes: std::sync::atomic::AtomicU64,
+    neighbour_exchanges: std::sync::atomic::AtomicU64,
+    neighbour_messages: std::sync::atomic::AtomicU64,
+    neighbour_bytes: std::sync::atomic::AtomicU64,
 }
 
 impl Counted {
@@ -352,6 +373,22 @@ impl Comm for Counted {
         Self::add(&self.gathered_floats, values.len() as u64);
         self.inner.all_gather(values)
     }
+    fn neighbour_floats(
+        &self,
+        send: Vec<(usize, Vec<f64>)>,
+        from: &[(usize, usize)],
+    ) -> Vec<Vec<f64>> {
+        Self::add(&self.neighbour_exchanges, 1);
+        Self::add(
+            &self.neighbour_messages,
+            send.iter().filter(|(_, b)| !b.is_empty()).count() as u64,
+        );
+        Self::add(
+            &self.neighbour_bytes,
+            send.iter().map(|(_, b)| 8 * b.len() as u64).sum(),
+        );
+        self.inner.neighbour_floats(send, from)
+    }
 }
 
 /// Per-step traffic of a decomposed run, for the scaling model (counted on this rank).
@@ -379,6 +416,12 @@ pub struct Traffic {
     pub exchange_messages: u64,
     /// bytes this rank sent in them
     pub exchanged_bytes: u64,
+    /// neighbour exchanges (the ghost refreshes)
+    pub neighbour_exchanges: u64,
+    /// non-empty messages this rank sent in them
+    pub neighbour_messages: u64,
+    /// bytes this rank sent in them
+    pub neighbour_bytes: u64,
 }
 
 /// The decomposition state of one rank: its communicator, the boxes, and whom it sends ghost
@@ -500,6 +543,9 @@ impl<S: Space> Ranks<S> {
         t.exchanges = Counted::get(&c.exchanges);
         t.exchange_messages = Counted::get(&c.exchange_messages);
         t.exchanged_bytes = Counted::get(&c.exchanged_bytes);
+        t.neighbour_exchanges = Counted::get(&c.neighbour_exchanges);
+        t.neighbour_messages = Counted::get(&c.neighbour_messages);
+        t.neighbour_bytes = Counted::get(&c.neighbour_bytes);
         t
     }
 
@@ -520,6 +566,9 @@ impl<S: Space> Ranks<S> {
             exchanges: Default::default(),
             exchange_messages: Default::default(),
             exchanged_bytes: Default::default(),
+            neighbour_exchanges: Default::default(),
+            neighbour_messages: Default::default(),
+            neighbour_bytes: Default::default(),
         });
         let comm: Arc<dyn Comm> = counted.clone();
         let boxes = Boxes::bisect(pts, S::DIM, comm.size());
@@ -735,7 +784,7 @@ impl<S: Space> World<S> {
         let predicted = ev.len() == p.len();
         let width = 9 + if predicted { 3 } else { 0 };
         let mut send = Vec::with_capacity(r.send_rows.len());
-        for rows in &r.send_rows {
+        for (q, rows) in r.send_rows.iter().enumerate() {
             let mut buf = Vec::with_capacity(rows.len() * width);
             for &i in rows {
                 let i = i as usize;
@@ -753,11 +802,20 @@ impl<S: Space> World<S> {
             if !rows.is_empty() {
                 r.traffic.ghost_messages += 1;
                 r.traffic.ghost_floats += buf.len() as u64;
+                send.push((q, buf));
             }
-            send.push(buf);
         }
-        let got = r.comm.exchange_floats(send);
-        for (rows, buf) in r.recv_rows.iter().zip(&got) {
+        // only the ranks that share ghosts talk (the counts follow from the refresh lists)
+        let from: Vec<(usize, usize)> = r
+            .recv_rows
+            .iter()
+            .enumerate()
+            .filter(|(_, rows)| !rows.is_empty())
+            .map(|(q, rows)| (q, rows.len() * width))
+            .collect();
+        let got = r.comm.neighbour_floats(send, &from);
+        let filled = from.iter().map(|&(q, _)| &r.recv_rows[q]);
+        for (rows, buf) in filled.zip(&got) {
             for (&i, c) in rows.iter().zip(buf.chunks_exact(width)) {
                 let i = i as usize;
                 let v3 = |a: &[f64]| nalgebra::Vector3::new(a[0], a[1], a[2]);
