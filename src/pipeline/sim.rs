@@ -427,7 +427,8 @@ impl Simulation {
 
     /// The wall surfaces as triangles for output (empty without walls): infinite planes are
     /// drawn as squares twice the size of the particles' bounding box, centred under the
-    /// particles' centroid; each triangle carries its wall's handle and force [N].
+    /// particles' centroid; each triangle carries its wall's handle and force [N]. Collective
+    /// on several ranks (the view covers every rank's particles).
     pub fn wall_frame(&self) -> WallFrame {
         fn get<S: Space>(w: &World<S>) -> WallFrame {
             let walls = &w.state.walls;
@@ -436,11 +437,12 @@ impl Simulation {
                 return f;
             }
             let p = &w.state.particles;
+            let p_rows = p.owned();
             let (mut lo, mut hi) = (
                 nalgebra::Vector3::repeat(f64::INFINITY),
                 nalgebra::Vector3::repeat(f64::NEG_INFINITY),
             );
-            for (&x, &r) in p.position.iter().zip(&p.radius) {
+            for (&x, &r) in p.position[..p_rows].iter().zip(&p.radius) {
                 let x = S::to_3(x);
                 lo = lo.inf(&(x.add_scalar(-r)));
                 hi = hi.sup(&(x.add_scalar(r)));
@@ -450,6 +452,14 @@ impl Simulation {
             for s in &w.flow.inserts {
                 lo = lo.inf(&S::to_3(s.min));
                 hi = hi.sup(&S::to_3(s.max));
+            }
+            if let Some(r) = &w.ranks {
+                // the view of every rank's particles (collective)
+                let all = r.comm.all_gather(&[-lo.x, -lo.y, -lo.z, hi.x, hi.y, hi.z]);
+                for c in all.chunks_exact(6) {
+                    lo = lo.inf(&nalgebra::Vector3::new(-c[0], -c[1], -c[2]));
+                    hi = hi.sup(&nalgebra::Vector3::new(c[3], c[4], c[5]));
+                }
             }
             if lo.x > hi.x || lo.x.is_nan() {
                 (lo, hi) = (
