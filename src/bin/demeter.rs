@@ -235,9 +235,7 @@ static MPI_ON: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
 /// a plain start runs without it, so a one-rank run never needs an MPI runtime.
 #[cfg(feature = "mpi")]
 fn start_mpi() -> Option<mpi::environment::Universe> {
-    let launched = ["OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_RANK"]
-        .iter()
-        .any(|v| std::env::var_os(v).is_some());
+    let launched = launched_as().is_some() || std::env::var_os("PMIX_RANK").is_some();
     let universe = if launched { mpi::initialize() } else { None };
     let _ = MPI_ON.set(universe.is_some());
     universe
@@ -275,10 +273,36 @@ fn decompose(sim: &mut Simulation) -> Result<(), CliError> {
     }
 }
 
+/// The process count a launcher (`mpirun`, a PMI launcher) started this program with, and
+/// this process's rank in it (from its environment; `None` outside a launcher).
+fn launched_as() -> Option<(usize, usize)> {
+    let var = |names: &[&str]| {
+        names
+            .iter()
+            .find_map(|n| std::env::var(n).ok()?.parse::<usize>().ok())
+    };
+    let size = var(&["OMPI_COMM_WORLD_SIZE", "PMI_SIZE"])?;
+    Some((
+        size,
+        var(&["OMPI_COMM_WORLD_RANK", "PMI_RANK"]).unwrap_or(0),
+    ))
+}
+
 fn main() -> ExitCode {
     // MPI lives as long as the program (a run on one rank is today's program)
     #[cfg(feature = "mpi")]
     let _universe = start_mpi();
+    // without MPI every process of an `mpirun -np N` would run the whole scene into the same
+    // files: refuse rather than run N copies
+    #[cfg(not(feature = "mpi"))]
+    if let Some((size, rank)) = launched_as().filter(|&(size, _)| size > 1) {
+        if rank == 0 {
+            eprintln!(
+                "error: started as {size} MPI processes, but this demeter was built without MPI: build it with `cargo build --release --features mpi` (Open MPI: apt-get install libopenmpi-dev openmpi-bin libclang-dev)"
+            );
+        }
+        return ExitCode::from(2);
+    }
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Run {

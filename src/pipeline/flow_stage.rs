@@ -309,6 +309,21 @@ impl<S: Space> World<S> {
         blockers
     }
 
+    /// Surface liquid [m³] of a sphere of mass `m` [kg] poured by source `k` in a wet scene
+    /// (it has a reach): the material's water content × solid volume; `None` when dry.
+    fn poured_liquid(&self, k: usize, m: f64) -> Option<f64> {
+        let spec = &self.flow.inserts[k];
+        if self.state.neighbors.reach <= 0.0 {
+            return None;
+        }
+        let a = self
+            .materials
+            .get(crate::data::MaterialId(spec.material))
+            .map(|m| m.adhesion)
+            .unwrap_or_default();
+        a.wet().then(|| a.water_content * m / spec.density)
+    }
+
     /// Appends the spheres source `k` placed as particles (with the optional columns the
     /// scene has) and books them in the ledgers.
     fn push_placed(&mut self, k: usize, placed: &[Placed<S::V>]) {
@@ -343,17 +358,10 @@ impl<S: Space> World<S> {
                     if let Some(side) = pending.side.values_mut() {
                         side[slot] = sides(&cfg.planes, x);
                     }
-                    if let Some(liquid) = pending.liquid.values_mut()
-                        && self.state.neighbors.reach > 0.0
+                    if let (Some(liquid), Some(l)) =
+                        (pending.liquid.values_mut(), self.poured_liquid(k, m))
                     {
-                        let a = self
-                            .materials
-                            .get(crate::data::MaterialId(spec.material))
-                            .map(|m| m.adhesion)
-                            .unwrap_or_default();
-                        if a.wet() {
-                            liquid[slot] = a.water_content * m / spec.density;
-                        }
+                        liquid[slot] = l;
                     }
                 }
                 ke += 0.5 * m * spec.velocity.norm2();
@@ -375,19 +383,10 @@ impl<S: Space> World<S> {
             if let Some(side) = p.side.values_mut() {
                 side[slot] = sides(&cfg.planes, x);
             }
-            if let Some(liquid) = p.liquid.values_mut()
-                && self.state.neighbors.reach > 0.0
-            {
-                // a wet scene (it has a reach): the material's surface liquid, water
-                // content × solid volume
-                let a = self
-                    .materials
-                    .get(crate::data::MaterialId(spec.material))
-                    .map(|m| m.adhesion)
-                    .unwrap_or_default();
-                if a.wet() {
-                    liquid[slot] = a.water_content * m / spec.density;
-                }
+            let poured = self.poured_liquid(k, m);
+            let p = &mut self.state.particles;
+            if let (Some(liquid), Some(l)) = (p.liquid.values_mut(), poured) {
+                liquid[slot] = l;
             }
             if self.pipeline.vel_eval.len() + 1 == p.len() {
                 self.pipeline.vel_eval.push(spec.velocity);

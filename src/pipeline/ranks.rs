@@ -391,26 +391,14 @@ impl Comm for Counted {
     }
 }
 
-/// Per-step traffic of a decomposed run, for the scaling model (counted on this rank).
+/// What passed through a rank's communicator (counted on this rank), for the scaling model.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Traffic {
-    /// ghost refreshes sent (messages to ranks with at least one ghost)
-    pub ghost_messages: u64,
-    /// floats sent in ghost refreshes
-    pub ghost_floats: u64,
-    /// collective reductions (one value or a few per rank)
-    pub reductions: u64,
-    /// rebuilds with migration
-    pub migrations: u64,
-    /// bytes sent at migrations (particles, histories and new ghosts)
-    pub migration_bytes: u64,
-    /// steps counted
-    pub steps: u64,
     /// all-gather reductions made (every collective sum, maximum and flag)
     pub gathers: u64,
     /// floats this rank contributed to them
     pub gathered_floats: u64,
-    /// all-to-all exchanges (ghost refreshes and migrations)
+    /// all-to-all exchanges (migrations and new ghosts at rebuilds, checkpoints)
     pub exchanges: u64,
     /// non-empty messages this rank sent in them
     pub exchange_messages: u64,
@@ -441,8 +429,6 @@ pub struct Ranks<S: Space> {
     send_rows: Vec<Vec<u32>>,
     /// ghost rows filled from each rank at each refresh, in the sender's order
     recv_rows: Vec<Vec<u32>>,
-    /// message counts and volumes
-    pub traffic: Traffic,
     rebuilds: u64,
     /// poured particles in this rank's box, waiting for the rebuild that takes them in, and
     /// their predicted velocities [m/s]
@@ -536,7 +522,7 @@ impl<S: Space> Ranks<S> {
 
     /// What this rank sent and reduced so far.
     pub fn traffic(&self) -> Traffic {
-        let mut t = self.traffic;
+        let mut t = Traffic::default();
         let c = &self.counted;
         t.gathers = Counted::get(&c.gathers);
         t.gathered_floats = Counted::get(&c.gathered_floats);
@@ -581,7 +567,6 @@ impl<S: Space> Ranks<S> {
             imbalance: 0.1,
             send_rows: vec![Vec::new(); size],
             recv_rows: vec![Vec::new(); size],
-            traffic: Traffic::default(),
             rebuilds: 0,
             pending: None,
             span: [None; 3],
@@ -800,8 +785,6 @@ impl<S: Space> World<S> {
                 }
             }
             if !rows.is_empty() {
-                r.traffic.ghost_messages += 1;
-                r.traffic.ghost_floats += buf.len() as u64;
                 send.push((q, buf));
             }
         }
@@ -827,7 +810,6 @@ impl<S: Space> World<S> {
                 }
             }
         }
-        r.traffic.steps += 1;
     }
 
     /// The rebuild of a decomposed run: re-cuts the boxes when due, migrates particles to the
@@ -862,7 +844,6 @@ impl<S: Space> World<S> {
             .iter()
             .map(|pc| postcard::to_stdvec(pc).unwrap_or_default())
             .collect();
-        r.traffic.migration_bytes += bytes.iter().map(|b| b.len() as u64).sum::<u64>();
         let arrived: Vec<Parcel<S>> = r
             .comm
             .exchange_bytes(bytes)
@@ -921,8 +902,6 @@ impl<S: Space> World<S> {
                 postcard::to_stdvec(&pc).unwrap_or_default()
             })
             .collect();
-        r.traffic.migration_bytes += gbytes.iter().map(|b| b.len() as u64).sum::<u64>();
-        r.traffic.migrations += 1;
         let ghosts: Vec<Parcel<S>> = r
             .comm
             .exchange_bytes(gbytes)
@@ -1135,7 +1114,6 @@ impl<S: Space> World<S> {
         }
         let p = &self.state.particles;
         let counts = r.comm.all_gather(&[p.owned() as f64]);
-        r.traffic.reductions += 1;
         let total: f64 = counts.iter().sum();
         let mean = total / counts.len() as f64;
         let busiest = counts.iter().copied().fold(0.0, f64::max);

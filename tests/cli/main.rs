@@ -1379,3 +1379,21 @@ fn export_writes_a_checkpoint_as_csv_and_vtk() {
 /// `mpirun -np 2 demeter run` (feature `mpi`, Open MPI's `mpirun` on the PATH).
 #[cfg(feature = "mpi")]
 mod mpi;
+
+/// A build without the `mpi` feature started by `mpirun -np 2` refuses to run two copies.
+#[cfg(not(feature = "mpi"))]
+#[test]
+fn a_build_without_mpi_started_as_several_processes_refuses_with_the_fix() {
+    let o = Command::new(BIN)
+        .args(["run", "--quiet"])
+        .env("OMPI_COMM_WORLD_SIZE", "2")
+        .env("OMPI_COMM_WORLD_RANK", "0")
+        .output()
+        .expect("runs");
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("built without MPI") && err.contains("--features mpi"),
+        "{err}"
+    );
+}

@@ -5,43 +5,12 @@
 use super::{BIN, TempDir};
 use std::process::{Command, Output};
 
-/// 1500 spheres falling into a box (the scene of `tests/tests/ranks.rs`), 400 steps.
-const POUR: &str = r#"
-[simulation]
-dimension = 3
-duration = 0.008
-dt = 2.0e-5
-integrator = "velocity_verlet"
-gravity = [0.0, 0.0, -9.81]
-seed = 7
-[contact]
-normal = "hertz"
-tangential = "spring"
-damping = "restitution"
-[[materials]]
-name = "glass"
-youngs_modulus = 1.0e7
-poisson_ratio = 0.3
-density = 2500.0
-restitution = 0.5
-friction = 0.5
-[[particles]]
-kind = "random"
-material = "glass"
-count = 1500
-radius_range = [0.0008, 0.0012]
-min = [0.0, 0.0, 0.0]
-max = [0.03, 0.03, 0.03]
-velocity = [0.05, -0.02, -0.3]
-[[walls]]
-kind = "box"
-name = "box"
-material = "glass"
-min = [0.0, 0.0, 0.0]
-max = [0.03, 0.03, 0.05]
-[output]
-vtk_interval = 0.004
-"#;
+/// 1500 spheres falling into a box (the scene of `tests/tests/ranks.rs`), 400 steps, with
+/// VTK frames.
+fn pour() -> String {
+    include_str!("../scenes/pour_box.toml").replace("duration = 1.0", "duration = 0.008")
+        + "[output]\nvtk_interval = 0.004\n"
+}
 
 /// `mpirun -np <ranks> demeter <args>` (as root where CI runs as root; more ranks than
 /// cores allowed).
@@ -81,7 +50,7 @@ fn energy_rows(dir: &std::path::Path) -> Vec<Vec<f64>> {
 }
 
 fn run_in(dir: &TempDir, ranks: usize, name: &str) -> std::path::PathBuf {
-    let scene = dir.write("pour.toml", POUR);
+    let scene = dir.write("pour.toml", &pour());
     let out = dir.path().join(name);
     let o = mpirun(
         ranks,
@@ -163,7 +132,7 @@ fn two_mpi_ranks_write_the_one_rank_energy_series_to_round_off_and_repeat_it() {
 fn a_scene_the_ranks_cannot_split_stops_on_every_rank_with_one_message() {
     let dir = TempDir::new("mpi-refuse");
     // 1 particle cannot be split over 2 ranks
-    let one_grain = POUR.replace("count = 1500", "count = 1");
+    let one_grain = pour().replace("count = 1500", "count = 1");
     let scene = dir.write("one.toml", &one_grain);
     let out = dir.path().join("out");
     let o = mpirun(
@@ -188,10 +157,7 @@ fn a_scene_the_ranks_cannot_split_stops_on_every_rank_with_one_message() {
 #[test]
 fn a_two_rank_run_resumed_in_place_on_two_ranks_writes_the_uninterrupted_run_bit_for_bit() {
     let dir = TempDir::new("mpi-resume");
-    let text = POUR.replace(
-        "vtk_interval = 0.004",
-        "vtk_interval = 0.004\ncheckpoint_interval = 0.004",
-    );
+    let text = pour() + "checkpoint_interval = 0.004\n";
     let scene = dir.write("pour.toml", &text);
     let out = dir.path().join("out");
     let args = |resume: Option<&std::path::Path>| {

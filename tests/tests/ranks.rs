@@ -9,40 +9,27 @@ use std::sync::Arc;
 
 /// 1500 frictional Hertz spheres falling into a box and piling up: boundary crossings,
 /// migrations, rebuilds with sorting, shear history between particles and with the walls.
-const POUR: &str = r#"
-[simulation]
-dimension = 3
-duration = 1.0
-dt = 2.0e-5
-integrator = "velocity_verlet"
-gravity = [0.0, 0.0, -9.81]
-seed = 7
-[contact]
-normal = "hertz"
-tangential = "spring"
-damping = "restitution"
-[[materials]]
-name = "glass"
-youngs_modulus = 1.0e7
-poisson_ratio = 0.3
-density = 2500.0
-restitution = 0.5
-friction = 0.5
-[[particles]]
-kind = "random"
-material = "glass"
-count = 1500
-radius_range = [0.0008, 0.0012]
-min = [0.0, 0.0, 0.0]
-max = [0.03, 0.03, 0.03]
-velocity = [0.05, -0.02, -0.3]
-[[walls]]
-kind = "box"
-name = "box"
-material = "glass"
-min = [0.0, 0.0, 0.0]
-max = [0.03, 0.03, 0.05]
-"#;
+const POUR: &str = include_str!("../scenes/pour_box.toml");
+
+/// Runs `f` on `ranks` ranks (threads of this process, one communicator each) and returns
+/// what each rank returned, by rank.
+fn on_ranks<T: Send + 'static>(
+    ranks: usize,
+    f: impl Fn(Arc<dyn Comm>) -> T + Send + Sync + 'static,
+) -> Vec<T> {
+    let f = Arc::new(f);
+    let handles: Vec<_> = LocalComm::group(ranks)
+        .into_iter()
+        .map(|comm| {
+            let f = f.clone();
+            std::thread::spawn(move || f(comm))
+        })
+        .collect();
+    handles
+        .into_iter()
+        .map(|h| h.join().expect("a rank panicked"))
+        .collect()
+}
 
 /// What one step of a run shows: owned particles over all ranks, kinetic energy [J], the
 /// box's force along z [N].
@@ -58,18 +45,8 @@ struct Sample {
 /// Runs `steps` steps of `text` on `ranks` ranks (threads), sampling every step; returns the
 /// samples of rank 0 and the final particles of all ranks ordered by id.
 fn run(text: &str, ranks: usize, steps: u64) -> (Vec<Sample>, ParticleFrame) {
-    let comms = LocalComm::group(ranks);
-    let handles: Vec<_> = comms
-        .into_iter()
-        .map(|comm| {
-            let text = text.to_string();
-            std::thread::spawn(move || rank_run(&text, comm, steps))
-        })
-        .collect();
-    let mut out: Vec<(Vec<Sample>, ParticleFrame)> = handles
-        .into_iter()
-        .map(|h| h.join().expect("a rank panicked"))
-        .collect();
+    let text = text.to_string();
+    let mut out = on_ranks(ranks, move |comm| rank_run(&text, comm, steps));
     let samples = std::mem::take(&mut out[0].0);
     (samples, merge(out.into_iter().map(|o| o.1).collect()))
 }
@@ -330,27 +307,17 @@ fn a_sphere_rolling_across_the_rank_cut_keeps_its_wall_shear_history() {
     let r: f64 = 0.005;
     let m = 4.0 / 3.0 * std::f64::consts::PI * r.powi(3) * 7800.0;
     let friction = 2.0 / 7.0 * m * 2.0 * g * sin; // both spheres
-    let comms = LocalComm::group(2);
-    let handles: Vec<_> = comms
-        .into_iter()
-        .map(|comm| {
-            std::thread::spawn(move || {
-                let (mut sim, _) = build(ROLL, "roll");
-                sim.decompose(comm).expect("decomposes");
-                let (mut fx, mut owned) = (Vec::new(), Vec::new());
-                for _ in 0..30000 {
-                    sim.step().expect("stable");
-                    fx.push(sim.wall_forces()[0].1[0]);
-                    owned.push(sim.owned_count());
-                }
-                (fx, owned, sim.frame())
-            })
-        })
-        .collect();
-    let out: Vec<_> = handles
-        .into_iter()
-        .map(|h| h.join().expect("rank"))
-        .collect();
+    let out: Vec<_> = on_ranks(2, move |comm| {
+        let (mut sim, _) = build(ROLL, "roll");
+        sim.decompose(comm).expect("decomposes");
+        let (mut fx, mut owned) = (Vec::new(), Vec::new());
+        for _ in 0..30000 {
+            sim.step().expect("stable");
+            fx.push(sim.wall_forces()[0].1[0]);
+            owned.push(sim.owned_count());
+        }
+        (fx, owned, sim.frame())
+    });
     // the first sphere starts on rank 0 (below the cut at x = 0.165 m) and rolls over the
     // cut; the boxes may be re-cut later (rank 1 then holds both), which hands one sphere
     // over again: every hand-over must keep the history
@@ -400,39 +367,29 @@ const HOPPER: &str = include_str!("../../scenes/hopper.toml");
 /// Runs the hopper on `ranks` ranks for `seconds` [s] of simulated time; per step: particles in the model, the
 /// grains and mass taken out by the outlet [kg], and the kinetic energy [J].
 fn hopper_run(ranks: usize, seconds: f64) -> Vec<(f64, f64, f64, f64)> {
-    let comms = LocalComm::group(ranks);
-    let handles: Vec<_> = comms
-        .into_iter()
-        .map(|comm| {
-            std::thread::spawn(move || {
-                let (mut sim, _) = build(HOPPER, "hopper");
-                sim.decompose(comm).expect("decomposes");
-                let mut out = Vec::new();
-                let steps = (seconds / sim.dt()).round() as u64;
-                for _ in 0..steps {
-                    sim.step().expect("stable");
-                    let cols = sim.flow_columns();
-                    let col = |name: &str| {
-                        cols.iter()
-                            .find(|(n, _)| n == name)
-                            .map(|c| c.1)
-                            .unwrap_or_else(|| panic!("no column {name}"))
-                    };
-                    out.push((
-                        col("particles_in_model"),
-                        col("orifice_crossed_count"),
-                        col("orifice_crossed_mass_kg"),
-                        sim.kinetic_energy(),
-                    ));
-                }
-                out
-            })
-        })
-        .collect();
-    let mut all: Vec<_> = handles
-        .into_iter()
-        .map(|h| h.join().expect("rank"))
-        .collect();
+    let mut all: Vec<_> = on_ranks(ranks, move |comm| {
+        let (mut sim, _) = build(HOPPER, "hopper");
+        sim.decompose(comm).expect("decomposes");
+        let mut out = Vec::new();
+        let steps = (seconds / sim.dt()).round() as u64;
+        for _ in 0..steps {
+            sim.step().expect("stable");
+            let cols = sim.flow_columns();
+            let col = |name: &str| {
+                cols.iter()
+                    .find(|(n, _)| n == name)
+                    .map(|c| c.1)
+                    .unwrap_or_else(|| panic!("no column {name}"))
+            };
+            out.push((
+                col("particles_in_model"),
+                col("orifice_crossed_count"),
+                col("orifice_crossed_mass_kg"),
+                sim.kinetic_energy(),
+            ));
+        }
+        out
+    });
     all.swap_remove(0)
 }
 
@@ -492,45 +449,35 @@ const CONVEYOR: &str = include_str!("../../scenes/conveyor_transfer.toml");
 /// [J] and the bodies' force and torque columns [N, N·m]; and the mass through the transfer
 /// plane between 2 s and 3 s [kg].
 fn conveyor_run(ranks: usize) -> (Vec<(f64, Vec<f64>)>, f64) {
-    let comms = LocalComm::group(ranks);
-    let handles: Vec<_> = comms
-        .into_iter()
-        .map(|comm| {
-            std::thread::spawn(move || {
-                let (mut sim, _) = build(CONVEYOR, "conveyor_transfer.toml");
-                sim.decompose(comm).expect("decomposes");
-                let crossed = |sim: &demeter::pipeline::Simulation| {
-                    sim.plane_crossings()
-                        .iter()
-                        .find(|(n, _)| n == "transfer")
-                        .map(|c| c.1)
-                        .expect("transfer plane")
-                };
-                let window = 10;
-                let windows = (3.0 / (window as f64 * sim.dt())).round() as u64;
-                let mut series = Vec::new();
-                let mut m2 = 0.0;
-                for w in 0..windows {
-                    sim.run_steps(window).expect("stable");
-                    let wrench: Vec<f64> = sim
-                        .body_columns()
-                        .iter()
-                        .filter(|(n, _)| n.ends_with("_N") || n.ends_with("_Nm"))
-                        .map(|c| c.1)
-                        .collect();
-                    series.push((sim.kinetic_energy(), wrench));
-                    if w + 1 == windows * 2 / 3 {
-                        m2 = crossed(&sim);
-                    }
-                }
-                (series, crossed(&sim) - m2)
-            })
-        })
-        .collect();
-    let mut all: Vec<_> = handles
-        .into_iter()
-        .map(|h| h.join().expect("rank"))
-        .collect();
+    let mut all: Vec<_> = on_ranks(ranks, move |comm| {
+        let (mut sim, _) = build(CONVEYOR, "conveyor_transfer.toml");
+        sim.decompose(comm).expect("decomposes");
+        let crossed = |sim: &demeter::pipeline::Simulation| {
+            sim.plane_crossings()
+                .iter()
+                .find(|(n, _)| n == "transfer")
+                .map(|c| c.1)
+                .expect("transfer plane")
+        };
+        let window = 10;
+        let windows = (3.0 / (window as f64 * sim.dt())).round() as u64;
+        let mut series = Vec::new();
+        let mut m2 = 0.0;
+        for w in 0..windows {
+            sim.run_steps(window).expect("stable");
+            let wrench: Vec<f64> = sim
+                .body_columns()
+                .iter()
+                .filter(|(n, _)| n.ends_with("_N") || n.ends_with("_Nm"))
+                .map(|c| c.1)
+                .collect();
+            series.push((sim.kinetic_energy(), wrench));
+            if w + 1 == windows * 2 / 3 {
+                m2 = crossed(&sim);
+            }
+        }
+        (series, crossed(&sim) - m2)
+    });
     all.swap_remove(0)
 }
 
@@ -581,39 +528,29 @@ fn checkpoint_run(
     save: bool,
     (before, after): (u64, u64),
 ) -> Vec<Sample> {
-    let comms = LocalComm::group(ranks);
-    let handles: Vec<_> = comms
-        .into_iter()
-        .map(|comm| {
-            let (text, path) = (text.to_string(), path.to_path_buf());
-            std::thread::spawn(move || {
-                let (mut sim, _) = build(&text, "pour");
-                sim.decompose(comm).expect("decomposes");
-                if save {
-                    sim.run_steps(before).expect("stable");
-                    sim.save_checkpoint_file(&path, 7)
-                        .expect("checkpoint written");
-                } else {
-                    sim.load_checkpoint_file(&path, 7).expect("checkpoint read");
-                }
-                let mut samples = Vec::new();
-                for _ in 0..after {
-                    sim.step().expect("stable");
-                    samples.push(Sample {
-                        count: sim.summed_over_ranks(sim.owned_count() as f64),
-                        kinetic: sim.kinetic_energy(),
-                        floor: sim.wall_forces()[0].1[2],
-                        contacts: sim.contact_count(),
-                    });
-                }
-                samples
-            })
-        })
-        .collect();
-    let mut out: Vec<Vec<Sample>> = handles
-        .into_iter()
-        .map(|h| h.join().expect("rank"))
-        .collect();
+    let (text, path) = (text.to_string(), path.to_path_buf());
+    let mut out: Vec<Vec<Sample>> = on_ranks(ranks, move |comm| {
+        let (mut sim, _) = build(&text, "pour");
+        sim.decompose(comm).expect("decomposes");
+        if save {
+            sim.run_steps(before).expect("stable");
+            sim.save_checkpoint_file(&path, 7)
+                .expect("checkpoint written");
+        } else {
+            sim.load_checkpoint_file(&path, 7).expect("checkpoint read");
+        }
+        let mut samples = Vec::new();
+        for _ in 0..after {
+            sim.step().expect("stable");
+            samples.push(Sample {
+                count: sim.summed_over_ranks(sim.owned_count() as f64),
+                kinetic: sim.kinetic_energy(),
+                floor: sim.wall_forces()[0].1[2],
+                contacts: sim.contact_count(),
+            });
+        }
+        samples
+    });
     out.swap_remove(0)
 }
 
