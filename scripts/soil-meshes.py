@@ -14,6 +14,17 @@ blade.stl  a flat cutting blade of unit length: a closed plate 0.05 thick and 4 
            rake angle alpha with `orientation = [0, alpha - 90, 0]` [deg] and places the edge
            with `offset` [m].
 
+bucket.stl         an excavator bucket, in metres, its origin at the hinge (the top of the back
+                   wall, the point it curls about): a J-shaped shell of zero thickness (its
+                   mid-surface) 0.16 wide (y from -0.08 to 0.08): the bottom runs back from
+                   the cutting edge at (0.12, y, -0.10) to x = 0.04, turns up through a
+                   quarter circle of radius 0.04 into the back wall x = 0, which rises to the
+                   hinge height z = 0; two side plates close it. The mouth is the plane
+                   through the cutting edge and the hinge line.
+bucket_inside.stl  the closed prism the shell and the mouth enclose (the arc as 8 chords): a
+                   measurement region of what the bucket holds. Its faces other than the mouth
+                   lie on the shell, so a grain centre enters it only through the mouth.
+
 Run `python3 scripts/soil-meshes.py` from the checkout; the output is deterministic.
 """
 import math
@@ -79,7 +90,35 @@ def blade():
     return prism([(0.0, 0.0), (-0.05, zb), (-0.05, 1.0), (0.0, 1.0)], -2.0, 2.0)
 
 
+def bucket_profile():
+    """The bucket's cross-section (x, z) [m] from the cutting edge round to the hinge,
+    clockwise in the (x, z) plane (as `prism` wants)."""
+    pts = [(0.12, -0.10), (0.04, -0.10)]
+    for k in range(1, 9):
+        a = math.radians(-90.0 - 90.0 * k / 8)
+        pts.append((0.04 + 0.04 * math.cos(a), -0.06 + 0.04 * math.sin(a)))
+    pts.append((0.0, 0.0))
+    return pts
+
+
+def bucket():
+    prof = bucket_profile()
+    t = []
+    # the shell: the profile swept across the width (open at the mouth)
+    for (xa, za), (xb, zb) in zip(prof, prof[1:]):
+        t += quad((xa, -0.08, za), (xb, -0.08, zb), (xb, 0.08, zb), (xa, 0.08, za))
+    # the side plates: the profile closed by the mouth, fanned from the cutting edge
+    a = prof[0]
+    for b, c in zip(prof[1:], prof[2:]):
+        t.append(((a[0], -0.08, a[1]), (c[0], -0.08, c[1]), (b[0], -0.08, b[1])))
+        t.append(((a[0], 0.08, a[1]), (b[0], 0.08, b[1]), (c[0], 0.08, c[1])))
+    return t
+
+
 if __name__ == "__main__":
     os.makedirs(OUT, exist_ok=True)
     write_stl(os.path.join(OUT, "blade.stl"), "blade", blade())
-    print("wrote scenes/meshes/blade.stl")
+    write_stl(os.path.join(OUT, "bucket.stl"), "bucket", bucket())
+    write_stl(os.path.join(OUT, "bucket_inside.stl"), "bucket_inside",
+              prism(bucket_profile(), -0.08, 0.08))
+    print("wrote scenes/meshes/blade.stl, bucket.stl, bucket_inside.stl")

@@ -1391,3 +1391,65 @@ fn a_slow_rclpy_subscriber_loses_no_contact_array_and_a_lossy_one_finds_its_loss
         );
     }
 }
+
+/// The dig-cycle example master (`ros/examples/dig_cycle.py`, rclpy) drives the excavator
+/// bucket (`scenes/excavator_bucket.toml`, at coarse factor 3 here to keep the test short)
+/// through its whole cycle in lockstep: every window's wrench on the bucket, and the node's
+/// final state digest, are bit for bit those of the same node following the scene's motion
+/// table itself (the master run again with `--follow-table`, sending no pose); the wrench is
+/// finite and real (the soil pushed back), and the example wrote its PNG and CSV.
+#[test]
+fn dig_cycle_master_over_rclpy_lockstep_is_bit_identical_to_the_motion_table_and_plots_it() {
+    require_ros2_python();
+    let out = out_dir("dig_cycle");
+    let scenes = root().join("../scenes");
+    let text = std::fs::read_to_string(scenes.join("excavator_bucket.toml")).expect("scene");
+    assert_eq!(text.matches("factor = 2.0").count(), 1, "the shipped factor");
+    let text = text.replacen("factor = 2.0", "factor = 3.0", 1);
+    std::fs::write(out.join("bucket.toml"), text).expect("scene copy");
+    std::fs::create_dir_all(out.join("meshes")).expect("meshes folder");
+    for m in ["bucket.stl", "bucket_inside.stl"] {
+        std::fs::copy(scenes.join("meshes").join(m), out.join("meshes").join(m)).expect("mesh");
+    }
+    let example = root().join("examples/dig_cycle.py");
+    let script = format!(
+        "S=\"$OUT/bucket.toml\"\n\
+         \"$NODE\" \"$S\" --mode lockstep --windows 2381 --idle-timeout 60 &\nN=$!\n\
+         \"$RPY\" {ex} --scene \"$S\" --png \"$OUT/dig.png\" --csv \"$OUT/dig.csv\" > \"$OUT/master.out\"\nwait $N\n\
+         \"$NODE\" \"$S\" --mode lockstep --windows 2381 --idle-timeout 60 &\nN=$!\n\
+         \"$RPY\" {ex} --scene \"$S\" --follow-table > \"$OUT/table.out\"\nwait $N",
+        ex = example.display()
+    );
+    let text = run_script(Net::Private(43), &out, &script);
+    let (master, table) = (result(&out.join("master.out")), result(&out.join("table.out")));
+    let nodes = node_summaries(&text);
+    assert_eq!(nodes.len(), 2, "two node runs in:\n{text}");
+    let windows = master["windows"].as_u64().expect("windows");
+    assert_eq!(windows, 2381, "the whole cycle: 2.5 s in windows of 10 × 1.05e-4 s");
+    assert_eq!(table["windows"], windows);
+    let (a, b) = (
+        master["wrench"].as_array().expect("wrench"),
+        table["wrench"].as_array().expect("wrench"),
+    );
+    assert_eq!(a.len(), b.len());
+    for (n, (x, y)) in a.iter().zip(b).enumerate() {
+        assert_eq!(x, y, "window {n}: wrench master vs table (bits)");
+    }
+    assert_eq!(nodes[0].digest, nodes[1].digest, "final state: master vs table");
+    assert_eq!(nodes[0].windows, windows);
+    let peak = master["peak_force_N"].as_f64().expect("peak");
+    assert!(peak.is_finite() && peak > 5.0, "peak force {peak} N");
+    let png = std::fs::read(out.join("dig.png")).expect("the PNG");
+    assert!(png.starts_with(b"\x89PNG\r\n\x1a\n") && png.len() > 10_000, "a PNG plot");
+    let csv = std::fs::read_to_string(out.join("dig.csv")).expect("the CSV");
+    assert_eq!(csv.lines().count() as u64, windows + 1, "a row per window");
+    println!(
+        "dig cycle over rclpy lockstep: {windows} windows, wrench bit-identical to the motion \
+         table's run at every window, digest {} both · peak force {peak:.1} N · real-time \
+         factor {:.3} (master) / {:.3} (table) · resent {}",
+        nodes[0].digest,
+        master["real_time_factor"].as_f64().unwrap_or(f64::NAN),
+        table["real_time_factor"].as_f64().unwrap_or(f64::NAN),
+        master["resent"]
+    );
+}

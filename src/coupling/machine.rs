@@ -164,8 +164,10 @@ pub struct BodyDef {
 /// last after it. Each coupling window that no master commands, the body is driven as a
 /// master would drive it: to the table's pose at the window's start `t = n H` (window `n`,
 /// `H = substeps · dt`) with the twist that reaches the table's pose at `t + H`:
-/// `v = (d(t + H) − d(t)) / H`, `ω = axis (θ(t + H) − θ(t)) / H`. A master that sends the
-/// same poses and twists (computed the same way) reproduces the run bit for bit.
+/// `v = (d(t + H) − d(t)) / H`, `ω = axis (θ(t + H) − θ(t)) / H`; the rotation is the
+/// quaternion `(cos θ/2, axis sin θ/2) · q₀`, normalised as a commanded one is on arrival. A
+/// master that sends the same poses and twists (computed the same way, as
+/// `ros/examples/dig_cycle.py` does) reproduces the run bit for bit.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct BodyProgram {
     /// sample times [s], strictly increasing
@@ -176,10 +178,54 @@ pub struct BodyProgram {
     pub angle: Vec<f64>,
     /// unit rotation axis (world frame), through the body origin
     pub axis: V3,
+    /// how the table is read between its rows
+    #[serde(default)]
+    pub interpolation: Interpolation,
+}
+
+/// How a motion table is read between its rows.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Interpolation {
+    /// straight lines: the velocity jumps at every row (and so do the viscous contact forces
+    /// on the body, which are proportional to it)
+    #[default]
+    Linear,
+    /// monotone piecewise cubic Hermite (Fritsch & Carlson 1980, "Monotone piecewise cubic
+    /// interpolation", SIAM J. Numer. Anal. 17; the slopes of Fritsch & Butland 1984, as in
+    /// PCHIP): through every row with a continuous velocity, no overshoot (a value held
+    /// between two rows stays held, a row where the motion turns back is at rest), at rest at
+    /// the first and the last row
+    MonotoneCubic,
+}
+
+/// The slope [1/s] at row `k` of the monotone cubic through `(t, y)`: zero at the ends and
+/// where the secants on either side differ in sign or one is zero, else the weighted
+/// harmonic mean of the two secants (Fritsch & Butland 1984).
+fn monotone_slope(t: &[f64], y: impl Fn(usize) -> f64, k: usize) -> f64 {
+    if k == 0 || k + 1 >= t.len() {
+        return 0.0;
+    }
+    let (h0, h1) = (t[k] - t[k - 1], t[k + 1] - t[k]);
+    let (d0, d1) = ((y(k) - y(k - 1)) / h0, (y(k + 1) - y(k)) / h1);
+    if d0 * d1 <= 0.0 {
+        return 0.0;
+    }
+    let (w1, w2) = (2.0 * h1 + h0, h1 + 2.0 * h0);
+    (w1 + w2) / (w1 / d0 + w2 / d1)
+}
+
+/// The cubic Hermite between rows `k − 1` and `k` at `s = (t − t[k−1]) / h` [-].
+fn hermite(y0: f64, y1: f64, m0: f64, m1: f64, h: f64, s: f64) -> f64 {
+    let (s2, s3) = (s * s, s * s * s);
+    let h00 = 2.0 * s3 - 3.0 * s2 + 1.0;
+    let h10 = s3 - 2.0 * s2 + s;
+    let h01 = -2.0 * s3 + 3.0 * s2;
+    let h11 = s3 - s2;
+    h00 * y0 + h10 * h * m0 + h01 * y1 + h11 * h * m1
 }
 
 impl BodyProgram {
-    /// Displacement [m] and angle [rad] at time `t` [s], interpolated linearly.
+    /// Displacement [m] and angle [rad] at time `t` [s], interpolated as the table says.
     pub fn at(&self, t: f64) -> (V3, f64) {
         let (times, d, a) = (&self.times, &self.displacement, &self.angle);
         let n = times.len();
@@ -193,11 +239,22 @@ impl BodyProgram {
             return (d[n - 1], a[n - 1]);
         }
         let k = times.partition_point(|&x| x <= t).clamp(1, n - 1);
-        let s = (t - times[k - 1]) / (times[k] - times[k - 1]);
-        (
-            d[k - 1] + (d[k] - d[k - 1]) * s,
-            a[k - 1] + (a[k] - a[k - 1]) * s,
-        )
+        let h = times[k] - times[k - 1];
+        let s = (t - times[k - 1]) / h;
+        match self.interpolation {
+            Interpolation::Linear => (
+                d[k - 1] + (d[k] - d[k - 1]) * s,
+                a[k - 1] + (a[k] - a[k - 1]) * s,
+            ),
+            Interpolation::MonotoneCubic => {
+                let cubic = |y: &dyn Fn(usize) -> f64| {
+                    let (m0, m1) = (monotone_slope(times, y, k - 1), monotone_slope(times, y, k));
+                    hermite(y(k - 1), y(k), m0, m1, h, s)
+                };
+                let comp = |c: usize| cubic(&|j: usize| d[j][c]);
+                (V3::new(comp(0), comp(1), comp(2)), cubic(&|j: usize| a[j]))
+            }
+        }
     }
 
     /// The command of the window `[t, t + h]` [s] for a body whose origin is at `origin` [m]
@@ -213,9 +270,13 @@ impl BodyProgram {
         let (d0, a0) = self.at(t);
         let (d1, a1) = self.at(t + h);
         let axis = nalgebra::Unit::new_unchecked(self.axis);
+        // normalised as a master's command is when it arrives (the quaternion of the
+        // product is unit only to round-off), so that a master sending this rotation's
+        // components reproduces the run bit for bit
+        let q = (UnitQuaternion::from_axis_angle(&axis, a0) * rot0).into_inner();
         let pose = Isometry3::from_parts(
             Translation3::from(origin + d0),
-            UnitQuaternion::from_axis_angle(&axis, a0) * rot0,
+            UnitQuaternion::from_quaternion(q),
         );
         (pose, (d1 - d0) / h, self.axis * ((a1 - a0) / h))
     }

@@ -98,8 +98,84 @@ pub struct PlaneSpec<S: Space> {
     pub normal: S::V,
     /// only crossings within this distance of `point` count [m] (infinite: the whole plane)
     pub radius: f64,
+    /// only crossings within this rectangle count (3-D): an in-plane unit axis `u` and the
+    /// half widths [m] along `u` and along `normal × u`, centred on `point` (a bucket's
+    /// mouth, a chute's outlet)
+    pub rect: Option<PlaneRect<S>>,
+    /// the wall (handle) the plane moves with: `point` and `normal` are given at t = 0 and
+    /// carried by the wall's pose since then (a measurement plane across a bucket's mouth);
+    /// `None`: fixed in space
+    pub follows: Option<u16>,
     /// an outlet: particles that cross it along the normal leave the model
     pub remove: bool,
+}
+
+/// The rectangle of a measurement plane where crossings count.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlaneRect<S: Space> {
+    /// unit axis in the plane (at t = 0)
+    pub u: S::V,
+    /// half width along `u` [m]
+    pub half_u: f64,
+    /// half width along `normal × u` [m]
+    pub half_v: f64,
+}
+
+/// A measurement plane where it is now: its point [m], unit normal, and for a rectangle its
+/// two in-plane unit axes (the pipeline's scratch, set each flow stage from the walls' poses).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlaneNow<S: Space> {
+    /// a point of the plane (the rectangle's centre) [m]
+    pub point: S::V,
+    /// unit normal
+    pub normal: S::V,
+    /// rectangle axes `u`, `normal × u` and half widths [m], if the plane has a rectangle
+    pub rect: Option<(S::V, S::V, f64, f64)>,
+    /// disc radius [m] (infinite: the whole plane)
+    pub radius: f64,
+}
+
+impl<S: Space> PlaneSpec<S> {
+    /// The plane where it is now, given the walls' current poses.
+    pub fn now(&self, walls: &crate::walls::WallSet) -> PlaneNow<S> {
+        let pose = self
+            .follows
+            .and_then(|h| walls.walls.get(h as usize))
+            .map(|w| w.pose);
+        let (point, turn) = match pose {
+            Some(p) => (S::from_3(p.to_world(S::to_3(self.point))), Some(p.rotation)),
+            None => (self.point, None),
+        };
+        let rotate = |v: S::V| match turn {
+            Some(q) => S::from_3(q * S::to_3(v)),
+            None => v,
+        };
+        let normal = rotate(self.normal);
+        let rect = self.rect.map(|r| {
+            let u = rotate(r.u);
+            let v = S::from_3(S::to_3(normal).cross(&S::to_3(u)));
+            (u, v, r.half_u, r.half_v)
+        });
+        PlaneNow {
+            point,
+            normal,
+            rect,
+            radius: self.radius,
+        }
+    }
+}
+
+impl<S: Space> PlaneNow<S> {
+    /// True when a centre at `x` [m] that just changed sides crossed within the plane's
+    /// disc or rectangle (where crossings count).
+    pub fn counts(&self, x: S::V) -> bool {
+        let d = x - self.point;
+        if let Some((u, v, hu, hv)) = self.rect {
+            return d.inner(u).abs() <= hu && d.inner(v).abs() <= hv;
+        }
+        let dn = d.inner(self.normal);
+        d.norm2() - dn * dn <= self.radius * self.radius
+    }
 }
 
 /// What the model's flow features are (from the scene; not part of a checkpoint).
@@ -120,8 +196,10 @@ pub struct FlowConfig<S: Space> {
 pub struct RegionProbe {
     /// name for outputs
     pub name: String,
-    /// the region
+    /// the region (for a region that follows a wall: where it is at t = 0)
     pub region: crate::features::Region,
+    /// the wall (handle) the region moves with (the inside of a bucket); `None`: fixed
+    pub follows: Option<u16>,
 }
 
 impl<S: Space> Default for FlowConfig<S> {
@@ -245,7 +323,7 @@ impl FlowState {
 }
 
 /// Side bits of a position: bit k set when the centre is on the normal side of plane k.
-pub fn sides<S: Space>(planes: &[PlaneSpec<S>], x: S::V) -> u32 {
+pub fn sides<S: Space>(planes: &[PlaneNow<S>], x: S::V) -> u32 {
     let mut b = 0u32;
     for (k, p) in planes.iter().enumerate().take(32) {
         if (x - p.point).inner(p.normal) > 0.0 {

@@ -33,10 +33,21 @@ impl<S: Space> World<S> {
         fs.crossed = vec![Tally::default(); cfg.planes.len()];
         fs.removed = vec![Tally::default(); cfg.planes.len()];
         if !cfg.planes.is_empty() {
-            let side = p.position.iter().map(|&x| sides(&cfg.planes, x)).collect();
+            let now = &mut self.pipeline.planes_now;
+            now.clear();
+            now.extend(cfg.planes.iter().map(|pl| pl.now(&self.state.walls)));
+            let side = p.position.iter().map(|&x| sides(now, x)).collect();
             p.side = crate::data::OptionalColumn::on(side);
         }
         fs.started = true;
+    }
+
+    /// Sets the measurement planes where they are now (planes that follow a wall move with
+    /// it): the pipeline's `planes_now`.
+    fn place_planes(&mut self) {
+        let now = &mut self.pipeline.planes_now;
+        now.clear();
+        now.extend(self.flow.planes.iter().map(|pl| pl.now(&self.state.walls)));
     }
 
     /// The flow stage: counts plane crossings, removes what left the model through an outlet
@@ -45,6 +56,7 @@ impl<S: Space> World<S> {
         let n = self.state.particles.len();
         // slots leaving the model, in increasing order (no allocation while none leaves)
         let mut gone: Vec<usize> = Vec::new();
+        self.place_planes();
         self.count_crossings(&mut gone);
         self.find_deleted(&mut gone);
         // the kinetic energy leaving with them leaves the guard's budget (on every rank: the
@@ -81,6 +93,7 @@ impl<S: Space> World<S> {
     /// that went forward through a removing plane join `gone`.
     fn count_crossings(&mut self, gone: &mut Vec<usize>) {
         let cfg = &self.flow;
+        let planes = &self.pipeline.planes_now;
         let n = self.state.particles.len();
         let p = &mut self.state.particles;
         // ghosts cross (their copies move as their owners do) but are booked by their owners
@@ -91,7 +104,7 @@ impl<S: Space> World<S> {
         };
         for (i, side) in sides_of.iter_mut().enumerate().take(n) {
             let x = p.position[i];
-            let now = sides(&cfg.planes, x);
+            let now = sides(planes, x);
             let old = *side;
             if now == old {
                 continue;
@@ -102,9 +115,7 @@ impl<S: Space> World<S> {
                 let k = diff.trailing_zeros() as usize;
                 diff &= diff - 1;
                 let pl = &cfg.planes[k];
-                let d = x - pl.point;
-                let dn = d.inner(pl.normal);
-                if d.norm2() - dn * dn > pl.radius * pl.radius {
+                if !planes[k].counts(x) {
                     continue;
                 }
                 let forward = now & (1 << k) != 0;
@@ -356,7 +367,7 @@ impl<S: Space> World<S> {
                     let slot = pending.push_with_id(desc, id);
                     pending.force[slot] = g * m;
                     if let Some(side) = pending.side.values_mut() {
-                        side[slot] = sides(&cfg.planes, x);
+                        side[slot] = sides(&self.pipeline.planes_now, x);
                     }
                     if let (Some(liquid), Some(l)) =
                         (pending.liquid.values_mut(), self.poured_liquid(k, m))
@@ -381,7 +392,7 @@ impl<S: Space> World<S> {
             p.force[slot] = g * m;
             // the optional columns got their new particle's default (side 0, free, dry)
             if let Some(side) = p.side.values_mut() {
-                side[slot] = sides(&cfg.planes, x);
+                side[slot] = sides(&self.pipeline.planes_now, x);
             }
             let poured = self.poured_liquid(k, m);
             let p = &mut self.state.particles;

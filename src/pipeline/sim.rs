@@ -585,7 +585,7 @@ impl Simulation {
                 }
             }
             for s in &cfg.regions {
-                let c = region_contents(w, &s.region);
+                let c = region_contents(w, &s.region, s.follows);
                 out.push((format!("{}_count", s.name), c.count as f64));
                 out.push((format!("{}_mass_kg", s.name), c.mass));
                 out.push((format!("{}_packing_fraction", s.name), c.packing_fraction));
@@ -601,7 +601,7 @@ impl Simulation {
         &self,
         region: &crate::features::Region,
     ) -> crate::features::RegionContents {
-        dispatch!(self, w => region_contents(w, region))
+        dispatch!(self, w => region_contents(w, region, None))
     }
 
     /// Largest and mean x of the particle centres [m] (the runout front on a decline that
@@ -908,11 +908,21 @@ pub fn read_checkpoint_state_bytes(bytes: &[u8]) -> Result<CheckpointState, Chec
 }
 
 /// [`Simulation::region_contents`] of a world.
+/// A region that follows a wall is given where it was at t = 0: each centre is taken back
+/// to the wall's frame of t = 0 (the inverse of its pose since) before the test.
 fn region_contents<S: Space>(
     w: &World<S>,
     region: &crate::features::Region,
+    follows: Option<u16>,
 ) -> crate::features::RegionContents {
     let p = &w.state.particles;
+    let pose = follows
+        .and_then(|h| w.state.walls.walls.get(h as usize))
+        .map(|wall| wall.pose);
+    let at = |x: S::V| match &pose {
+        Some(q) => q.to_body(S::to_3(x)),
+        None => S::to_3(x),
+    };
     let solid = |r: f64| {
         if S::DIM == 3 {
             4.0 / 3.0 * std::f64::consts::PI * r * r * r
@@ -922,7 +932,7 @@ fn region_contents<S: Space>(
     };
     let mut c = region.contents(
         S::DIM,
-        (0..p.owned()).map(|i| (S::to_3(p.position[i]), p.mass[i], solid(p.radius[i]))),
+        (0..p.owned()).map(|i| (at(p.position[i]), p.mass[i], solid(p.radius[i]))),
     );
     if let Some(r) = &w.ranks {
         // every rank's share (the fraction is linear in the solid volume)

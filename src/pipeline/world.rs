@@ -213,6 +213,8 @@ pub struct DemPipeline<S: Space> {
     pub(super) min_radius: Option<f64>,
     /// per-thread force accumulators of the parallel contact loop
     thread_buffers: crate::pipeline::ThreadBuffers<S>,
+    /// the measurement planes where they are this step (planes may follow walls)
+    pub(super) planes_now: Vec<crate::features::PlaneNow<S>>,
 }
 
 impl<S: Space> Default for DemPipeline<S> {
@@ -225,6 +227,7 @@ impl<S: Space> Default for DemPipeline<S> {
             contact_evaluations: 0,
             min_radius: None,
             thread_buffers: Default::default(),
+            planes_now: Vec::new(),
         }
     }
 }

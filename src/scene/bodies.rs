@@ -15,6 +15,8 @@
 //! # driven bodies: a motion table followed when no master commands the body
 //! # motion = { times = [0, 1], displacement = [[0,0,0],[0.1,0,0]], angle = [0, 30], axis = [0, 1, 0] }
 //! # or: motion = { file = "dig.csv" }   # columns t, dx, dy, dz [, angle_deg]; about the body origin
+//! # interpolation = "monotone_cubic" in the table: a continuous velocity through the rows
+//! # (no overshoot, at rest at the first and last row); default "linear"
 //! [[bodies.colliders]]
 //! shape = "cuboid"              # ball | cuboid | cylinder | capsule | convex_hull | mesh
 //! half_extents = [0.05, 0.05, 0.01]    # cuboid [m]
@@ -38,8 +40,8 @@
 
 use super::{Scene, SceneError};
 use crate::coupling::{
-    BodyDef, BodyKind, BodyProgram, ColliderDef, ColliderShape, JointDef, JointKind, Machine,
-    MotorDef,
+    BodyDef, BodyKind, BodyProgram, ColliderDef, ColliderShape, Interpolation, JointDef,
+    JointKind, Machine, MotorDef,
 };
 use crate::data::MaterialSet;
 use crate::geometry;
@@ -435,6 +437,16 @@ impl Scene {
                 displacement,
                 angle,
                 axis,
+                interpolation: match m.interpolation.as_deref() {
+                    None | Some("linear") => Interpolation::Linear,
+                    Some("monotone_cubic") => Interpolation::MonotoneCubic,
+                    Some(other) => {
+                        return Err(self.err(
+                            k("motion.interpolation"),
+                            format!("unknown \"{other}\" (linear or monotone_cubic)"),
+                        ));
+                    }
+                },
             }),
             _ => Err(self.err(k("motion"), "not a motion table")),
         }

@@ -31,16 +31,21 @@
 //! normal = [0.0, 0.0, -1.0]     # crossings along the normal count positive
 //! radius = 0.05                  # only within this distance of the point (optional)
 //! remove = true                  # an outlet: what crosses leaves the model
+//! # half_widths = [0.08, 0.05]; width_axis = [0.0, 1.0, 0.0]: only crossings within this
+//! # rectangle count (3-D; axes width_axis and normal × width_axis) [m]
+//! # follows = "bucket": a wall or body name; the plane (given where it is at t = 0) moves
+//! # with it, so crossings are counted relative to the body (a bucket's mouth)
 //!
 //! [[measure]]                    # a measurement region instead of a plane: energy.csv gets
 //! name = "core"                  # core_count, core_mass_kg, core_packing_fraction
 //! region = { kind = "cylinder", base = [0.0, 0.0, 0.0], axis = [0.0, 0.0, 0.05], radius = 0.02 }
+//! # follows = "bucket": the region moves with the body (what a bucket holds)
 //! ```
 
 use super::Scene;
 use super::SceneError;
 use crate::data::MaterialSet;
-use crate::features::{DeleteSpec, FlowConfig, InsertSpec, PlaneSpec, Rate};
+use crate::features::{DeleteSpec, FlowConfig, InsertSpec, PlaneRect, PlaneSpec, Rate};
 use crate::math::{Linear, Space};
 use serde::Deserialize;
 
@@ -111,6 +116,13 @@ pub struct MeasureSection {
     pub radius: Option<f64>,
     /// an outlet: what crosses along the normal leaves the model
     pub remove: Option<bool>,
+    /// only crossings within a rectangle count: its half widths [m] along `width_axis` and
+    /// along `normal × width_axis`, centred on `point` (3-D; instead of `radius`)
+    pub half_widths: Option<[f64; 2]>,
+    /// the rectangle's first in-plane axis (with `half_widths`)
+    pub width_axis: Option<Vec<f64>>,
+    /// a wall or body name: the plane or region (given where it is at t = 0) moves with it
+    pub follows: Option<String>,
 }
 
 impl Scene {
@@ -120,6 +132,7 @@ impl Scene {
         mats: &MaterialSet,
         thickness: f64,
         dt: f64,
+        walls: &crate::walls::WallSet,
     ) -> Result<FlowConfig<S>, SceneError> {
         let f = &self.file;
         let mut cfg = FlowConfig::<S>::default();
@@ -141,21 +154,29 @@ impl Scene {
         }
         for (i, s) in f.measure.iter().enumerate() {
             let k = |x: &str| format!("measure[{i}].{x}");
+            let follows = match &s.follows {
+                Some(name) => Some(self.followed_wall(&k("follows"), name, walls)?),
+                None => None,
+            };
             if s.region.is_some() {
                 if s.point.is_some()
                     || s.normal.is_some()
                     || s.radius.is_some()
                     || s.remove.is_some()
+                    || s.half_widths.is_some()
+                    || s.width_axis.is_some()
                 {
                     return Err(self.err(
                         k("region"),
-                        "a measurement region takes no point, normal, radius or remove",
+                        "a measurement region takes no point, normal, radius, half_widths, \
+                         width_axis or remove",
                     ));
                 }
                 let r = self.region_of::<S>(&k(""), &None, &None, &s.region)?;
                 cfg.regions.push(crate::features::RegionProbe {
                     name: s.name.clone().unwrap_or(format!("region{i}")),
                     region: r.region,
+                    follows,
                 });
                 continue;
             }
@@ -173,11 +194,15 @@ impl Scene {
                 Some(r) => self.positive(&k("radius"), r, "m")?,
                 None => f64::INFINITY,
             };
+            let normal = n * (1.0 / n.norm2().sqrt());
+            let rect = self.plane_rect::<S>(i, s, normal)?;
             cfg.planes.push(PlaneSpec {
                 name: s.name.clone().unwrap_or(format!("plane{i}")),
                 point: self.vector::<S>(&k("point"), point)?,
-                normal: n * (1.0 / n.norm2().sqrt()),
+                normal,
                 radius,
+                rect,
+                follows,
                 remove: s.remove.unwrap_or(false),
             });
         }
@@ -206,6 +231,77 @@ impl Scene {
             cfg.planes.iter().map(|s| s.name.as_str()).collect(),
         )?;
         Ok(cfg)
+    }
+
+    /// `measure[i].half_widths` and `width_axis`: the rectangle of a plane where crossings
+    /// count (3-D; the axis must lie in the plane, and is made a unit vector).
+    fn plane_rect<S: Space>(
+        &self,
+        i: usize,
+        s: &MeasureSection,
+        normal: S::V,
+    ) -> Result<Option<PlaneRect<S>>, SceneError> {
+        let k = |x: &str| format!("measure[{i}].{x}");
+        let (half, axis) = match (&s.half_widths, &s.width_axis) {
+            (None, None) => return Ok(None),
+            (Some(h), Some(a)) => (h, a),
+            (Some(_), None) => {
+                return Err(self.err(k("width_axis"), "missing: half_widths needs width_axis"));
+            }
+            (None, Some(_)) => {
+                return Err(self.err(k("half_widths"), "missing: width_axis needs half_widths"));
+            }
+        };
+        if S::DIM != 3 {
+            return Err(self.err(
+                k("half_widths"),
+                "a rectangle needs a 3-D scene (in 2-D, radius bounds the line)",
+            ));
+        }
+        if s.radius.is_some() {
+            return Err(self.err(k("radius"), "give radius or half_widths, not both"));
+        }
+        let half_u = self.positive(&k("half_widths[0]"), half[0], "m")?;
+        let half_v = self.positive(&k("half_widths[1]"), half[1], "m")?;
+        let u = self.vector::<S>(&k("width_axis"), axis)?;
+        let len = u.norm2().sqrt();
+        if len == 0.0 || u.inner(normal).abs() > 1e-9 * len {
+            return Err(self.err(
+                k("width_axis"),
+                "must be a non-zero vector in the plane (perpendicular to normal)",
+            ));
+        }
+        Ok(Some(PlaneRect {
+            u: u * (1.0 / len),
+            half_u,
+            half_v,
+        }))
+    }
+
+    /// `follows`: the wall a measurement plane or region moves with, by wall name or by body
+    /// name (a body's first collider that particles touch: its colliders move as one).
+    fn followed_wall(
+        &self,
+        key: &str,
+        name: &str,
+        walls: &crate::walls::WallSet,
+    ) -> Result<u16, SceneError> {
+        let of_body = format!("{name}/");
+        let found = (walls.walls.iter().position(|w| w.name == name))
+            .or_else(|| walls.walls.iter().position(|w| w.name.starts_with(&of_body)));
+        match found {
+            Some(h) => Ok(h as u16),
+            None => {
+                let names: Vec<&str> = walls.walls.iter().map(|w| w.name.as_str()).collect();
+                Err(self.err(
+                    key,
+                    format!(
+                        "no wall or body \"{name}\" with a surface the particles touch (walls: {})",
+                        if names.is_empty() { "none".to_string() } else { names.join(", ") }
+                    ),
+                ))
+            }
+        }
     }
 
     /// `inserts[i]`: a pouring source (region [m], sizes, rate [1/s] or mass rate [kg/s], start

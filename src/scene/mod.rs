@@ -1088,7 +1088,7 @@ impl Scene {
         all_overrides.extend(overrides);
         let table = crate::contact::MaterialPairTable::build(&mats, &all_overrides, &model);
         model.adhesion = self.adhesion_kind(adhesion_key, &table)?;
-        let flow = self.build_flow::<S>(&mats, thickness, 0.0)?;
+        let flow = self.build_flow::<S>(&mats, thickness, 0.0, &walls)?;
         let bruising = self.build_bruising(&mats)?;
         // the table above serves the world: it depends on the normal law and the damping,
         // not on the adhesion part

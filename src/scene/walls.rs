@@ -56,6 +56,9 @@ pub struct MotionSection {
     pub axis: Option<Vec<f64>>,
     /// centre of rotation at t = 0 [m] (default the origin)
     pub pivot: Option<Vec<f64>>,
+    /// bodies' tables: "linear" (default) or "monotone_cubic" (a continuous velocity, see
+    /// [`crate::coupling::Interpolation`])
+    pub interpolation: Option<String>,
 }
 
 /// What every wall has.
@@ -417,6 +420,13 @@ impl Scene {
             return Err(self.err(
                 k("velocity"),
                 "a wall with a motion table takes its velocity from the table",
+            ));
+        }
+        if m.interpolation.is_some() && prefix.starts_with("walls") {
+            return Err(self.err(
+                k("motion.interpolation"),
+                "a wall's table is read linearly; only a driven body's table takes \
+                 interpolation (put the part on a driven body for a smooth motion)",
             ));
         }
         let axis = self.rotation_axis::<S>(&k("motion.axis"), &m.axis)?;

@@ -1150,3 +1150,104 @@ material = "m"
     }
     eprintln!("driven body vs its table over 180 windows: largest position error {worst:.2e} m");
 }
+
+/// The shipped excavator bucket scene at coarse factor `k` (the scene's text with its factor
+/// replaced) and the path it is parsed under (for its meshes).
+fn bucket_text(k: &str) -> (String, String) {
+    let p = root().join("scenes/excavator_bucket.toml");
+    let text = std::fs::read_to_string(&p).expect("scenes/excavator_bucket.toml");
+    let text = replace_once(&text, "factor = 2.0", &format!("factor = {k}"));
+    (text, p.display().to_string())
+}
+
+/// The bucket's dig cycle (`scenes/excavator_bucket.toml`, at K = 3 here: 1 845 grains, a
+/// quarter of the shipped K = 2 scene's cost): what the bucket holds (centres inside the region
+/// `bucket_inside.stl`, moving with it) equals the net count and mass that crossed its mouth
+/// (a plane moving with it, counted within the mouth's rectangle) to one grain at every
+/// 10th window, since a centre can enter the region only through the mouth; it holds a real
+/// load at the end; and the wrench on the bucket is finite at every window and continuous:
+/// no window changes the force by more than a third of the cycle's peak. The scene's table
+/// is read as a monotone cubic; read linearly (its velocity jumping at every row) the same
+/// cycle's force jumped by 234 N of a 278 N peak in the window where the curl starts (the
+/// viscous part of every contact follows the velocity), where the cubic's largest change is
+/// 22 N of 141 N, a grain letting go. `DEMETER_BUCKET_K=2.0` runs the shipped factor.
+#[test]
+fn bucket_holds_what_crossed_its_mouth_and_its_wrench_stays_finite_and_continuous() {
+    let k = std::env::var("DEMETER_BUCKET_K").unwrap_or("3.0".into());
+    let (text, name) = bucket_text(&k);
+    let mut sim = parse(&text, &name)
+        .build()
+        .unwrap_or_else(|e| panic!("{e}"));
+    // the scene's 2.5 s in windows of 10 steps
+    let windows = (2.5 / (10.0 * sim.dt())).round() as usize;
+    let col = |sim: &demeter::pipeline::Simulation, key: &str| {
+        sim.flow_columns()
+            .into_iter()
+            .find(|(k, _)| k == key)
+            .map(|(_, v)| v)
+            .unwrap_or_else(|| panic!("no column {key}"))
+    };
+    let grain = (0..sim.frame().radius.len())
+        .map(|i| sim.frame().mass[i])
+        .fold(0.0, f64::max);
+    let (mut peak, mut worst_jump, mut worst_mismatch) = (0.0f64, 0.0f64, 0usize);
+    let mut last: Option<nalgebra::Vector3<f64>> = None;
+    let mut forces = Vec::with_capacity(windows);
+    for n in 0..windows {
+        sim.run_steps(10).unwrap_or_else(|e| panic!("window {n}: {e}"));
+        let link = &sim.machine().expect("the machine").links[0];
+        let (f, t) = (link.force, link.torque);
+        assert!(
+            f.iter().chain(t.iter()).all(|x| x.is_finite()),
+            "window {n}: wrench {f:?} {t:?}"
+        );
+        peak = peak.max(f.norm());
+        if let Some(l) = last {
+            worst_jump = worst_jump.max((f - l).norm());
+        }
+        last = Some(f);
+        forces.push(f);
+        if n % 10 == 9 || n + 1 == windows {
+            let (held, crossed) = (col(&sim, "bucket_load_count"), col(&sim, "mouth_crossed_count"));
+            let (m_held, m_crossed) = (
+                col(&sim, "bucket_load_mass_kg"),
+                col(&sim, "mouth_crossed_mass_kg"),
+            );
+            let d = (held - crossed).abs() as usize;
+            worst_mismatch = worst_mismatch.max(d);
+            assert!(
+                d <= 1 && (m_held - m_crossed).abs() <= grain * 1.000001,
+                "window {n}: held {held} grains ({m_held} kg), crossed the mouth {crossed} ({m_crossed} kg)"
+            );
+        }
+    }
+    let held = col(&sim, "bucket_load_mass_kg");
+    let mut jumps: Vec<(f64, usize)> = (1..forces.len())
+        .map(|n| ((forces[n] - forces[n - 1]).norm(), n))
+        .collect();
+    jumps.sort_by(|a, b| b.0.total_cmp(&a.0));
+    for (j, n) in jumps.iter().take(8) {
+        eprintln!(
+            "  jump {j:.1} N at window {n} (t {:.3} s): {:.1} -> {:.1} N",
+            (*n + 1) as f64 * 10.0 * sim.dt(),
+            forces[n - 1].norm(),
+            forces[*n].norm()
+        );
+    }
+    let drag = forces[(1.2 / (10.0 * sim.dt())) as usize];
+    eprintln!(
+        "bucket at K = 3: {windows} windows, peak force {peak:.2} N, largest change between \
+         windows {worst_jump:.2} N, load at the end {held:.3} kg ({} grains), largest \
+         held − crossed {worst_mismatch} grains; force while dragging (1.2 s) {:.2} {:.2} {:.2} N",
+        col(&sim, "bucket_load_count"),
+        drag.x,
+        drag.y,
+        drag.z
+    );
+    assert!(held > 0.5, "the bucket dug and kept {held} kg");
+    assert!(drag.x < -5.0, "the soil resists the drag: Fx {} N", drag.x);
+    assert!(
+        worst_jump < peak / 3.0,
+        "a window changed the force by {worst_jump} N (peak {peak} N)"
+    );
+}
