@@ -176,8 +176,9 @@ rclpy.init()
 node = rclpy.create_node("demeter_dig_cycle")
 requests = node.create_publisher(CouplingStep, "/demeter/step_request", reliable())
 inbox, statuses = deque(), deque()
-node.create_subscription(CouplingStep, "/demeter/step_reply", inbox.append, reliable())
-node.create_subscription(SimStatus, "/demeter/status", statuses.append, reliable(10, True))
+node.create_subscription(CouplingStep, "/demeter/step_reply", lambda m: inbox.append(m), reliable())
+node.create_subscription(SimStatus, "/demeter/status", lambda m: statuses.append(m),
+                         reliable(10, True))
 
 # the node's transient-local status says it is up and which window is next
 deadline = time.time() + a.timeout

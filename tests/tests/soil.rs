@@ -1236,7 +1236,7 @@ fn bucket_holds_what_crossed_its_mouth_and_its_wrench_stays_finite_and_continuou
     }
     let drag = forces[(1.2 / (10.0 * sim.dt())) as usize];
     eprintln!(
-        "bucket at K = 3: {windows} windows, peak force {peak:.2} N, largest change between \
+        "bucket at K = {k}: {windows} windows, peak force {peak:.2} N, largest change between \
          windows {worst_jump:.2} N, load at the end {held:.3} kg ({} grains), largest \
          held − crossed {worst_mismatch} grains; force while dragging (1.2 s) {:.2} {:.2} {:.2} N",
         col(&sim, "bucket_load_count"),
