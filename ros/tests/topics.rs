@@ -1404,7 +1404,11 @@ fn dig_cycle_master_over_rclpy_lockstep_is_bit_identical_to_the_motion_table_and
     let out = out_dir("dig_cycle");
     let scenes = root().join("../scenes");
     let text = std::fs::read_to_string(scenes.join("excavator_bucket.toml")).expect("scene");
-    assert_eq!(text.matches("factor = 2.0").count(), 1, "the shipped factor");
+    assert_eq!(
+        text.matches("factor = 2.0").count(),
+        1,
+        "the shipped factor"
+    );
     let text = text.replacen("factor = 2.0", "factor = 3.0", 1);
     std::fs::write(out.join("bucket.toml"), text).expect("scene copy");
     std::fs::create_dir_all(out.join("meshes")).expect("meshes folder");
@@ -1421,11 +1425,17 @@ fn dig_cycle_master_over_rclpy_lockstep_is_bit_identical_to_the_motion_table_and
         ex = example.display()
     );
     let text = run_script(Net::Private(43), &out, &script);
-    let (master, table) = (result(&out.join("master.out")), result(&out.join("table.out")));
+    let (master, table) = (
+        result(&out.join("master.out")),
+        result(&out.join("table.out")),
+    );
     let nodes = node_summaries(&text);
     assert_eq!(nodes.len(), 2, "two node runs in:\n{text}");
     let windows = master["windows"].as_u64().expect("windows");
-    assert_eq!(windows, 2381, "the whole cycle: 2.5 s in windows of 10 × 1.05e-4 s");
+    assert_eq!(
+        windows, 2381,
+        "the whole cycle: 2.5 s in windows of 10 × 1.05e-4 s"
+    );
     assert_eq!(table["windows"], windows);
     let (a, b) = (
         master["wrench"].as_array().expect("wrench"),
@@ -1435,12 +1445,18 @@ fn dig_cycle_master_over_rclpy_lockstep_is_bit_identical_to_the_motion_table_and
     for (n, (x, y)) in a.iter().zip(b).enumerate() {
         assert_eq!(x, y, "window {n}: wrench master vs table (bits)");
     }
-    assert_eq!(nodes[0].digest, nodes[1].digest, "final state: master vs table");
+    assert_eq!(
+        nodes[0].digest, nodes[1].digest,
+        "final state: master vs table"
+    );
     assert_eq!(nodes[0].windows, windows);
     let peak = master["peak_force_N"].as_f64().expect("peak");
     assert!(peak.is_finite() && peak > 5.0, "peak force {peak} N");
     let png = std::fs::read(out.join("dig.png")).expect("the PNG");
-    assert!(png.starts_with(b"\x89PNG\r\n\x1a\n") && png.len() > 10_000, "a PNG plot");
+    assert!(
+        png.starts_with(b"\x89PNG\r\n\x1a\n") && png.len() > 10_000,
+        "a PNG plot"
+    );
     let csv = std::fs::read_to_string(out.join("dig.csv")).expect("the CSV");
     assert_eq!(csv.lines().count() as u64, windows + 1, "a row per window");
     println!(

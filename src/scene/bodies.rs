@@ -40,8 +40,8 @@
 
 use super::{Scene, SceneError};
 use crate::coupling::{
-    BodyDef, BodyKind, BodyProgram, ColliderDef, ColliderShape, Interpolation, JointDef,
-    JointKind, Machine, MotorDef,
+    BodyDef, BodyKind, BodyProgram, ColliderDef, ColliderShape, Interpolation, JointDef, JointKind,
+    Machine, MotorDef,
 };
 use crate::data::MaterialSet;
 use crate::geometry;

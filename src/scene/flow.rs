@@ -287,8 +287,12 @@ impl Scene {
         walls: &crate::walls::WallSet,
     ) -> Result<u16, SceneError> {
         let of_body = format!("{name}/");
-        let found = (walls.walls.iter().position(|w| w.name == name))
-            .or_else(|| walls.walls.iter().position(|w| w.name.starts_with(&of_body)));
+        let found = (walls.walls.iter().position(|w| w.name == name)).or_else(|| {
+            walls
+                .walls
+                .iter()
+                .position(|w| w.name.starts_with(&of_body))
+        });
         match found {
             Some(h) => Ok(h as u16),
             None => {
@@ -297,7 +301,11 @@ impl Scene {
                     key,
                     format!(
                         "no wall or body \"{name}\" with a surface the particles touch (walls: {})",
-                        if names.is_empty() { "none".to_string() } else { names.join(", ") }
+                        if names.is_empty() {
+                            "none".to_string()
+                        } else {
+                            names.join(", ")
+                        }
                     ),
                 ))
             }

@@ -233,3 +233,148 @@ fn a_rate_that_would_exhaust_the_memory_is_refused() {
         "{e}"
     );
 }
+
+/// Fifteen grains at rest (no gravity) in the plane x = 0.1 m, and a paddle wall that a motion
+/// table carries 0.2 m along +x in 0.1 s, far from them; a measurement plane (normal +x,
+/// through the paddle's line at t = 0, crossings counted only within |y| ≤ 0.05, |z| ≤ 0.05 m)
+/// and a thin box region (|x| ≤ 0.01 m about the plane) follow the paddle.
+fn swept_grains() -> String {
+    let mut entries = Vec::new();
+    for y in [-0.08, -0.03, 0.0, 0.03, 0.08] {
+        for z in [0.0, 0.03, 0.07] {
+            entries.push(format!("{{ position = [0.1, {y}, {z}], radius = 0.004 }}"));
+        }
+    }
+    format!(
+        r#"
+[simulation]
+duration = 0.1
+dt = 1e-4
+gravity = [0.0, 0.0, 0.0]
+[contact]
+normal = "hertz"
+[[materials]]
+name = "grain"
+youngs_modulus = 1e7
+density = 2500.0
+restitution = 0.3
+friction = 0.3
+[[particles]]
+kind = "list"
+material = "grain"
+entries = [{}]
+[[walls]]
+kind = "rect"
+name = "paddle"
+material = "grain"
+corner = [-0.01, -0.01, 0.5]
+edge_u = [0.02, 0.0, 0.0]
+edge_v = [0.0, 0.02, 0.0]
+motion = {{ times = [0.0, 0.1], displacement = [[0, 0, 0], [0.2, 0, 0]] }}
+[[measure]]
+name = "sweep"
+follows = "paddle"
+point = [0.0, 0.0, 0.0]
+normal = [1.0, 0.0, 0.0]
+width_axis = [0.0, 1.0, 0.0]
+half_widths = [0.05, 0.05]
+[[measure]]
+name = "slab"
+follows = "paddle"
+region = {{ kind = "box", min = [-0.01, -0.1, -0.1], max = [0.01, 0.1, 0.1] }}
+"#,
+        entries.join(", ")
+    )
+}
+
+/// A plane that follows a wall counts the grains it sweeps over (a grain it passes goes to its
+/// back: −1 each), only those within its rectangle (6 of the 15: |y| ≤ 0.05 and |z| ≤ 0.05), and
+/// a region that follows the wall holds the grains where it is now: all 15 when the paddle has
+/// carried it to x = 0.1 m, none after.
+#[test]
+fn a_plane_and_a_region_that_follow_a_wall_count_what_they_sweep_over() {
+    let (mut sim, _) = build(&swept_grains(), "swept.toml");
+    let col = |sim: &demeter::pipeline::Simulation, key: &str| {
+        sim.flow_columns()
+            .into_iter()
+            .find(|(k, _)| k == key)
+            .map(|(_, v)| v)
+            .unwrap_or_else(|| panic!("no column {key}"))
+    };
+    assert_eq!(col(&sim, "slab_count"), 0.0);
+    sim.run_steps(500).expect("runs");
+    // the paddle at x = 0.1 m: every grain in the slab, none crossed yet or just now
+    assert_eq!(
+        col(&sim, "slab_count"),
+        15.0,
+        "the slab carried onto the grains"
+    );
+    sim.run_steps(500).expect("runs");
+    assert_eq!(
+        col(&sim, "slab_count"),
+        0.0,
+        "the slab carried past the grains"
+    );
+    assert_eq!(
+        col(&sim, "sweep_crossed_count"),
+        -6.0,
+        "six grains within the rectangle"
+    );
+    let frame = sim.frame();
+    assert!(
+        frame.position.iter().all(|x| x[0] == 0.1),
+        "the grains did not move: the plane and region only count"
+    );
+}
+
+/// `follows`, the rectangle and a table's interpolation are checked with the key and the reason.
+#[test]
+fn following_planes_and_smooth_tables_refuse_bad_input_with_the_key() {
+    for (from, to, key, why) in [
+        (
+            "follows = \"paddle\"\npoint",
+            "follows = \"spade\"\npoint",
+            "measure[0].follows",
+            "no wall or body \"spade\"",
+        ),
+        (
+            "width_axis = [0.0, 1.0, 0.0]",
+            "width_axis = [1.0, 1.0, 0.0]",
+            "measure[0].width_axis",
+            "in the plane",
+        ),
+        (
+            "half_widths = [0.05, 0.05]",
+            "half_widths = [0.05, 0.05]\nradius = 0.1",
+            "measure[0].radius",
+            "not both",
+        ),
+        (
+            "half_widths = [0.05, 0.05]",
+            "half_widths = [0.05, -0.05]",
+            "measure[0].half_widths[1]",
+            "",
+        ),
+        (
+            "width_axis = [0.0, 1.0, 0.0]\n",
+            "",
+            "measure[0].width_axis",
+            "missing",
+        ),
+        (
+            "[0.2, 0, 0]] }",
+            "[0.2, 0, 0]], interpolation = \"monotone_cubic\" }",
+            "walls[0].motion.interpolation",
+            "only a driven body",
+        ),
+    ] {
+        let text = swept_grains().replacen(from, to, 1);
+        assert_ne!(text, swept_grains(), "the edit {from:?} applies");
+        let e = try_build(&text, "swept.toml")
+            .map(|_| ())
+            .expect_err("must fail")
+            .to_string();
+        eprintln!("{e}");
+        assert!(e.contains(key) && e.contains(why), "{key}: {e}");
+    }
+}

@@ -1194,7 +1194,8 @@ fn bucket_holds_what_crossed_its_mouth_and_its_wrench_stays_finite_and_continuou
     let mut last: Option<nalgebra::Vector3<f64>> = None;
     let mut forces = Vec::with_capacity(windows);
     for n in 0..windows {
-        sim.run_steps(10).unwrap_or_else(|e| panic!("window {n}: {e}"));
+        sim.run_steps(10)
+            .unwrap_or_else(|e| panic!("window {n}: {e}"));
         let link = &sim.machine().expect("the machine").links[0];
         let (f, t) = (link.force, link.torque);
         assert!(
@@ -1208,7 +1209,10 @@ fn bucket_holds_what_crossed_its_mouth_and_its_wrench_stays_finite_and_continuou
         last = Some(f);
         forces.push(f);
         if n % 10 == 9 || n + 1 == windows {
-            let (held, crossed) = (col(&sim, "bucket_load_count"), col(&sim, "mouth_crossed_count"));
+            let (held, crossed) = (
+                col(&sim, "bucket_load_count"),
+                col(&sim, "mouth_crossed_count"),
+            );
             let (m_held, m_crossed) = (
                 col(&sim, "bucket_load_mass_kg"),
                 col(&sim, "mouth_crossed_mass_kg"),
@@ -1250,4 +1254,77 @@ fn bucket_holds_what_crossed_its_mouth_and_its_wrench_stays_finite_and_continuou
         worst_jump < peak / 3.0,
         "a window changed the force by {worst_jump} N (peak {peak} N)"
     );
+}
+
+/// A body's table read as a monotone cubic (`interpolation = "monotone_cubic"`): through every
+/// row exactly, the velocity continuous at the rows (left and right difference quotients agree
+/// to O(ε)) where the linear reading jumps, at rest at the ends, a held value stays held and no
+/// component leaves the range of its segment's two rows (no overshoot: Fritsch & Carlson 1980).
+#[test]
+fn a_monotone_cubic_table_passes_its_rows_with_a_continuous_velocity_and_never_overshoots() {
+    use demeter::coupling::{BodyProgram, Interpolation};
+    use nalgebra::Vector3;
+    let times = vec![0.0, 0.35, 0.55, 0.85, 1.45, 1.85, 2.35, 2.5];
+    let z = [0.0, 0.0, -0.0687, -0.1236, -0.1549, -0.1349, 0.0651, 0.0651];
+    let x = [0.0, 0.0, 0.0735, 0.1913, 0.317, 0.337, 0.337, 0.337];
+    let deg: [f64; 8] = [0.0, 0.0, 25.0, 25.0, 5.0, -70.0, -70.0, -70.0];
+    let mut p = BodyProgram {
+        times: times.clone(),
+        displacement: (0..8).map(|i| Vector3::new(x[i], 0.0, z[i])).collect(),
+        angle: deg.iter().map(|d| d.to_radians()).collect(),
+        axis: Vector3::y(),
+        interpolation: Interpolation::MonotoneCubic,
+    };
+    let eps = 1e-7;
+    let rate = |p: &BodyProgram, t0: f64, t1: f64| {
+        let ((d0, a0), (d1, a1)) = (p.at(t0), p.at(t1));
+        ((d1 - d0) / (t1 - t0), (a1 - a0) / (t1 - t0))
+    };
+    let mut worst_kink: f64 = 0.0;
+    for (k, &t) in times.iter().enumerate() {
+        let (d, a) = p.at(t);
+        assert!(
+            (d.x - x[k]).abs() < 1e-15 && (d.z - z[k]).abs() < 1e-15,
+            "row {k}"
+        );
+        assert!((a - deg[k].to_radians()).abs() < 1e-15, "row {k}");
+        let (vl, wl) = rate(&p, t - eps, t);
+        let (vr, wr) = rate(&p, t, t + eps);
+        worst_kink = worst_kink.max((vr - vl).norm()).max((wr - wl).abs());
+    }
+    // the second derivative is bounded (|d''| < 20 m/s², 200 rad/s²), so the quotients differ
+    // by less than 2e-5 across a row; the linear reading's jump is the change of slope itself
+    assert!(worst_kink < 1e-4, "velocity jump at a row {worst_kink}");
+    p.interpolation = Interpolation::Linear;
+    let (vl, _) = rate(&p, 1.45 - eps, 1.45);
+    let (vr, _) = rate(&p, 1.45, 1.45 + eps);
+    assert!((vr - vl).norm() > 0.1, "the linear table kinks at 1.45 s");
+    p.interpolation = Interpolation::MonotoneCubic;
+    // between the rows: inside each segment's range; held segments held
+    for k in 1..times.len() {
+        for j in 1..100 {
+            let t = times[k - 1] + (times[k] - times[k - 1]) * j as f64 / 100.0;
+            let (d, a) = p.at(t);
+            for (c, (lo, hi)) in [(d.x, (x[k - 1], x[k])), (d.z, (z[k - 1], z[k]))] {
+                let (lo, hi) = (lo.min(hi), lo.max(hi));
+                assert!(
+                    c >= lo - 1e-15 && c <= hi + 1e-15,
+                    "t {t}: {c} outside [{lo}, {hi}]"
+                );
+            }
+            let (lo, hi) = (deg[k - 1].min(deg[k]), deg[k - 1].max(deg[k]));
+            let a = a.to_degrees();
+            assert!(
+                a >= lo - 1e-12 && a <= hi + 1e-12,
+                "t {t}: {a}° outside [{lo}, {hi}]"
+            );
+        }
+    }
+    let (v0, w0) = rate(&p, 0.0, eps);
+    let (v1, w1) = rate(&p, 2.5 - eps, 2.5);
+    assert!(
+        v0.norm() + w0.abs() + v1.norm() + w1.abs() < 1e-12,
+        "at rest at both ends"
+    );
+    eprintln!("monotone cubic table: largest velocity change across a row {worst_kink:.2e}");
 }
