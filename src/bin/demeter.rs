@@ -180,6 +180,13 @@ enum StudyCommand {
         /// yes, no.
         #[arg(long, default_value = "auto", value_parser = ["auto", "yes", "no"])]
         soften: String,
+        /// Coarse graining among the variants: auto (a scene of at least 1000 particles that
+        /// can be coarse-grained), yes (any that can), no.
+        #[arg(long, default_value = "auto", value_parser = ["auto", "yes", "no"])]
+        coarsen: String,
+        /// Coarse-graining factors tried (on top of the scene's own), comma separated.
+        #[arg(long, value_delimiter = ',', default_value = "2,3")]
+        coarse_factors: Vec<f64>,
         /// No progress bar.
         #[arg(long, short)]
         quiet: bool,
@@ -1625,14 +1632,17 @@ fn study(what: StudyCommand) -> Result<(), CliError> {
             threads,
             fractions,
             soften,
+            coarsen,
+            coarse_factors,
             quiet,
         } => {
             use demeter::study::advise::{AdviseOptions, SofteningChoice};
-            let softening = match soften.as_str() {
+            let choice = |s: &str| match s {
                 "yes" => SofteningChoice::Always,
                 "no" => SofteningChoice::Never,
                 _ => SofteningChoice::Auto,
             };
+            let (softening, coarsening) = (choice(&soften), choice(&coarsen));
             study_advise(AdviseArgs {
                 scene,
                 opts: AdviseOptions {
@@ -1641,6 +1651,8 @@ fn study(what: StudyCommand) -> Result<(), CliError> {
                     observables,
                     fractions,
                     softening,
+                    coarsening,
+                    coarse_factors,
                     threads,
                     ..AdviseOptions::default()
                 },

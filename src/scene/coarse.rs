@@ -141,6 +141,38 @@ fn scale_distribution(d: &mut DistributionSection, k: f64) {
 }
 
 impl Scene {
+    /// This scene coarse-grained by a further factor `k` ≥ 1: the file as written
+    /// ([`Scene::raw`]) with `[coarse_graining] factor` set to `k` times its own (1 without
+    /// the section; its `materials` kept), coarse-grained afresh. A file written with that
+    /// factor builds this very scene (the rules apply once, to the real grains, so the radii
+    /// and counts are not rounded twice). Errors name the key and the reason, as when the
+    /// section is in the file.
+    pub fn coarsened(&self, k: f64) -> Result<Scene, SceneError> {
+        let mut raw = self.raw.clone();
+        let (base, materials) = match raw.coarse_graining.take() {
+            Some(c) => (c.factor, c.materials),
+            None => (1.0, None),
+        };
+        raw.coarse_graining = Some(CoarseGrainingSection {
+            factor: base * k,
+            materials,
+        });
+        let (file, coarse) = self.coarse_grained(&raw)?;
+        // another factor is another scene: its checkpoints must not resume this one's
+        let fingerprint = if k == 1.0 {
+            self.fingerprint
+        } else {
+            self.fingerprint ^ (base * k).to_bits().rotate_left(17)
+        };
+        Ok(Scene {
+            file,
+            coarse,
+            raw,
+            path: self.path.clone(),
+            fingerprint,
+        })
+    }
+
     /// Applies `[coarse_graining]` to the parsed file (see the module docs): returns the
     /// coarse-grained file and what was done, or the file unchanged and `None` without the
     /// section. Errors name the key and the reason.

@@ -607,6 +607,9 @@ pub struct Scene {
     pub file: SceneFile,
     /// what `[coarse_graining]` did (None without it)
     pub coarse: Option<CoarseReport>,
+    /// the parsed file before `[coarse_graining]` was applied (the scene as written for the
+    /// real grains), from which [`Scene::coarsened`] re-derives other factors exactly
+    pub raw: SceneFile,
     /// where it came from (for messages and relative paths)
     pub path: PathBuf,
     /// hash of the parsed scene without its `[output]` section ([`scene_fingerprint`]), to
@@ -771,6 +774,7 @@ impl Scene {
         // fingerprint to that of an empty scene
         let doc: toml::Table = toml::from_str(text).unwrap_or_default();
         let mut scene = Scene {
+            raw: file.clone(),
             file,
             coarse: None,
             path: PathBuf::from(name),

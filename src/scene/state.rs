@@ -57,6 +57,10 @@ impl Scene {
             clock: None,
         })];
         self.file.clumps.clear();
+        // the file as written gets the state too (a state cannot be coarse-grained, so
+        // `coarsened` then refuses with the key)
+        self.raw.particles = self.file.particles.clone();
+        self.raw.clumps.clear();
         self
     }
 

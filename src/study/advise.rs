@@ -13,8 +13,17 @@
 //! observables allow it ([`SofteningChoice::Auto`]): not in a scene with `[bruising]` (the
 //! absorbed energy and the bruise volume follow the contact pressure, `p₀ ∝ E*^{4/5}` for a
 //! Hertz impact) nor in one with rapier `[[bodies]]` (the machine takes the impact forces,
-//! whose peaks fall with the stiffness, `F_max ∝ E*^{2/5}`); the report says why. Coarse
-//! graining is not among the variants: it is not available yet (issue 20).
+//! whose peaks fall with the stiffness, `F_max ∝ E*^{2/5}`); the report says why.
+//!
+//! Coarse graining (the scene's particles [`AdviseOptions::coarse_factors`] times larger,
+//! [`Scene::coarsened`]: the rules of [`crate::scene::CoarseGrainingSection`] applied to the
+//! scene as written) is tried with every integrator and dt fraction, the law and moduli as
+//! written, where it applies ([`coarse_allowed`]): the scene can be coarse-grained (no
+//! particle lists, states, clumps or fruit) and holds a bulk — at least
+//! [`MIN_COARSE_PARTICLES`] particles at the start or poured — whose observables (wall
+//! forces, mass flow, runout) are bulk properties; a few particles stand for themselves. Its
+//! variants cost about `K⁻⁴` of the scene's, so they are the advice whenever they keep the
+//! error under the tolerance.
 //!
 //! The runs are independent: [`AdviseOptions::threads`] runs that many at once (each keeps the
 //! scene's own `simulation.threads`, so every run is the run the scene would make alone); their
@@ -56,9 +65,19 @@ pub struct AdviseOptions {
     pub softenings: Vec<f64>,
     /// whether softening is tried
     pub softening: SofteningChoice,
+    /// coarse-graining factors tried on top of the scene's own, where allowed (≥ 1) [-]
+    pub coarse_factors: Vec<f64>,
+    /// whether coarse graining is tried ([`coarse_allowed`]; `Always` still needs a scene
+    /// that can be coarse-grained)
+    pub coarsening: SofteningChoice,
     /// runs made at once (≥ 1)
     pub threads: usize,
 }
+
+/// Particles (at the start, or poured by the scene's sources) a scene needs before
+/// [`coarse_allowed`] tries coarse graining on its own: fewer stand for themselves, not for a
+/// bulk [-].
+pub const MIN_COARSE_PARTICLES: f64 = 1000.0;
 
 impl Default for AdviseOptions {
     fn default() -> Self {
@@ -70,6 +89,8 @@ impl Default for AdviseOptions {
             integrators: vec![Integrator::VelocityVerlet, Integrator::SymplecticEuler],
             softenings: vec![0.1, 0.01],
             softening: SofteningChoice::Auto,
+            coarse_factors: vec![2.0, 3.0],
+            coarsening: SofteningChoice::Auto,
             threads: 1,
         }
     }
@@ -102,6 +123,8 @@ pub struct AdviceRow {
     pub law: String,
     /// Young's modulus (or stiffness) multiplier [-]
     pub softening: f64,
+    /// coarse-graining factor on top of the scene's own (1: the particles as written) [-]
+    pub coarse: f64,
     /// wall-clock time of the steps [s]
     pub wall_seconds: f64,
     /// particle-steps of the run
@@ -126,6 +149,15 @@ pub struct AdviceRow {
 pub struct SofteningDecision {
     /// softening multipliers were among the variants
     pub tried: bool,
+    /// the reason, for the report
+    pub reason: String,
+}
+
+/// Which coarse-graining factors were tried, and why (see [`coarse_allowed`]).
+#[derive(Clone, Debug)]
+pub struct CoarseDecision {
+    /// the factors among the variants (empty: none)
+    pub factors: Vec<f64>,
     /// the reason, for the report
     pub reason: String,
 }
@@ -155,6 +187,8 @@ pub struct AdviceReport {
     pub advice: Option<usize>,
     /// whether softening was tried
     pub softening: SofteningDecision,
+    /// which coarse-graining factors were tried
+    pub coarse: CoarseDecision,
 }
 
 impl AdviceReport {
@@ -210,9 +244,63 @@ pub fn softening_allowed(scene: &Scene, choice: SofteningChoice) -> SofteningDec
     }
 }
 
+/// Whether coarse graining by `factors` is tried on `scene` (see the module docs): never
+/// with `Never`; otherwise the factors whose coarse-grained scene builds (the first that
+/// does not gives the reason), and with `Auto` only in a scene of at least
+/// [`MIN_COARSE_PARTICLES`] particles (at the start plus what its sources may pour).
+pub fn coarse_allowed(scene: &Scene, choice: SofteningChoice, factors: &[f64]) -> CoarseDecision {
+    let none = |reason: String| CoarseDecision {
+        factors: Vec::new(),
+        reason,
+    };
+    if choice == SofteningChoice::Never || factors.is_empty() {
+        return none("not tried (--coarsen no)".into());
+    }
+    if choice == SofteningChoice::Auto {
+        let at_start = scene.build().map_or(0.0, |s| s.particle_count() as f64);
+        let poured: f64 = scene
+            .file
+            .inserts
+            .iter()
+            .map(|i| i.count.map_or(MIN_COARSE_PARTICLES, |c| c as f64))
+            .fold(0.0, |a, b| a + b);
+        if at_start + poured < MIN_COARSE_PARTICLES {
+            return none(format!(
+                "not tried: {at_start} particles at the start and at most {poured} poured stand \
+                 for themselves, not for a bulk of grains (fewer than {MIN_COARSE_PARTICLES}; \
+                 --coarsen yes to try it anyway)"
+            ));
+        }
+    }
+    let mut ok = Vec::new();
+    for &k in factors {
+        if let Err(e) = scene.coarsened(k).and_then(|s| s.build().map(|_| ())) {
+            return none(format!(
+                "not tried: the scene cannot be coarse-grained by {k}: {e}"
+            ));
+        }
+        ok.push(k);
+    }
+    let list: Vec<String> = ok.iter().map(|k| format!("K × {k}")).collect();
+    CoarseDecision {
+        reason: format!(
+            "tried {} (each integrator and dt fraction, law and moduli as written): the \
+             observables are bulk properties, and a coarse run costs about K⁻⁴",
+            list.join(", ")
+        ),
+        factors: ok,
+    }
+}
+
 /// The variants [`advise_scene`] tries on `scene`: the linear law only on a Hertz scene (a
-/// linear or Walton–Braun scene keeps its law), softening only where allowed.
-pub fn advise_variants(scene: &Scene, opts: &AdviseOptions, soften: bool) -> Vec<Variant> {
+/// linear or Walton–Braun scene keeps its law), softening only where allowed, and for each
+/// factor of `coarse` the integrators × dt fractions coarse-grained by it.
+pub fn advise_variants(
+    scene: &Scene,
+    opts: &AdviseOptions,
+    soften: bool,
+    coarse: &[f64],
+) -> Vec<Variant> {
     let laws: &[Law] = if scene.file.contact.normal == "hertz"
         && scene_study::linear_equivalent(scene).is_some()
     {
@@ -224,7 +312,15 @@ pub fn advise_variants(scene: &Scene, opts: &AdviseOptions, soften: bool) -> Vec
     if soften {
         softenings.extend(opts.softenings.iter().copied().filter(|&s| s != 1.0));
     }
-    Variant::sweep(&opts.fractions, &opts.integrators, laws, &softenings)
+    let mut v = Variant::sweep(&opts.fractions, &opts.integrators, laws, &softenings);
+    for &k in coarse.iter().filter(|&&k| k != 1.0) {
+        v.extend(
+            Variant::sweep(&opts.fractions, &opts.integrators, &[Law::Hertz], &[1.0])
+                .into_iter()
+                .map(|x| Variant { coarse: k, ..x }),
+        );
+    }
+    v
 }
 
 /// One run of the study.
@@ -243,7 +339,8 @@ pub fn advise_scene(
 ) -> Result<AdviceReport, StudyError> {
     let duration = checked_duration(scene, opts)?;
     let softening = softening_allowed(scene, opts.softening);
-    let variants = advise_variants(scene, opts, softening.tried);
+    let coarse = coarse_allowed(scene, opts.coarsening, &opts.coarse_factors);
+    let variants = advise_variants(scene, opts, softening.tried, &coarse.factors);
     let runs = run_jobs(scene, &variants, duration, opts.threads, progress)?;
     let mut runs = runs.into_iter();
     let mut next = || {
@@ -308,6 +405,7 @@ pub fn advise_scene(
         variants: rows,
         advice,
         softening,
+        coarse,
     })
 }
 
@@ -335,6 +433,15 @@ fn checked_duration(scene: &Scene, opts: &AdviseOptions) -> Result<f64, StudyErr
     {
         return Err(StudyError::Invalid(format!(
             "softening multipliers must be > 0 (got {s})"
+        )));
+    }
+    if let Some(k) = opts
+        .coarse_factors
+        .iter()
+        .find(|k| !(k.is_finite() && **k >= 1.0))
+    {
+        return Err(StudyError::Invalid(format!(
+            "coarse-graining factors must be ≥ 1 (got {k})"
         )));
     }
     let duration = opts.duration.unwrap_or(scene.file.simulation.duration);
@@ -371,10 +478,10 @@ fn run_jobs(
                 let (label, s) = match job {
                     Job::Reference => (
                         "reference".to_string(),
-                        scene_study::apply(scene, &REFERENCE),
+                        scene_study::apply(scene, &REFERENCE)?,
                     ),
                     Job::AsWritten => ("scene as written".to_string(), scene.clone()),
-                    Job::Variant(v) => (v.label(), scene_study::apply(scene, v)),
+                    Job::Variant(v) => (v.label(), scene_study::apply(scene, v)?),
                 };
                 let m = scene_study::measure(&s, duration)?;
                 progress.finished(&label);
@@ -428,6 +535,7 @@ fn advice_row(
         dt_over_critical: m.dt / m.critical_dt,
         law: s.file.contact.normal.clone(),
         softening: variant.map_or(1.0, |v| v.softening),
+        coarse: variant.map_or(1.0, |v| v.coarse),
         wall_seconds: m.wall_seconds,
         particle_steps: m.particle_steps,
         speed_up: f64::NAN,
@@ -534,10 +642,7 @@ impl AdviceReport {
                 .map_or(String::new(), |l| format!(" (limiting: {l})"))
         )?;
         writeln!(f, "softening: {}", self.softening.reason)?;
-        writeln!(
-            f,
-            "coarse graining: not among the variants (not available yet, issue 20)"
-        )?;
+        writeln!(f, "coarse graining: {}", self.coarse.reason)?;
         if let Some(fail) = &a.failure {
             writeln!(f, "the scene as written diverged: {fail}")?;
         }
@@ -564,8 +669,8 @@ impl AdviceReport {
         let widths: Vec<usize> = self.observables.iter().map(|n| n.len().max(9)).collect();
         write!(
             f,
-            "  {:<18} {:>8} {:>10} {:<12} {:>6} {:>9} {:>8}",
-            "integrator", "dt/dt_c", "dt [s]", "law", "E×", "wall [s]", "speed-up"
+            "  {:<18} {:>8} {:>10} {:<12} {:>6} {:>4} {:>9} {:>8}",
+            "integrator", "dt/dt_c", "dt [s]", "law", "E×", "K×", "wall [s]", "speed-up"
         )?;
         for (n, w) in self.observables.iter().zip(&widths) {
             write!(f, " {n:>w$}")?;
@@ -574,12 +679,13 @@ impl AdviceReport {
         let line = |f: &mut std::fmt::Formatter<'_>, mark: &str, r: &AdviceRow| {
             write!(
                 f,
-                "{mark:<2}{:<18} {:>8} {:>10.3e} {:<12} {:>6} {:>9.3} {:>8.2}",
+                "{mark:<2}{:<18} {:>8} {:>10.3e} {:<12} {:>6} {:>4} {:>9.3} {:>8.2}",
                 r.integrator.name(),
                 fraction_cell(r),
                 r.dt,
                 r.law,
                 r.softening,
+                r.coarse,
                 r.wall_seconds,
                 r.speed_up
             )?;
@@ -619,7 +725,7 @@ impl AdviceReport {
             Some(r) => {
                 writeln!(
                     f,
-                    "advice: {} at {} of the critical step (dt = {:.4e} s), {} law, E × {}: \
+                    "advice: {} at {} of the critical step (dt = {:.4e} s), {} law, E × {}{}: \
                      error {:.3e} (limiting: {}) < {}; {:.3} s wall against {:.3} s as \
                      written: {:.2}× faster",
                     r.integrator.name(),
@@ -627,6 +733,11 @@ impl AdviceReport {
                     r.dt,
                     r.law,
                     r.softening,
+                    if r.coarse == 1.0 {
+                        String::new()
+                    } else {
+                        format!(", coarse-grained × {}", r.coarse)
+                    },
                     r.error,
                     r.limiting.as_deref().unwrap_or("-"),
                     self.tol,

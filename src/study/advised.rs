@@ -117,15 +117,23 @@ pub fn advised_scene_text(
     let v = row
         .variant
         .ok_or_else(|| StudyError::Invalid("the advice is not a variant".into()))?;
-    let applied = scene_study::apply(scene, &v);
+    let applied = scene_study::apply(scene, &v)?;
     let mut doc: DocumentMut = source
         .parse()
         .map_err(|e| StudyError::Invalid(format!("{}: {e}", report.scene)))?;
     let mut changes = Vec::new();
 
+    // what the other edits compare against: the scene at the advised coarse-graining factor
+    // (its rules scale a linear law's stiffnesses, which the factor written below redoes)
+    let base = if v.coarse == 1.0 {
+        scene.clone()
+    } else {
+        scene.coarsened(v.coarse)?
+    };
     edit_simulation(&mut doc, &v, &applied, row, report, &mut changes)?;
-    edit_contact(&mut doc, scene, &applied, &v, &mut changes)?;
-    edit_materials(&mut doc, scene, &applied, &v, &mut changes);
+    edit_contact(&mut doc, &base, &applied, &v, &mut changes)?;
+    edit_materials(&mut doc, &base, &applied, &v, &mut changes);
+    edit_coarse(&mut doc, scene, &v, &mut changes)?;
     if let Some(dir) = target.parent() {
         let from = scene.path.parent().unwrap_or(Path::new(""));
         rebase_files(&mut doc, from, dir);
@@ -228,6 +236,31 @@ fn edit_contact(
     Ok(())
 }
 
+/// Sets `[coarse_graining] factor` for a coarse-grained advice: the scene's own factor times
+/// the variant's (the file stays written for the real grains; loading it applies the rules).
+fn edit_coarse(
+    doc: &mut DocumentMut,
+    scene: &Scene,
+    v: &Variant,
+    changes: &mut Vec<String>,
+) -> Result<(), StudyError> {
+    if v.coarse == 1.0 {
+        return Ok(());
+    }
+    let base = scene.raw.coarse_graining.as_ref().map_or(1.0, |c| c.factor);
+    let k = base * v.coarse;
+    let (cg, inline) = section(doc, "coarse_graining")?;
+    let old = set(
+        cg,
+        inline,
+        "factor",
+        float(k),
+        &format!("particles {} times larger than as written", v.coarse),
+    );
+    changes.push(format!("coarse_graining.factor = {} (was {old})", float(k)));
+    Ok(())
+}
+
 /// Sets the softened Young's moduli of the materials.
 fn edit_materials(
     doc: &mut DocumentMut,
@@ -290,7 +323,7 @@ fn advice_header(
     let a = &report.as_written;
     let mut header = format!(
         "# Advised by `demeter study advise` on {}, tolerance {} over {} s:\n\
-         # {} at {:.3} of the critical step (dt = {:.4e} s), {} law, E × {}.\n\
+         # {} at {:.3} of the critical step (dt = {:.4e} s), {} law, E × {}{}.\n\
          # Largest relative error against the reference (velocity Verlet at {} of the critical\n\
          # step, moduli as given): {:.6e} (limiting: {}); the scene as written: {:.3e}.\n\
          # Wall time {:.3} s against {:.3} s as written: {:.2}x faster ({:.3e} against {:.3e}\n\
@@ -303,6 +336,11 @@ fn advice_header(
         row.dt,
         row.law,
         v.softening,
+        if v.coarse == 1.0 {
+            String::new()
+        } else {
+            format!(", coarse-grained × {}", v.coarse)
+        },
         scene_study::REFERENCE.dt_fraction,
         row.error,
         row.limiting.as_deref().unwrap_or("-"),
@@ -328,7 +366,9 @@ fn verify(applied: &Scene, text: &str, target: &Path) -> Result<(), StudyError> 
         (a.simulation.dt, b.simulation.dt),
         (DtSpec::Auto, DtSpec::Auto)
     );
+    let factor = |s: &Scene| s.coarse.as_ref().map(|c| c.factor);
     let same = same_dt
+        && factor(applied) == factor(&back)
         && a.simulation.integrator == b.simulation.integrator
         && a.simulation.dt_fraction == b.simulation.dt_fraction
         && a.simulation.allow_unstable_dt == b.simulation.allow_unstable_dt

@@ -58,6 +58,9 @@ pub struct Variant {
     pub law: Law,
     /// Young's modulus multiplier (1 = as given; 0.01 = softened 100×) [-]
     pub softening: f64,
+    /// coarse-graining factor on top of the scene's own (1 = the particles as written; see
+    /// [`crate::scene::Scene::coarsened`]) [-]
+    pub coarse: f64,
 }
 
 impl Variant {
@@ -67,16 +70,22 @@ impl Variant {
         dt_fraction: 0.2,
         law: Law::Hertz,
         softening: 1.0,
+        coarse: 1.0,
     };
 
-    /// Short label, e.g. `velocity_verlet dt=0.20 hertz E×1`.
+    /// Short label, e.g. `velocity_verlet dt=0.20 hertz E×1` (and ` K×2` when coarse-grained).
     pub fn label(&self) -> String {
         format!(
-            "{} dt={:.3} {} E×{}",
+            "{} dt={:.3} {} E×{}{}",
             self.integrator.name(),
             self.dt_fraction,
             self.law.name(),
-            self.softening
+            self.softening,
+            if self.coarse == 1.0 {
+                String::new()
+            } else {
+                format!(" K×{}", self.coarse)
+            }
         )
     }
 
@@ -97,6 +106,7 @@ impl Variant {
                             dt_fraction,
                             law,
                             softening,
+                            coarse: 1.0,
                         });
                     }
                 }

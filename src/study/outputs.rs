@@ -148,7 +148,7 @@ pub fn stability_study(
 ///
 /// * `advice.csv` — the table of the report: one row per run (`kind` = `reference`,
 ///   `as_written` or `variant`; `advised` = 1 on the advice; `under_tol` = 1 under the
-///   tolerance), with integrator, dt/dt_crit, dt [s], law, softening, wall time [s],
+///   tolerance), with integrator, dt/dt_crit, dt [s], law, softening, coarse-graining factor, wall time [s],
 ///   particle-steps, speed-up, the largest counted error, the limiting observable and the
 ///   relative error of every observable (`error:<name>`);
 /// * `observables.csv` — every run's measured value of every observable beside the reference
@@ -181,7 +181,7 @@ pub fn write_advice_outputs(
     let mut f = std::io::BufWriter::new(std::fs::File::create(dir.join("advice.csv"))?);
     write!(
         f,
-        "kind,label,integrator,dt_over_critical,dt_s,law,softening,wall_s,particle_steps,speed_up,error,limiting,under_tol,advised"
+        "kind,label,integrator,dt_over_critical,dt_s,law,softening,coarse,wall_s,particle_steps,speed_up,error,limiting,under_tol,advised"
     )?;
     for n in &report.observables {
         write!(f, ",error:{}", csv_cell(n))?;
@@ -190,13 +190,14 @@ pub fn write_advice_outputs(
     for (kind, r, advised) in rows.clone() {
         write!(
             f,
-            "{kind},{},{},{:e},{:e},{},{:e},{:e},{},{:e},{:e},{},{},{}",
+            "{kind},{},{},{:e},{:e},{},{:e},{:e},{:e},{},{:e},{:e},{},{},{}",
             csv_cell(&r.label),
             r.integrator.name(),
             r.dt_over_critical,
             r.dt,
             r.law,
             r.softening,
+            r.coarse,
             r.wall_seconds,
             r.particle_steps,
             r.speed_up,

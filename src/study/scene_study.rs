@@ -23,6 +23,7 @@ pub const REFERENCE: Variant = Variant {
     dt_fraction: 0.05,
     law: Law::Hertz,
     softening: 1.0,
+    coarse: 1.0,
 };
 
 /// The scene with a variant applied.
@@ -32,10 +33,18 @@ pub const REFERENCE: Variant = Variant {
 /// the lightest particles at the scene's characteristic impact speed (what `check` prints),
 /// and `K_s = K_n · 2(1−ν)/(2−ν)` (Mindlin's ratio). A linear scene keeps its law for
 /// [`Law::Hertz`] (it has no moduli to derive Hertz from).
-pub fn apply(scene: &Scene, v: &Variant) -> Scene {
-    let mut s = scene.clone();
+///
+/// A coarse-graining factor other than 1 starts from [`Scene::coarsened`] (the rules applied
+/// afresh to the scene as written for the real grains); it fails where the scene cannot be
+/// coarse-grained.
+pub fn apply(scene: &Scene, v: &Variant) -> Result<Scene, StudyError> {
+    let mut s = if v.coarse == 1.0 {
+        scene.clone()
+    } else {
+        scene.coarsened(v.coarse)?
+    };
     if v.law == Law::Linear && s.file.contact.normal == "hertz" {
-        if let Some((kn, ks)) = linear_equivalent(scene) {
+        if let Some((kn, ks)) = linear_equivalent(&s) {
             s.file.contact.normal = "linear".into();
             s.file.contact.kn = Some(kn);
             s.file.contact.ks = Some(ks);
@@ -57,7 +66,7 @@ pub fn apply(scene: &Scene, v: &Variant) -> Scene {
     if let Some(k) = s.file.contact.ks.as_mut() {
         *k *= v.softening;
     }
-    s
+    Ok(s)
 }
 
 /// What one scene run measured: observables (name, value), wall time [s], particle-steps,
@@ -86,7 +95,7 @@ pub fn linear_equivalent(scene: &Scene) -> Option<(f64, f64)> {
 
 /// Runs a scene variant for `duration` [s] and returns its observables and cost.
 pub fn run_variant(scene: &Scene, v: &Variant, duration: f64) -> Result<SceneRun, StudyError> {
-    let m = measure(&apply(scene, v), duration)?;
+    let m = measure(&apply(scene, v)?, duration)?;
     Ok((m.observables, m.wall_seconds, m.particle_steps, m.failure))
 }
 

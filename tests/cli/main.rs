@@ -834,7 +834,7 @@ fn advised_scene_passes_check_and_its_run_reproduces_the_reported_error_under_th
         "reference: velocity_verlet at 0.05 of the critical step",
         "scene as written: velocity_verlet at dt = 2.0000e-6 s",
         "softening: tried",
-        "coarse graining: not among the variants",
+        "coarse graining: not tried: 150 particles",
         "24 variants",
         "limiting",
         "advice: ",
@@ -1396,4 +1396,132 @@ fn a_build_without_mpi_started_as_several_processes_refuses_with_the_fix() {
         err.contains("built without MPI") && err.contains("--features mpi"),
         "{err}"
     );
+}
+
+/// A bed of 1 152 glass beads resting as a cubic lattice in a box (a bulk: coarse graining
+/// applies); the observable is the box's load, the beads' weight.
+const ADVISE_BULK: &str = r#"# a lattice of glass beads resting in a box
+[simulation]
+duration = 0.02
+dt = 2.0e-6   # s: far below the critical step
+gravity = [0.0, 0.0, -9.81]
+seed = 3
+
+[contact]
+normal = "hertz"
+
+[[materials]]
+name = "glass"
+youngs_modulus = 1.0e8
+density = 2500.0
+restitution = 0.5
+friction = 0.5
+
+[[particles]]
+kind = "lattice"
+material = "glass"
+radius = 0.001
+origin = [0.001, 0.001, 0.001]
+count = [12, 12, 8]
+
+[[walls]]
+kind = "box"
+name = "box"
+material = "glass"
+min = [0.0, 0.0, 0.0]
+max = [0.024, 0.024, 0.03]
+"#;
+
+/// `study advise` tries coarse graining on a bulk scene: the beads twice as large (8× fewer)
+/// carry the same load, so a coarse-grained variant is under the tolerance and, costing about
+/// K⁻⁴, is the advice; the advised file sets `[coarse_graining] factor = 2.0` (the rest of the
+/// scene still written for the real beads), passes `check`, and its run reproduces the
+/// reported error bit for bit. The small 150-bead bed of the other advise tests is left alone,
+/// and says why.
+#[test]
+fn advise_proposes_coarse_graining_for_a_bulk_and_its_advised_file_reproduces_the_error() {
+    use demeter::study::{advise, scene_study};
+    let dir = TempDir::new("advise-coarse");
+    let scene = dir.write("bulk.toml", ADVISE_BULK);
+    let out = dir.path().join("evidence");
+    let advised = dir.path().join("bulk_advised.toml");
+    let o = demeter(&[
+        "study".as_ref(),
+        "advise".as_ref(),
+        scene.as_os_str(),
+        "--tol".as_ref(),
+        "0.05".as_ref(),
+        "--fractions".as_ref(),
+        "0.3,1.0".as_ref(),
+        "--soften".as_ref(),
+        "no".as_ref(),
+        "--coarse-factors".as_ref(),
+        "2".as_ref(),
+        "--threads".as_ref(),
+        "2".as_ref(),
+        "--out".as_ref(),
+        out.as_os_str(),
+        "--write".as_ref(),
+        advised.as_os_str(),
+    ]);
+    let text = stdout(&o);
+    eprintln!("{text}");
+    assert!(o.status.success(), "stderr: {}", stderr(&o));
+    assert!(text.contains("coarse graining: tried K × 2"), "{text}");
+    assert!(
+        text.contains("12 variants"),
+        "8 as before and 4 coarse-grained"
+    );
+    let table = csv_rows(&out.join("advice.csv"));
+    let pick: Vec<_> = table.iter().filter(|r| r["advised"] == "1").collect();
+    assert_eq!(pick.len(), 1, "one advice");
+    assert_eq!(
+        pick[0]["coarse"], "2e0",
+        "the advice is coarse-grained: {:?}",
+        pick[0]
+    );
+    let reported: f64 = pick[0]["error"].parse().expect("error");
+    let advised_text = std::fs::read_to_string(&advised).expect("advised scene written");
+    assert!(
+        advised_text.contains("[coarse_graining]") && advised_text.contains("factor = 2.0"),
+        "{advised_text}"
+    );
+    assert!(
+        advised_text.contains("count = [12, 12, 8]"),
+        "still the real beads"
+    );
+    let c = demeter(&["check".as_ref(), advised.as_os_str()]);
+    assert!(c.status.success(), "check refused it: {}", stderr(&c));
+    assert!(stdout(&c).contains("coarse graining: factor K = 2"));
+    let reference: Vec<(String, f64)> = csv_rows(&out.join("observables.csv"))
+        .into_iter()
+        .filter(|r| r["kind"] == "reference")
+        .map(|r| {
+            (
+                r["observable"].clone(),
+                r["measured"].parse().expect("value"),
+            )
+        })
+        .collect();
+    let s = demeter::scene::Scene::load(&advised).expect("loads");
+    let m = scene_study::measure(&s, s.file.simulation.duration).expect("runs");
+    let (error, _) = advise::error_against(&m.observables, &reference, &[]).expect("error");
+    eprintln!(
+        "advised {}: rerun error {error:.6e}, reported {reported:.6e}, {} particle-steps",
+        pick[0]["label"], m.particle_steps
+    );
+    assert!(
+        (error - reported).abs() <= 1e-12 * reported.abs(),
+        "rerun {error} vs reported {reported}"
+    );
+    // the small bed: not a bulk
+    let small = demeter::scene::Scene::from_str(ADVISE_SCENE, "bed.toml").expect("parses");
+    let d = advise::coarse_allowed(&small, advise::SofteningChoice::Auto, &[2.0]);
+    assert!(
+        d.factors.is_empty() && d.reason.contains("stand for themselves"),
+        "{}",
+        d.reason
+    );
+    let forced = advise::coarse_allowed(&small, advise::SofteningChoice::Always, &[2.0]);
+    assert_eq!(forced.factors, vec![2.0], "{}", forced.reason);
 }

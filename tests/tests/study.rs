@@ -276,7 +276,7 @@ fn advise_leaves_softening_out_of_a_bruising_scene_and_says_why() {
     eprintln!("pear drop: softening {}", d.reason);
     assert!(!d.tried && d.reason.contains("[bruising]"), "{}", d.reason);
     assert!(
-        advise_variants(&pear, &opts, d.tried)
+        advise_variants(&pear, &opts, d.tried, &[])
             .iter()
             .all(|v| v.softening == 1.0)
     );
@@ -291,7 +291,7 @@ fn advise_leaves_softening_out_of_a_bruising_scene_and_says_why() {
     let d = softening_allowed(&decline, SofteningChoice::Auto);
     assert!(d.tried, "{}", d.reason);
     assert!(
-        advise_variants(&decline, &opts, d.tried)
+        advise_variants(&decline, &opts, d.tried, &[])
             .iter()
             .any(|v| v.softening < 1.0)
     );
@@ -316,4 +316,43 @@ fn central_difference_shows_no_energy_creation_on_the_dense_bed_where_velocity_v
             "dt/dt_crit {ratio}: central difference creates {cd:.3e} of the scale, velocity Verlet {vv:.3e}"
         );
     }
+}
+
+#[test]
+fn advise_tries_coarse_graining_only_where_the_scene_can_be_coarse_grained_and_says_why() {
+    use demeter::study::advise::{AdviseOptions, SofteningChoice, advise_variants, coarse_allowed};
+    let load = |name: &str| {
+        let path = format!("{}/../scenes/{name}", env!("CARGO_MANIFEST_DIR"));
+        demeter::scene::Scene::load(std::path::Path::new(&path)).expect("scene loads")
+    };
+    // fruit are clumps and bruise one by one: refused, with the coarse-graining rule's reason
+    let pear = load("pear_drop.toml");
+    let d = coarse_allowed(&pear, SofteningChoice::Always, &[2.0]);
+    eprintln!("pear drop: coarse graining {}", d.reason);
+    assert!(d.factors.is_empty() && d.reason.contains("cannot be coarse-grained by 2"));
+    // a hopper of grains: tried, and its variants are the sweep's again, coarse-grained
+    let hopper = load("hopper.toml");
+    let d = coarse_allowed(&hopper, SofteningChoice::Always, &[2.0, 3.0]);
+    eprintln!("hopper: coarse graining {}", d.reason);
+    assert_eq!(d.factors, vec![2.0, 3.0], "{}", d.reason);
+    let opts = AdviseOptions::default();
+    let v = advise_variants(&hopper, &opts, false, &d.factors);
+    let plain = advise_variants(&hopper, &opts, false, &[]);
+    let per = opts.fractions.len() * opts.integrators.len();
+    assert_eq!(v.len(), plain.len() + 2 * per);
+    assert!(
+        v.iter()
+            .filter(|x| x.coarse == 3.0)
+            .all(|x| x.softening == 1.0)
+    );
+    // and a coarse variant builds the scene with K times the radii, K³ fewer particles
+    let coarse = demeter::study::scene_study::apply(&hopper, &v[plain.len()]).expect("applies");
+    let (a, b) = (
+        hopper.build().expect("builds"),
+        coarse.build().expect("builds"),
+    );
+    let rmax =
+        |s: &demeter::pipeline::Simulation| s.frame().radius.iter().fold(0.0f64, |m, r| m.max(*r));
+    assert!((rmax(&b) / rmax(&a) - 2.0).abs() < 1e-12);
+    assert_eq!(coarse.coarse.as_ref().map(|c| c.factor), Some(2.0));
 }
