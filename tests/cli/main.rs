@@ -867,16 +867,7 @@ fn advised_scene_passes_check_and_its_run_reproduces_the_reported_error_under_th
     assert_eq!(pick.len(), 1, "one advice");
     let reported: f64 = pick[0]["error"].parse().expect("error");
     let speed_up: f64 = pick[0]["speed_up"].parse().expect("speed-up");
-    let reference: Vec<(String, f64)> = csv_rows(&out.join("observables.csv"))
-        .into_iter()
-        .filter(|r| r["kind"] == "reference")
-        .map(|r| {
-            (
-                r["observable"].clone(),
-                r["measured"].parse().expect("value"),
-            )
-        })
-        .collect();
+    let reference = reference_observables(&out);
     // run the advised scene as `demeter run` would build it, measure it as the study does
     let s = demeter::scene::Scene::load(&advised).expect("loads");
     let m = scene_study::measure(&s, s.file.simulation.duration).expect("runs");
@@ -1399,38 +1390,39 @@ fn a_build_without_mpi_started_as_several_processes_refuses_with_the_fix() {
 }
 
 /// A bed of 1 152 glass beads resting as a cubic lattice in a box (a bulk: coarse graining
-/// applies); the observable is the box's load, the beads' weight.
-const ADVISE_BULK: &str = r#"# a lattice of glass beads resting in a box
-[simulation]
-duration = 0.02
-dt = 2.0e-6   # s: far below the critical step
-gravity = [0.0, 0.0, -9.81]
-seed = 3
+/// applies): [`ADVISE_SCENE`] with its random 150 beads replaced; the observable is the box's
+/// load, the beads' weight.
+fn advise_bulk() -> String {
+    let t = ADVISE_SCENE.replace(
+        "# a small bed of glass beads settling in a box",
+        "# a lattice of glass beads resting in a box",
+    );
+    let t = t.replace("duration = 0.03", "duration = 0.02");
+    let t = t.replace(
+        "kind = \"random\"\nmaterial = \"glass\"\ncount = 150\nradius = 0.001\nmin = [0.0, 0.0, 0.0]\nmax = [0.012, 0.012, 0.02]",
+        "kind = \"lattice\"\nmaterial = \"glass\"\nradius = 0.001\norigin = [0.001, 0.001, 0.001]\ncount = [12, 12, 8]",
+    );
+    let t = t.replace("max = [0.012, 0.012, 0.03]", "max = [0.024, 0.024, 0.03]");
+    assert!(
+        t.contains("count = [12, 12, 8]") && t.contains("0.024, 0.024"),
+        "{t}"
+    );
+    t
+}
 
-[contact]
-normal = "hertz"
-
-[[materials]]
-name = "glass"
-youngs_modulus = 1.0e8
-density = 2500.0
-restitution = 0.5
-friction = 0.5
-
-[[particles]]
-kind = "lattice"
-material = "glass"
-radius = 0.001
-origin = [0.001, 0.001, 0.001]
-count = [12, 12, 8]
-
-[[walls]]
-kind = "box"
-name = "box"
-material = "glass"
-min = [0.0, 0.0, 0.0]
-max = [0.024, 0.024, 0.03]
-"#;
+/// The reference run's observables of an advice study's `observables.csv` in `out`.
+fn reference_observables(out: &Path) -> Vec<(String, f64)> {
+    csv_rows(&out.join("observables.csv"))
+        .into_iter()
+        .filter(|r| r["kind"] == "reference")
+        .map(|r| {
+            (
+                r["observable"].clone(),
+                r["measured"].parse().expect("value"),
+            )
+        })
+        .collect()
+}
 
 /// `study advise` tries coarse graining on a bulk scene: the beads twice as large (8× fewer)
 /// carry the same load, so a coarse-grained variant is under the tolerance and, costing about
@@ -1442,7 +1434,7 @@ max = [0.024, 0.024, 0.03]
 fn advise_proposes_coarse_graining_for_a_bulk_and_its_advised_file_reproduces_the_error() {
     use demeter::study::{advise, scene_study};
     let dir = TempDir::new("advise-coarse");
-    let scene = dir.write("bulk.toml", ADVISE_BULK);
+    let scene = dir.write("bulk.toml", &advise_bulk());
     let out = dir.path().join("evidence");
     let advised = dir.path().join("bulk_advised.toml");
     let o = demeter(&[
@@ -1493,16 +1485,7 @@ fn advise_proposes_coarse_graining_for_a_bulk_and_its_advised_file_reproduces_th
     let c = demeter(&["check".as_ref(), advised.as_os_str()]);
     assert!(c.status.success(), "check refused it: {}", stderr(&c));
     assert!(stdout(&c).contains("coarse graining: factor K = 2"));
-    let reference: Vec<(String, f64)> = csv_rows(&out.join("observables.csv"))
-        .into_iter()
-        .filter(|r| r["kind"] == "reference")
-        .map(|r| {
-            (
-                r["observable"].clone(),
-                r["measured"].parse().expect("value"),
-            )
-        })
-        .collect();
+    let reference = reference_observables(&out);
     let s = demeter::scene::Scene::load(&advised).expect("loads");
     let m = scene_study::measure(&s, s.file.simulation.duration).expect("runs");
     let (error, _) = advise::error_against(&m.observables, &reference, &[]).expect("error");
