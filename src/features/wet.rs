@@ -189,12 +189,55 @@ pub fn prepare<S: Space>(world: &mut World<S>) -> f64 {
     reach
 }
 
-/// Liquid budget of a world [m³]: free liquid on the particles and liquid held in bridges.
+/// Liquid budget of a world [m³]: free liquid on the particles and liquid held in bridges
+/// (on several ranks, over all ranks: collective; see [`wet_figures`]).
 pub fn liquid_budget<S: Space>(world: &World<S>) -> (f64, f64) {
-    (
-        world.state.particles.free_liquid(),
-        world.state.neighbors.bridge_liquid(),
-    )
+    if world.ranks.is_none() {
+        return (
+            world.state.particles.free_liquid(),
+            world.state.neighbors.bridge_liquid(),
+        );
+    }
+    let [_, _, free, held] = wet_figures(world);
+    (free, held)
+}
+
+/// Bridges between particles and on walls (counts), free and bridge liquid [m³] of a world.
+/// On several ranks each rank counts its own particles' liquid and the bridges of its own
+/// particles: a bridge across a cut is held by both ranks (each computes the pair, LAMMPS'
+/// `newton off`), so each counts it and its liquid half; walls' bridges are only on owned
+/// rows. The figures are then summed over the ranks (collective).
+pub fn wet_figures<S: Space>(world: &World<S>) -> [f64; 4] {
+    let (p, l) = (&world.state.particles, &world.state.neighbors);
+    let Some(r) = &world.ranks else {
+        let (pp, pw) = l.bridge_count();
+        return [pp as f64, pw as f64, p.free_liquid(), l.bridge_liquid()];
+    };
+    let owned = p.owned();
+    let free: f64 = p.liquid.values().map_or(0.0, |v| v[..owned].iter().sum());
+    let (mut count, mut held) = (0.0, 0.0);
+    if l.valid && !l.history.bond.is_empty() {
+        for i in 0..owned.min(l.offsets.len().saturating_sub(1)) {
+            for k in l.offsets[i] as usize..l.offsets[i + 1] as usize {
+                let v = l.history.bond[k].liquid;
+                if v > 0.0 {
+                    let share = if (l.partner[k] as usize) < owned {
+                        1.0
+                    } else {
+                        0.5
+                    };
+                    count += share;
+                    held += share * v;
+                }
+            }
+        }
+    }
+    let walls = &l.wall_history.bond;
+    let wall_count = walls.iter().filter(|b| b.liquid > 0.0).count() as f64;
+    let wall_held: f64 = walls.iter().map(|b| b.liquid).sum();
+    let [c, wc, f, h] =
+        crate::pipeline::ranks::sums_over(&*r.comm, [count, wall_count, free, held + wall_held]);
+    [c, wc, f, h]
 }
 
 /// The wet columns of `energy.csv` for an adhesive simulation (none for a dry one, so a dry
@@ -205,11 +248,10 @@ pub fn csv_columns(sim: &crate::pipeline::Simulation) -> Vec<(String, f64)> {
         if w.contact.adhesion == AdhesionKind::None {
             return Vec::new();
         }
-        let (pp, pw) = w.state.neighbors.bridge_count();
-        let (free, held) = liquid_budget(w);
+        let [pp, pw, free, held] = wet_figures(w);
         vec![
-            ("liquid_bridges".into(), pp as f64),
-            ("wall_bridges".into(), pw as f64),
+            ("liquid_bridges".into(), pp),
+            ("wall_bridges".into(), pw),
             ("free_liquid_m3".into(), free),
             ("bridge_liquid_m3".into(), held),
         ]

@@ -46,8 +46,9 @@
 //!   deterministic for identical inputs), and the bodies' poses agree bit for bit without a
 //!   broadcast.
 //!
-//! Walls and meshes are on every rank (each rank's index holds every primitive). Clumps and
-//! bruising are refused on more than one rank ([`RanksError::Unsupported`]).
+//! Walls and meshes are on every rank (each rank's index holds every primitive). Clumps,
+//! bruising and liquid bridges are refused on more than one rank ([`RanksError::Unsupported`]);
+//! cohesion without liquid is decomposed (its bonds migrate as every pair history does).
 
 use crate::collision::{NEW_ORIGIN, RankRows};
 use crate::contact::ContactHistory;
@@ -695,6 +696,16 @@ impl<S: Space> World<S> {
         }
         if self.bruising.is_on() {
             return unsupported("bruising is not decomposed yet");
+        }
+        if st.particles.liquid.is_on() {
+            // a forming bridge draws a fraction of each particle's free liquid in the order of
+            // the pair loop, and a rank sees its ghosts' liquid as of the last rebuild: across
+            // a cut the two ranks would give the bridge different volumes (2.9e-3 of the
+            // bridge liquid in a 600-grain test), so the run would not be the one-rank run
+            return unsupported(
+                "liquid bridges are not decomposed yet (a bridge across a cut would draw the \
+                 ghost's liquid as of the last rebuild)",
+            );
         }
         // the cuts follow the particles, and in a scene that starts (nearly) empty the
         // regions its sources pour into (8³ sample points each); the re-balancing moves

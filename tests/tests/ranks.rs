@@ -569,3 +569,78 @@ fn a_checkpoint_of_two_ranks_resumes_bit_for_bit_on_two_and_to_round_off_on_one_
     assert_round_off(&straight, &three, "2 ranks → 3 ranks");
     let _ = std::fs::remove_file(&path);
 }
+
+/// 600 wet grains (the seed's wet set: cohesion and liquid bridges) released as a loose
+/// lattice onto a floor: bridges form at once, across the cut too.
+fn wet_lattice() -> String {
+    r#"
+[simulation]
+dimension = 3
+duration = 1.0
+dt = 1.0e-5
+integrator = "velocity_verlet"
+gravity = [0.0, 0.0, -9.81]
+[contact]
+normal = "hertz"
+tangential = "spring"
+damping = "restitution"
+rolling = "constant_torque"
+[[materials]]
+name = "grain"
+preset = "wet"
+youngs_modulus = 5.0e6
+poisson_ratio = 0.3
+density = 2600.0
+[[materials]]
+name = "steel"
+youngs_modulus = 5.0e6
+poisson_ratio = 0.3
+density = 7800.0
+restitution = 0.1
+friction = 0.75
+[[particles]]
+kind = "lattice"
+material = "grain"
+radius = 0.001
+origin = [0.001, 0.001, 0.001]
+count = [10, 10, 6]
+spacing = 0.002
+[[walls]]
+kind = "plane"
+name = "floor"
+material = "steel"
+point = [0.0, 0.0, 0.0]
+normal = [0.0, 0.0, 1.0]
+"#
+    .to_string()
+}
+
+/// Liquid bridges are refused on several ranks, with the reason (their formation across a cut
+/// would not give the one-rank bridge: measured before the refusal, the bridge liquid of
+/// [`wet_lattice`] after 300 steps differed by 2.9e-3 and the liquid budget by 1.8e-4 between
+/// one and two ranks, although the bridge counts and the free liquid agreed). One rank still
+/// runs the scene through the decomposition's entry point.
+#[test]
+fn liquid_bridges_are_refused_on_several_ranks_with_the_reason() {
+    let text = wet_lattice();
+    let mut out = on_ranks(2, move |comm| {
+        let (mut sim, _) = build(&text, "wet");
+        sim.decompose(comm).map_err(|e| e.to_string())
+    });
+    let e = out.remove(0).expect_err("refused");
+    assert!(e.contains("liquid bridges are not decomposed yet"), "{e}");
+    let text = wet_lattice();
+    let one = on_ranks(1, move |comm| {
+        let (mut sim, _) = build(&text, "wet");
+        sim.decompose(comm).expect("one rank");
+        sim.run_steps(50).expect("stable");
+        demeter::features::csv_columns(&sim)
+    });
+    assert!(
+        one[0]
+            .iter()
+            .any(|(k, v)| k == "liquid_bridges" && *v > 0.0),
+        "{:?}",
+        one[0]
+    );
+}
