@@ -348,43 +348,57 @@ fn volume_cap(reach: f64, rupture_factor: f64) -> f64 {
     s * s * s
 }
 
-/// Applies the bridge events of the pair loop in order: a forming bridge draws the pair's
-/// fraction φ of each particle's free liquid (capped so that it ruptures within `reach` [m]),
-/// a rupture gives its liquid back half to each particle.
+/// Applies the bridge events of the pair loop (the blocks of every thread, in order). Every
+/// bridge formed in this evaluation draws the pair's fraction φ of each particle's free
+/// liquid as it was before any of them (capped so that it ruptures within `reach` [m]), so a
+/// bridge's volume does not depend on the order of the pairs: it is the same for any thread
+/// count and on both ranks that compute a pair across a cut (each with the other particle's
+/// liquid from the ghost refresh). Then the draws are booked and each rupture gives its liquid
+/// back, half to each particle. A particle that forms more than 1/φ bridges at once (20 at the
+/// default φ) would be overdrawn: its free liquid stops at zero.
 fn apply_bond_events(
-    events: &[BondEvent],
+    blocks: &[Vec<BondEvent>],
     bonds: &mut [Bond],
     liquid: &mut [f64],
     mat: &[u16],
     table: &MaterialPairTable,
     reach: f64,
 ) {
-    for e in events {
-        match *e {
-            BondEvent::Form { k, i, j } => {
-                let (i, j) = (i as usize, j as usize);
-                let pp = table.get(mat[i], mat[j]);
-                let (mut ti, mut tj) = (
-                    pp.bridge_fraction * liquid[i],
-                    pp.bridge_fraction * liquid[j],
-                );
-                let cap = volume_cap(reach, pp.rupture_factor);
-                if ti + tj > cap {
-                    let scale = cap / (ti + tj);
-                    ti *= scale;
-                    tj *= scale;
-                }
-                let v = ti + tj;
-                if v > 0.0 {
-                    liquid[i] -= ti;
-                    liquid[j] -= tj;
-                    bonds[k as usize].liquid = v;
-                }
+    let forming = blocks
+        .iter()
+        .flatten()
+        .filter(|e| matches!(e, BondEvent::Form { .. }))
+        .count();
+    let mut draws: Vec<(usize, f64)> = Vec::with_capacity(2 * forming);
+    for e in blocks.iter().flatten() {
+        if let BondEvent::Form { k, i, j } = *e {
+            let (i, j) = (i as usize, j as usize);
+            let pp = table.get(mat[i], mat[j]);
+            let (mut ti, mut tj) = (
+                pp.bridge_fraction * liquid[i],
+                pp.bridge_fraction * liquid[j],
+            );
+            let cap = volume_cap(reach, pp.rupture_factor);
+            if ti + tj > cap {
+                let scale = cap / (ti + tj);
+                ti *= scale;
+                tj *= scale;
             }
-            BondEvent::Rupture { i, j, liquid: v } => {
-                liquid[i as usize] += 0.5 * v;
-                liquid[j as usize] += 0.5 * v;
+            let v = ti + tj;
+            if v > 0.0 {
+                draws.push((i, ti));
+                draws.push((j, tj));
+                bonds[k as usize].liquid = v;
             }
+        }
+    }
+    for (i, t) in draws {
+        liquid[i] = (liquid[i] - t).max(0.0);
+    }
+    for e in blocks.iter().flatten() {
+        if let BondEvent::Rupture { i, j, liquid: v } = *e {
+            liquid[i as usize] += 0.5 * v;
+            liquid[j as usize] += 0.5 * v;
         }
     }
 }
@@ -578,16 +592,14 @@ pub fn contact_forces<
     if A::ACTIVE
         && let Some(liquid) = p.liquid.values_mut()
     {
-        for ev in &buffers.events {
-            apply_bond_events(
-                ev,
-                &mut list.history.bond,
-                liquid,
-                &p.material,
-                table,
-                reach,
-            );
-        }
+        apply_bond_events(
+            &buffers.events,
+            &mut list.history.bond,
+            liquid,
+            &p.material,
+            table,
+            reach,
+        );
     }
     let mut st = ContactStats {
         particle_contacts: stats.contacts,

@@ -11,7 +11,7 @@
 //! - **Ghosts**: at a rebuild every rank sends every other rank a copy of each particle it owns
 //!   within the ghost width of that rank's box (the list cutoff `2 r_max + skin + reach`, so
 //!   every pair the list can hold has both particles on the rank of either), and between
-//!   rebuilds refreshes those copies every step (positions, velocities, spins and the predicted
+//!   rebuilds refreshes those copies every step (positions, velocities, spins, the free liquid of a wet scene and the predicted
 //!   velocities of the half-step schemes). Ghost rows sit behind the owned rows of the columns
 //!   ([`crate::data::ParticleSet::ghosts`]); the integrator never moves them.
 //! - **Pairs across a boundary are computed on both sides** (LAMMPS' `newton off`): each rank
@@ -46,9 +46,14 @@
 //!   deterministic for identical inputs), and the bodies' poses agree bit for bit without a
 //!   broadcast.
 //!
-//! Walls and meshes are on every rank (each rank's index holds every primitive). Clumps,
-//! bruising and liquid bridges are refused on more than one rank ([`RanksError::Unsupported`]);
-//! cohesion without liquid is decomposed (its bonds migrate as every pair history does).
+//! - **Liquid bridges**: the ghost refresh carries the free liquid, and a bridge forming in an
+//!   evaluation draws from the liquid as it was before any bridge of that evaluation
+//!   (`apply_bond_events`), so both ranks of a pair across a cut give it the same volume; each
+//!   rank books its own particle's draw and return. The wet figures count a bridge across a
+//!   cut half on each side ([`crate::features::wet_figures`]).
+//!
+//! Walls and meshes are on every rank (each rank's index holds every primitive). Clumps and
+//! bruising are refused on more than one rank ([`RanksError::Unsupported`]).
 
 use crate::collision::{NEW_ORIGIN, RankRows};
 use crate::contact::ContactHistory;
@@ -697,16 +702,7 @@ impl<S: Space> World<S> {
         if self.bruising.is_on() {
             return unsupported("bruising is not decomposed yet");
         }
-        if st.particles.liquid.is_on() {
-            // a forming bridge draws a fraction of each particle's free liquid in the order of
-            // the pair loop, and a rank sees its ghosts' liquid as of the last rebuild: across
-            // a cut the two ranks would give the bridge different volumes (2.9e-3 of the
-            // bridge liquid in a 600-grain test), so the run would not be the one-rank run
-            return unsupported(
-                "liquid bridges are not decomposed yet (a bridge across a cut would draw the \
-                 ghost's liquid as of the last rebuild)",
-            );
-        }
+
         // the cuts follow the particles, and in a scene that starts (nearly) empty the
         // regions its sources pour into (8³ sample points each); the re-balancing moves
         // them where the material goes
@@ -778,7 +774,10 @@ impl<S: Space> World<S> {
         let p = &mut self.state.particles;
         let ev = &mut self.pipeline.vel_eval;
         let predicted = ev.len() == p.len();
-        let width = 9 + if predicted { 3 } else { 0 };
+        // the free liquid too in a wet scene: a bridge forming across a cut draws from both
+        // particles' liquid, which each rank must see as its owner has it
+        let wet = p.liquid.is_on();
+        let width = 9 + if predicted { 3 } else { 0 } + usize::from(wet);
         let mut send = Vec::with_capacity(r.send_rows.len());
         for (q, rows) in r.send_rows.iter().enumerate() {
             let mut buf = Vec::with_capacity(rows.len() * width);
@@ -793,6 +792,9 @@ impl<S: Space> World<S> {
                 if predicted {
                     let e = S::to_3(ev[i]);
                     buf.extend_from_slice(&[e.x, e.y, e.z]);
+                }
+                if let Some(l) = p.liquid.values() {
+                    buf.push(l[i]);
                 }
             }
             if !rows.is_empty() {
@@ -818,6 +820,9 @@ impl<S: Space> World<S> {
                 p.angular_velocity[i] = S::ang_from_3(v3(&c[6..9]));
                 if predicted {
                     ev[i] = S::from_3(v3(&c[9..12]));
+                }
+                if let Some(l) = p.liquid.values_mut() {
+                    l[i] = c[width - 1];
                 }
             }
         }

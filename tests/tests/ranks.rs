@@ -615,32 +615,68 @@ normal = [0.0, 0.0, 1.0]
     .to_string()
 }
 
-/// Liquid bridges are refused on several ranks, with the reason (their formation across a cut
-/// would not give the one-rank bridge: measured before the refusal, the bridge liquid of
-/// [`wet_lattice`] after 300 steps differed by 2.9e-3 and the liquid budget by 1.8e-4 between
-/// one and two ranks, although the bridge counts and the free liquid agreed). One rank still
-/// runs the scene through the decomposition's entry point.
+/// Runs [`wet_lattice`] on `ranks` ranks for `steps` steps: the kinetic energy [J] of every
+/// step and the wet figures at the end (bridges between grains, on walls, free and bridge
+/// liquid [m³], summed over the ranks).
+fn wet_run(ranks: usize, steps: u64) -> (Vec<f64>, Vec<(String, f64)>) {
+    let text = wet_lattice();
+    let mut out = on_ranks(ranks, move |comm| {
+        let (mut sim, _) = build(&text, "wet");
+        sim.decompose(comm).expect("decomposes");
+        let mut ke = Vec::new();
+        for _ in 0..steps {
+            sim.step().expect("stable");
+            ke.push(sim.kinetic_energy());
+        }
+        (ke, demeter::features::csv_columns(&sim))
+    });
+    out.remove(0)
+}
+
+/// Liquid bridges across a rank cut: 340 bridges form at once in the wet lattice, those of the
+/// grains beside the cut between two ranks across it. Two ranks give the one-rank run to round-off — the kinetic
+/// energy of every step (1e-9, as the dry tests), the bridge counts exactly, the free and the
+/// bridge liquid to 1e-12 — the liquid budget is conserved, and two runs on two ranks repeat
+/// bit for bit. (Before the ghost refresh carried the liquid and bridges drew from the liquid
+/// as it was before the evaluation's other bridges, the bridge liquid was 2.9e-3 apart and
+/// the budget 1.8e-4, while the counts and the free liquid agreed.)
 #[test]
-fn liquid_bridges_are_refused_on_several_ranks_with_the_reason() {
-    let text = wet_lattice();
-    let mut out = on_ranks(2, move |comm| {
-        let (mut sim, _) = build(&text, "wet");
-        sim.decompose(comm).map_err(|e| e.to_string())
-    });
-    let e = out.remove(0).expect_err("refused");
-    assert!(e.contains("liquid bridges are not decomposed yet"), "{e}");
-    let text = wet_lattice();
-    let one = on_ranks(1, move |comm| {
-        let (mut sim, _) = build(&text, "wet");
-        sim.decompose(comm).expect("one rank");
-        sim.run_steps(50).expect("stable");
-        demeter::features::csv_columns(&sim)
-    });
-    assert!(
-        one[0]
-            .iter()
-            .any(|(k, v)| k == "liquid_bridges" && *v > 0.0),
-        "{:?}",
-        one[0]
-    );
+fn liquid_bridges_across_a_rank_cut_give_the_one_rank_run_and_keep_the_liquid_budget() {
+    let steps = 400;
+    let (one, w1) = wet_run(1, steps);
+    let (two, w2) = wet_run(2, steps);
+    let (again, w2b) = wet_run(2, steps);
+    assert_eq!(two, again, "two ranks repeat bit for bit");
+    assert_eq!(w2, w2b);
+    for (k, (a, b)) in one.iter().zip(&two).enumerate() {
+        assert!(
+            (a - b).abs() <= 1e-9 * a.abs(),
+            "kinetic energy at step {k}: {a} vs {b}"
+        );
+    }
+    let get = |w: &[(String, f64)], key: &str| {
+        w.iter()
+            .find(|(k, _)| k == key)
+            .map(|(_, v)| *v)
+            .expect("wet column")
+    };
+    eprintln!("wet lattice, {steps} steps: one rank {w1:?}; two ranks {w2:?}");
+    assert!(get(&w1, "liquid_bridges") > 300.0, "bridges formed");
+    for key in ["liquid_bridges", "wall_bridges"] {
+        assert_eq!(get(&w1, key), get(&w2, key), "{key}");
+    }
+    for key in ["free_liquid_m3", "bridge_liquid_m3"] {
+        let (a, b) = (get(&w1, key), get(&w2, key));
+        assert!((a - b).abs() <= 1e-12 * a.abs(), "{key}: {a} vs {b}");
+    }
+    let budget = |w: &[(String, f64)]| get(w, "free_liquid_m3") + get(w, "bridge_liquid_m3");
+    // the liquid the grains started with: 15 % of their solid volume (the seed's wet set)
+    let start = 600.0 * 0.15 * 4.0 / 3.0 * std::f64::consts::PI * 1e-9;
+    for (what, w) in [("one rank", &w1), ("two ranks", &w2)] {
+        assert!(
+            (budget(w) - start).abs() <= 1e-12 * start,
+            "{what}: budget {} of {start}",
+            budget(w)
+        );
+    }
 }
