@@ -84,12 +84,16 @@ if any(float(x) != 0.0 for x in body.get("rotation", [0.0, 0.0, 0.0])):
     sys.exit("this example composes no initial rotation: give the body none (rotation = 0)")
 m = body["motion"]
 times = [float(t) for t in m["times"]]
+if len(times) < 1 or any(b <= a for a, b in zip(times, times[1:])):
+    sys.exit(f"{a.scene}: the motion table's times must increase strictly")
 disp = [[float(x) for x in d] for d in m.get("displacement", [[0.0] * 3] * len(times))]
 angle = [math.radians(float(x)) for x in m.get("angle", [0.0] * len(times))]
 ax = [float(x) for x in m.get("axis", [0.0, 0.0, 1.0])]
 norm = math.sqrt(ax[0] * ax[0] + ax[1] * ax[1] + ax[2] * ax[2])
 if norm != 1.0:
     ax = [x / norm for x in ax]
+if len(body.get("position", [])) != 3:
+    sys.exit(f"{a.scene}: body \"{a.body}\" needs position = [x, y, z]")
 origin = [float(x) for x in body["position"]]
 windows = a.windows if a.windows is not None else round(float(sim["duration"]) / H)
 

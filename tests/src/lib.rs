@@ -36,6 +36,16 @@ pub fn try_build(text: &str, name: &str) -> Result<(Simulation, BuildInfo), Scen
     Scene::from_str(text, name)?.build_with_info()
 }
 
+/// The flow column `key` of a simulation ([`Simulation::flow_columns`]: counts, masses [kg],
+/// packing fractions); panics naming it when the scene has no such column.
+pub fn flow_column(sim: &Simulation, key: &str) -> f64 {
+    sim.flow_columns()
+        .into_iter()
+        .find(|(k, _)| k == key)
+        .map(|(_, v)| v)
+        .unwrap_or_else(|| panic!("no flow column {key}"))
+}
+
 /// |got − want| / |want|.
 pub fn rel_err(got: f64, want: f64) -> f64 {
     (got - want).abs() / want.abs()

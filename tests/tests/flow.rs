@@ -1,7 +1,7 @@
 //! Material flow: pouring at a rate, deletion regions and measurement planes, with the mass
 //! ledger `initial + inserted = in model + deleted + removed` checked as integers.
 
-use demeter_tests::{build, try_build};
+use demeter_tests::{build, flow_column, try_build};
 
 /// Grains poured at 500 /s for 0.4 s onto a 30° chute (a finite rectangle) that they slide off
 /// at x ≈ 0.17 m; a measurement plane at x = 0.1 m counts them going down the chute, an outlet
@@ -294,29 +294,22 @@ region = {{ kind = "box", min = [-0.01, -0.1, -0.1], max = [0.01, 0.1, 0.1] }}
 #[test]
 fn a_plane_and_a_region_that_follow_a_wall_count_what_they_sweep_over() {
     let (mut sim, _) = build(&swept_grains(), "swept.toml");
-    let col = |sim: &demeter::pipeline::Simulation, key: &str| {
-        sim.flow_columns()
-            .into_iter()
-            .find(|(k, _)| k == key)
-            .map(|(_, v)| v)
-            .unwrap_or_else(|| panic!("no column {key}"))
-    };
-    assert_eq!(col(&sim, "slab_count"), 0.0);
+    assert_eq!(flow_column(&sim, "slab_count"), 0.0);
     sim.run_steps(500).expect("runs");
     // the paddle at x = 0.1 m: every grain in the slab, none crossed yet or just now
     assert_eq!(
-        col(&sim, "slab_count"),
+        flow_column(&sim, "slab_count"),
         15.0,
         "the slab carried onto the grains"
     );
     sim.run_steps(500).expect("runs");
     assert_eq!(
-        col(&sim, "slab_count"),
+        flow_column(&sim, "slab_count"),
         0.0,
         "the slab carried past the grains"
     );
     assert_eq!(
-        col(&sim, "sweep_crossed_count"),
+        flow_column(&sim, "sweep_crossed_count"),
         -6.0,
         "six grains within the rectangle"
     );

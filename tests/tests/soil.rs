@@ -53,7 +53,7 @@
 //! on the edge (grains the edge pushes down push it up and back), a grain-scale force the
 //! continuum wedge does not have.
 
-use demeter_tests::{parse, replace_once};
+use demeter_tests::{flow_column, parse, replace_once};
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 
@@ -1221,13 +1221,6 @@ fn bucket_holds_what_crossed_its_mouth_and_its_wrench_stays_finite_and_continuou
         .unwrap_or_else(|e| panic!("{e}"));
     // the scene's 2.5 s in windows of 10 steps
     let windows = (2.5 / (10.0 * sim.dt())).round() as usize;
-    let col = |sim: &demeter::pipeline::Simulation, key: &str| {
-        sim.flow_columns()
-            .into_iter()
-            .find(|(k, _)| k == key)
-            .map(|(_, v)| v)
-            .unwrap_or_else(|| panic!("no column {key}"))
-    };
     let grain = (0..sim.frame().radius.len())
         .map(|i| sim.frame().mass[i])
         .fold(0.0, f64::max);
@@ -1251,12 +1244,12 @@ fn bucket_holds_what_crossed_its_mouth_and_its_wrench_stays_finite_and_continuou
         forces.push(f);
         if n % 10 == 9 || n + 1 == windows {
             let (held, crossed) = (
-                col(&sim, "bucket_load_count"),
-                col(&sim, "mouth_crossed_count"),
+                flow_column(&sim, "bucket_load_count"),
+                flow_column(&sim, "mouth_crossed_count"),
             );
             let (m_held, m_crossed) = (
-                col(&sim, "bucket_load_mass_kg"),
-                col(&sim, "mouth_crossed_mass_kg"),
+                flow_column(&sim, "bucket_load_mass_kg"),
+                flow_column(&sim, "mouth_crossed_mass_kg"),
             );
             let d = (held - crossed).abs() as usize;
             worst_mismatch = worst_mismatch.max(d);
@@ -1266,7 +1259,7 @@ fn bucket_holds_what_crossed_its_mouth_and_its_wrench_stays_finite_and_continuou
             );
         }
     }
-    let held = col(&sim, "bucket_load_mass_kg");
+    let held = flow_column(&sim, "bucket_load_mass_kg");
     let mut jumps: Vec<(f64, usize)> = (1..forces.len())
         .map(|n| ((forces[n] - forces[n - 1]).norm(), n))
         .collect();
@@ -1284,7 +1277,7 @@ fn bucket_holds_what_crossed_its_mouth_and_its_wrench_stays_finite_and_continuou
         "bucket at K = {k}: {windows} windows, peak force {peak:.2} N, largest change between \
          windows {worst_jump:.2} N, load at the end {held:.3} kg ({} grains), largest \
          held − crossed {worst_mismatch} grains; force while dragging (1.2 s) {:.2} {:.2} {:.2} N",
-        col(&sim, "bucket_load_count"),
+        flow_column(&sim, "bucket_load_count"),
         drag.x,
         drag.y,
         drag.z
