@@ -834,7 +834,8 @@ fn run(
     // collective on several ranks: rank 0 writes every rank's piece
     write_checkpoint(&sim, scene.fingerprint, &final_path)?;
     warn_shortfalls(&sim);
-    if sim.bruising().is_on() {
+    if sim.bruising().is_on() && rank == 0 {
+        // every rank holds the same bruise state
         demeter::io::write_bruise_csv(&dir.join("bruise.csv"), &sim)?;
     }
     // collective sums: every rank takes part, rank 0 reports
@@ -845,6 +846,8 @@ fn run(
             sim.potential_energy(),
         ),
         contacts: sim.contact_count(),
+        bruise: sim.bruise_columns(),
+        fruit: sim.fruit_count(),
     };
     outs.close();
     if !quiet {
@@ -1045,6 +1048,10 @@ struct Ended {
     energies: (f64, f64, f64),
     /// particle–particle and particle–wall contacts
     contacts: (u32, u32),
+    /// the bruise figures ([`Simulation::bruise_columns`]; empty without `[bruising]`)
+    bruise: Vec<(String, f64)>,
+    /// fruit in the model
+    fruit: usize,
 }
 
 /// The report after a run: `(start, particle_steps)` are the step the run started at and the
@@ -1104,12 +1111,12 @@ fn summary(
             }
         }
     }
-    let bc = sim.bruise_columns();
+    let bc = &ended.bruise;
     if !bc.is_empty() {
         let cfg = sim.bruising();
         println!(
             "bruising: {} fruit; {}",
-            sim.fruit_count(),
+            ended.fruit,
             bc.iter()
                 .map(|(k, v)| format!("{k} {v:.4e}"))
                 .collect::<Vec<_>>()

@@ -184,20 +184,46 @@ pub fn bruise_volume(cfg: &BruiseConfig, imp: &Impact) -> f64 {
 }
 
 /// One evaluation's contribution of a (fruit, partner) key.
-#[derive(Clone, Copy, Default)]
+#[derive(Clone, Copy, Default, Debug, Serialize, Deserialize)]
 struct Sample {
     force: f64,
     pressure: f64,
     energy: f64,
 }
 
-/// Observes the contacts of one force evaluation at time `t` [s] with step `dt` [s] (the
-/// normal law `normal`, the velocities `vn_eval` the dashpot used) and updates `state`.
+/// One force evaluation's contacts of fruit, by (fruit, partner): the normal force summed over
+/// the contacts of the key [N], the largest Hertz pressure [Pa] and the absorbed energy [J].
+/// On several ranks each rank samples the fruit sides of its owned rows, and the ranks'
+/// samples are combined ([`Samples::combine`], in rank order) before they are merged.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct Samples(BTreeMap<(Fruit, Partner), Sample>);
+
+impl Samples {
+    /// Adds `other`'s samples to these (forces and energies summed, pressures the larger).
+    pub fn combine(&mut self, other: Samples) {
+        for (key, s) in other.0 {
+            add_sample(&mut self.0, key, s.force, s.pressure, s.energy);
+        }
+    }
+
+    /// Number of (fruit, partner) keys sampled.
+    pub fn len(&self) -> usize {
+        self.0.len()
+    }
+
+    /// True when no fruit touched anything.
+    pub fn is_empty(&self) -> bool {
+        self.0.is_empty()
+    }
+}
+
+/// Samples the contacts of fruit in one force evaluation with step `dt` [s] (the normal law
+/// `normal`, the velocities `vn_eval` the dashpot used): the sides of the owned rows only, so
+/// a pair across a rank cut is sampled once on each side, for the fruit each rank owns.
 #[allow(clippy::too_many_arguments)]
-pub fn observe<S: Space, N: NormalLaw>(
+pub fn sample<S: Space, N: NormalLaw>(
     normal: N,
     cfg: &BruiseConfig,
-    state: &mut BruiseState,
     p: &ParticleSet<S>,
     vn_eval: Option<&[S::V]>,
     list: &NeighborList<S>,
@@ -205,9 +231,8 @@ pub fn observe<S: Space, N: NormalLaw>(
     walls: &WallSet,
     table: &MaterialPairTable,
     periods: Option<&[f64; 3]>,
-    t: f64,
     dt: f64,
-) {
+) -> Samples {
     let obs = Observer {
         normal,
         cfg,
@@ -216,10 +241,17 @@ pub fn observe<S: Space, N: NormalLaw>(
         table,
         dt,
     };
-    let mut samples: BTreeMap<(Fruit, Partner), Sample> = BTreeMap::new();
+    let mut samples = BTreeMap::new();
     obs.pair_samples(list, periods, &mut samples);
     obs.wall_samples(list, buffers, walls, &mut samples);
-    merge_impacts(cfg, state, samples, t);
+    Samples(samples)
+}
+
+/// Merges one evaluation's `samples` at time `t` [s] into the open impacts of `state`: a new
+/// key opens an impact, a seen one extends it, an open impact not seen closes into its
+/// fruit's tally and the log.
+pub fn merge(cfg: &BruiseConfig, state: &mut BruiseState, samples: Samples, t: f64) {
+    merge_impacts(cfg, state, samples.0, t);
 }
 
 /// What one evaluation's observation reads.
@@ -309,6 +341,7 @@ impl<S: Space, N: NormalLaw> Observer<'_, S, N> {
         samples: &mut BTreeMap<(Fruit, Partner), Sample>,
     ) {
         let (p, cfg, vd) = (self.p, self.cfg, self.vd);
+        let owned = p.owned();
         for i in 0..p.len() {
             let (a, b) = (list.offsets[i] as usize, list.offsets[i + 1] as usize);
             let fi = self.fruit_of(i);
@@ -353,11 +386,11 @@ impl<S: Space, N: NormalLaw> Observer<'_, S, N> {
                     .copied()
                     .unwrap_or(1.0);
                 let share_i = if fj.is_some() { ci / (ci + cj) } else { 1.0 };
-                if let Some(x) = fi {
+                if let Some(x) = fi.filter(|_| i < owned) {
                     let other = fj.map_or(Partner::Particle(p.id[j]), Partner::Fruit);
                     add_sample(samples, (x, other), f, p0, w * share_i);
                 }
-                if let Some(y) = fj {
+                if let Some(y) = fj.filter(|_| j < owned) {
                     let other = fi.map_or(Partner::Particle(p.id[i]), Partner::Fruit);
                     let share_j = if fi.is_some() { 1.0 - share_i } else { 1.0 };
                     add_sample(samples, (y, other), f, p0, w * share_j);

@@ -5,8 +5,13 @@ use crate::math::{Linear, Space};
 use crate::pipeline::{Integrator, World};
 
 impl<S: Space> World<S> {
-    /// Sums the member forces and torques of every clump into `state.clump_loads`.
+    /// Sums the member forces and torques of every clump into `state.clump_loads` (the arm
+    /// from the centre of mass by the minimum image on periodic axes). On several ranks each
+    /// rank sums its owned members and the sums are added over the ranks in rank order, so
+    /// every rank holds the same loads of every clump (the clump bodies are on every rank).
     pub(super) fn clump_loads(&mut self) {
+        let periods = self.config.domain.periods();
+        let periodic = self.config.domain.any_periodic();
         let st = &mut self.state;
         let p = &st.particles;
         st.clump_loads.clear();
@@ -15,7 +20,7 @@ impl<S: Space> World<S> {
         if !p.body.is_on() {
             return;
         }
-        for i in 0..p.len() {
+        for i in 0..p.owned() {
             let Some(place) = p.clump_member(i) else {
                 continue;
             };
@@ -24,22 +29,48 @@ impl<S: Space> World<S> {
                 continue;
             };
             let f = S::to_3(p.force[i]);
-            let arm = S::to_3(p.position[i]) - cl.position;
+            let mut arm = p.position[i] - S::from_3(cl.position);
+            if periodic {
+                nearest_image::<S>(&mut arm, &periods);
+            }
+            let arm = S::to_3(arm);
             st.clump_loads[c][0] += f;
             st.clump_loads[c][1] += arm.cross(&f) + S::ang_to_3(p.torque[i]);
         }
+        if let Some(r) = &self.ranks {
+            let mine: Vec<f64> = st
+                .clump_loads
+                .iter()
+                .flat_map(|[f, t]| [f.x, f.y, f.z, t.x, t.y, t.z])
+                .collect();
+            let all = r.comm.all_gather(&mine);
+            let mut sum = vec![0.0; mine.len()];
+            for part in all.chunks_exact(mine.len().max(1)) {
+                for (s, v) in sum.iter_mut().zip(part) {
+                    *s += v;
+                }
+            }
+            for (l, c) in st.clump_loads.iter_mut().zip(sum.chunks_exact(6)) {
+                l[0] = nalgebra::Vector3::new(c[0], c[1], c[2]);
+                l[1] = nalgebra::Vector3::new(c[3], c[4], c[5]);
+            }
+        }
     }
 
-    /// Writes the clumps' rigid motion onto their member particles (positions too when
-    /// `positions`); returns the largest member displacement [m].
+    /// Writes the clumps' rigid motion onto their owned member particles (positions too when
+    /// `positions`, each kept in its periodic image: the member moves by the minimum image of
+    /// its displacement); returns the largest member displacement [m]. Ghost members follow
+    /// with the ghost refresh.
     pub(super) fn write_members(&mut self, positions: bool) -> f64 {
+        let periods = self.config.domain.periods();
+        let periodic = self.config.domain.any_periodic();
         let st = &mut self.state;
         let p = &mut st.particles;
         let mut max_d: f64 = 0.0;
         if !p.body.is_on() {
             return 0.0;
         }
-        for i in 0..p.len() {
+        for i in 0..p.owned() {
             let Some(place) = p.clump_member(i) else {
                 continue;
             };
@@ -48,9 +79,16 @@ impl<S: Space> World<S> {
                 continue;
             };
             if positions && let Some(x) = cl.member_position(k) {
-                let x = S::from_3(x);
-                max_d = max_d.max((x - p.position[i]).norm2().sqrt());
-                p.position[i] = x;
+                let mut d = S::from_3(x) - p.position[i];
+                if periodic {
+                    nearest_image::<S>(&mut d, &periods);
+                    max_d = max_d.max(d.norm2().sqrt());
+                    p.position[i] += d;
+                } else {
+                    let x = S::from_3(x);
+                    max_d = max_d.max((x - p.position[i]).norm2().sqrt());
+                    p.position[i] = x;
+                }
             }
             if let Some(v) = cl.member_velocity(k) {
                 p.velocity[i] = S::from_3(v);
@@ -107,5 +145,17 @@ impl<S: Space> World<S> {
             }
         }
         self.write_members(false);
+    }
+}
+
+/// `d` [m] shifted by whole periods `periods` [m] (0 on open axes) to its nearest image: a
+/// clump's centre of mass is never wrapped into the box while its members are, so the two may
+/// be any number of periods apart.
+fn nearest_image<S: Space>(d: &mut S::V, periods: &[f64; 3]) {
+    for (k, &lk) in periods.iter().enumerate().take(S::DIM) {
+        if lk > 0.0 {
+            let c = S::get_mut(d, k);
+            *c -= lk * (*c / lk).round();
+        }
     }
 }

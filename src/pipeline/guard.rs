@@ -86,6 +86,14 @@ pub enum InstabilityCause {
         /// the first rank that tripped
         rank: usize,
     },
+    /// a migration between ranks lost or duplicated particles, or a message between ranks
+    /// did not decode (a defect of the build, not of the scene)
+    LostParticles {
+        /// particles over all ranks before the migration
+        before: u64,
+        /// particles over all ranks after it
+        after: u64,
+    },
     /// the numerics created energy (see [`EnergyLedger`])
     EnergyGrowth {
         /// energy created beyond the budget [J]
@@ -142,6 +150,10 @@ impl std::fmt::Display for InstabilityReport {
             InstabilityCause::OnRank { rank } => write!(
                 f,
                 "rank {rank} of the decomposed run became unstable (see its report)"
+            )?,
+            InstabilityCause::LostParticles { before, after } => write!(
+                f,
+                "the particles' migration between ranks went wrong ({before} particles before, {after} after, or a message did not decode): a defect of this build, please report it"
             )?,
             InstabilityCause::EnergyGrowth {
                 excess,

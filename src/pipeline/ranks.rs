@@ -52,8 +52,19 @@
 //!   rank books its own particle's draw and return. The wet figures count a bridge across a
 //!   cut half on each side ([`crate::features::wet_figures`]).
 //!
-//! Walls and meshes are on every rank (each rank's index holds every primitive). Clumps and
-//! bruising are refused on more than one rank ([`RanksError::Unsupported`]).
+//! - **Clumps**: every rank holds every clump body (as it holds the rapier machine) and owns
+//!   the member rows in its box like any particle (members of one clump may be on several
+//!   ranks). Each rank sums its owned members' forces and torques per clump, the sums are
+//!   added over the ranks in rank order, and every rank kicks and drifts every clump alike and
+//!   writes the motion onto its owned members (ghost members follow with the refresh). The
+//!   clumps' kinetic energy is rank 0's share. Cost: 6 floats per clump gathered per step
+//!   (fine to 10⁵ clumps; a clump-owner scheme is the step beyond).
+//! - **Bruising**: each rank samples the contacts of the fruit sides of its owned rows (so a
+//!   pair across a cut is sampled once per side, a clump fruit's members on their owners),
+//!   the samples of all ranks are combined in rank order every evaluation, and every rank
+//!   merges them into the same bruise state.
+//!
+//! Walls and meshes are on every rank (each rank's index holds every primitive).
 
 use crate::collision::{NEW_ORIGIN, RankRows};
 use crate::contact::ContactHistory;
@@ -118,14 +129,6 @@ pub fn sums_over<const K: usize>(comm: &dyn Comm, x: [f64; K]) -> [f64; K] {
 /// Error setting a world up on several ranks.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum RanksError {
-    /// the scene uses a feature the decomposition does not carry yet
-    #[error("the scene cannot run on {ranks} ranks: {what} (run it on one rank)")]
-    Unsupported {
-        /// rank count asked for
-        ranks: usize,
-        /// the feature
-        what: String,
-    },
     /// fewer particles than ranks: some box would be empty from the start
     #[error(
         "{ranks} ranks cannot split a domain of {particles} particles (at most one rank per particle)"
@@ -441,6 +444,9 @@ pub struct Ranks<S: Space> {
     pending: Option<(ParticleSet<S>, Vec<S::V>)>,
     /// lower end and length [m] of each periodic axis (the boxes are clipped to it)
     span: [Option<(f64, f64)>; 3],
+    /// particles over all ranks before and after the last migration, when they differ or a
+    /// message did not decode (the step trips on every rank, see [`World::step`])
+    lost: Option<(u64, u64)>,
 }
 
 /// What a rank's checkpoint piece holds beside its state: its decomposition, so that a resume
@@ -541,6 +547,12 @@ impl<S: Space> Ranks<S> {
         t
     }
 
+    /// Takes the particle counts over all ranks before and after the last migration when
+    /// that migration lost or duplicated particles or a message did not decode.
+    pub(crate) fn take_lost(&mut self) -> Option<(u64, u64)> {
+        self.lost.take()
+    }
+
     /// The decomposition of `particles` over `comm`'s ranks (every rank passes the same
     /// particles: each then keeps its own with [`World::decompose`]).
     pub fn new(comm: Arc<dyn Comm>, particles: &ParticleSet<S>) -> Ranks<S> {
@@ -575,6 +587,7 @@ impl<S: Space> Ranks<S> {
             recv_rows: vec![Vec::new(); size],
             rebuilds: 0,
             pending: None,
+            lost: None,
             span: [None; 3],
         }
     }
@@ -682,26 +695,13 @@ impl<S: Space> World<S> {
     }
 
     /// Splits this world over `comm`'s ranks: every rank builds the same world from the scene
-    /// and keeps the particles in its box. Refuses scenes whose features the decomposition
-    /// does not carry yet. On one rank nothing changes (the run is today's, bit for bit).
+    /// and keeps the particles in its box. On one rank nothing changes (the run is today's, bit for bit).
     pub fn decompose(&mut self, comm: Arc<dyn Comm>) -> Result<(), RanksError> {
         let size = comm.size();
         if size <= 1 {
             return Ok(());
         }
-        let unsupported = |what: &str| {
-            Err(RanksError::Unsupported {
-                ranks: size,
-                what: what.to_string(),
-            })
-        };
         let st = &self.state;
-        if !st.clumps.is_empty() {
-            return unsupported("clumps are not decomposed yet");
-        }
-        if self.bruising.is_on() {
-            return unsupported("bruising is not decomposed yet");
-        }
 
         // the cuts follow the particles, and in a scene that starts (nearly) empty the
         // regions its sources pour into (8³ sample points each); the re-balancing moves
@@ -854,6 +854,15 @@ impl<S: Space> World<S> {
         let dest: Vec<usize> = (0..owned)
             .map(|i| r.boxes.owner(pos3::<S>(p.position[i])))
             .collect();
+        let before = owned + r.pending.as_ref().map_or(0, |(p, _)| p.len());
+        // messages that did not decode (a defect of the build: the step trips, see below)
+        let mut undecoded = 0usize;
+        let mut decode = |b: &Vec<u8>| {
+            postcard::from_bytes(b).unwrap_or_else(|_| {
+                undecoded += 1;
+                self.empty_parcel()
+            })
+        };
         // 1. migrants with their histories
         let parcels = self.migrant_parcels(&dest, size, me, predicted);
         let bytes: Vec<Vec<u8>> = parcels
@@ -864,7 +873,7 @@ impl<S: Space> World<S> {
             .comm
             .exchange_bytes(bytes)
             .iter()
-            .map(|b| postcard::from_bytes(b).unwrap_or_else(|_| self.empty_parcel()))
+            .map(&mut decode)
             .collect();
         // 2. the new owned rows: those kept, then the arrivals by source rank
         let p = &self.state.particles;
@@ -922,8 +931,16 @@ impl<S: Space> World<S> {
             .comm
             .exchange_bytes(gbytes)
             .iter()
-            .map(|b| postcard::from_bytes(b).unwrap_or_else(|_| self.empty_parcel()))
+            .map(&mut decode)
             .collect();
+        // every particle is owned once after the migration as before it (one gather a rebuild)
+        let [b, a, u] = crate::pipeline::ranks::sums_over(
+            &*r.comm,
+            [before as f64, new_owned as f64, undecoded as f64],
+        );
+        if b != a || u > 0.0 {
+            r.lost = Some((b as u64, a as u64));
+        }
         let mut ghost_from = Vec::new();
         for (q, pc) in ghosts.iter().enumerate() {
             let all: Vec<u32> = (0..pc.particles.len() as u32).collect();

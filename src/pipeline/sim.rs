@@ -324,20 +324,33 @@ impl Simulation {
     pub fn fruit_count(&self) -> usize {
         fn get<S: Space>(w: &World<S>) -> usize {
             let p = &w.state.particles;
-            let mut clumps = std::collections::BTreeSet::new();
+            // one flag per clump (a clump's members may be on several ranks)
+            let mut clumps = vec![0.0; w.state.clumps.len()];
             let mut n = 0;
-            for i in 0..p.len() {
+            for i in 0..p.owned() {
                 if !w.bruising.materials.contains(&p.material[i]) {
                     continue;
                 }
                 match p.clump_member(i) {
                     Some(c) => {
-                        clumps.insert(c.clump);
+                        if let Some(f) = clumps.get_mut(c.clump.0 as usize) {
+                            *f = 1.0;
+                        }
                     }
                     None => n += 1,
                 }
             }
-            n + clumps.len()
+            let Some(r) = &w.ranks else {
+                return n + clumps.iter().filter(|&&f| f > 0.0).count();
+            };
+            let free = crate::pipeline::ranks::sum_over(&*r.comm, n as f64) as usize;
+            let mut any = vec![false; clumps.len()];
+            for part in r.comm.all_gather(&clumps).chunks_exact(clumps.len().max(1)) {
+                for (a, f) in any.iter_mut().zip(part) {
+                    *a |= *f > 0.0;
+                }
+            }
+            free + any.iter().filter(|&&a| a).count()
         }
         dispatch!(self, w => get(w))
     }

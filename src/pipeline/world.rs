@@ -402,24 +402,23 @@ impl<S: Space> World<S> {
     }
 
     /// Impacts of fruit in the last force evaluation at time `t` [s] (see [`crate::features`]).
+    /// On several ranks every rank samples the fruit it owns and the samples of all ranks are
+    /// combined in rank order, so every rank holds the same bruise state.
     pub(super) fn observe_impacts(&mut self, predicted: bool, t: f64) {
         let periods = self.config.domain.periods();
         let per = self.config.domain.any_periodic().then_some(&periods);
         struct Observe<'a, S: Space> {
             world: &'a World<S>,
-            bruise: &'a mut crate::features::BruiseState,
             ev: Option<&'a [S::V]>,
             per: Option<&'a [f64; 3]>,
-            t: f64,
         }
         impl<S: Space> NormalVisitor for Observe<'_, S> {
-            type Output = ();
-            fn visit<N: NormalLaw>(self, normal: N) {
+            type Output = crate::features::Samples;
+            fn visit<N: NormalLaw>(self, normal: N) -> Self::Output {
                 let (w, st) = (self.world, &self.world.state);
-                crate::features::observe::<S, N>(
+                crate::features::sample::<S, N>(
                     normal,
                     &w.bruising,
-                    self.bruise,
                     &st.particles,
                     self.ev,
                     &st.neighbors,
@@ -427,22 +426,29 @@ impl<S: Space> World<S> {
                     &st.walls,
                     &w.pairs,
                     self.per,
-                    self.t,
                     w.config.dt,
                 )
             }
         }
-        let mut bruise = std::mem::take(&mut self.state.bruise);
         let ev = (predicted && self.pipeline.vel_eval.len() == self.state.particles.len())
             .then_some(&self.pipeline.vel_eval[..]);
-        self.contact.dispatch_normal(Observe {
+        let mut samples = self.contact.dispatch_normal(Observe {
             world: self,
-            bruise: &mut bruise,
             ev,
             per,
-            t,
         });
-        self.state.bruise = bruise;
+        if let Some(r) = &self.ranks {
+            let mine = postcard::to_stdvec(&samples).unwrap_or_default();
+            let all = r.comm.exchange_bytes(vec![mine; r.comm.size()]);
+            samples = crate::features::Samples::default();
+            for b in &all {
+                // a sample that fails to decode is a bug of this build, not of the scene
+                if let Ok(s) = postcard::from_bytes::<crate::features::Samples>(b) {
+                    samples.combine(s);
+                }
+            }
+        }
+        crate::features::merge(&self.bruising, &mut self.state.bruise, samples, t);
     }
 
     /// Evaluates the contact forces at the current state without advancing time (rebuilding
@@ -669,6 +675,11 @@ impl<S: Space> World<S> {
         self.pipeline.last_stats = st;
         lap.lap(&mut self.pipeline.stage_seconds, Stage::FinalKick);
         features.after_step(self, &mut lap);
+        // a migration of this step (at the neighbour check or a pour) that lost particles:
+        // every rank sees the same counts and trips alike
+        if let Some((before, after)) = self.ranks.as_mut().and_then(|r| r.take_lost()) {
+            return Err(self.trip(InstabilityCause::LostParticles { before, after }));
+        }
         let out = features.check(self, max_dx2);
         lap.lap(&mut self.pipeline.stage_seconds, Stage::Guard);
         out
@@ -731,11 +742,20 @@ impl<S: Space> World<S> {
         if self.state.clumps.is_empty() || !p.body.is_on() {
             return p.kinetic_energy();
         }
-        let mut e: f64 = self.state.clumps.iter().map(|c| c.kinetic_energy()).sum();
-        for i in (0..p.len()).filter(|&i| p.clump_member(i).is_none()) {
+        let mut e = self.clumps_kinetic_energy();
+        for i in (0..p.owned()).filter(|&i| p.clump_member(i).is_none()) {
             e += p.kinetic_energy_of(i);
         }
         e
+    }
+
+    /// This rank's share of the clump bodies' kinetic energy [J]: all of it on rank 0, none on
+    /// the others (every rank holds every clump body).
+    fn clumps_kinetic_energy(&self) -> f64 {
+        if self.ranks.as_ref().is_some_and(|r| r.comm.rank() != 0) {
+            return 0.0;
+        }
+        self.state.clumps.iter().map(|c| c.kinetic_energy()).sum()
     }
 
     /// [`World::kinetic_energy`] of a central-difference run: the velocities taken back half a
@@ -743,7 +763,7 @@ impl<S: Space> World<S> {
     fn synchronised_kinetic_energy(&self) -> f64 {
         let p = &self.state.particles;
         let h = 0.5 * self.config.dt;
-        let mut e: f64 = self.state.clumps.iter().map(|c| c.kinetic_energy()).sum();
+        let mut e = self.clumps_kinetic_energy();
         for i in 0..p.owned() {
             if p.clump_member(i).is_some() {
                 continue;

@@ -197,3 +197,167 @@ fn a_two_rank_run_resumed_in_place_on_two_ranks_writes_the_uninterrupted_run_bit
         "and the final checkpoint too"
     );
 }
+
+/// `mpirun -np <ranks> demeter run <scene> --out <dir>/<name>` (quiet unless `report`): the
+/// output folder and what rank 0 printed.
+fn run_scene(
+    dir: &TempDir,
+    ranks: usize,
+    scene: &std::path::Path,
+    name: &str,
+    report: bool,
+) -> (std::path::PathBuf, String) {
+    let out = dir.path().join(name);
+    let mut args = vec![
+        "run".as_ref(),
+        scene.as_os_str(),
+        "--out".as_ref(),
+        out.as_os_str(),
+    ];
+    if !report {
+        args.push("--quiet".as_ref());
+    }
+    let o = mpirun(ranks, &args);
+    assert!(
+        o.status.success(),
+        "{ranks} ranks: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    (out, String::from_utf8_lossy(&o.stdout).into_owned())
+}
+
+/// The columns `names` of every row of the CSV file `file` in `dir` (the first column, the
+/// row's key, as text: a time or a fruit).
+fn csv_columns(dir: &std::path::Path, file: &str, names: &[&str]) -> Vec<(String, Vec<f64>)> {
+    let text = std::fs::read_to_string(dir.join(file)).expect("the csv");
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
+    let at: Vec<usize> = names
+        .iter()
+        .map(|n| {
+            header
+                .iter()
+                .position(|h| h == n)
+                .unwrap_or_else(|| panic!("column {n} in {header:?}"))
+        })
+        .collect();
+    lines
+        .map(|l| {
+            let v: Vec<&str> = l.split(',').collect();
+            let row = at
+                .iter()
+                .map(|&k| v[k].parse().expect("a number"))
+                .collect();
+            (v[0].to_string(), row)
+        })
+        .collect()
+}
+
+/// Asserts that every value of `b` is within `tol` of `a`'s, relative to the largest of its
+/// column in `a`.
+fn assert_columns_close(a: &[(String, Vec<f64>)], b: &[(String, Vec<f64>)], tol: f64, what: &str) {
+    assert_eq!(a.len(), b.len(), "{what}: the same rows");
+    for ((ka, ra), (kb, rb)) in a.iter().zip(b) {
+        assert_eq!(ka, kb, "{what}: the same row keys");
+        for (c, (x, y)) in ra.iter().zip(rb).enumerate() {
+            let scale = a.iter().map(|r| r.1[c].abs()).fold(1e-300, f64::max);
+            assert!(
+                (x - y).abs() / scale <= tol,
+                "{what} row {ka} column {c}: {x} on 1 rank, {y} on 2"
+            );
+        }
+    }
+}
+
+/// The wet lattice of `tests/tests/ranks.rs` (600 grains, 340 liquid bridges, some across the
+/// cut) for 400 steps under mpirun: 2 ranks write the 1-rank wet columns of `energy.csv` —
+/// the bridge counts exactly, the free and bridge liquid and the kinetic energy within 1e-9
+/// of the largest value (the tolerance of the thread-rank test: summation order only) — and
+/// repeat them byte for byte.
+#[test]
+fn a_wet_scene_on_two_mpi_ranks_writes_the_one_rank_bridges_and_liquid() {
+    let dir = TempDir::new("mpi-wet");
+    let text = include_str!("../scenes/wet_lattice.toml")
+        .replace("duration = 1.0", "duration = 0.004")
+        + "[output]\ncsv_interval = 0.0002\n";
+    let scene = dir.write("wet.toml", &text);
+    let cols = [
+        "kinetic_energy_J",
+        "liquid_bridges",
+        "wall_bridges",
+        "free_liquid_m3",
+        "bridge_liquid_m3",
+    ];
+    let one = csv_columns(
+        &run_scene(&dir, 1, &scene, "one", false).0,
+        "energy.csv",
+        &cols,
+    );
+    let two_dir = run_scene(&dir, 2, &scene, "two", false).0;
+    let again_dir = run_scene(&dir, 2, &scene, "again", false).0;
+    let bytes = |d: &std::path::Path| std::fs::read(d.join("energy.csv")).expect("csv");
+    assert_eq!(
+        bytes(&two_dir),
+        bytes(&again_dir),
+        "2 ranks twice: the same bytes"
+    );
+    let two = csv_columns(&two_dir, "energy.csv", &cols);
+    assert!(one.len() >= 20, "rows: {}", one.len());
+    let last = &one[one.len() - 1].1;
+    assert!(last[1] > 300.0, "bridges formed: {last:?}");
+    for ((_, a), (_, b)) in one.iter().zip(&two) {
+        assert_eq!((a[1], a[2]), (b[1], b[2]), "bridge counts");
+    }
+    assert_columns_close(&one, &two, 1e-9, "energy.csv");
+}
+
+/// The shipped pear drop (three pear clumps, one falling 0.5 m onto the rapier belt beside
+/// the other two, bruising on) for 0.45 s under mpirun: the ranks cut across the fall, so the
+/// falling pear's members migrate between ranks in flight and the impact is seen across the
+/// cut. 2 ranks write the 1-rank `bruise.csv` (the same impacts per pear; absorbed energy,
+/// bruise volume, peak force and pressure within 1e-6 of the largest: 22 500 steps of
+/// summation-order round-off, amplified by the contacts, stay far below it while a lost
+/// member load or a pair sampled twice shows at percents), repeat it byte for byte, and rank 0
+/// alone reports the bruising.
+#[test]
+fn the_pear_drop_on_two_mpi_ranks_bruises_as_on_one() {
+    let dir = TempDir::new("mpi-pears");
+    let text = include_str!("../../scenes/pear_drop.toml")
+        .replace("duration = 1.0 ", "duration = 0.45")
+        .replace("vtk_interval = 0.01", "vtk_interval = 0.15");
+    assert!(text.contains("duration = 0.45"), "the scene's duration");
+    let scene = dir.write("pears.toml", &text);
+    let cols = [
+        "impacts",
+        "absorbed_energy_J",
+        "bruise_volume_m3",
+        "peak_force_N",
+        "peak_pressure_Pa",
+    ];
+    let one = csv_columns(
+        &run_scene(&dir, 1, &scene, "one", false).0,
+        "bruise.csv",
+        &cols,
+    );
+    let (two_dir, said) = run_scene(&dir, 2, &scene, "two", true);
+    let again_dir = run_scene(&dir, 2, &scene, "again", false).0;
+    let bytes = |d: &std::path::Path| std::fs::read(d.join("bruise.csv")).expect("bruise.csv");
+    assert_eq!(
+        bytes(&two_dir),
+        bytes(&again_dir),
+        "2 ranks twice: the same bytes"
+    );
+    let two = csv_columns(&two_dir, "bruise.csv", &cols);
+    assert_eq!(one.len(), 3, "three pears: {one:?}");
+    let dropped = one.iter().map(|(_, r)| r[2]).fold(0.0, f64::max);
+    assert!(dropped > 0.0, "the dropped pear bruises: {one:?}");
+    for ((k, a), (_, b)) in one.iter().zip(&two) {
+        assert_eq!(a[0], b[0], "impacts of {k}");
+    }
+    assert_columns_close(&one, &two, 1e-6, "bruise.csv");
+    assert_eq!(
+        said.matches("bruising: 3 fruit").count(),
+        1,
+        "rank 0 reports: {said}"
+    );
+}

@@ -193,3 +193,51 @@ fn bad_clump_input_names_the_key() {
         assert!(e.contains(key), "{key}: {e}");
     }
 }
+
+/// The pear of [`pear_dropped_on_a_floor_settles_and_the_floor_carries_its_weight`] thrown
+/// along x across a floor, in a domain of `[domain]` text `domain`: the centre of mass [m]
+/// and the spin [rad/s] after 0.6 s, and the neighbour rebuilds.
+fn thrown_pear(domain: &str) -> (nalgebra::Vector3<f64>, nalgebra::Vector3<f64>, u64) {
+    let text = scene(
+        "[[clumps]]\nmaterial = \"pear\"\nshape = \"pear\"\nlength = 0.09\nradius = 0.03\nposition = [0.05, 0.0, 0.035]\nrotation = [30.0, 10.0, 0.0]\nvelocity = [1.5, 0.2, 0.0]\nangular_velocity = [0.0, 0.0, 3.0]\n",
+        -9.81,
+        &format!(
+            "[[walls]]\nkind = \"plane\"\nname = \"floor\"\nmaterial = \"pear\"\npoint = [0.0, 0.0, 0.0]\nnormal = [0.0, 0.0, 1.0]\n{domain}"
+        ),
+    )
+    .replace("duration = 1.0", "duration = 0.6");
+    let (mut sim, info) = build(&text, "thrown_pear.toml");
+    let steps = (0.6 / info.dt).round() as u64;
+    sim.run_steps(steps).unwrap_or_else(|e| panic!("{e}"));
+    let w = world(&sim);
+    let c = &w.state.clumps[0];
+    (c.position, c.angular_velocity(), sim.neighbor_builds())
+}
+
+/// A clump crossing a periodic face many times moves as in an open domain: its members are
+/// wrapped into the period at rebuilds while its centre of mass is not, so the torque arms and
+/// the members' positions take the nearest image (before they did not: the arms were off by
+/// a period and the members were written back unwrapped, a rebuild at every step). The
+/// periodic run's centre of mass equals the open run's to 1e-9 m (only the cell order of the
+/// sums differs) and its spin to 1e-9 relative, with a handful of rebuilds.
+#[test]
+fn a_clump_crossing_a_periodic_face_moves_as_in_an_open_domain() {
+    let (x_open, w_open, _) =
+        thrown_pear("[domain]\nmin = [-1.0, -0.5, -0.1]\nmax = [3.0, 0.5, 0.5]\n");
+    let (x_per, w_per, builds) = thrown_pear(
+        "[domain]\nmin = [0.0, -0.5, -0.1]\nmax = [0.2, 0.5, 0.5]\nperiodic = [\"x\"]\n",
+    );
+    eprintln!("open {x_open:?} {w_open:?}; periodic {x_per:?} {w_per:?}, {builds} rebuilds");
+    assert!(
+        x_open.x > 0.5,
+        "the pear crossed the period several times: {x_open:?}"
+    );
+    let mut dx = x_per - x_open;
+    dx.x -= 0.2 * (dx.x / 0.2).round();
+    assert!(dx.norm() < 1e-9, "centre of mass {dx:?} apart");
+    assert!(
+        (w_per - w_open).norm() <= 1e-9 * w_open.norm(),
+        "spin {w_per:?} vs {w_open:?}"
+    );
+    assert!(builds < 200, "rebuilds: {builds}");
+}

@@ -573,46 +573,7 @@ fn a_checkpoint_of_two_ranks_resumes_bit_for_bit_on_two_and_to_round_off_on_one_
 /// 600 wet grains (the seed's wet set: cohesion and liquid bridges) released as a loose
 /// lattice onto a floor: bridges form at once, across the cut too.
 fn wet_lattice() -> String {
-    r#"
-[simulation]
-dimension = 3
-duration = 1.0
-dt = 1.0e-5
-integrator = "velocity_verlet"
-gravity = [0.0, 0.0, -9.81]
-[contact]
-normal = "hertz"
-tangential = "spring"
-damping = "restitution"
-rolling = "constant_torque"
-[[materials]]
-name = "grain"
-preset = "wet"
-youngs_modulus = 5.0e6
-poisson_ratio = 0.3
-density = 2600.0
-[[materials]]
-name = "steel"
-youngs_modulus = 5.0e6
-poisson_ratio = 0.3
-density = 7800.0
-restitution = 0.1
-friction = 0.75
-[[particles]]
-kind = "lattice"
-material = "grain"
-radius = 0.001
-origin = [0.001, 0.001, 0.001]
-count = [10, 10, 6]
-spacing = 0.002
-[[walls]]
-kind = "plane"
-name = "floor"
-material = "steel"
-point = [0.0, 0.0, 0.0]
-normal = [0.0, 0.0, 1.0]
-"#
-    .to_string()
+    include_str!("../scenes/wet_lattice.toml").to_string()
 }
 
 /// Runs [`wet_lattice`] on `ranks` ranks for `steps` steps: the kinetic energy [J] of every
@@ -678,5 +639,240 @@ fn liquid_bridges_across_a_rank_cut_give_the_one_rank_run_and_keep_the_liquid_bu
             "{what}: budget {} of {start}",
             budget(w)
         );
+    }
+}
+
+/// A crate of pears (clumps of five spheres, lying along x) and apples (single spheres) thrown
+/// together onto a floor with bruising on: clumps straddle the rank cut (which falls across x,
+/// the crate's longest side) and fruit hit fruit across it.
+fn fruit_crate() -> String {
+    let mut s = String::from(
+        r#"
+[simulation]
+dimension = 3
+duration = 1.0
+dt = 2.0e-5
+integrator = "velocity_verlet"
+gravity = [0.0, 0.0, -9.81]
+[contact]
+normal = "hertz"
+tangential = "spring"
+damping = "restitution"
+rolling = "constant_torque"
+[[materials]]
+name = "pear"
+youngs_modulus = 5.0e6
+poisson_ratio = 0.35
+density = 1000.0
+restitution = 0.5
+friction = 0.5
+rolling_friction = 0.03
+[[materials]]
+name = "apple"
+youngs_modulus = 3.0e6
+poisson_ratio = 0.35
+density = 840.0
+restitution = 0.65
+friction = 0.42
+rolling_friction = 0.032
+[[materials]]
+name = "plastic"
+youngs_modulus = 1.0e9
+poisson_ratio = 0.4
+density = 950.0
+restitution = 0.65
+friction = 0.42
+[[walls]]
+kind = "plane"
+name = "floor"
+material = "plastic"
+point = [0.0, 0.0, 0.0]
+normal = [0.0, 0.0, 1.0]
+[bruising]
+materials = ["pear", "apple"]
+susceptibility = 3.0e-6
+failure_stress = 2.9e5
+significant_volume = 5.0e-7
+"#,
+    );
+    // 4 × 3 pears, each row thrown towards the next, tilted a little
+    for a in 0..4 {
+        for b in 0..3 {
+            let (x, y) = (0.095 * a as f64, 0.075 * b as f64);
+            let vx = if a % 2 == 0 { 0.6 } else { -0.6 };
+            s.push_str(&format!(
+                "[[clumps]]\nmaterial = \"pear\"\nshape = \"pear\"\nlength = 0.09\nradius = 0.035\n\
+                 position = [{x}, {y}, {z}]\nrotation = [0.0, 90.0, {rz}]\n\
+                 velocity = [{vx}, 0.0, -0.8]\nangular_velocity = [0.0, 0.0, {wz}]\n",
+                z = 0.04 + 0.01 * b as f64,
+                rz = 7.0 * (a + b) as f64,
+                wz = 0.5 * (b as f64 - 1.0),
+            ));
+        }
+    }
+    // apples between the pear rows
+    let mut apples = Vec::new();
+    for a in 0..3 {
+        for b in 0..2 {
+            let (x, y) = (0.0475 + 0.095 * a as f64, 0.0375 + 0.075 * b as f64);
+            apples.push(format!(
+                "{{ position = [{x}, {y}, 0.12], radius = 0.03, velocity = [0.0, 0.0, -1.0] }}"
+            ));
+        }
+    }
+    s.push_str(&format!(
+        "[[particles]]\nkind = \"list\"\nmaterial = \"apple\"\nentries = [\n{}\n]\n",
+        apples.join(",\n")
+    ));
+    s
+}
+
+/// What a fruit crate run shows at the end: every step's kinetic energy [J], the bruise
+/// report by fruit (impacts, absorbed energy [J], bruise volume [m³], peak force [N]) and the
+/// fruit count.
+type CrateRun = (Vec<f64>, Vec<(String, u32, f64, f64, f64)>, usize);
+
+fn crate_run(ranks: usize, steps: u64) -> CrateRun {
+    let text = fruit_crate();
+    let mut out = on_ranks(ranks, move |comm| {
+        let (mut sim, _) = build(&text, "fruit_crate");
+        sim.decompose(comm).expect("decomposes");
+        let mut ke = Vec::new();
+        for _ in 0..steps {
+            sim.step().expect("stable");
+            ke.push(sim.kinetic_energy());
+        }
+        let report = sim
+            .bruise_report()
+            .into_iter()
+            .map(|f| {
+                let name = format!("{:?}", f.fruit);
+                (name, f.impacts, f.absorbed, f.bruise_volume, f.peak_force)
+            })
+            .collect();
+        (ke, report, sim.fruit_count())
+    });
+    let first = out.remove(0);
+    for other in out {
+        assert_eq!(other.1, first.1, "every rank holds the same bruise state");
+        assert_eq!(other.2, first.2, "every rank counts the same fruit");
+    }
+    first
+}
+
+/// Clumps and bruising across a rank cut: 12 pear clumps (members on both sides of the cut)
+/// and 6 apples thrown together onto a floor. Two ranks give the one-rank run: the kinetic
+/// energy at every step within 1e-9 relative (as the dry tests: only the order of the
+/// member-load sums differs, round-off that a lost member load or a clump kicked on one rank
+/// only would exceed by orders of magnitude), the same impacts per fruit, and absorbed
+/// energies, bruise volumes and peak forces within 1e-9 relative; two runs on two ranks
+/// repeat bit for bit.
+#[test]
+fn clumps_and_bruising_across_a_rank_cut_give_the_one_rank_run() {
+    let steps = 2500;
+    let one = crate_run(1, steps);
+    let two = crate_run(2, steps);
+    let again = crate_run(2, steps);
+    assert_eq!(two, again, "two ranks repeat bit for bit");
+    assert_eq!(one.2, 18, "12 pears and 6 apples");
+    assert_eq!(two.2, one.2, "fruit count");
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * a.abs().max(b.abs()).max(1e-300);
+    for (k, (a, b)) in one.0.iter().zip(&two.0).enumerate() {
+        assert!(close(*a, *b), "kinetic energy at step {k}: {a} vs {b}");
+    }
+    assert_eq!(one.1.len(), two.1.len(), "fruit in the report");
+    let impacts: u32 = one.1.iter().map(|f| f.1).sum();
+    let bruised = one.1.iter().filter(|f| f.3 > 0.0).count();
+    eprintln!(
+        "fruit crate, {steps} steps: {impacts} impacts, {bruised} fruit bruised; KE {:.6e} / {:.6e} J",
+        one.0[one.0.len() - 1],
+        two.0[two.0.len() - 1]
+    );
+    assert!(
+        impacts > 30,
+        "fruit hit the floor and each other: {impacts}"
+    );
+    assert!(bruised > 0, "some fruit bruised");
+    for (a, b) in one.1.iter().zip(&two.1) {
+        assert_eq!((&a.0, a.1), (&b.0, b.1), "impacts of {}", a.0);
+        for (what, x, y) in [
+            ("absorbed", a.2, b.2),
+            ("bruise volume", a.3, b.3),
+            ("peak force", a.4, b.4),
+        ] {
+            assert!(close(x, y), "{} {what}: {x} vs {y}", a.0);
+        }
+    }
+}
+
+/// A communicator that truncates the `at`-th all-to-all message rank 1 sends to rank 0 (as a
+/// defect of the build or a corrupted transport would), and passes everything else on.
+#[derive(Debug)]
+struct Truncating {
+    inner: Arc<dyn Comm>,
+    calls: std::sync::atomic::AtomicUsize,
+    at: usize,
+}
+
+impl Comm for Truncating {
+    fn rank(&self) -> usize {
+        self.inner.rank()
+    }
+    fn size(&self) -> usize {
+        self.inner.size()
+    }
+    fn exchange_bytes(&self, mut send: Vec<Vec<u8>>) -> Vec<Vec<u8>> {
+        let k = self.calls.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+        if k == self.at && self.rank() == 1 {
+            let m = &mut send[0];
+            m.truncate(m.len() / 2);
+        }
+        self.inner.exchange_bytes(send)
+    }
+    fn exchange_floats(&self, send: Vec<Vec<f64>>) -> Vec<Vec<f64>> {
+        self.inner.exchange_floats(send)
+    }
+    fn all_gather(&self, values: &[f64]) -> Vec<f64> {
+        self.inner.all_gather(values)
+    }
+}
+
+/// A migration message that does not decode (here: cut in half on its way) does not let the
+/// run go on with particles missing: at the end of that step every rank trips with the
+/// counts, and the world is back at its last good state with every particle owned once.
+#[test]
+fn a_migration_message_that_does_not_decode_stops_every_rank_with_its_last_good_state() {
+    let out = on_ranks(2, |comm| {
+        // the all-to-alls of a rebuild: migrants, then ghosts; the 5th is the 3rd rebuild's
+        let comm: Arc<dyn Comm> = Arc::new(Truncating {
+            inner: comm,
+            calls: Default::default(),
+            at: 4,
+        });
+        let (mut sim, _) = build(POUR, "pour");
+        sim.decompose(comm).expect("decomposes");
+        let mut err = None;
+        for _ in 0..400 {
+            if let Err(e) = sim.step() {
+                err = Some(e.to_string());
+                break;
+            }
+        }
+        let owned = sim.summed_over_ranks(sim.owned_count() as f64);
+        (err, owned, sim.steps())
+    });
+    for (rank, (err, owned, step)) in out.iter().enumerate() {
+        let err = err
+            .as_deref()
+            .unwrap_or_else(|| panic!("rank {rank} ran on"));
+        assert!(
+            err.contains("migration between ranks went wrong"),
+            "rank {rank}: {err}"
+        );
+        assert_eq!(
+            *owned, 1500.0,
+            "rank {rank}: the last good state has every particle"
+        );
+        assert_eq!(*step, out[0].2, "both ranks are back at the same step");
     }
 }
