@@ -89,30 +89,30 @@ impl Comm for MpiComm {
         send: Vec<(usize, Vec<f64>)>,
         from: &[(usize, usize)],
     ) -> Vec<Vec<f64>> {
-        use mpi::point_to_point::{Destination, Source};
-        let w = SimpleCommunicator::world();
-        let mut out: Vec<Vec<f64>> = from.iter().map(|&(_, n)| vec![0.0; n]).collect();
-        mpi::request::scope(|scope| {
-            // the sends go out at once; the receives then take what each neighbour sent
-            // (messages between two ranks keep their order, so steps never mix)
-            let pending: Vec<_> = send
-                .iter()
-                .filter(|(_, b)| !b.is_empty())
-                .map(|(r, b)| {
-                    mpi::request::WaitGuard::from(
-                        w.process_at_rank(*r as i32).immediate_send(scope, &b[..]),
-                    )
-                })
-                .collect();
-            for (buf, &(src, n)) in out.iter_mut().zip(from) {
-                if n > 0 {
-                    w.process_at_rank(src as i32).receive_into(&mut buf[..]);
-                }
-            }
-            drop(pending);
-        });
-        out
+        point_to_point(&send, from)
     }
+    fn neighbour_bytes(&self, send: Vec<(usize, Vec<u8>)>, peers: &[usize]) -> Vec<Vec<u8>> {
+        // the lengths first (one float to and from every peer), then the bytes
+        let lengths: Vec<(usize, Vec<f64>)> = peers
+            .iter()
+            .map(|&q| {
+                let n = send
+                    .iter()
+                    .find(|(r, _)| *r == q)
+                    .map_or(0, |(_, b)| b.len());
+                (q, vec![n as f64])
+            })
+            .collect();
+        let ones: Vec<(usize, usize)> = peers.iter().map(|&q| (q, 1)).collect();
+        let got = point_to_point(&lengths, &ones);
+        let from: Vec<(usize, usize)> = peers
+            .iter()
+            .zip(&got)
+            .map(|(&q, n)| (q, n.first().copied().unwrap_or(0.0) as usize))
+            .collect();
+        point_to_point(&send, &from)
+    }
+
     fn all_gather(&self, values: &[f64]) -> Vec<f64> {
         if values.is_empty() {
             return Vec::new();
@@ -122,4 +122,36 @@ impl Comm for MpiComm {
         w.all_gather_into(values, &mut out[..]);
         out
     }
+}
+
+/// Immediate sends of each `(rank, buffer)` of `send` (empty ones are not sent), then blocking
+/// receives of exactly `count` values from each `(rank, count)` of `from` (none where 0), in
+/// `from`'s order. Messages between two ranks keep their order, so calls never mix.
+fn point_to_point<T: Equivalence + Copy + Default>(
+    send: &[(usize, Vec<T>)],
+    from: &[(usize, usize)],
+) -> Vec<Vec<T>> {
+    use mpi::point_to_point::{Destination, Source};
+    let w = SimpleCommunicator::world();
+    let mut out: Vec<Vec<T>> = from.iter().map(|&(_, n)| vec![T::default(); n]).collect();
+    mpi::request::scope(|scope| {
+        // the sends go out at once; the receives then take what each neighbour sent
+        // (messages between two ranks keep their order, so steps never mix)
+        let pending: Vec<_> = send
+            .iter()
+            .filter(|(_, b)| !b.is_empty())
+            .map(|(r, b)| {
+                mpi::request::WaitGuard::from(
+                    w.process_at_rank(*r as i32).immediate_send(scope, &b[..]),
+                )
+            })
+            .collect();
+        for (buf, &(src, n)) in out.iter_mut().zip(from) {
+            if n > 0 {
+                w.process_at_rank(src as i32).receive_into(&mut buf[..]);
+            }
+        }
+        drop(pending);
+    });
+    out
 }

@@ -23,7 +23,12 @@
 //! - **Migration**: at a rebuild each particle goes to the owner of its position with every
 //!   history entry it has (its pairs by the partners' stable ids, its wall contacts by
 //!   primitive), so a contact that crosses a boundary keeps its shear spring, rolling moment
-//!   and liquid bridge.
+//!   and liquid bridge. Migrants and new ghosts go point to point to the **peers** only
+//!   ([`Boxes::peers`]: the ranks whose boxes come within the ghost width, a symmetric
+//!   relation), since a particle moves less than the skin between rebuilds; at the rebuild
+//!   that re-cuts the boxes, or when a particle went farther (a flag gathered over the ranks),
+//!   the migrants go all to all. The particle count over all ranks is checked after every
+//!   migration (a message that does not decode trips the step on every rank).
 //! - **Reductions** (energies, the guard, the rebuild check) gather one value per rank and add
 //!   them in rank order, so every rank gets the same bits and a run repeats bit for bit for a
 //!   given rank count.
@@ -106,6 +111,19 @@ pub trait Comm: Send + Sync + std::fmt::Debug {
         from.iter()
             .map(|&(r, _)| std::mem::take(&mut got[r]))
             .collect()
+    }
+    /// A neighbour exchange of bytes whose lengths the receivers do not know: sends each
+    /// `(rank, bytes)` of `send` (every rank of `send` is in `peers`) and returns what each
+    /// rank of `peers` sent to this one, in `peers`' order. The peer relation is symmetric
+    /// (`q` is in this rank's `peers` when this rank is in `q`'s); every rank calls it at the
+    /// same point. The default goes through [`Comm::exchange_bytes`].
+    fn neighbour_bytes(&self, send: Vec<(usize, Vec<u8>)>, peers: &[usize]) -> Vec<Vec<u8>> {
+        let mut all = vec![Vec::new(); self.size()];
+        for (r, b) in send {
+            all[r] = b;
+        }
+        let mut got = self.exchange_bytes(all);
+        peers.iter().map(|&r| std::mem::take(&mut got[r])).collect()
     }
 }
 
@@ -313,6 +331,34 @@ impl Boxes {
         best
     }
 
+    /// Gap [m] between the boxes of ranks `a` and `b` at the nearest periodic images (0 where
+    /// they touch or overlap; `periods` [m], 0 on open axes). Symmetric in `a` and `b` to the
+    /// bit (computed from the lower rank's side), so two ranks agree on being peers.
+    pub fn periodic_gap(&self, a: usize, b: usize, periods: &[f64; 3]) -> f64 {
+        let (a, b) = (a.min(b), a.max(b));
+        let mut d2 = 0.0;
+        for (k, &l) in periods.iter().enumerate() {
+            let shifts: &[f64] = if l > 0.0 { &[0.0, -1.0, 1.0] } else { &[0.0] };
+            let e = shifts
+                .iter()
+                .map(|&m| {
+                    let (lo, hi) = (self.lo[b][k] + m * l, self.hi[b][k] + m * l);
+                    (lo - self.hi[a][k]).max(self.lo[a][k] - hi).max(0.0)
+                })
+                .fold(f64::INFINITY, f64::min);
+            d2 += e * e;
+        }
+        d2.sqrt()
+    }
+
+    /// The ranks other than `rank` whose boxes come within `width` [m] of its box (at the
+    /// nearest periodic images), in rank order: those it can exchange ghosts and migrants with.
+    pub fn peers(&self, rank: usize, width: f64, periods: &[f64; 3]) -> Vec<usize> {
+        (0..self.ranks())
+            .filter(|&q| q != rank && self.periodic_gap(rank, q, periods) <= width)
+            .collect()
+    }
+
     /// Distance [m] from `x` [m] to the box of `rank` (0 inside).
     pub fn distance(&self, rank: usize, x: [f64; 3]) -> f64 {
         let (lo, hi) = (self.lo[rank], self.hi[rank]);
@@ -398,6 +444,18 @@ impl Comm for Counted {
         );
         self.inner.neighbour_floats(send, from)
     }
+    fn neighbour_bytes(&self, send: Vec<(usize, Vec<u8>)>, peers: &[usize]) -> Vec<Vec<u8>> {
+        Self::add(&self.neighbour_exchanges, 1);
+        Self::add(
+            &self.neighbour_messages,
+            send.iter().filter(|(_, b)| !b.is_empty()).count() as u64,
+        );
+        Self::add(
+            &self.neighbour_bytes,
+            send.iter().map(|(_, b)| b.len() as u64).sum(),
+        );
+        self.inner.neighbour_bytes(send, peers)
+    }
 }
 
 /// What passed through a rank's communicator (counted on this rank), for the scaling model.
@@ -407,7 +465,8 @@ pub struct Traffic {
     pub gathers: u64,
     /// floats this rank contributed to them
     pub gathered_floats: u64,
-    /// all-to-all exchanges (migrations and new ghosts at rebuilds, checkpoints)
+    /// all-to-all exchanges (migrations at the rebuilds that re-cut the boxes, checkpoints,
+    /// bruise samples)
     pub exchanges: u64,
     /// non-empty messages this rank sent in them
     pub exchange_messages: u64,
@@ -847,13 +906,21 @@ impl<S: Space> World<S> {
                 &periods,
             );
         }
-        self.maybe_rebalance(&mut r);
+        let rebalanced = self.maybe_rebalance(&mut r);
         let p = &self.state.particles;
         let owned = p.owned();
         let predicted = self.pipeline.vel_eval.len() == p.len();
         let dest: Vec<usize> = (0..owned)
             .map(|i| r.boxes.owner(pos3::<S>(p.position[i])))
             .collect();
+        // the ranks whose boxes come within the ghost width: ghosts go only to them, and so do
+        // migrants (a particle moves less than the skin between rebuilds) unless the boxes
+        // were just re-cut or a particle went farther (then every rank talks to every rank)
+        let peers = r.boxes.peers(me, width, &periods);
+        let far = dest
+            .iter()
+            .any(|&d| d != me && peers.binary_search(&d).is_err());
+        let all_to_all = rebalanced || max_over(&*r.comm, f64::from(u8::from(far))) > 0.0;
         let before = owned + r.pending.as_ref().map_or(0, |(p, _)| p.len());
         // messages that did not decode (a defect of the build: the step trips, see below)
         let mut undecoded = 0usize;
@@ -869,12 +936,19 @@ impl<S: Space> World<S> {
             .iter()
             .map(|pc| postcard::to_stdvec(pc).unwrap_or_default())
             .collect();
-        let arrived: Vec<Parcel<S>> = r
-            .comm
-            .exchange_bytes(bytes)
-            .iter()
-            .map(&mut decode)
-            .collect();
+        let arrived: Vec<Parcel<S>> = if all_to_all {
+            r.comm.exchange_bytes(bytes)
+        } else {
+            let mut bytes = bytes;
+            let send = peers
+                .iter()
+                .map(|&q| (q, std::mem::take(&mut bytes[q])))
+                .collect();
+            r.comm.neighbour_bytes(send, &peers)
+        }
+        .iter()
+        .map(&mut decode)
+        .collect();
         // 2. the new owned rows: those kept, then the arrivals by source rank
         let p = &self.state.particles;
         let kept: Vec<u32> = (0..owned as u32)
@@ -912,9 +986,10 @@ impl<S: Space> World<S> {
                 }
             }
         }
-        let gbytes: Vec<Vec<u8>> = ghost_send
+        let gbytes: Vec<(usize, Vec<u8>)> = peers
             .iter()
-            .map(|rows| {
+            .map(|&q| {
+                let rows = &ghost_send[q];
                 let pc = Parcel::<S> {
                     particles: next.gather(rows),
                     vel_eval: if predicted {
@@ -924,12 +999,13 @@ impl<S: Space> World<S> {
                     },
                     ..self.empty_parcel()
                 };
-                postcard::to_stdvec(&pc).unwrap_or_default()
+                (q, postcard::to_stdvec(&pc).unwrap_or_default())
             })
             .collect();
+        // (every ghost goes to a peer: its owner's box is within the ghost width of it)
         let ghosts: Vec<Parcel<S>> = r
             .comm
-            .exchange_bytes(gbytes)
+            .neighbour_bytes(gbytes, &peers)
             .iter()
             .map(&mut decode)
             .collect();
@@ -942,7 +1018,7 @@ impl<S: Space> World<S> {
             r.lost = Some((b as u64, a as u64));
         }
         let mut ghost_from = Vec::new();
-        for (q, pc) in ghosts.iter().enumerate() {
+        for (&q, pc) in peers.iter().zip(&ghosts) {
             let all: Vec<u32> = (0..pc.particles.len() as u32).collect();
             next.extend_rows(&pc.particles, &all);
             next_ev.extend_from_slice(&pc.vel_eval);
@@ -1140,10 +1216,11 @@ impl<S: Space> World<S> {
     }
 
     /// Re-cuts the boxes at every `balance_every`-th rebuild when the busiest rank holds more
-    /// than `1 + imbalance` times the mean (every rank gathers every owned position).
-    fn maybe_rebalance(&self, r: &mut Ranks<S>) {
+    /// than `1 + imbalance` times the mean (every rank gathers every owned position); true
+    /// when it did.
+    fn maybe_rebalance(&self, r: &mut Ranks<S>) -> bool {
         if r.balance_every == 0 || r.rebuilds % r.balance_every != 0 {
-            return;
+            return false;
         }
         let p = &self.state.particles;
         let counts = r.comm.all_gather(&[p.owned() as f64]);
@@ -1151,7 +1228,7 @@ impl<S: Space> World<S> {
         let mean = total / counts.len() as f64;
         let busiest = counts.iter().copied().fold(0.0, f64::max);
         if mean <= 0.0 || busiest <= (1.0 + r.imbalance) * mean {
-            return;
+            return false;
         }
         let mine: Vec<f64> = p.position[..p.owned()]
             .iter()
@@ -1169,6 +1246,7 @@ impl<S: Space> World<S> {
             .collect();
         r.boxes = Boxes::bisect(&pts, S::DIM, r.comm.size());
         r.boxes.clip_to_period(&r.span);
+        true
     }
 }
 

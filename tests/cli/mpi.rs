@@ -361,3 +361,30 @@ fn the_pear_drop_on_two_mpi_ranks_bruises_as_on_one() {
         "rank 0 reports: {said}"
     );
 }
+
+/// The pour stretched along x four times (four slabs: the end ranks are not neighbours, so
+/// migrants and new ghosts go point to point to one or two peers with their lengths sent
+/// first) for 500 steps under `mpirun -np 4`: the 1-rank `energy.csv` to 1e-9 of the largest
+/// value (summation order only; measured 3e-15).
+#[test]
+fn four_mpi_ranks_in_slabs_write_the_one_rank_energy_series() {
+    let dir = TempDir::new("mpi-slabs");
+    let text = include_str!("../scenes/pour_box.toml")
+        .replace("max = [0.03, 0.03, 0.03]", "max = [0.12, 0.03, 0.03]")
+        .replace("max = [0.03, 0.03, 0.05]", "max = [0.12, 0.03, 0.05]")
+        .replace("duration = 1.0", "duration = 0.01");
+    let scene = dir.write("long.toml", &text);
+    let cols = ["kinetic_energy_J", "elastic_energy_J", "box_fz_N"];
+    let one = csv_columns(
+        &run_scene(&dir, 1, &scene, "one", false).0,
+        "energy.csv",
+        &cols,
+    );
+    let four = csv_columns(
+        &run_scene(&dir, 4, &scene, "four", false).0,
+        "energy.csv",
+        &cols,
+    );
+    assert!(one.len() > 50, "rows: {}", one.len());
+    assert_columns_close(&one, &four, 1e-9, "energy.csv");
+}

@@ -876,3 +876,68 @@ fn a_migration_message_that_does_not_decode_stops_every_rank_with_its_last_good_
         assert_eq!(*step, out[0].2, "both ranks are back at the same step");
     }
 }
+
+/// The pour of [`POUR`] stretched along x into a trough four times as long, so that four
+/// ranks cut it into slabs and the outer two are not neighbours.
+fn long_pour() -> String {
+    POUR.replace("max = [0.03, 0.03, 0.03]", "max = [0.12, 0.03, 0.03]")
+        .replace("max = [0.03, 0.03, 0.05]", "max = [0.12, 0.03, 0.05]")
+}
+
+/// Migration and new ghosts at rebuilds go only to the ranks whose boxes come within the ghost
+/// width (a particle moves less than the skin between rebuilds): on four slabs no rank sends an
+/// all-to-all message while the boxes stay (no re-cut in this pour), an end slab sends to one
+/// rank and an inner one to at most two per exchange, and the run is the one-rank run to
+/// round-off (kinetic energy and floor force to 1e-9 at every step, as the other tests).
+#[test]
+fn migrants_and_ghosts_go_only_to_neighbouring_ranks() {
+    let steps = 300;
+    let text = long_pour();
+    let one = {
+        let t = text.clone();
+        on_ranks(1, move |comm| rank_run(&t, comm, steps))
+            .remove(0)
+            .0
+    };
+    let t = text.clone();
+    let four = on_ranks(4, move |comm| {
+        let (mut sim, _) = build(&t, "long_pour");
+        sim.decompose(comm).expect("decomposes");
+        let mut ke = Vec::new();
+        for _ in 0..steps {
+            sim.step().expect("stable");
+            ke.push((sim.kinetic_energy(), sim.wall_forces()[0].1[2]));
+        }
+        (
+            ke,
+            sim.rank_traffic().expect("ranks"),
+            sim.neighbor_builds(),
+        )
+    });
+    for (k, (a, b)) in one.iter().zip(&four[0].0).enumerate() {
+        assert!(
+            (a.kinetic - b.0).abs() <= 1e-9 * a.kinetic.abs(),
+            "kinetic energy at step {k}: {} vs {}",
+            a.kinetic,
+            b.0
+        );
+        assert!(
+            (a.floor - b.1).abs() <= 1e-9 * a.floor.abs().max(1e-12),
+            "floor force at step {k}: {} vs {}",
+            a.floor,
+            b.1
+        );
+    }
+    for (rank, (_, t, builds)) in four.iter().enumerate() {
+        eprintln!("rank {rank}: {builds} rebuilds, {t:?}");
+        assert!(*builds >= 3, "rebuilds happened: {builds}");
+        assert_eq!(t.exchanges, 0, "rank {rank}: no all-to-all");
+        let most = if rank == 0 || rank == 3 { 1 } else { 2 };
+        assert!(
+            t.neighbour_messages <= most * t.neighbour_exchanges,
+            "rank {rank}: {} messages in {} exchanges",
+            t.neighbour_messages,
+            t.neighbour_exchanges
+        );
+    }
+}
