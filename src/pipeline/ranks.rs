@@ -269,6 +269,101 @@ impl Boxes {
         Some(k)
     }
 
+    /// The boxes [`Boxes::bisect`] gives for the union of every rank's `points` [m], found
+    /// without gathering the points: each cut's two order statistics are narrowed down by
+    /// histograms of [`BISECT_BINS`] bins summed over the ranks until at most
+    /// [`BISECT_GATHER`] points (or one value) are left between them, which are then gathered.
+    /// Collective; the same boxes on every rank, equal to those of `bisect` to the bit (a
+    /// cut depends only on the coordinates, not on which rank holds them).
+    pub fn bisect_over(comm: &dyn Comm, points: &[[f64; 3]], dim: usize) -> Boxes {
+        let ranks = comm.size().max(1);
+        let mut b = Boxes {
+            cuts: Vec::new(),
+            lo: vec![[f64::NEG_INFINITY; 3]; ranks],
+            hi: vec![[f64::INFINITY; 3]; ranks],
+        };
+        let idx: Vec<u32> = (0..points.len() as u32).collect();
+        let (lo, hi) = ([f64::NEG_INFINITY; 3], [f64::INFINITY; 3]);
+        b.split_over(comm, points, dim, idx, (0, ranks), lo, hi);
+        b
+    }
+
+    /// [`Boxes::split`] over the ranks: `idx` are this rank's points in the node of ranks
+    /// `r0..r1`.
+    #[allow(clippy::too_many_arguments)]
+    fn split_over(
+        &mut self,
+        comm: &dyn Comm,
+        points: &[[f64; 3]],
+        dim: usize,
+        idx: Vec<u32>,
+        (r0, r1): (usize, usize),
+        lo: [f64; 3],
+        hi: [f64; 3],
+    ) -> Option<usize> {
+        if r1 - r0 <= 1 {
+            self.lo[r0] = lo;
+            self.hi[r0] = hi;
+            return None;
+        }
+        let mid = r0 + (r1 - r0) / 2;
+        // the node's count and extent over all ranks
+        let mut mine = vec![idx.len() as f64];
+        for k in 0..3 {
+            let (a, z) = idx
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, z), &i| {
+                    let x = points[i as usize][k];
+                    (a.min(x), z.max(x))
+                });
+            mine.extend([a, z]);
+        }
+        let all = comm.all_gather(&mine);
+        let mut n = 0usize;
+        let mut span = [(f64::INFINITY, f64::NEG_INFINITY); 3];
+        for row in all.chunks_exact(7) {
+            n += row[0] as usize;
+            for (k, s) in span.iter_mut().enumerate() {
+                *s = (s.0.min(row[1 + 2 * k]), s.1.max(row[2 + 2 * k]));
+            }
+        }
+        let (axis, _) = (0..dim).fold((0, f64::NEG_INFINITY), |(best, widest), k| {
+            let e = span[k].1 - span[k].0;
+            if e > widest { (k, e) } else { (best, widest) }
+        });
+        let below = n * (mid - r0) / (r1 - r0);
+        let xs: Vec<f64> = idx.iter().map(|&i| points[i as usize][axis]).collect();
+        let stat = |k: usize| (k < n).then(|| order_statistic(comm, &xs, k, span[axis]));
+        let at = match (below.checked_sub(1).and_then(stat), stat(below)) {
+            (Some(a), Some(b)) => 0.5 * (a + b),
+            (None, Some(b)) => b,
+            (Some(a), None) => a,
+            (None, None) => 0.0,
+        };
+        let k = self.cuts.len();
+        self.cuts.push(Cut {
+            axis,
+            at,
+            lo: r0,
+            mid,
+            hi: r1,
+            below: None,
+            above: None,
+        });
+        let (a, b): (Vec<u32>, Vec<u32>) = idx
+            .into_iter()
+            .partition(|&i| points[i as usize][axis] < at);
+        let mut hi_b = hi;
+        hi_b[axis] = at;
+        let mut lo_a = lo;
+        lo_a[axis] = at;
+        let below_cut = self.split_over(comm, points, dim, a, (r0, mid), lo, hi_b);
+        let above_cut = self.split_over(comm, points, dim, b, (mid, r1), lo_a, hi);
+        self.cuts[k].below = below_cut;
+        self.cuts[k].above = above_cut;
+        Some(k)
+    }
+
     /// Number of ranks.
     pub fn ranks(&self) -> usize {
         self.lo.len()
@@ -368,6 +463,90 @@ impl Boxes {
             d2 += e * e;
         }
         d2.sqrt()
+    }
+}
+
+/// Bins of each histogram round of [`Boxes::bisect_over`].
+pub const BISECT_BINS: usize = 64;
+
+/// At most this many points between a cut's order statistics are gathered at once by
+/// [`Boxes::bisect_over`] (fewer rounds of histograms, one gather of this size).
+pub const BISECT_GATHER: usize = 1024;
+
+/// The `k`-th smallest (0-based) of the values `xs` [m] of every rank (all within `span`, the
+/// smallest and largest of them): narrowed by histograms summed over the ranks until few
+/// values (or one value) remain in the interval holding it, then gathered. Collective.
+fn order_statistic(comm: &dyn Comm, xs: &[f64], k: usize, span: (f64, f64)) -> f64 {
+    let (mut a, mut z) = span;
+    // values below the interval [a, z], over all ranks
+    let mut base = 0usize;
+    // each round leaves out the interval's smallest or largest value (they fall in the first
+    // and the last bin), so the interval shrinks; `narrowed` is false only if the bins did
+    // not hold the k-th value, which would be a defect (then the rest is gathered)
+    let mut narrowed = true;
+    loop {
+        let inside = || xs.iter().copied().filter(|&x| a <= x && x <= z);
+        let count = comm.all_gather(&[inside().count() as f64]);
+        let count: usize = count.iter().map(|&c| c as usize).sum();
+        if count <= BISECT_GATHER || a == z || !narrowed {
+            if a == z {
+                return a;
+            }
+            // the values left, gathered (padded to the longest rank's share)
+            let mine: Vec<f64> = inside().collect();
+            let longest = comm
+                .all_gather(&[mine.len() as f64])
+                .into_iter()
+                .fold(0.0, f64::max) as usize;
+            let mut padded = mine;
+            padded.resize(longest.max(1), f64::NAN);
+            let mut all: Vec<f64> = comm
+                .all_gather(&padded)
+                .into_iter()
+                .filter(|x| !x.is_nan())
+                .collect();
+            all.sort_unstable_by(f64::total_cmp);
+            return k
+                .checked_sub(base)
+                .and_then(|j| all.get(j))
+                .copied()
+                .unwrap_or(z);
+        }
+        // counts, smallest and largest value of each bin over all ranks
+        let bins = BISECT_BINS;
+        let scale = bins as f64 / (z - a);
+        let mut h = vec![0.0; 3 * bins];
+        for b in 0..bins {
+            h[bins + b] = f64::INFINITY;
+            h[2 * bins + b] = f64::NEG_INFINITY;
+        }
+        for x in inside() {
+            let b = (((x - a) * scale) as usize).min(bins - 1);
+            h[b] += 1.0;
+            h[bins + b] = h[bins + b].min(x);
+            h[2 * bins + b] = h[2 * bins + b].max(x);
+        }
+        let mut sum = vec![0.0; bins];
+        let (mut low, mut high) = (vec![f64::INFINITY; bins], vec![f64::NEG_INFINITY; bins]);
+        for row in comm.all_gather(&h).chunks_exact(3 * bins) {
+            for b in 0..bins {
+                sum[b] += row[b];
+                low[b] = low[b].min(row[bins + b]);
+                high[b] = high[b].max(row[2 * bins + b]);
+            }
+        }
+        // the bin holding the k-th value; the interval shrinks to its values
+        let mut acc = base;
+        narrowed = false;
+        for b in 0..bins {
+            let c = sum[b] as usize;
+            if k < acc + c {
+                (a, z, base) = (low[b], high[b], acc);
+                narrowed = true;
+                break;
+            }
+            acc += c;
+        }
     }
 }
 
@@ -1216,8 +1395,8 @@ impl<S: Space> World<S> {
     }
 
     /// Re-cuts the boxes at every `balance_every`-th rebuild when the busiest rank holds more
-    /// than `1 + imbalance` times the mean (every rank gathers every owned position); true
-    /// when it did.
+    /// than `1 + imbalance` times the mean ([`Boxes::bisect_over`]: histograms, not the
+    /// positions, go between the ranks); true when it did.
     fn maybe_rebalance(&self, r: &mut Ranks<S>) -> bool {
         if r.balance_every == 0 || r.rebuilds % r.balance_every != 0 {
             return false;
@@ -1230,21 +1409,12 @@ impl<S: Space> World<S> {
         if mean <= 0.0 || busiest <= (1.0 + r.imbalance) * mean {
             return false;
         }
-        let mine: Vec<f64> = p.position[..p.owned()]
+        let mine: Vec<[f64; 3]> = p.position[..p.owned()]
             .iter()
-            .flat_map(|&x| pos3::<S>(x))
+            .map(|&x| pos3::<S>(x))
             .collect();
-        // the positions of every rank, in rank order (gathered as equal-length slices)
-        let longest = counts.iter().copied().fold(0.0, f64::max) as usize;
-        let mut padded = mine;
-        padded.resize(3 * longest, f64::NAN);
-        let all = r.comm.all_gather(&padded);
-        let pts: Vec<[f64; 3]> = all
-            .chunks_exact(3)
-            .filter(|c| !c[0].is_nan())
-            .map(|c| [c[0], c[1], c[2]])
-            .collect();
-        r.boxes = Boxes::bisect(&pts, S::DIM, r.comm.size());
+        // the cuts of all ranks' positions without gathering them (histograms per cut)
+        r.boxes = Boxes::bisect_over(&*r.comm, &mine, S::DIM);
         r.boxes.clip_to_period(&r.span);
         true
     }

@@ -941,3 +941,52 @@ fn migrants_and_ghosts_go_only_to_neighbouring_ranks() {
         );
     }
 }
+
+/// The re-balancing's cuts without gathering the positions: 40 000 points (a lattice whose
+/// planes hold 200 equal coordinates each, plus a random cloud) dealt out unevenly over 2, 3
+/// and 5 ranks give, from histograms summed over the ranks, exactly the boxes of the serial
+/// bisection of all the points.
+#[test]
+fn the_distributed_bisection_gives_the_serial_cuts_to_the_bit() {
+    use demeter::pipeline::ranks::Boxes;
+    // a small linear congruential stream: the same points in every run
+    let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
+    let mut next = move || {
+        seed = seed
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut pts: Vec<[f64; 3]> = Vec::new();
+    for i in 0..100 {
+        for j in 0..200 {
+            pts.push([0.001 * i as f64, 0.0005 * j as f64, 0.02]);
+        }
+    }
+    for _ in 0..20_000 {
+        pts.push([0.1 * next(), 0.1 * next(), 0.04 * next()]);
+    }
+    // rank r of n holds the points of index ≡ r mod n, ranks above 0 leaving every
+    // (r + 2)-th of those out: uneven shares
+    let holds = |i: usize, r: usize, n: usize| i % n == r && (r == 0 || (i / n) % (r + 2) != 1);
+    for ranks in [2usize, 3, 5] {
+        let all = Arc::new(pts.clone());
+        let got = on_ranks(ranks, move |comm| {
+            let (r, n) = (comm.rank(), comm.size());
+            let mine: Vec<[f64; 3]> = (0..all.len())
+                .filter(|&i| holds(i, r, n))
+                .map(|i| all[i])
+                .collect();
+            Boxes::bisect_over(&*comm, &mine, 3)
+        });
+        let held: Vec<[f64; 3]> = (0..pts.len())
+            .filter(|&i| holds(i, i % ranks, ranks))
+            .map(|i| pts[i])
+            .collect();
+        assert!(held.len() > 30_000, "most points held: {}", held.len());
+        let serial = Boxes::bisect(&held, 3, ranks);
+        for (r, b) in got.iter().enumerate() {
+            assert_eq!(b, &serial, "{ranks} ranks, rank {r}: the serial boxes");
+        }
+    }
+}
