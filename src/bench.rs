@@ -61,8 +61,14 @@ pub struct BenchReport {
     pub rebuilds: u64,
     /// peak resident memory of the process [bytes]
     pub peak_rss: u64,
+    /// peak resident memory while stepping [bytes]: the high-water mark reset after the
+    /// scene or bed was built (Linux `/proc/self/clear_refs`), so the setup's transient
+    /// columns (tiling, settling) do not count; `None` where it cannot be reset
+    pub stepping_rss: Option<u64>,
     /// bytes per particle held by the world state (columns and neighbour list)
     pub bytes_per_particle: f64,
+    /// bytes per particle held by the guard's last good state (its encoding)
+    pub snapshot_bytes_per_particle: f64,
     /// seconds spent settling the bed (0 when loaded from the cache, or for a scene)
     pub settle_seconds: f64,
     /// threads of the parallel stages
@@ -125,11 +131,21 @@ impl std::fmt::Display for BenchReport {
         )?;
         write!(
             f,
-            "memory: state {:.0} B/particle, peak RSS {:.1} MiB = {:.0} B/particle (the whole process)",
+            "memory: state {:.0} B/particle, guard snapshot {:.0} B/particle, peak RSS {:.1} MiB = {:.0} B/particle (the whole process)",
             self.bytes_per_particle,
+            self.snapshot_bytes_per_particle,
             self.peak_rss as f64 / 1048576.0,
             self.peak_rss as f64 / self.n.max(1) as f64
-        )
+        )?;
+        if let Some(b) = self.stepping_rss {
+            write!(
+                f,
+                "; while stepping {:.1} MiB = {:.0} B/particle",
+                b as f64 / 1048576.0,
+                b as f64 / self.n.max(1) as f64
+            )?;
+        }
+        Ok(())
     }
 }
 
@@ -155,6 +171,12 @@ pub const FOOTPRINT: f64 = 0.04;
 
 /// The reference bed before settling, as a scene file (`scenes/reference_bed.toml`).
 pub const BED_SCENE: &str = include_str!("../scenes/reference_bed.toml");
+
+/// Resets the process's peak resident memory to its current value (Linux ≥ 4.0: `5` written
+/// to `/proc/self/clear_refs`); false where that is not possible.
+fn reset_peak_rss() -> bool {
+    std::fs::write("/proc/self/clear_refs", "5").is_ok()
+}
 
 fn peak_rss() -> u64 {
     std::fs::read_to_string("/proc/self/status")
@@ -411,6 +433,9 @@ fn measure(
     let ranked = opts.comm.is_some();
     sim.set_threads(threads);
     let unstable = |e: crate::pipeline::StepError| BenchError::Unstable(e.to_string());
+    // the peak from here on: the warm-up (its first list build) and the measured steps
+    let total_peak = peak_rss();
+    let reset = reset_peak_rss();
     sim.run_steps(200).map_err(unstable)?;
     let builds0 = sim.neighbor_builds();
     let stages0 = sim.stage_seconds();
@@ -461,9 +486,9 @@ fn measure(
     let n = sim.particle_count();
     // contacts of every rank (collective)
     let (pc, wc) = sim.contact_count();
-    let bytes = match &*sim {
-        Simulation::Spatial(w) => state_bytes_per_particle(w),
-        Simulation::Planar(w) => state_bytes_per_particle(w),
+    let (bytes, snapshot) = match &*sim {
+        Simulation::Spatial(w) => (state_bytes_per_particle(w), w.snapshot.allocated_bytes()),
+        Simulation::Planar(w) => (state_bytes_per_particle(w), w.snapshot.allocated_bytes()),
     };
     Ok(BenchReport {
         label,
@@ -476,8 +501,10 @@ fn measure(
         coordination: (2.0 * pc as f64 + wc as f64) / n.max(1) as f64,
         bed_height: None,
         rebuilds: sim.neighbor_builds() - builds0,
-        peak_rss: peak_rss(),
+        peak_rss: peak_rss().max(total_peak),
+        stepping_rss: reset.then(peak_rss),
         bytes_per_particle: bytes,
+        snapshot_bytes_per_particle: snapshot as f64 / sim.owned_count().max(1) as f64,
         settle_seconds: 0.0,
         threads,
         ranks: opts.comm.as_ref().map_or(1, |c| c.size()),

@@ -196,6 +196,14 @@ impl LastGood {
     pub fn keep<S: Space>(&mut self, state: &WorldState<S>) {
         let mut bytes = std::mem::take(&mut self.bytes);
         bytes.clear();
+        // the exact size first (a counting pass), so the buffer never grows by doubling
+        // while it is written (a transient of up to twice the state) nor keeps spare room
+        let size = postcard::serialize_with_flavor(state, postcard::ser_flavors::Size::default())
+            .unwrap_or(0);
+        if bytes.capacity() > size + size / 8 {
+            bytes.shrink_to(size);
+        }
+        bytes.reserve_exact(size);
         self.bytes = postcard::to_extend(state, bytes).unwrap_or_default();
     }
 

@@ -1103,31 +1103,22 @@ impl<S: Space> World<S> {
         let before = owned + r.pending.as_ref().map_or(0, |(p, _)| p.len());
         // messages that did not decode (a defect of the build: the step trips, see below)
         let mut undecoded = 0usize;
-        let mut decode = |b: &Vec<u8>| {
-            postcard::from_bytes(b).unwrap_or_else(|_| {
-                undecoded += 1;
-                self.empty_parcel()
-            })
-        };
         // 1. migrants with their histories
         let parcels = self.migrant_parcels(&dest, size, me, predicted);
-        let bytes: Vec<Vec<u8>> = parcels
+        let mut bytes: Vec<Vec<u8>> = parcels
             .iter()
             .map(|pc| postcard::to_stdvec(pc).unwrap_or_default())
             .collect();
-        let arrived: Vec<Parcel<S>> = if all_to_all {
+        let got = if all_to_all {
             r.comm.exchange_bytes(bytes)
         } else {
-            let mut bytes = bytes;
             let send = peers
                 .iter()
                 .map(|&q| (q, std::mem::take(&mut bytes[q])))
                 .collect();
             r.comm.neighbour_bytes(send, &peers)
-        }
-        .iter()
-        .map(&mut decode)
-        .collect();
+        };
+        let arrived = self.decode_parcels(&got, &mut undecoded);
         // 2. the new owned rows: those kept, then the arrivals by source rank
         let p = &self.state.particles;
         let kept: Vec<u32> = (0..owned as u32)
@@ -1154,40 +1145,10 @@ impl<S: Space> World<S> {
                 next_ev.extend_from_slice(&v);
             }
         }
-        // 3. ghosts of the new owned rows for every other rank
+        // 3. ghosts of the new owned rows for the peers
         let new_owned = next.len();
-        let mut ghost_send: Vec<Vec<u32>> = vec![Vec::new(); size];
-        for i in 0..new_owned {
-            let x = pos3::<S>(next.position[i]);
-            for (q, rows) in ghost_send.iter_mut().enumerate() {
-                if q != me && r.boxes.periodic_distance(q, x, &periods) < width {
-                    rows.push(i as u32);
-                }
-            }
-        }
-        let gbytes: Vec<(usize, Vec<u8>)> = peers
-            .iter()
-            .map(|&q| {
-                let rows = &ghost_send[q];
-                let pc = Parcel::<S> {
-                    particles: next.gather(rows),
-                    vel_eval: if predicted {
-                        rows.iter().map(|&i| next_ev[i as usize]).collect()
-                    } else {
-                        Vec::new()
-                    },
-                    ..self.empty_parcel()
-                };
-                (q, postcard::to_stdvec(&pc).unwrap_or_default())
-            })
-            .collect();
-        // (every ghost goes to a peer: its owner's box is within the ghost width of it)
-        let ghosts: Vec<Parcel<S>> = r
-            .comm
-            .neighbour_bytes(gbytes, &peers)
-            .iter()
-            .map(&mut decode)
-            .collect();
+        let (ghost_send, ghosts) =
+            self.exchange_ghosts(&r, (&next, &next_ev), &peers, width, &mut undecoded);
         // every particle is owned once after the migration as before it (one gather a rebuild)
         let [b, a, u] = crate::pipeline::ranks::sums_over(
             &*r.comm,
@@ -1234,6 +1195,62 @@ impl<S: Space> World<S> {
         self.ghost_lists(&mut r, &ghost_send, &ghost_from, &order, new_owned);
         self.pipeline.min_radius = None;
         self.ranks = Some(r);
+    }
+
+    /// The parcels of `msgs` (one per source), an empty one in place of each that does not
+    /// decode (counted in `undecoded`).
+    fn decode_parcels(&self, msgs: &[Vec<u8>], undecoded: &mut usize) -> Vec<Parcel<S>> {
+        msgs.iter()
+            .map(|b| {
+                postcard::from_bytes(b).unwrap_or_else(|_| {
+                    *undecoded += 1;
+                    self.empty_parcel()
+                })
+            })
+            .collect()
+    }
+
+    /// Sends every peer a copy of each new owned row of `next` (with its predicted velocity
+    /// in `next_ev` where there are any) within the ghost `width` [m] of the peer's box, and
+    /// receives the peers' copies: the rows sent to each rank, and the parcels received, in
+    /// `peers`' order. Every ghost goes to a peer: its owner's box is within `width` of it.
+    fn exchange_ghosts(
+        &self,
+        r: &Ranks<S>,
+        (next, next_ev): (&ParticleSet<S>, &[S::V]),
+        peers: &[usize],
+        width: f64,
+        undecoded: &mut usize,
+    ) -> (Vec<Vec<u32>>, Vec<Parcel<S>>) {
+        let periods = self.config.domain.periods();
+        let predicted = !next_ev.is_empty();
+        let mut ghost_send: Vec<Vec<u32>> = vec![Vec::new(); r.comm.size()];
+        for i in 0..next.len() {
+            let x = pos3::<S>(next.position[i]);
+            for &q in peers {
+                if r.boxes.periodic_distance(q, x, &periods) < width {
+                    ghost_send[q].push(i as u32);
+                }
+            }
+        }
+        let send: Vec<(usize, Vec<u8>)> = peers
+            .iter()
+            .map(|&q| {
+                let rows = &ghost_send[q];
+                let pc = Parcel::<S> {
+                    particles: next.gather(rows),
+                    vel_eval: if predicted {
+                        rows.iter().map(|&i| next_ev[i as usize]).collect()
+                    } else {
+                        Vec::new()
+                    },
+                    ..self.empty_parcel()
+                };
+                (q, postcard::to_stdvec(&pc).unwrap_or_default())
+            })
+            .collect();
+        let got = r.comm.neighbour_bytes(send, peers);
+        (ghost_send, self.decode_parcels(&got, undecoded))
     }
 
     fn empty_parcel(&self) -> Parcel<S> {
