@@ -449,12 +449,14 @@ fn measure(
         barrier();
         let t0 = Instant::now();
         if ranked {
-            // the decomposed scenes keep their particles (flow is not decomposed): one
-            // collective count a round
-            particle_steps = sim.particle_count() as u64 * per;
+            // this rank's particles at each step's start, summed over the ranks once a round
+            // (a pour or a discharge counts what is present at each step, as on one rank)
+            let mut owned = 0u64;
             for _ in 0..per {
+                owned += sim.owned_count() as u64;
                 sim.step().map_err(unstable)?;
             }
+            particle_steps = sim.summed_over_ranks(owned as f64) as u64;
         } else {
             for _ in 0..per {
                 particle_steps += sim.particle_count() as u64;

@@ -32,14 +32,14 @@ impl<S: Space> World<S> {
         fs.deleted = vec![Tally::default(); cfg.deletes.len()];
         fs.crossed = vec![Tally::default(); cfg.planes.len()];
         fs.removed = vec![Tally::default(); cfg.planes.len()];
+        fs.started = true;
         if !cfg.planes.is_empty() {
-            let now = &mut self.pipeline.planes_now;
-            now.clear();
-            now.extend(cfg.planes.iter().map(|pl| pl.now(&self.state.walls)));
+            self.place_planes();
+            let p = &mut self.state.particles;
+            let now = &self.pipeline.planes_now;
             let side = p.position.iter().map(|&x| sides(now, x)).collect();
             p.side = crate::data::OptionalColumn::on(side);
         }
-        fs.started = true;
     }
 
     /// Sets the measurement planes where they are now (planes that follow a wall move with
