@@ -309,15 +309,13 @@ impl Boxes {
         let mid = r0 + (r1 - r0) / 2;
         // the node's count and extent over all ranks
         let mut mine = vec![idx.len() as f64];
-        for k in 0..3 {
-            let (a, z) = idx
-                .iter()
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, z), &i| {
-                    let x = points[i as usize][k];
-                    (a.min(x), z.max(x))
-                });
-            mine.extend([a, z]);
+        let mut box_of_mine = [(f64::INFINITY, f64::NEG_INFINITY); 3];
+        for &i in &idx {
+            for (s, &x) in box_of_mine.iter_mut().zip(&points[i as usize]) {
+                *s = (s.0.min(x), s.1.max(x));
+            }
         }
+        mine.extend(box_of_mine.iter().flat_map(|&(a, z)| [a, z]));
         let all = comm.all_gather(&mine);
         let mut n = 0usize;
         let mut span = [(f64::INFINITY, f64::NEG_INFINITY); 3];
