@@ -205,16 +205,6 @@ impl Samples {
             add_sample(&mut self.0, key, s.force, s.pressure, s.energy);
         }
     }
-
-    /// Number of (fruit, partner) keys sampled.
-    pub fn len(&self) -> usize {
-        self.0.len()
-    }
-
-    /// True when no fruit touched anything.
-    pub fn is_empty(&self) -> bool {
-        self.0.is_empty()
-    }
 }
 
 /// Samples the contacts of fruit in one force evaluation with step `dt` [s] (the normal law

@@ -186,87 +186,9 @@ impl Boxes {
     /// Bisects `points` [m] (of dimension `dim`) over `ranks` ranks so that each box holds
     /// `⌊n/ranks⌋` or `⌈n/ranks⌉` of them.
     pub fn bisect(points: &[[f64; 3]], dim: usize, ranks: usize) -> Boxes {
-        let ranks = ranks.max(1);
-        let mut b = Boxes {
-            cuts: Vec::new(),
-            lo: vec![[f64::NEG_INFINITY; 3]; ranks],
-            hi: vec![[f64::INFINITY; 3]; ranks],
-        };
-        let mut idx: Vec<u32> = (0..points.len() as u32).collect();
-        let lo = [f64::NEG_INFINITY; 3];
-        let hi = [f64::INFINITY; 3];
-        b.split(points, dim, &mut idx, 0, ranks, lo, hi);
-        b
-    }
-
-    #[allow(clippy::too_many_arguments)]
-    fn split(
-        &mut self,
-        points: &[[f64; 3]],
-        dim: usize,
-        idx: &mut [u32],
-        r0: usize,
-        r1: usize,
-        lo: [f64; 3],
-        hi: [f64; 3],
-    ) -> Option<usize> {
-        if r1 - r0 <= 1 {
-            self.lo[r0] = lo;
-            self.hi[r0] = hi;
-            return None;
-        }
-        let mid = r0 + (r1 - r0) / 2;
-        // the axis of the points' largest extent (the first on a tie)
-        let extent = |k: usize| {
-            let (a, z) = idx
-                .iter()
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, z), &i| {
-                    let x = points[i as usize][k];
-                    (a.min(x), z.max(x))
-                });
-            z - a
-        };
-        let (axis, _) = (0..dim).fold((0, f64::NEG_INFINITY), |(best, widest), k| {
-            let e = extent(k);
-            if e > widest { (k, e) } else { (best, widest) }
-        });
-        // the count below the cut matches the ranks below it; ties broken by index, so the
-        // cut is the same on every rank
-        let n = idx.len();
-        let below = n * (mid - r0) / (r1 - r0);
-        idx.sort_unstable_by(|&a, &b| {
-            points[a as usize][axis]
-                .total_cmp(&points[b as usize][axis])
-                .then(a.cmp(&b))
-        });
-        let at = match (below.checked_sub(1).map(|k| idx[k]), idx.get(below)) {
-            (Some(a), Some(&b)) => 0.5 * (points[a as usize][axis] + points[b as usize][axis]),
-            (None, Some(&b)) => points[b as usize][axis],
-            (Some(a), None) => points[a as usize][axis],
-            (None, None) => 0.0,
-        };
-        // points on the cut go above it (see `owner`): move the split to match
-        let split = idx.partition_point(|&i| points[i as usize][axis] < at);
-        let k = self.cuts.len();
-        self.cuts.push(Cut {
-            axis,
-            at,
-            lo: r0,
-            mid,
-            hi: r1,
-            below: None,
-            above: None,
-        });
-        let (a, b) = idx.split_at_mut(split);
-        let mut hi_b = hi;
-        hi_b[axis] = at;
-        let mut lo_a = lo;
-        lo_a[axis] = at;
-        let below_cut = self.split(points, dim, a, r0, mid, lo, hi_b);
-        let above_cut = self.split(points, dim, b, mid, r1, lo_a, hi);
-        self.cuts[k].below = below_cut;
-        self.cuts[k].above = above_cut;
-        Some(k)
+        // the cuts of [`Boxes::bisect_over`] on one process: the same code, no messages
+        let one = LocalComm::group(1);
+        Self::cut(&*one[0], points, dim, ranks)
     }
 
     /// The boxes [`Boxes::bisect`] gives for the union of every rank's `points` [m], found
@@ -276,7 +198,12 @@ impl Boxes {
     /// Collective; the same boxes on every rank, equal to those of `bisect` to the bit (a
     /// cut depends only on the coordinates, not on which rank holds them).
     pub fn bisect_over(comm: &dyn Comm, points: &[[f64; 3]], dim: usize) -> Boxes {
-        let ranks = comm.size().max(1);
+        Self::cut(comm, points, dim, comm.size())
+    }
+
+    /// The bisection into `ranks` boxes of the points `points` [m] of every rank of `comm`.
+    fn cut(comm: &dyn Comm, points: &[[f64; 3]], dim: usize, ranks: usize) -> Boxes {
+        let ranks = ranks.max(1);
         let mut b = Boxes {
             cuts: Vec::new(),
             lo: vec![[f64::NEG_INFINITY; 3]; ranks],
@@ -288,8 +215,10 @@ impl Boxes {
         b
     }
 
-    /// [`Boxes::split`] over the ranks: `idx` are this rank's points in the node of ranks
-    /// `r0..r1`.
+    /// One node of the bisection: the ranks `r0..r1` get the box `lo..hi` [m], halved (when
+    /// they are more than one) across the axis of the points' largest extent (the first on a
+    /// tie) where the count below matches the ranks below; `idx` are this rank's points in the
+    /// node. Points on a cut go above it (see [`Boxes::owner`]).
     #[allow(clippy::too_many_arguments)]
     fn split_over(
         &mut self,
