@@ -69,6 +69,8 @@ pub struct BenchReport {
     pub bytes_per_particle: f64,
     /// bytes per particle held by the guard's last good state (its encoding)
     pub snapshot_bytes_per_particle: f64,
+    /// true when the guard keeps its last good state in a temporary file, not in memory
+    pub snapshot_in_file: bool,
     /// seconds spent settling the bed (0 when loaded from the cache, or for a scene)
     pub settle_seconds: f64,
     /// threads of the parallel stages
@@ -131,9 +133,14 @@ impl std::fmt::Display for BenchReport {
         )?;
         write!(
             f,
-            "memory: state {:.0} B/particle, guard snapshot {:.0} B/particle, peak RSS {:.1} MiB = {:.0} B/particle (the whole process)",
+            "memory: state {:.0} B/particle, guard snapshot {:.0} B/particle{}, peak RSS {:.1} MiB = {:.0} B/particle (the whole process)",
             self.bytes_per_particle,
             self.snapshot_bytes_per_particle,
+            if self.snapshot_in_file {
+                " (in a temporary file)"
+            } else {
+                ""
+            },
             self.peak_rss as f64 / 1048576.0,
             self.peak_rss as f64 / self.n.max(1) as f64
         )?;
@@ -488,9 +495,11 @@ fn measure(
     let n = sim.particle_count();
     // contacts of every rank (collective)
     let (pc, wc) = sim.contact_count();
-    let (bytes, snapshot) = match &*sim {
-        Simulation::Spatial(w) => (state_bytes_per_particle(w), w.snapshot.allocated_bytes()),
-        Simulation::Planar(w) => (state_bytes_per_particle(w), w.snapshot.allocated_bytes()),
+    let held =
+        |s: &crate::pipeline::LastGood| (s.allocated_bytes() + s.file_bytes(), s.file_bytes() > 0);
+    let (bytes, (snapshot, in_file)) = match &*sim {
+        Simulation::Spatial(w) => (state_bytes_per_particle(w), held(&w.snapshot)),
+        Simulation::Planar(w) => (state_bytes_per_particle(w), held(&w.snapshot)),
     };
     Ok(BenchReport {
         label,
@@ -507,6 +516,7 @@ fn measure(
         stepping_rss: reset.then(peak_rss),
         bytes_per_particle: bytes,
         snapshot_bytes_per_particle: snapshot as f64 / sim.owned_count().max(1) as f64,
+        snapshot_in_file: in_file,
         settle_seconds: 0.0,
         threads,
         ranks: opts.comm.as_ref().map_or(1, |c| c.size()),

@@ -133,6 +133,7 @@ impl<S: Space> WorldBuilder<S> {
         neighbors.set_history_layout(self.contact.history_layout());
         let clump_loads = vec![[nalgebra::Vector3::zeros(); 2]; self.clumps.len()];
         let material_names = self.materials.iter().map(|m| m.name.clone()).collect();
+        let guard_store = self.config.guard.snapshot_store;
         let mut world = World {
             materials: self.materials,
             pairs,
@@ -158,7 +159,7 @@ impl<S: Space> WorldBuilder<S> {
             pipeline: DemPipeline::default(),
             flow: self.flow,
             bruising: self.bruising,
-            snapshot: crate::pipeline::LastGood::default(),
+            snapshot: crate::pipeline::LastGood::new(guard_store),
             ranks: None,
             carry: None,
         };

@@ -19,7 +19,28 @@ pub struct GuardConfig {
     /// largest allowed energy created by the numerics, as a multiple of the energy scale of
     /// the run [-] (see [`EnergyLedger`])
     pub max_energy_growth: f64,
+    /// where the last good state is kept (memory, a temporary file, or by its size)
+    #[serde(default)]
+    pub snapshot_store: SnapshotStore,
 }
+
+/// Where the guard keeps its last good state.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SnapshotStore {
+    /// in memory up to [`SNAPSHOT_FILE_BYTES`] of encoding, in a temporary file beyond (a
+    /// large run does not hold its state twice in memory)
+    #[default]
+    Auto,
+    /// always in memory (the fastest restore)
+    Memory,
+    /// always in a temporary file (in `$TMPDIR`, removed when the world is dropped)
+    File,
+}
+
+/// Encoded size [B] from which [`SnapshotStore::Auto`] keeps the last good state in a file
+/// (about 2 × 10⁵ particles).
+pub const SNAPSHOT_FILE_BYTES: usize = 64 << 20;
 
 impl Default for GuardConfig {
     fn default() -> Self {
@@ -28,6 +49,7 @@ impl Default for GuardConfig {
             max_step_displacement_ratio: 1.0,
             snapshot_interval: 100,
             max_energy_growth: 10.0,
+            snapshot_store: SnapshotStore::Auto,
         }
     }
 }
@@ -94,6 +116,12 @@ pub enum InstabilityCause {
         /// particles over all ranks after it
         after: u64,
     },
+    /// a message every rank sends to every rank did not decode on this rank (a defect of the
+    /// build or the transport, not of the scene)
+    UndecodedMessage {
+        /// what the message carried
+        what: &'static str,
+    },
     /// the numerics created energy (see [`EnergyLedger`])
     EnergyGrowth {
         /// energy created beyond the budget [J]
@@ -155,6 +183,10 @@ impl std::fmt::Display for InstabilityReport {
                 f,
                 "the particles' migration between ranks went wrong ({before} particles before, {after} after, or a message did not decode): a defect of this build, please report it"
             )?,
+            InstabilityCause::UndecodedMessage { what } => write!(
+                f,
+                "a message between ranks did not decode ({what}): a defect of this build or of the transport, please report it"
+            )?,
             InstabilityCause::EnergyGrowth {
                 excess,
                 scale,
@@ -182,24 +214,88 @@ pub enum StepError {
 }
 
 /// The guard's last good state, kept compactly as its checkpoint encoding (postcard: no spare
-/// capacity, variable-length integers, one buffer reused) rather than as a second live copy of
-/// the world; decoding it gives the state bit for bit (the checkpoints' round trip).
-#[derive(Clone, Debug, Default)]
+/// capacity, variable-length integers) rather than as a second live copy of the world,
+/// in memory or in a temporary file ([`SnapshotStore`]); decoding it gives the state bit for
+/// bit (the checkpoints' round trip).
+#[derive(Debug, Default)]
 pub struct LastGood {
-    /// the encoded state (empty: none kept)
+    /// where to keep it
+    store: SnapshotStore,
+    /// the encoded state when kept in memory (empty: none there)
     bytes: Vec<u8>,
+    /// the file holding the encoded state when kept on disk
+    file: Option<SnapshotFile>,
+}
+
+/// A temporary file of the last good state, removed when dropped.
+#[derive(Debug)]
+struct SnapshotFile {
+    path: std::path::PathBuf,
+    /// encoded size [B]
+    len: usize,
+}
+
+impl Drop for SnapshotFile {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.path);
+    }
+}
+
+impl SnapshotFile {
+    /// A fresh, unused path in the temporary directory.
+    fn fresh_path() -> std::path::PathBuf {
+        static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+        let k = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        std::env::temp_dir().join(format!("demeter-last-good-{}-{k}.bin", std::process::id()))
+    }
+}
+
+impl Clone for LastGood {
+    /// A copy that owns its own file (a copied world keeps its own last good state).
+    fn clone(&self) -> Self {
+        let file = self.file.as_ref().and_then(|f| {
+            let path = SnapshotFile::fresh_path();
+            std::fs::copy(&f.path, &path)
+                .ok()
+                .map(|_| SnapshotFile { path, len: f.len })
+        });
+        // a file that could not be copied: the copy has no last good state
+        Self {
+            store: self.store,
+            bytes: self.bytes.clone(),
+            file,
+        }
+    }
 }
 
 impl LastGood {
+    /// An empty last good state kept as `store` says.
+    pub fn new(store: SnapshotStore) -> Self {
+        Self {
+            store,
+            ..Self::default()
+        }
+    }
+
     /// Keeps `state` as the last good state (none when it cannot be encoded, which a state
-    /// of finite numbers never is).
+    /// of finite numbers never is). A file that cannot be written leaves the state in memory.
     pub fn keep<S: Space>(&mut self, state: &WorldState<S>) {
-        let mut bytes = std::mem::take(&mut self.bytes);
-        bytes.clear();
         // the exact size first (a counting pass), so the buffer never grows by doubling
         // while it is written (a transient of up to twice the state) nor keeps spare room
         let size = postcard::serialize_with_flavor(state, postcard::ser_flavors::Size::default())
             .unwrap_or(0);
+        let to_file = match self.store {
+            SnapshotStore::Memory => false,
+            SnapshotStore::File => true,
+            SnapshotStore::Auto => size >= SNAPSHOT_FILE_BYTES,
+        };
+        if to_file && self.keep_in_file(state, size) {
+            self.bytes = Vec::new();
+            return;
+        }
+        self.file = None;
+        let mut bytes = std::mem::take(&mut self.bytes);
+        bytes.clear();
         if bytes.capacity() > size + size / 8 {
             bytes.shrink_to(size);
         }
@@ -207,17 +303,47 @@ impl LastGood {
         self.bytes = postcard::to_extend(state, bytes).unwrap_or_default();
     }
 
+    /// Writes `state` (`size` bytes encoded) over the snapshot file; false when it could not.
+    fn keep_in_file<S: Space>(&mut self, state: &WorldState<S>, size: usize) -> bool {
+        let path = match self.file.take() {
+            Some(mut f) => std::mem::take(&mut f.path),
+            None => SnapshotFile::fresh_path(),
+        };
+        let written = std::fs::File::create(&path).ok().and_then(|f| {
+            let mut w = std::io::BufWriter::with_capacity(1 << 20, f);
+            postcard::to_io(state, &mut w).ok()?;
+            std::io::Write::flush(&mut w).ok()
+        });
+        let file = SnapshotFile { path, len: size };
+        if written.is_some() {
+            self.file = Some(file);
+            true
+        } else {
+            // dropped: the partial file goes
+            false
+        }
+    }
+
     /// The last good state, when one is kept.
     pub fn restore<S: Space>(&self) -> Option<WorldState<S>> {
+        if let Some(f) = &self.file {
+            let bytes = std::fs::read(&f.path).ok()?;
+            return postcard::from_bytes(&bytes).ok();
+        }
         if self.bytes.is_empty() {
             return None;
         }
         postcard::from_bytes(&self.bytes).ok()
     }
 
-    /// Bytes held [B].
+    /// Bytes held in memory [B].
     pub fn allocated_bytes(&self) -> usize {
         self.bytes.capacity()
+    }
+
+    /// Bytes held in the temporary file [B] (0 when kept in memory).
+    pub fn file_bytes(&self) -> usize {
+        self.file.as_ref().map_or(0, |f| f.len)
     }
 }
 

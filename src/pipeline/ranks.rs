@@ -76,6 +76,7 @@ use crate::contact::ContactHistory;
 use crate::data::ParticleSet;
 use crate::math::{Linear, Space};
 use crate::pipeline::World;
+use crate::walls::WallSet;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use std::sync::Arc;
@@ -612,6 +613,9 @@ pub struct Ranks<S: Space> {
     /// particles over all ranks before and after the last migration, when they differ or a
     /// message did not decode (the step trips on every rank, see [`World::step`])
     lost: Option<(u64, u64)>,
+    /// what the message was, when one that every rank sends to every rank (the fruit's impact
+    /// samples) did not decode here (the guard trips at the step's end, every rank with it)
+    pub(crate) undecoded: Option<&'static str>,
 }
 
 /// What a rank's checkpoint piece holds beside its state: its decomposition, so that a resume
@@ -753,6 +757,7 @@ impl<S: Space> Ranks<S> {
             rebuilds: 0,
             pending: None,
             lost: None,
+            undecoded: None,
             span: [None; 3],
         }
     }
@@ -842,6 +847,10 @@ impl<S: Space> World<S> {
             r.balance_every = piece.balance_every;
             r.imbalance = piece.imbalance;
             self.set_state(state);
+            let width = self.ghost_width();
+            if let Some(r) = &self.ranks {
+                index_meshes_about_box(r, &mut self.state.walls, width);
+            }
             return Ok(());
         }
         let mut parts = Vec::with_capacity(pieces.len());
@@ -917,6 +926,10 @@ impl<S: Space> World<S> {
         self.state.neighbors.valid = false;
         self.pipeline.vel_eval.clear();
         self.ranks = Some(ranks);
+        let width = self.ghost_width();
+        if let Some(r) = &self.ranks {
+            index_meshes_about_box(r, &mut self.state.walls, width);
+        }
         self.snapshot.keep(&self.state);
         Ok(())
     }
@@ -1013,6 +1026,10 @@ impl<S: Space> World<S> {
             );
         }
         let rebalanced = self.maybe_rebalance(&mut r);
+        if rebalanced {
+            // the index follows the box
+            index_meshes_about_box(&r, &mut self.state.walls, width);
+        }
         let p = &self.state.particles;
         let owned = p.owned();
         let predicted = self.pipeline.vel_eval.len() == p.len();
@@ -1456,7 +1473,63 @@ fn join_pieces<S: Space>(
     list.builds = first.neighbors.builds;
     list.set_history_layout(layout);
     first.neighbors = list;
+    // rank 0's index held only the triangles about its box: the joined state indexes all
+    for m in &mut first.walls.meshes {
+        m.index_all();
+    }
     Some((first, carry))
+}
+
+/// Narrows the triangle index of every fixed mesh wall to the cells about rank `r`'s box
+/// grown by twice the ghost width `width` [m] (the particles a rank handles, owned rows
+/// and ghosts, lie within `width` of its box at a rebuild, and a wall query reaches less
+/// than `width` farther). Moving meshes keep the whole index; a query beyond the narrowed
+/// cells scans every triangle ([`MeshGeom::index_within`]), so contacts never depend on it.
+///
+/// [`MeshGeom::index_within`]: crate::walls::MeshGeom::index_within
+fn index_meshes_about_box<S: Space>(r: &Ranks<S>, walls: &mut WallSet, width: f64) {
+    let me = r.comm.rank();
+    let margin = 2.0 * width;
+    let lo = nalgebra::Vector3::from(r.boxes.lo[me]).add_scalar(-margin);
+    let hi = nalgebra::Vector3::from(r.boxes.hi[me]).add_scalar(margin);
+    let WallSet { walls, meshes, .. } = walls;
+    for m in meshes {
+        let Some(w) = walls.get(m.wall as usize) else {
+            continue;
+        };
+        if !matches!(w.motion, crate::walls::Motion::Fixed) {
+            m.index_all();
+            continue;
+        }
+        // the mesh's box in the world, cut to the rank's grown box, back in the mesh's frame
+        let corners = |a: nalgebra::Vector3<f64>, b: nalgebra::Vector3<f64>| {
+            (0..8).map(move |k| {
+                nalgebra::Vector3::new(
+                    if k & 1 == 0 { a.x } else { b.x },
+                    if k & 2 == 0 { a.y } else { b.y },
+                    if k & 4 == 0 { a.z } else { b.z },
+                )
+            })
+        };
+        let bounds = |pts: &mut dyn Iterator<Item = nalgebra::Vector3<f64>>| {
+            pts.fold(
+                (
+                    nalgebra::Vector3::repeat(f64::INFINITY),
+                    nalgebra::Vector3::repeat(f64::NEG_INFINITY),
+                ),
+                |(l, h), p| (l.inf(&p), h.sup(&p)),
+            )
+        };
+        let (wlo, whi) = bounds(&mut corners(m.lo, m.hi).map(|p| w.pose.to_world(p)));
+        let (clo, chi) = (wlo.sup(&lo), whi.inf(&hi));
+        if (0..3).any(|a| clo[a] > chi[a]) {
+            // the rank's box does not come near the mesh: an empty index
+            m.index_within(m.hi, m.lo);
+            continue;
+        }
+        let (blo, bhi) = bounds(&mut corners(clo, chi).map(|p| w.pose.to_body(p)));
+        m.index_within(blo, bhi);
+    }
 }
 
 /// Largest value over the ranks.

@@ -666,6 +666,12 @@ impl Simulation {
         dispatch!(self, w => w.decompose(comm))
     }
 
+    /// Triangle entries in each mesh wall's bucket index on this rank, in mesh order (a
+    /// decomposed run keeps only the buckets about the rank's box for fixed meshes).
+    pub fn mesh_index_entries(&self) -> Vec<usize> {
+        dispatch!(self, w => w.state.walls.meshes.iter().map(|m| m.index_entries()).collect())
+    }
+
     /// Particles owned by this rank (all of them on one rank).
     pub fn owned_count(&self) -> usize {
         dispatch!(self, w => w.state.particles.owned())

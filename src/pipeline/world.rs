@@ -437,14 +437,16 @@ impl<S: Space> World<S> {
             ev,
             per,
         });
-        if let Some(r) = &self.ranks {
+        if let Some(r) = &mut self.ranks {
             let mine = postcard::to_stdvec(&samples).unwrap_or_default();
             let all = r.comm.exchange_bytes(vec![mine; r.comm.size()]);
             samples = crate::features::Samples::default();
             for b in &all {
-                // a sample that fails to decode is a bug of this build, not of the scene
-                if let Ok(s) = postcard::from_bytes::<crate::features::Samples>(b) {
-                    samples.combine(s);
+                match postcard::from_bytes::<crate::features::Samples>(b) {
+                    Ok(s) => samples.combine(s),
+                    // a defect of the build or the transport, not of the scene: the guard
+                    // stops the run at the step's end, on every rank
+                    Err(_) => r.undecoded = Some("the fruit's impact samples"),
                 }
             }
         }
@@ -679,6 +681,20 @@ impl<S: Space> World<S> {
         // every rank sees the same counts and trips alike
         if let Some((before, after)) = self.ranks.as_mut().and_then(|r| r.take_lost()) {
             return Err(self.trip(InstabilityCause::LostParticles { before, after }));
+        }
+        // an impact sample that did not decode on some rank (every rank exchanged them this
+        // step): every rank trips, the one that saw it with the cause
+        if features.bruising.is_some()
+            && let Some(r) = self.ranks.as_mut()
+        {
+            let mine = r.undecoded.take();
+            let flags = r.comm.all_gather(&[f64::from(u8::from(mine.is_some()))]);
+            if let Some(what) = mine {
+                return Err(self.trip(InstabilityCause::UndecodedMessage { what }));
+            }
+            if let Some(rank) = flags.iter().position(|&f| f > 0.0) {
+                return Err(self.trip(InstabilityCause::OnRank { rank }));
+            }
         }
         let out = features.check(self, max_dx2);
         lap.lap(&mut self.pipeline.stage_seconds, Stage::Guard);

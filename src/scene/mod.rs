@@ -505,6 +505,9 @@ pub struct GuardSection {
     pub snapshot_interval: Option<u64>,
     /// largest energy the numerics may create, in multiples of the run's energy scale [-]
     pub max_energy_growth: Option<f64>,
+    /// where the last good state is kept: `"auto"` (memory, a temporary file beyond 64 MiB),
+    /// `"memory"` or `"file"`
+    pub snapshot_store: Option<crate::pipeline::SnapshotStore>,
 }
 
 /// A scene file as written.

@@ -107,6 +107,7 @@ impl Scene {
                 g.max_energy_growth.unwrap_or(defaults.max_energy_growth),
                 "",
             )?,
+            snapshot_store: g.snapshot_store.unwrap_or(defaults.snapshot_store),
         };
         Ok(guard)
     }

@@ -33,6 +33,12 @@ pub struct MeshGeom {
     pub cell: f64,
     /// triangles near each bucket (keys: integer cell coordinates)
     pub buckets: HashMap<[i32; 3], Vec<u32>>,
+    /// the cells the buckets cover (lowest and highest cell, inclusive) when the index holds
+    /// only part of the mesh ([`MeshGeom::index_within`]: a rank of a decomposed run keeps the
+    /// buckets about its own box); `None` when it covers the whole mesh. A query reaching
+    /// outside these cells is answered by a scan over all triangles, so it is never wrong.
+    #[serde(default)]
+    pub indexed: Option<([i32; 3], [i32; 3])>,
     /// lower corner of the mesh's bounding box [m]
     #[serde(default)]
     pub lo: V3,
@@ -230,17 +236,56 @@ impl MeshGeom {
             first_prim,
             cell,
             buckets: HashMap::new(),
+            indexed: None,
             lo,
             hi,
         };
+        g.fill_buckets(None);
+        g
+    }
+
+    /// Rebuilds the bucket grid over the whole mesh (undoes [`MeshGeom::index_within`]).
+    pub fn index_all(&mut self) {
+        if self.indexed.is_some() {
+            self.fill_buckets(None);
+        }
+    }
+
+    /// Rebuilds the bucket grid over the cells that meet the box `lo`–`hi` [m] (reference
+    /// frame) only: the index of a rank that handles the particles of that box. Queries there
+    /// cost what they cost over the whole index; a query reaching beyond it scans all triangles
+    /// (correct, slow). The triangles themselves stay (their incidence decides contacts).
+    pub fn index_within(&mut self, lo: V3, hi: V3) {
+        let (m0, m1) = (self.cell_of(self.lo), self.cell_of(self.hi));
+        let (b0, b1) = (self.cell_of(lo), self.cell_of(hi));
+        let c0: [i32; 3] = std::array::from_fn(|a| b0[a].max(m0[a]));
+        let c1: [i32; 3] = std::array::from_fn(|a| b1[a].min(m1[a]));
+        if (0..3).all(|a| c0[a] <= m0[a] && c1[a] >= m1[a]) {
+            // the box holds the whole mesh
+            self.index_all();
+        } else {
+            self.fill_buckets(Some((c0, c1)));
+        }
+    }
+
+    /// Fills the buckets of the cells in `range` (all when `None`) with the triangles that come
+    /// within half a cell diagonal of the cell's centre.
+    fn fill_buckets(&mut self, range: Option<([i32; 3], [i32; 3])>) {
+        self.buckets.clear();
+        self.indexed = range;
+        let cell = self.cell;
         let half_diag = 0.5 * 3f64.sqrt() * cell;
-        for ti in 0..g.triangles.len() as u32 {
-            let t = g.triangles[ti as usize];
-            let p = t.map(|v| g.vertices[v as usize]);
+        for ti in 0..self.triangles.len() as u32 {
+            let t = self.triangles[ti as usize];
+            let p = t.map(|v| self.vertices[v as usize]);
             let tlo = p[0].inf(&p[1]).inf(&p[2]);
             let thi = p[0].sup(&p[1]).sup(&p[2]);
-            let c0 = g.cell_of(tlo);
-            let c1 = g.cell_of(thi);
+            let mut c0 = self.cell_of(tlo);
+            let mut c1 = self.cell_of(thi);
+            if let Some((r0, r1)) = range {
+                c0 = std::array::from_fn(|a| c0[a].max(r0[a]));
+                c1 = std::array::from_fn(|a| c1[a].min(r1[a]));
+            }
             for i in c0[0]..=c1[0] {
                 for j in c0[1]..=c1[1] {
                     for k in c0[2]..=c1[2] {
@@ -251,13 +296,17 @@ impl MeshGeom {
                         );
                         let (cp, _) = closest_on_triangle(centre, p[0], p[1], p[2]);
                         if (centre - cp).norm() <= half_diag {
-                            g.buckets.entry([i, j, k]).or_default().push(ti);
+                            self.buckets.entry([i, j, k]).or_default().push(ti);
                         }
                     }
                 }
             }
         }
-        g
+    }
+
+    /// Number of triangle entries in the bucket grid (the index's size).
+    pub fn index_entries(&self) -> usize {
+        self.buckets.values().map(Vec::len).sum()
     }
 
     fn cell_of(&self, x: V3) -> [i32; 3] {
@@ -280,6 +329,21 @@ impl MeshGeom {
         let q1 = self.cell_of(x + V3::repeat(reach));
         let c0: [i32; 3] = std::array::from_fn(|a| q0[a].max(m0[a]));
         let c1: [i32; 3] = std::array::from_fn(|a| q1[a].min(m1[a]));
+        if let Some((r0, r1)) = self.indexed {
+            if (0..3).any(|a| c0[a] < r0[a] || c1[a] > r1[a]) {
+                // beyond the cells this index holds: every triangle whose box comes within
+                // `reach`
+                for (ti, t) in self.triangles.iter().enumerate() {
+                    let p = t.map(|v| self.vertices[v as usize]);
+                    let tlo = p[0].inf(&p[1]).inf(&p[2]) - r;
+                    let thi = p[0].sup(&p[1]).sup(&p[2]) + r;
+                    if (x - thi).max() <= 0.0 && (tlo - x).max() <= 0.0 {
+                        out.push(ti as u32);
+                    }
+                }
+                return;
+            }
+        }
         let cells = (0..3).fold(1i64, |n, a| {
             n.saturating_mul((i64::from(c1[a]) - i64::from(c0[a]) + 1).max(0))
         });
@@ -368,5 +432,76 @@ mod tests {
         // a small reach far from the mesh still finds nothing
         m.near(V3::new(5.0, 5.0, 5.0), 0.1, &mut out);
         assert!(out.is_empty());
+    }
+
+    /// A 1 m × 1 m square of 20 × 20 × 2 triangles at z = 0.
+    fn grid_mesh() -> TriMesh {
+        let n = 20u32;
+        let mut vertices = Vec::new();
+        for j in 0..=n {
+            for i in 0..=n {
+                vertices.push([
+                    f64::from(i) / f64::from(n),
+                    f64::from(j) / f64::from(n),
+                    0.0,
+                ]);
+            }
+        }
+        let at = |i: u32, j: u32| j * (n + 1) + i;
+        let mut triangles = Vec::new();
+        for j in 0..n {
+            for i in 0..n {
+                triangles.push([at(i, j), at(i + 1, j), at(i + 1, j + 1)]);
+                triangles.push([at(i, j), at(i + 1, j + 1), at(i, j + 1)]);
+            }
+        }
+        TriMesh {
+            vertices,
+            triangles,
+        }
+    }
+
+    #[test]
+    fn a_partial_index_answers_as_the_whole_one_inside_its_box_and_by_a_scan_beyond() {
+        let whole = MeshGeom::new(0, &grid_mesh(), 0);
+        let mut part = whole.clone();
+        part.index_within(V3::new(-1.0, -1.0, -1.0), V3::new(0.3, 2.0, 1.0));
+        // the part holds the buckets of the cells up to x = 0.3 m: about a third
+        let (n_whole, n_part) = (whole.index_entries(), part.index_entries());
+        assert!(
+            n_part * 2 < n_whole && n_part > 0,
+            "{n_part} of {n_whole} entries"
+        );
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        let reach = 0.04;
+        for k in 0..200 {
+            // points over the square and beyond its x range, some off its plane
+            let x = V3::new(
+                -0.1 + 1.2 * f64::from(k) / 199.0,
+                (f64::from(k) * 0.37).fract(),
+                0.03 * (f64::from(k) * 0.11).sin(),
+            );
+            whole.near(x, reach, &mut a);
+            part.near(x, reach, &mut b);
+            if x.x + reach < 0.25 {
+                // well inside the part's cells: the same answer as the whole index
+                assert_eq!(a, b, "at {x:?}");
+            }
+            // everywhere: every triangle within reach is a candidate (beyond the cells, the
+            // scan finds them)
+            for t in 0..whole.triangles.len() as u32 {
+                if (x - whole.closest(t, x).0).norm() < reach {
+                    assert!(b.binary_search(&t).is_ok(), "triangle {t} missed at {x:?}");
+                }
+            }
+        }
+        // back to the whole mesh: the very index a fresh build gives
+        part.index_all();
+        assert_eq!(part, whole);
+        // an empty box: no buckets, and the scan still finds the triangles
+        part.index_within(V3::repeat(1.0), V3::repeat(0.0));
+        assert_eq!(part.index_entries(), 0);
+        part.near(V3::new(0.5, 0.5, 0.01), reach, &mut b);
+        assert!(!b.is_empty());
     }
 }

@@ -282,3 +282,18 @@ fn a_stiffness_that_overflows_the_critical_step_is_refused_naming_the_step() {
         }
     }
 }
+
+#[test]
+fn an_unknown_snapshot_store_is_a_parse_error_naming_the_key_and_the_choices() {
+    let e = expect_err(&format!("{GOOD}\n[guard]\nsnapshot_store = \"disk\"\n"));
+    match &e {
+        SceneError::Parse { key, reason, .. } => {
+            assert!(key.contains("guard.snapshot_store"), "key {key}");
+            assert!(
+                reason.contains("disk") && reason.contains("memory") && reason.contains("file"),
+                "reason names the value and the choices: {reason}"
+            );
+        }
+        other => panic!("expected Parse, got {other:?}"),
+    }
+}

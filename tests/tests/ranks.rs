@@ -806,12 +806,15 @@ fn clumps_and_bruising_across_a_rank_cut_give_the_one_rank_run() {
 }
 
 /// A communicator that truncates the `at`-th all-to-all message rank 1 sends to rank 0 (as a
-/// defect of the build or a corrupted transport would), and passes everything else on.
+/// defect of the build or a corrupted transport would), and passes everything else on. With
+/// `neighbours_too` the neighbour exchanges (migrants and ghosts at rebuilds) count as
+/// all-to-alls (they are sent through them); without, they pass untouched.
 #[derive(Debug)]
 struct Truncating {
     inner: Arc<dyn Comm>,
     calls: std::sync::atomic::AtomicUsize,
     at: usize,
+    neighbours_too: bool,
 }
 
 impl Comm for Truncating {
@@ -835,6 +838,19 @@ impl Comm for Truncating {
     fn all_gather(&self, values: &[f64]) -> Vec<f64> {
         self.inner.all_gather(values)
     }
+    fn neighbour_bytes(&self, send: Vec<(usize, Vec<u8>)>, peers: &[usize]) -> Vec<Vec<u8>> {
+        if self.neighbours_too {
+            // the trait's own way: through `exchange_bytes` above
+            let mut all = vec![Vec::new(); self.size()];
+            for (q, b) in send {
+                all[q] = b;
+            }
+            let got = self.exchange_bytes(all);
+            peers.iter().map(|&q| got[q].clone()).collect()
+        } else {
+            self.inner.neighbour_bytes(send, peers)
+        }
+    }
 }
 
 /// A migration message that does not decode (here: cut in half on its way) does not let the
@@ -848,6 +864,7 @@ fn a_migration_message_that_does_not_decode_stops_every_rank_with_its_last_good_
             inner: comm,
             calls: Default::default(),
             at: 4,
+            neighbours_too: true,
         });
         let (mut sim, _) = build(POUR, "pour");
         sim.decompose(comm).expect("decomposes");
@@ -989,4 +1006,125 @@ fn the_distributed_bisection_gives_the_serial_cuts_to_the_bit() {
             assert_eq!(b, &serial, "{ranks} ranks, rank {r}: the serial boxes");
         }
     }
+}
+
+/// Rank 0's (contacts, kinetic energy [J]) per step, the final particles of all ranks, and
+/// each rank's mesh index entries.
+type TroughRun = (Vec<((u32, u32), f64)>, ParticleFrame, Vec<usize>);
+
+/// Runs the mesh trough of `tests/scenes/digest/mesh_trough.toml` (300 grains poured into a
+/// V-shaped mesh) on `ranks` ranks for `steps` steps; rank 0's samples of particle–wall contacts
+/// and kinetic energy [J], the final particles, and each rank's mesh index entries.
+fn trough_run(ranks: usize, steps: u64) -> TroughRun {
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/digest/mesh_trough.toml");
+    let mut out = on_ranks(ranks, move |comm| {
+        let scene = demeter::scene::Scene::load(&path).expect("the trough scene loads");
+        let mut sim = scene.build().expect("builds");
+        sim.decompose(comm).expect("decomposes");
+        let mut samples = Vec::new();
+        for _ in 0..steps {
+            sim.step().expect("stable");
+            samples.push((sim.contact_count(), sim.kinetic_energy()));
+        }
+        let entries = sim.mesh_index_entries();
+        assert_eq!(entries.len(), 1, "one mesh wall");
+        (samples, sim.frame(), entries[0])
+    });
+    let samples = std::mem::take(&mut out[0].0);
+    let entries = out.iter().map(|o| o.2).collect();
+    (
+        samples,
+        merge(out.into_iter().map(|o| o.1).collect()),
+        entries,
+    )
+}
+
+#[test]
+fn each_rank_indexes_only_the_mesh_triangles_about_its_box_and_the_run_is_unchanged() {
+    let steps = 3000;
+    let (one, f1, whole) = trough_run(1, steps);
+    let (two, f2, parts) = trough_run(2, steps);
+    // the trough runs along x, the cut too: each rank keeps the buckets of its half grown by
+    // twice the ghost width
+    for (rank, &n) in parts.iter().enumerate() {
+        assert!(
+            (n as f64) < 0.8 * whole[0] as f64,
+            "rank {rank} indexes {n} of {} triangle entries",
+            whole[0]
+        );
+    }
+    // the grains touch the mesh, across the cut as everywhere
+    let touching = one.last().map_or(0, |s| s.0.1);
+    eprintln!("index entries: {whole:?} on one rank, {parts:?} on two; {touching} wall contacts");
+    assert!(
+        touching > 100,
+        "{touching} particle–wall contacts at the end"
+    );
+    // the contacts are those of the one-rank run step by step; the energy and the positions to
+    // round-off (the sums over the ranks add in another order: 1e-9 relative covers the
+    // ~1e-13 per step this chaotic pour amplifies over 3000 steps, as for the other scenes here)
+    for (k, (a, b)) in one.iter().zip(&two).enumerate() {
+        assert_eq!(a.0, b.0, "contacts at step {k}");
+        assert!(
+            (a.1 - b.1).abs() <= 1e-9 * a.1.abs().max(1e-12),
+            "kinetic energy at step {k}: {} vs {}",
+            a.1,
+            b.1
+        );
+    }
+    let gap = largest_position_gap(&f1, &f2);
+    assert!(gap < 1e-9, "largest position gap {gap} m");
+}
+
+/// A fruit impact sample that does not decode on one rank (rank 1's samples cut in half on
+/// their way to rank 0) does not leave the ranks with different bruise states: at that step's
+/// end rank 0 trips naming the message, rank 1 trips pointing at rank 0, and both are back at
+/// the same last good state.
+#[test]
+fn an_impact_sample_that_does_not_decode_stops_every_rank() {
+    let text = fruit_crate();
+    let out = on_ranks(2, move |comm| {
+        // the all-to-alls of this run are the impact samples of every force evaluation (the
+        // migrants and ghosts go to the neighbour only): the 300th is that of step ~300
+        let comm: Arc<dyn Comm> = Arc::new(Truncating {
+            inner: comm,
+            calls: Default::default(),
+            at: 299,
+            neighbours_too: false,
+        });
+        let (mut sim, _) = build(&text, "fruit_crate");
+        sim.decompose(comm).expect("decomposes");
+        let mut err = None;
+        for _ in 0..600 {
+            if let Err(e) = sim.step() {
+                err = Some(e.to_string());
+                break;
+            }
+        }
+        (err, sim.steps(), sim.fruit_count())
+    });
+    let err = |rank: usize| {
+        out[rank]
+            .0
+            .clone()
+            .unwrap_or_else(|| panic!("rank {rank} ran on"))
+    };
+    assert!(
+        err(0).contains("did not decode (the fruit's impact samples)"),
+        "rank 0: {}",
+        err(0)
+    );
+    assert!(
+        err(1).contains("rank 0 of the decomposed run"),
+        "rank 1: {}",
+        err(1)
+    );
+    assert_eq!(out[0].1, out[1].1, "both ranks are back at the same step");
+    assert!(
+        out[0].1 <= 300,
+        "back at or before the bad step ({})",
+        out[0].1
+    );
+    assert_eq!(out[0].2, 18, "every fruit is still there");
 }

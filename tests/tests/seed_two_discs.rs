@@ -208,3 +208,51 @@ fn seed_first_steps_at_dt_0_1732_match_the_slide() {
     // the contact has opened: the disc is now ahead of the wall by more than R
     assert!(xa2 - xl2 > R);
 }
+
+/// The snapshot files of this process in the temporary directory.
+fn snapshot_files() -> Vec<std::path::PathBuf> {
+    let prefix = format!("demeter-last-good-{}-", std::process::id());
+    std::fs::read_dir(std::env::temp_dir())
+        .map(|d| {
+            d.filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| {
+                    p.file_name()
+                        .is_some_and(|n| n.to_string_lossy().starts_with(&prefix))
+                })
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+/// Runs the diverging seed with the last good state kept as `store` says; the guard's report
+/// and the digest of the restored state.
+fn diverge_with_store(store: &str) -> (demeter::pipeline::InstabilityReport, u64, Simulation) {
+    let text = with_unstable_dt("0.1732", "2000.0")
+        + &format!("\n[guard]\nsnapshot_store = \"{store}\"\n");
+    let (mut sim, _) = build(&text, "cundall_strack_two_discs.toml");
+    for _ in 0..20_000 {
+        if let Err(StepError::Unstable(r)) = sim.step() {
+            let digest = sim.state_digest();
+            return (*r, digest, sim);
+        }
+    }
+    panic!("no instability with the snapshot in {store}");
+}
+
+#[test]
+fn a_last_good_state_kept_in_a_file_restores_as_the_one_in_memory_and_the_file_goes_with_the_run() {
+    let (mem, mem_digest, _) = diverge_with_store("memory");
+    let (file, file_digest, sim) = diverge_with_store("file");
+    assert_eq!(
+        (file.step, file.restored_step),
+        (mem.step, mem.restored_step),
+        "the same trip and the same state restored"
+    );
+    assert_eq!(file_digest, mem_digest, "restored bit for bit");
+    assert_eq!(snapshot_files().len(), 1, "the run holds its snapshot file");
+    drop(sim);
+    assert!(
+        snapshot_files().is_empty(),
+        "the file is removed with the run"
+    );
+}
