@@ -13,7 +13,7 @@
 //! `r + reach + skin` of a wall), so a bridge, which ruptures at a gap below `reach`, stays
 //! listed while it lasts; with `reach = 0` the list is the dry one.
 
-use crate::contact::{Bond, ContactHistory, HistoryLayout};
+use crate::contact::{Bond, Carry, ContactHistory, HistoryLayout};
 use crate::data::{ClumpMember, ParticleSet};
 use crate::math::{Linear, Space};
 use crate::walls::WallSet;
@@ -344,7 +344,24 @@ struct RowBlock {
     ends: Vec<u32>,
 }
 
+/// Rows from which a rebuild hands its scratch back to the allocator when it ends
+/// ([`GridScratch::release`]).
+pub const RELEASE_ROWS: usize = 1 << 16;
+
 impl GridScratch {
+    /// Frees the buffers only a rebuild uses (cells, sort keys, the row search's blocks, the old
+    /// list's rows swapped out, the 3-D positions of the wall search), keeping the slot order
+    /// of the last rebuild ([`GridScratch::last_order`]). A rebuild of [`RELEASE_ROWS`] rows or
+    /// more does this at its end: kept, these buffers would hold ~100 B per particle between
+    /// rebuilds, and allocating them afresh costs little beside a rebuild of that size.
+    pub fn release(&mut self) {
+        let old_slot = std::mem::take(&mut self.old_slot);
+        *self = Self {
+            old_slot,
+            ..Self::default()
+        };
+    }
+
     /// Slot order of the last rebuild: new slot `k` held old slot `last_order()[k]`.
     pub fn last_order(&self) -> &[u32] {
         &self.old_slot
@@ -470,6 +487,9 @@ pub fn rebuild_on_rank<S: Space>(
     list.reference.extend_from_slice(&particles.position);
     list.builds += 1;
     list.valid = true;
+    if particles.len() >= RELEASE_ROWS {
+        scratch.release();
+    }
 }
 
 /// The two largest distances [m] between `position` and `reference` (rows in step), in
@@ -876,7 +896,7 @@ fn carry_pair_history<S: Space>(
         list.history.append(&r.history);
     }
     let origin = rows_in.map(|r| &r.origin[..]);
-    let mut source: Vec<Option<(usize, bool)>> = vec![None; scratch.new_partner.len()];
+    let mut source = vec![Carry::NEW; scratch.new_partner.len()];
     let rows = crate::math::block_bounds(n, threads);
     let at: Vec<usize> = rows
         .iter()
@@ -902,16 +922,16 @@ fn carry_pair_history<S: Space>(
                     let start = list_ref.offsets[a] as usize;
                     let row = &list_ref.partner[start..list_ref.offsets[a + 1] as usize];
                     if let Ok(p) = row.binary_search(&(b as u32)) {
-                        chunk[k - base] = Some((start + p, oi > oj));
+                        chunk[k - base] = Carry::from(start + p, oi > oj);
                         continue;
                     }
                 }
                 if let Some(r) = arrived {
                     let (ii, ij) = (ids[i], ids[j]);
                     if let Some(&e) = r.pairs.get(&(ii, ij)) {
-                        chunk[k - base] = Some((arrived_at + e, false));
+                        chunk[k - base] = Carry::from(arrived_at + e, false);
                     } else if let Some(&e) = r.pairs.get(&(ij, ii)) {
-                        chunk[k - base] = Some((arrived_at + e, true));
+                        chunk[k - base] = Carry::from(arrived_at + e, true);
                     }
                 }
             }
@@ -965,7 +985,7 @@ fn wall_candidates<S: Space>(
                 .map(|&e| arrived_at + e)
         });
         wall_pairs.push((i, pi));
-        wall_source.push(found.map(|k| (k, false)));
+        wall_source.push(found.map_or(Carry::NEW, |k| Carry::from(k, false)));
     }
     list.wall_pairs = wall_pairs;
     list.wall_history = list.wall_history.carried(&wall_source, 1);
@@ -1107,6 +1127,45 @@ mod tests {
             }
         }
         assert!(moved, "the cell sort should have reordered the particles");
+    }
+
+    #[test]
+    fn a_rebuild_after_its_scratch_was_released_gives_the_list_of_one_that_kept_it() {
+        let domain = Domain::<Spatial> {
+            lo: Vector3::zeros(),
+            hi: Vector3::new(14.0, 14.0, 14.0),
+            periodic: [true, false, false],
+        };
+        let walls = WallSet::default();
+        let mut runs = Vec::new();
+        for release in [false, true] {
+            let mut p = cloud(1500, 21, 14.0);
+            let mut l = NeighborList::new(0.4);
+            let mut scratch = GridScratch::default();
+            rebuild(&mut p, &walls, &domain, &mut l, &mut scratch, true, 2);
+            for (k, h) in l.history.shear.iter_mut().enumerate() {
+                *h = Vector3::new(k as f64, 1.0, -2.0);
+            }
+            // every particle moves a little; the next rebuild re-sorts and carries histories
+            for (i, x) in p.position.iter_mut().enumerate() {
+                x.x += 0.05 * ((i % 7) as f64 - 3.0);
+            }
+            if release {
+                scratch.release();
+            }
+            rebuild(&mut p, &walls, &domain, &mut l, &mut scratch, true, 2);
+            runs.push((
+                p.id.clone(),
+                l.offsets.clone(),
+                l.partner.clone(),
+                l.history.shear.clone(),
+            ));
+        }
+        assert_eq!(runs[0], runs[1]);
+        assert!(
+            runs[0].3.iter().any(|h| h.x > 0.0),
+            "histories were carried"
+        );
     }
 
     #[test]

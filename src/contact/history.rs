@@ -39,6 +39,31 @@ impl HistoryLayout {
     }
 }
 
+/// Where an entry of a carried history comes from ([`ContactHistory::carried`]): an old entry,
+/// stored the same way round or flipped, or none (a new contact). Packed into 8 bytes (the
+/// old entry times two, plus one when flipped; `u64::MAX` for none), half of an
+/// `Option<(usize, bool)>`: a rebuild holds one per candidate pair while both the old and the
+/// new history are alive, the peak of its memory.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Carry(u64);
+
+impl Carry {
+    /// A new contact: no old entry.
+    pub const NEW: Carry = Carry(u64::MAX);
+
+    /// Old entry `old`, negated when `flip`.
+    #[inline]
+    pub fn from(old: usize, flip: bool) -> Carry {
+        Carry(((old as u64) << 1) | u64::from(flip))
+    }
+
+    /// The old entry and whether it flips, `None` for a new contact.
+    #[inline]
+    pub fn get(self) -> Option<(usize, bool)> {
+        (self != Carry::NEW).then_some(((self.0 >> 1) as usize, self.0 & 1 == 1))
+    }
+}
+
 /// The history of a list of contacts: one record per entry, as columns.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(bound = "")]
@@ -205,17 +230,17 @@ impl<S: Space> ContactHistory<S> {
         self.forget(from);
     }
 
-    /// A new history whose entry `k` is entry `source[k]` of this one: `Some((old, flip))`
-    /// carries entry `old`, with the vector parts negated when `flip` (the pair is now stored
-    /// the other way round: a shear displacement or a rolling moment is body a's relative to
-    /// b); `None` is a new contact.
-    pub fn carried(&self, source: &[Option<(usize, bool)>], threads: usize) -> Self {
+    /// A new history whose entry `k` is entry `source[k]` of this one: [`Carry::from`]`(old,
+    /// flip)` carries entry `old`, with the vector parts negated when `flip` (the pair is now
+    /// stored the other way round: a shear displacement or a rolling moment is body a's
+    /// relative to b); [`Carry::NEW`] is a new contact.
+    pub fn carried(&self, source: &[Carry], threads: usize) -> Self {
         let l = self.layout;
         let len = source.len();
         let mut out = Self::new(l);
         // each entry is copied alone, so every thread count gives the same history
         out.shear = vec![S::V::zero(); len];
-        fill_blocks(&mut out.shear, threads, |k| match source[k] {
+        fill_blocks(&mut out.shear, threads, |k| match source[k].get() {
             Some((k, flip)) => {
                 let h = self.shear[k];
                 if flip { -h } else { h }
@@ -224,7 +249,7 @@ impl<S: Space> ContactHistory<S> {
         });
         if l.rolling {
             out.rolling = vec![S::A::zero(); len];
-            fill_blocks(&mut out.rolling, threads, |k| match source[k] {
+            fill_blocks(&mut out.rolling, threads, |k| match source[k].get() {
                 Some((k, flip)) => {
                     let h = self.rolling[k];
                     if flip { -h } else { h }
@@ -235,13 +260,15 @@ impl<S: Space> ContactHistory<S> {
         if l.bond {
             out.bond = vec![Bond::default(); len];
             fill_blocks(&mut out.bond, threads, |k| {
-                source[k].map_or(Bond::default(), |(k, _)| self.bond[k])
+                source[k]
+                    .get()
+                    .map_or(Bond::default(), |(k, _)| self.bond[k])
             });
         }
         if l.normal {
             out.normal = vec![0.0; len];
             fill_blocks(&mut out.normal, threads, |k| {
-                source[k].map_or(0.0, |(k, _)| self.normal[k])
+                source[k].get().map_or(0.0, |(k, _)| self.normal[k])
             });
         }
         out
@@ -264,7 +291,7 @@ impl<S: Space> ContactHistory<S> {
 
     /// A new history of the entries `keep` (in that order), for compaction.
     pub fn select(&self, keep: &[usize]) -> Self {
-        let source: Vec<Option<(usize, bool)>> = keep.iter().map(|&k| Some((k, false))).collect();
+        let source: Vec<Carry> = keep.iter().map(|&k| Carry::from(k, false)).collect();
         self.carried(&source, 1)
     }
 
