@@ -1090,6 +1090,58 @@ impl Machine {
         self.windows += 1;
     }
 
+    /// The dynamic bodies' states as floats, 13 per body in declaration order: position [m]
+    /// (3), rotation quaternion (x, y, z, w), linear [m/s] and angular velocity [rad/s] (3
+    /// each). What a decomposed run broadcasts from rank 0 after each window
+    /// ([`Machine::set_dynamic_states`]).
+    pub fn dynamic_states(&self) -> Vec<f64> {
+        let mut out = Vec::new();
+        for l in self.links.iter().filter(|l| l.kind == BodyKind::Dynamic) {
+            let Some(rb) = self.world.bodies.get(l.handle) else {
+                out.extend_from_slice(&[0.0; 13]);
+                continue;
+            };
+            let (p, v, w) = (rb.position(), rb.linvel(), rb.angvel());
+            let (t, q) = (p.translation, p.rotation);
+            out.extend_from_slice(&[
+                t.x, t.y, t.z, q.x, q.y, q.z, q.w, v.x, v.y, v.z, w.x, w.y, w.z,
+            ]);
+        }
+        out
+    }
+
+    /// Sets the dynamic bodies' states from [`Machine::dynamic_states`]' floats (a slice of
+    /// another length is ignored). Values equal to the body's own leave it untouched, so a
+    /// rank whose rapier stepped like rank 0's keeps its state bit for bit.
+    pub fn set_dynamic_states(&mut self, states: &[f64]) {
+        let dynamic = self.links.iter().filter(|l| l.kind == BodyKind::Dynamic);
+        if states.len() != 13 * dynamic.clone().count() {
+            return;
+        }
+        for (l, c) in dynamic.zip(states.chunks_exact(13)) {
+            let Some(rb) = self.world.bodies.get_mut(l.handle) else {
+                continue;
+            };
+            let pose = rp::Pose::from_parts(
+                rp::Vector::new(c[0], c[1], c[2]),
+                rp::Rotation::from_xyzw(c[3], c[4], c[5], c[6]),
+            );
+            let (v, w) = (
+                rp::Vector::new(c[7], c[8], c[9]),
+                rp::Vector::new(c[10], c[11], c[12]),
+            );
+            if *rb.position() != pose {
+                rb.set_position(pose, false);
+            }
+            if rb.linvel() != v {
+                rb.set_linvel(v, false);
+            }
+            if rb.angvel() != w {
+                rb.set_angvel(w, false);
+            }
+        }
+    }
+
     /// Normal impulse rapier's contacts applied between bodies `a` and `b` (declaration
     /// indices) in the last step, on `a` [N·s] (zero when they do not touch; friction
     /// impulses are not included).

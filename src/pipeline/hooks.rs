@@ -129,6 +129,14 @@ impl<S: Space> StepHooks<S> for CouplingHook {
             // the window ends: mean particle wrench into rapier, rapier steps
             lap.lap(&mut w.pipeline.stage_seconds, Stage::FinalKick);
             m.end_window(&mut w.state.walls, dt);
+            if let Some(r) = &w.ranks {
+                // every rank stepped rapier with the same wrench; rank 0's dynamic bodies are
+                // what all of them go on with (13 floats a body), so the poses agree even if
+                // some rank's rapier went another way
+                let mine = m.dynamic_states();
+                let all = r.comm.all_gather(&mine);
+                m.set_dynamic_states(&all[..mine.len().min(all.len())]);
+            }
             lap.lap(&mut w.pipeline.stage_seconds, Stage::Coupling);
         }
     }

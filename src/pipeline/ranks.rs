@@ -48,8 +48,9 @@
 //!   ids), keeps those in its box and takes them in with a rebuild at once.
 //! - **The rapier machine** is on every rank: the walls' loads are summed over the ranks every
 //!   step, so every rank feeds rapier the same window wrench and steps it alike (rapier is
-//!   deterministic for identical inputs), and the bodies' poses agree bit for bit without a
-//!   broadcast.
+//!   deterministic for identical inputs); after each window rank 0's dynamic bodies (pose and
+//!   twist, 13 floats a body) are broadcast and every rank goes on with them, so the poses
+//!   agree even where some rank's rapier would not (another CPU, another build).
 //!
 //! - **Liquid bridges**: the ghost refresh carries the free liquid, and a bridge forming in an
 //!   evaluation draws from the liquid as it was before any bridge of that evaluation

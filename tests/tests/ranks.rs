@@ -1128,3 +1128,31 @@ fn an_impact_sample_that_does_not_decode_stops_every_rank() {
     );
     assert_eq!(out[0].2, 18, "every fruit is still there");
 }
+
+/// The rapier machine steps on every rank with the same window wrench, and after each window
+/// every rank goes on with rank 0's dynamic bodies (their poses and twists are broadcast): a
+/// rank whose head pulley was set spinning a little faster is back on rank 0's state, bit for
+/// bit, after the next window.
+#[test]
+fn every_rank_goes_on_with_rank_0s_dynamic_bodies_after_a_window() {
+    let out = on_ranks(2, |comm| {
+        let rank = comm.rank();
+        let (mut sim, _) = build(CONVEYOR, "conveyor_transfer.toml");
+        sim.decompose(comm).expect("decomposes");
+        sim.run_steps(50).expect("stable");
+        let m = sim.machine_mut().expect("a machine");
+        let mut s = m.dynamic_states();
+        assert_eq!(s.len(), 13, "one dynamic body, the head pulley");
+        if rank == 1 {
+            // its angular velocity about y
+            s[11] += 1e-3;
+            m.set_dynamic_states(&s);
+        }
+        let perturbed = m.dynamic_states();
+        sim.run_steps(100).expect("stable");
+        let after = sim.machine().expect("a machine").dynamic_states();
+        (perturbed, after)
+    });
+    assert_ne!(out[0].0, out[1].0, "rank 1 was perturbed");
+    assert_eq!(out[0].1, out[1].1, "both ranks hold rank 0's bodies");
+}
