@@ -1098,7 +1098,8 @@ impl Machine {
         let mut out = Vec::new();
         for l in self.links.iter().filter(|l| l.kind == BodyKind::Dynamic) {
             let Some(rb) = self.world.bodies.get(l.handle) else {
-                out.extend_from_slice(&[0.0; 13]);
+                // no such body here: nothing a receiver may take
+                out.extend_from_slice(&[f64::NAN; 13]);
                 continue;
             };
             let (p, v, w) = (rb.position(), rb.linvel(), rb.angvel());
@@ -1111,14 +1112,19 @@ impl Machine {
     }
 
     /// Sets the dynamic bodies' states from [`Machine::dynamic_states`]' floats (a slice of
-    /// another length is ignored). Values equal to the body's own leave it untouched, so a
-    /// rank whose rapier stepped like rank 0's keeps its state bit for bit.
+    /// another length is ignored, and so is a body whose floats are not finite or whose
+    /// quaternion is zero). Values equal to the body's own leave it untouched, so a rank whose
+    /// rapier stepped like rank 0's keeps its state bit for bit.
     pub fn set_dynamic_states(&mut self, states: &[f64]) {
         let dynamic = self.links.iter().filter(|l| l.kind == BodyKind::Dynamic);
         if states.len() != 13 * dynamic.clone().count() {
             return;
         }
         for (l, c) in dynamic.zip(states.chunks_exact(13)) {
+            let quat_norm2: f64 = c[3..7].iter().map(|x| x * x).sum();
+            if !c.iter().all(|x| x.is_finite()) || quat_norm2 == 0.0 {
+                continue;
+            }
             let Some(rb) = self.world.bodies.get_mut(l.handle) else {
                 continue;
             };

@@ -34,7 +34,8 @@ pub enum SnapshotStore {
     Auto,
     /// always in memory (the fastest restore)
     Memory,
-    /// always in a temporary file (in `$TMPDIR`, removed when the world is dropped)
+    /// always in a temporary file (in `$TMPDIR`, removed when the world is dropped; in memory
+    /// for a snapshot whose file cannot be written, so the run keeps a last good state)
     File,
 }
 

@@ -1524,8 +1524,8 @@ fn index_meshes_about_box<S: Space>(r: &Ranks<S>, walls: &mut WallSet, width: f6
         let (wlo, whi) = bounds(&mut corners(m.lo, m.hi).map(|p| w.pose.to_world(p)));
         let (clo, chi) = (wlo.sup(&lo), whi.inf(&hi));
         if (0..3).any(|a| clo[a] > chi[a]) {
-            // the rank's box does not come near the mesh: an empty index
-            m.index_within(m.hi, m.lo);
+            // the rank's box does not come near the mesh
+            m.index_nothing();
             continue;
         }
         let (blo, bhi) = bounds(&mut corners(clo, chi).map(|p| w.pose.to_body(p)));

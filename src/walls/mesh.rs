@@ -254,8 +254,13 @@ impl MeshGeom {
     /// Rebuilds the bucket grid over the cells that meet the box `lo`–`hi` [m] (reference
     /// frame) only: the index of a rank that handles the particles of that box. Queries there
     /// cost what they cost over the whole index; a query reaching beyond it scans all triangles
-    /// (correct, slow). The triangles themselves stay (their incidence decides contacts).
+    /// (correct, slow). The triangles themselves stay (their incidence decides contacts). An
+    /// empty box (`lo > hi` on some axis) keeps no bucket ([`MeshGeom::index_nothing`]).
     pub fn index_within(&mut self, lo: V3, hi: V3) {
+        if (0..3).any(|a| lo[a] > hi[a]) {
+            self.index_nothing();
+            return;
+        }
         let (m0, m1) = (self.cell_of(self.lo), self.cell_of(self.hi));
         let (b0, b1) = (self.cell_of(lo), self.cell_of(hi));
         let c0: [i32; 3] = std::array::from_fn(|a| b0[a].max(m0[a]));
@@ -266,6 +271,14 @@ impl MeshGeom {
         } else {
             self.fill_buckets(Some((c0, c1)));
         }
+    }
+
+    /// Keeps no bucket: every query scans all triangles (a rank whose box does not come near
+    /// the mesh, where such queries do not happen).
+    pub fn index_nothing(&mut self) {
+        self.buckets.clear();
+        // an empty cell range: every query reaches beyond it
+        self.indexed = Some(([0; 3], [-1; 3]));
     }
 
     /// Fills the buckets of the cells in `range` (all when `None`) with the triangles that come

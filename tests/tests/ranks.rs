@@ -1143,6 +1143,10 @@ fn every_rank_goes_on_with_rank_0s_dynamic_bodies_after_a_window() {
         let m = sim.machine_mut().expect("a machine");
         let mut s = m.dynamic_states();
         assert_eq!(s.len(), 13, "one dynamic body, the head pulley");
+        // floats that are no state (not finite, a zero quaternion) are not taken
+        m.set_dynamic_states(&[f64::NAN; 13]);
+        m.set_dynamic_states(&[0.0; 13]);
+        assert_eq!(m.dynamic_states(), s, "no state taken from invalid floats");
         if rank == 1 {
             // its angular velocity about y
             s[11] += 1e-3;
