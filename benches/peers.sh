@@ -1,8 +1,15 @@
 #!/usr/bin/env bash
-# Demeter vs LIGGGHTS 3.8 vs LAMMPS on the settled reference bed, interleaved, in one command.
+# Demeter vs LIGGGHTS 3.8 vs LAMMPS on the settled reference bed and on the 30° chute,
+# interleaved, in one command.
 #
 #   benches/peers.sh                      # 10^4, 10^5, 10^6 spheres; 1 thread / 1 rank; 3 rounds
 #   SIZES="10000 100000" THREADS="1 2" ROUNDS=5 benches/peers.sh
+#   CASES="chute" SIZES="10000 100000" benches/peers.sh
+#
+# CASES: "bed" (the settled bed at rest) and/or "chute" (the same bed on a floor tilted 30° and
+# set sliding down it at 0.5 m/s: `demeter bench --chute`, the peers' bench5.in with
+# `-var chute 1`; a rebuild every ~20 steps). Default "bed chute"; the chute runs at the sizes
+# of CHUTE_SIZES (default 10^4 and 10^5) that SIZES names.
 #
 # At t > 1 Demeter runs twice: t threads in one process, and t MPI ranks of one thread each
 # (`mpirun -np t demeter bench`, the build with `--features mpi`), as the peers run t ranks.
@@ -22,6 +29,8 @@ root=$PWD
 SIZES=${SIZES:-"10000 100000 1000000"}
 THREADS=${THREADS:-"1"}
 ROUNDS=${ROUNDS:-3}
+CASES=${CASES:-"bed chute"}
+CHUTE_SIZES=${CHUTE_SIZES:-"10000 100000"}
 work=$root/target/peers
 mkdir -p "$work"
 
@@ -59,36 +68,47 @@ loop_rate() { awk '/^Loop time of/ {print $12 * $9 / $4}' "$1" | tail -n +2 | me
 
 results=$work/results.txt
 : >"$results"
+# whether case $1 runs at size $2
+runs_at() { [ "$1" = bed ] || [[ " $CHUTE_SIZES " == *" $2 "* ]]; }
 for round in $(seq 1 "$ROUNDS"); do
-  for n in $SIZES; do
-    steps=$(steps_for "$n"); warm=$(warm_for "$n"); read -r tx ty <<<"$(tiles_for "$n")"
-    case $n in 10000) bed=bed10k.restart ;; 100000) bed=bed100k.restart ;; *) bed=bed1m.restart ;; esac
-    for t in $THREADS; do
-      d=$("$demeter" bench --n "$n" --steps "$steps" --threads "$t" --cache "$work/demeter-bed.ckpt" 2>&1 \
-        | awk '/^particle-steps\/s:/ {print $2}')
-      r=$d
-      if [ "$t" -gt 1 ]; then
-        r=$(mpi "$t" "$demeter" bench --n "$n" --steps "$steps" --threads 1 --cache "$work/demeter-bed.ckpt" 2>&1 \
+  for case in $CASES; do
+    if [ "$case" = chute ]; then flag=--chute; chute=1; else flag=; chute=0; fi
+    for n in $SIZES; do
+      runs_at "$case" "$n" || continue
+      steps=$(steps_for "$n"); warm=$(warm_for "$n"); read -r tx ty <<<"$(tiles_for "$n")"
+      case $n in 10000) bed=bed10k.restart ;; 100000) bed=bed100k.restart ;; *) bed=bed1m.restart ;; esac
+      for t in $THREADS; do
+        # shellcheck disable=SC2086 # $flag is empty or one word
+        d=$("$demeter" bench --n "$n" --steps "$steps" --threads "$t" $flag --cache "$work/demeter-bed.ckpt" 2>&1 \
           | awk '/^particle-steps\/s:/ {print $2}')
-      fi
-      (cd "$work" && mpi "$t" liggghts -in "$root/benches/liggghts/bench5.in" -var bed "$bed" \
-        -var nsteps "$steps" -var warm "$warm" -log liggghts.log >/dev/null)
-      l=$(loop_rate "$work/liggghts.log")
-      (cd "$work" && mpi "$t" lmp -in "$root/benches/lammps/bench5.in" -var data bed10k.data \
-        -var nx "$tx" -var ny "$ty" -var nsteps "$steps" -var warm "$warm" -log lammps.log >/dev/null)
-      m=$(loop_rate "$work/lammps.log")
-      echo "$n $t $d $l $m $r" | tee -a "$results"
+        r=$d
+        if [ "$t" -gt 1 ]; then
+          # shellcheck disable=SC2086
+          r=$(mpi "$t" "$demeter" bench --n "$n" --steps "$steps" --threads 1 $flag --cache "$work/demeter-bed.ckpt" 2>&1 \
+            | awk '/^particle-steps\/s:/ {print $2}')
+        fi
+        (cd "$work" && mpi "$t" liggghts -in "$root/benches/liggghts/bench5.in" -var bed "$bed" \
+          -var nsteps "$steps" -var warm "$warm" -var chute "$chute" -log liggghts.log >/dev/null)
+        l=$(loop_rate "$work/liggghts.log")
+        (cd "$work" && mpi "$t" lmp -in "$root/benches/lammps/bench5.in" -var data bed10k.data \
+          -var nx "$tx" -var ny "$ty" -var nsteps "$steps" -var warm "$warm" -var chute "$chute" -log lammps.log >/dev/null)
+        m=$(loop_rate "$work/lammps.log")
+        echo "$case $n $t $d $l $m $r" | tee -a "$results"
+      done
     done
   done
 done
 
 echo
-printf '%-9s %-8s %-12s %-12s %-12s %-12s %s\n' N t "Demeter thr" "Demeter rks" LIGGGHTS LAMMPS "best Demeter / better peer"
-for n in $SIZES; do
-  for t in $THREADS; do
-    col() { awk -v n="$n" -v t="$t" -v c="$1" '$1 == n && $2 == t {print $c}' "$results" | median; }
-    d=$(col 3); l=$(col 4); m=$(col 5); r=$(col 6)
-    ratio=$(awk -v d="$d" -v r="$r" -v l="$l" -v m="$m" 'BEGIN {b = (l > m) ? l : m; e = (d > r) ? d : r; printf "%.2f", e / b}')
-    printf '%-9s %-8s %-12.3e %-12.3e %-12.3e %-12.3e %s\n' "$n" "$t" "$d" "$r" "$l" "$m" "$ratio"
+printf '%-6s %-9s %-8s %-12s %-12s %-12s %-12s %s\n' case N t "Demeter thr" "Demeter rks" LIGGGHTS LAMMPS "best Demeter / better peer"
+for case in $CASES; do
+  for n in $SIZES; do
+    runs_at "$case" "$n" || continue
+    for t in $THREADS; do
+      col() { awk -v k="$case" -v n="$n" -v t="$t" -v c="$1" '$1 == k && $2 == n && $3 == t {print $c}' "$results" | median; }
+      d=$(col 4); l=$(col 5); m=$(col 6); r=$(col 7)
+      ratio=$(awk -v d="$d" -v r="$r" -v l="$l" -v m="$m" 'BEGIN {b = (l > m) ? l : m; e = (d > r) ? d : r; printf "%.2f", e / b}')
+      printf '%-6s %-9s %-8s %-12.3e %-12.3e %-12.3e %-12.3e %s\n' "$case" "$n" "$t" "$d" "$r" "$l" "$m" "$ratio"
+    done
   done
 done

@@ -33,7 +33,19 @@ pub struct BenchOptions {
     /// the ranks to split the measured world over (`mpirun`; `None`: one rank); every rank
     /// runs the benchmark, rank 0 reports
     pub comm: Option<std::sync::Arc<dyn crate::pipeline::Comm>>,
+    /// time the 30° chute ([`CHUTE_ANGLE`], [`CHUTE_SPEED`]) instead of the bed at rest
+    /// (`run` only)
+    pub chute: bool,
 }
+
+/// Tilt of the chute's floor [°]: gravity is turned this far about y, towards +x (above the
+/// bed's friction angle, atan 0.5 = 26.6°, so the bed does not come to rest).
+pub const CHUTE_ANGLE: f64 = 30.0;
+
+/// Speed down the chute that every sphere of the settled bed is given at its start [m/s]:
+/// the whole bed moves about 9 µm a step, so the neighbour list is rebuilt every ~25 steps,
+/// as in a chute flow, and the base layer shears against the floor.
+pub const CHUTE_SPEED: f64 = 0.5;
 
 /// Figures of one benchmark run.
 #[derive(Clone, Debug)]
@@ -268,7 +280,8 @@ fn settled_bed(opts: &BenchOptions) -> Result<(Simulation, f64), BenchError> {
 fn tile(sim: &mut Simulation, tx: usize, ty: usize) {
     if let Simulation::Spatial(w) = sim {
         let src = w.state.particles.clone();
-        let mut out = src.clone();
+        let mut out = std::mem::take(&mut w.state.particles);
+        out.reserve_exact(src.len() * (tx * ty - 1));
         for ix in 0..tx {
             for iy in 0..ty {
                 if ix == 0 && iy == 0 {
@@ -293,6 +306,22 @@ fn tile(sim: &mut Simulation, tx: usize, ty: usize) {
         w.config.domain.hi.x = tx as f64 * FOOTPRINT;
         w.config.domain.hi.y = ty as f64 * FOOTPRINT;
         w.state.neighbors = crate::collision::NeighborList::new(w.state.neighbors.skin);
+        w.state.initialised = false;
+    }
+}
+
+/// Turns the settled bed into the chute: gravity turned [`CHUTE_ANGLE`] about y (its
+/// magnitude kept) and every sphere set sliding at [`CHUTE_SPEED`] along +x, as the peers'
+/// inputs do (`benches/liggghts/bench5.in`, `benches/lammps/bench5.in` with `-var chute 1`).
+fn tilt_into_chute(sim: &mut Simulation) {
+    if let Simulation::Spatial(w) = sim {
+        let g = w.config.gravity.norm();
+        let a = CHUTE_ANGLE.to_radians();
+        w.config.gravity = nalgebra::Vector3::new(g * a.sin(), 0.0, -g * a.cos());
+        for v in &mut w.state.particles.velocity {
+            v.x = CHUTE_SPEED;
+        }
+        // forces, the integrator's start and the energy ledger again, under the new gravity
         w.state.initialised = false;
     }
 }
@@ -359,15 +388,27 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport, BenchError> {
         }
         tile(&mut sim, tx, tiles / tx);
     }
+    let label = if opts.chute {
+        tilt_into_chute(&mut sim);
+        format!("{CHUTE_ANGLE}° chute at {CHUTE_SPEED} m/s")
+    } else {
+        "reference bed".into()
+    };
     decompose(&mut sim, opts)?;
-    let mut report = measure(&mut sim, opts, "reference bed".into())?;
-    let frame = sim.frame();
-    let top = frame
-        .position
-        .iter()
-        .zip(&frame.radius)
-        .map(|(p, r)| p[2] + r)
-        .fold(0.0, f64::max);
+    let mut report = measure(&mut sim, opts, label)?;
+    // read in place: a frame would copy the columns after the peak was taken
+    let top = match &sim {
+        Simulation::Spatial(w) => {
+            let p = &w.state.particles;
+            let owned = p.owned();
+            p.position[..owned]
+                .iter()
+                .zip(&p.radius[..owned])
+                .map(|(x, r)| x.z + r)
+                .fold(0.0, f64::max)
+        }
+        Simulation::Planar(_) => 0.0,
+    };
     report.bed_height = Some(match &opts.comm {
         Some(c) => crate::pipeline::ranks::max_over(&**c, top),
         None => top,
@@ -538,4 +579,56 @@ fn measure(
             .map(|(stage, t)| (stage.name(), t / total.max(f64::MIN_POSITIVE)))
             .collect(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_chute_turns_gravity_30_degrees_and_sets_the_bed_sliding_at_half_a_metre_a_second() {
+        // 300 spheres of the bed's specification, still in the air: a free fall down the
+        // tilted gravity shows its direction, and the ledger restarted under it keeps the guard
+        // quiet
+        let text = BED_SCENE.replacen("count = 10000", "count = 300", 1);
+        let scene = Scene::from_str(&text, "chute-test.toml").expect("scene");
+        let mut sim = scene.build().expect("build");
+        sim.run_steps(10).expect("steps before the tilt");
+        let before = sim.frame();
+        let vz0 = before.velocity.iter().map(|v| v[2]).sum::<f64>() / before.velocity.len() as f64;
+        tilt_into_chute(&mut sim);
+        let Simulation::Spatial(w) = &sim else {
+            panic!("the bed is 3-D")
+        };
+        let g = w.config.gravity;
+        assert!((g.norm() - 9.81).abs() < 1e-12, "|g| = {}", g.norm());
+        assert!((g.x.atan2(-g.z).to_degrees() - CHUTE_ANGLE).abs() < 1e-12);
+        assert!(
+            w.state
+                .particles
+                .velocity
+                .iter()
+                .all(|v| v.x == CHUTE_SPEED)
+        );
+        let builds = sim.neighbor_builds();
+        let steps = 300;
+        sim.run_steps(steps)
+            .expect("the chute runs without a guard trip");
+        let t = steps as f64 * sim.dt();
+        let frame = sim.frame();
+        let n = frame.velocity.len() as f64;
+        let mean = frame.velocity.iter().fold([0.0; 3], |a, v| {
+            [a[0] + v[0] / n, a[1] + v[1] / n, a[2] + v[2] / n]
+        });
+        // no sphere touches another or the floor yet: the mean velocity is the free fall's to
+        // round-off (1e-9 m/s of 0.5 m/s)
+        assert!((mean[0] - (CHUTE_SPEED + g.x * t)).abs() < 1e-9, "{mean:?}");
+        assert!((mean[2] - (vz0 + g.z * t)).abs() < 1e-9, "{mean:?}");
+        // 9 µm a step: the list is rebuilt as the bed slides (skin 0.4 mm: ~every 25 steps)
+        let rebuilt = sim.neighbor_builds() - builds;
+        assert!(
+            (8..=30).contains(&rebuilt),
+            "{rebuilt} rebuilds in {steps} steps"
+        );
+    }
 }

@@ -98,6 +98,10 @@ enum Command {
         /// Threads of the parallel stages (the reference figure is single-threaded).
         #[arg(long, default_value_t = 1)]
         threads: usize,
+        /// Time the 30° chute instead of the bed at rest: the settled bed on a floor tilted
+        /// 30° (gravity turned about y), set sliding down it at 0.5 m/s.
+        #[arg(long, conflicts_with_all = ["scene"])]
+        chute: bool,
     },
     /// Export a scene as an FMI co-simulation FMU: `demeter fmu build SCENE -o NAME.fmu
     /// [--fmi 2|3] [--cross-check DIR]` (runs the `demeter-fmu` packager installed beside this
@@ -330,7 +334,8 @@ fn main() -> ExitCode {
             steps,
             cache,
             threads,
-        } => bench(scene, resume, n, steps, cache, threads).map_err(Failure::Error),
+            chute,
+        } => bench(scene, resume, n, steps, cache, threads, chute).map_err(Failure::Error),
         Command::Study { what } => study(what).map_err(Failure::Error),
         Command::Fmu { args } => fmu(&args).map_err(Failure::Error),
     };
@@ -1401,6 +1406,7 @@ fn bench(
     steps: u64,
     cache: PathBuf,
     threads: usize,
+    chute: bool,
 ) -> Result<(), CliError> {
     if let Ok(Some(w)) = demeter::math::check_threads(threads) {
         eprintln!("warning: --threads: {w}");
@@ -1412,6 +1418,7 @@ fn bench(
         threads,
         resume,
         comm: ranks_comm(),
+        chute,
     };
     let report = if let Some(scene) = scene {
         demeter::bench::run_scene(&scene, &opts)?

@@ -472,12 +472,30 @@ pub fn rebuild_on_rank<S: Space>(
     let cutoff = 2.0 * rmax + skin;
     // 2. grid extent
     let grid = Grid::new(particles, domain, &periods, cutoff);
+    // a large rebuild frees each scratch buffer once its step is done, so that they are not
+    // all alive beside the new list and its histories (the peak of the whole run at 10⁶)
+    let large = particles.len() >= RELEASE_ROWS;
     // 3.–4. sort particles by cell, reorder them and find each cell's run
     sort_by_cell(particles, &grid, scratch, sort);
+    if large {
+        scratch.keys = Vec::new();
+    }
     // 5. new CSR
     build_rows(particles, &grid, &periods, skin, scratch, threads);
+    if large {
+        scratch.blocks = Vec::new();
+        scratch.cell_of = Vec::new();
+        scratch.cell_start = Vec::new();
+        scratch.cell_len = Vec::new();
+        scratch.order = Vec::new();
+    }
     // 6. carry histories over by pair identity
     carry_pair_history(list, scratch, threads, &particles.id, rows);
+    if large {
+        // the replaced list's rows
+        scratch.new_offsets = Vec::new();
+        scratch.new_partner = Vec::new();
+    }
     // 7. wall candidates
     wall_candidates(particles, walls, skin, threads, list, scratch, rows);
     list.travelled = 0.0;
@@ -896,6 +914,15 @@ fn carry_pair_history<S: Space>(
         list.history.append(&r.history);
     }
     let origin = rows_in.map(|r| &r.origin[..]);
+    if !list.valid && rows_in.is_none() {
+        // nothing to carry (the first build): fresh records, without the carry sources
+        let mut fresh = ContactHistory::new(list.history.layout());
+        fresh.resize(scratch.new_partner.len());
+        list.history = fresh;
+        std::mem::swap(&mut list.offsets, &mut scratch.new_offsets);
+        std::mem::swap(&mut list.partner, &mut scratch.new_partner);
+        return;
+    }
     let mut source = vec![Carry::NEW; scratch.new_partner.len()];
     let rows = crate::math::block_bounds(n, threads);
     let at: Vec<usize> = rows
@@ -957,12 +984,18 @@ fn wall_candidates<S: Space>(
     let mut wall_source = Vec::with_capacity(list.wall_pairs.len());
     // ghosts touch no wall here: their owners compute their wall contacts
     let owned = particles.owned();
-    scratch.pos3.clear();
-    scratch
-        .pos3
-        .extend(particles.position[..owned].iter().map(|&x| S::to_3(x)));
+    let pos3 = match S::as_3_slice(&particles.position[..owned]) {
+        Some(p) => p,
+        None => {
+            scratch.pos3.clear();
+            scratch
+                .pos3
+                .extend(particles.position[..owned].iter().map(|&x| S::to_3(x)));
+            &scratch.pos3
+        }
+    };
     walls.candidates(
-        &scratch.pos3,
+        pos3,
         &particles.radius[..owned],
         skin,
         threads,

@@ -69,6 +69,13 @@ impl<T: Copy> OptionalColumn<T> {
         }
     }
 
+    /// Makes room for `additional` more values when on (nothing when off).
+    pub fn reserve_exact(&mut self, additional: usize) {
+        if let Some(v) = &mut self.0 {
+            v.reserve_exact(additional);
+        }
+    }
+
     /// Reorders the values by `order` (new slot `k` takes old slot `order[k]`) when on.
     pub fn permute(&mut self, order: &[u32]) {
         if let Some(v) = &mut self.0 {

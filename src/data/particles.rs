@@ -207,6 +207,27 @@ impl<S: Space> ParticleSet<S> {
         slot
     }
 
+    /// Makes room for exactly `additional` more particles in every column, so that a set
+    /// grown by a known count holds no spare capacity (pushes alone grow the columns by
+    /// doubling: up to twice the memory, and the old and new buffer side by side while each
+    /// column grows).
+    pub fn reserve_exact(&mut self, additional: usize) {
+        self.id.reserve_exact(additional);
+        self.position.reserve_exact(additional);
+        self.velocity.reserve_exact(additional);
+        self.angular_velocity.reserve_exact(additional);
+        self.force.reserve_exact(additional);
+        self.torque.reserve_exact(additional);
+        self.radius.reserve_exact(additional);
+        self.mass.reserve_exact(additional);
+        self.inv_mass.reserve_exact(additional);
+        self.inv_inertia.reserve_exact(additional);
+        self.material.reserve_exact(additional);
+        self.side.reserve_exact(additional);
+        self.body.reserve_exact(additional);
+        self.liquid.reserve_exact(additional);
+    }
+
     /// Appends a particle and returns its slot.
     pub fn push(&mut self, p: ParticleDesc<S>) -> usize {
         let slot = self.len();

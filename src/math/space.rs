@@ -120,6 +120,9 @@ pub trait Space: Copy + Clone + Debug + Default + Send + Sync + 'static {
     fn ang_from_3(a: Vector3<f64>) -> Self::A;
     /// Embeds an angular quantity in 3-D (about z in 2-D).
     fn ang_to_3(a: Self::A) -> Vector3<f64>;
+    /// The vectors `v` as 3-D vectors without a copy where they are 3-D already (`None` in
+    /// 2-D: embed them with [`Space::to_3`]).
+    fn as_3_slice(v: &[Self::V]) -> Option<&[Vector3<f64>]>;
     /// Component `k` (0 = x, 1 = y, 2 = z) of `v`.
     fn get(v: &Self::V, k: usize) -> f64;
     /// Mutable component `k` of `v`.
@@ -157,6 +160,10 @@ impl Space for Spatial {
     #[inline]
     fn to_3(v: Self::V) -> Vector3<f64> {
         v
+    }
+    #[inline]
+    fn as_3_slice(v: &[Self::V]) -> Option<&[Vector3<f64>]> {
+        Some(v)
     }
     #[inline]
     fn ang_from_3(a: Vector3<f64>) -> Self::A {
@@ -199,6 +206,10 @@ impl Space for Planar {
     #[inline]
     fn to_3(v: Self::V) -> Vector3<f64> {
         Vector3::new(v.x, v.y, 0.0)
+    }
+    #[inline]
+    fn as_3_slice(_: &[Self::V]) -> Option<&[Vector3<f64>]> {
+        None
     }
     #[inline]
     fn ang_from_3(a: Vector3<f64>) -> Self::A {
