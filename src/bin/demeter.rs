@@ -299,7 +299,30 @@ fn launched_as() -> Option<(usize, usize)> {
     ))
 }
 
+/// Buffers from this size on get their own mapping from glibc's allocator [B].
+///
+/// By default glibc raises its mapping threshold to the size of each mapped buffer freed (up to
+/// 32 MiB), so after the first neighbour rebuild the rebuild's buffers of a few MiB to 32 MiB
+/// come from the heap, where each rebuild leaves holes the next one's differently sized buffers
+/// do not fit: the 10⁶-sphere chute (`demeter bench --n 1000000 --chute`, a rebuild every ~20
+/// steps) grew from 360 to 450 MB between rebuilds and peaked at 584 B per particle. A fixed
+/// threshold keeps every buffer of 1 MiB or more in its own mapping, handed back to the system
+/// when freed: the same run peaks at ≈ 490 B per particle, at no measurable cost in speed
+/// (a 10⁵-sphere buffer is 2.4 MB; a mapping costs its page faults once per rebuild).
+const MMAP_THRESHOLD: i32 = 1 << 20;
+
+/// Sets glibc's mapping threshold ([`MMAP_THRESHOLD`]); nothing elsewhere.
+fn tune_allocator() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: `mallopt` only changes the allocator's parameters; it is called first in `main`,
+    // before any other thread exists, and its result (0 when refused) leaves the defaults
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, MMAP_THRESHOLD);
+    }
+}
+
 fn main() -> ExitCode {
+    tune_allocator();
     // MPI lives as long as the program (a run on one rank is today's program)
     #[cfg(feature = "mpi")]
     let _universe = start_mpi();

@@ -896,6 +896,10 @@ fn slot_before(slot: u32, origin: Option<&[u32]>) -> usize {
 /// [`slot_before`] of a row new to this rank.
 const NEW_ROW: usize = usize::MAX;
 
+/// Rows whose history sources a rebuild finds at a time (≈ 0.5 MB of sources for the ~4 pairs
+/// a row of a dense bed lists).
+const CARRY_RUN_ROWS: usize = 1 << 14;
+
 /// Step 6 of [`rebuild`]: carries the pair histories over to the new list by pair identity
 /// (the old index of each new pair, and whether the sort put the pair the other way round: a
 /// history is body a's displacement or rotation relative to b, so it then belongs to the
@@ -923,48 +927,63 @@ fn carry_pair_history<S: Space>(
         std::mem::swap(&mut list.partner, &mut scratch.new_partner);
         return;
     }
-    let mut source = vec![Carry::NEW; scratch.new_partner.len()];
-    let rows = crate::math::block_bounds(n, threads);
-    let at: Vec<usize> = rows
-        .iter()
-        .map(|&i| scratch.new_offsets[i] as usize)
-        .collect();
-    let mut chunks = crate::math::split_blocks(&mut source, &at);
     let (old, new_offsets, new_partner) = (
         &scratch.old_slot,
         &scratch.new_offsets,
         &scratch.new_partner,
     );
-    let list_ref = &*list;
-    let arrived = rows_in;
-    crate::math::for_blocks(&rows, &mut chunks, |rows, chunk| {
-        let base = new_offsets[rows.start] as usize;
-        for i in rows {
-            let oi = slot_before(old[i], origin);
-            for k in new_offsets[i] as usize..new_offsets[i + 1] as usize {
-                let j = new_partner[k] as usize;
-                let oj = slot_before(old[j], origin);
-                let (a, b) = if oi < oj { (oi, oj) } else { (oj, oi) };
-                if list_ref.valid && b != NEW_ROW && a + 1 < list_ref.offsets.len() {
-                    let start = list_ref.offsets[a] as usize;
-                    let row = &list_ref.partner[start..list_ref.offsets[a + 1] as usize];
-                    if let Ok(p) = row.binary_search(&(b as u32)) {
-                        chunk[k - base] = Carry::from(start + p, oi > oj);
-                        continue;
+    let mut carried = ContactHistory::new(list.history.layout());
+    carried.resize(new_partner.len());
+    // the sources of one run of rows at a time (8 B a pair: a whole list's would sit beside
+    // both histories at the rebuild's peak)
+    let mut source = Vec::new();
+    for run in (0..n).step_by(CARRY_RUN_ROWS) {
+        let run = run..(run + CARRY_RUN_ROWS).min(n);
+        let first = new_offsets[run.start] as usize;
+        source.clear();
+        source.resize(new_offsets[run.end] as usize - first, Carry::NEW);
+        let rows: Vec<usize> = crate::math::block_bounds(run.len(), threads)
+            .into_iter()
+            .map(|i| run.start + i)
+            .collect();
+        let at: Vec<usize> = rows
+            .iter()
+            .map(|&i| new_offsets[i] as usize - first)
+            .collect();
+        let mut chunks = crate::math::split_blocks(&mut source, &at);
+        let list_ref = &*list;
+        let arrived = rows_in;
+        crate::math::for_blocks(&rows, &mut chunks, |rows, chunk| {
+            let base = new_offsets[rows.start] as usize;
+            for i in rows {
+                let oi = slot_before(old[i], origin);
+                for k in new_offsets[i] as usize..new_offsets[i + 1] as usize {
+                    let j = new_partner[k] as usize;
+                    let oj = slot_before(old[j], origin);
+                    let (a, b) = if oi < oj { (oi, oj) } else { (oj, oi) };
+                    if list_ref.valid && b != NEW_ROW && a + 1 < list_ref.offsets.len() {
+                        let start = list_ref.offsets[a] as usize;
+                        let row = &list_ref.partner[start..list_ref.offsets[a + 1] as usize];
+                        if let Ok(p) = row.binary_search(&(b as u32)) {
+                            chunk[k - base] = Carry::from(start + p, oi > oj);
+                            continue;
+                        }
                     }
-                }
-                if let Some(r) = arrived {
-                    let (ii, ij) = (ids[i], ids[j]);
-                    if let Some(&e) = r.pairs.get(&(ii, ij)) {
-                        chunk[k - base] = Carry::from(arrived_at + e, false);
-                    } else if let Some(&e) = r.pairs.get(&(ij, ii)) {
-                        chunk[k - base] = Carry::from(arrived_at + e, true);
+                    if let Some(r) = arrived {
+                        let (ii, ij) = (ids[i], ids[j]);
+                        if let Some(&e) = r.pairs.get(&(ii, ij)) {
+                            chunk[k - base] = Carry::from(arrived_at + e, false);
+                        } else if let Some(&e) = r.pairs.get(&(ij, ii)) {
+                            chunk[k - base] = Carry::from(arrived_at + e, true);
+                        }
                     }
                 }
             }
-        }
-    });
-    list.history = list.history.carried(&source, threads);
+        });
+        list.history
+            .carry_into(&source, &mut carried, first, threads);
+    }
+    list.history = carried;
     std::mem::swap(&mut list.offsets, &mut scratch.new_offsets);
     std::mem::swap(&mut list.partner, &mut scratch.new_partner);
 }
@@ -1111,55 +1130,59 @@ mod tests {
 
     #[test]
     fn contact_history_follows_the_pair_across_reordering_rebuilds() {
-        let mut p = cloud(400, 9, 10.0);
-        let domain = Domain::<Spatial> {
-            lo: Vector3::zeros(),
-            hi: Vector3::new(10.0, 10.0, 10.0),
-            periodic: [true, false, false],
-        };
-        let mut l = NeighborList::new(0.4);
-        let mut scratch = GridScratch::default();
-        rebuild(
-            &mut p,
-            &WallSet::default(),
-            &domain,
-            &mut l,
-            &mut scratch,
-            false,
-            1,
-        );
-        // tag each pair's history with its ids
-        // antisymmetric tag: the history of (i, j) seen from row i is −(that seen from j)
-        let tag = |a: u64, b: u64| {
-            Vector3::new(a as f64 - b as f64, (a * a) as f64 - (b * b) as f64, 0.0)
-        };
-        for i in 0..p.len() {
-            for k in l.offsets[i] as usize..l.offsets[i + 1] as usize {
-                let j = l.partner[k] as usize;
-                l.history.shear[k] = tag(p.id[i], p.id[j]);
+        // 4·10⁴ rows: the histories are carried in several runs of CARRY_RUN_ROWS rows
+        for (n, len, threads) in [(400, 10.0, 1), (40_000, 46.4, 2)] {
+            assert!(n < CARRY_RUN_ROWS || n > 2 * CARRY_RUN_ROWS);
+            let mut p = cloud(n, 9, len);
+            let domain = Domain::<Spatial> {
+                lo: Vector3::zeros(),
+                hi: Vector3::new(len, len, len),
+                periodic: [true, false, false],
+            };
+            let mut l = NeighborList::new(0.4);
+            let mut scratch = GridScratch::default();
+            rebuild(
+                &mut p,
+                &WallSet::default(),
+                &domain,
+                &mut l,
+                &mut scratch,
+                false,
+                1,
+            );
+            // tag each pair's history with its ids
+            // antisymmetric tag: the history of (i, j) seen from row i is −(that seen from j)
+            let tag = |a: u64, b: u64| {
+                Vector3::new(a as f64 - b as f64, (a * a) as f64 - (b * b) as f64, 0.0)
+            };
+            for i in 0..p.len() {
+                for k in l.offsets[i] as usize..l.offsets[i + 1] as usize {
+                    let j = l.partner[k] as usize;
+                    l.history.shear[k] = tag(p.id[i], p.id[j]);
+                }
             }
-        }
-        let before = l.pairs();
-        // sort by cell: slots change, pairs do not
-        rebuild(
-            &mut p,
-            &WallSet::default(),
-            &domain,
-            &mut l,
-            &mut scratch,
-            true,
-            1,
-        );
-        assert_eq!(l.pairs(), before);
-        let mut moved = false;
-        for i in 0..p.len() {
-            moved |= p.id[i] != i as u64;
-            for k in l.offsets[i] as usize..l.offsets[i + 1] as usize {
-                let j = l.partner[k] as usize;
-                assert_eq!(l.history.shear[k], tag(p.id[i], p.id[j]));
+            let before = l.pairs();
+            // sort by cell: slots change, pairs do not
+            rebuild(
+                &mut p,
+                &WallSet::default(),
+                &domain,
+                &mut l,
+                &mut scratch,
+                true,
+                threads,
+            );
+            assert_eq!(l.pairs(), before);
+            let mut moved = false;
+            for i in 0..p.len() {
+                moved |= p.id[i] != i as u64;
+                for k in l.offsets[i] as usize..l.offsets[i + 1] as usize {
+                    let j = l.partner[k] as usize;
+                    assert_eq!(l.history.shear[k], tag(p.id[i], p.id[j]));
+                }
             }
+            assert!(moved, "the cell sort should have reordered the particles");
         }
-        assert!(moved, "the cell sort should have reordered the particles");
     }
 
     #[test]

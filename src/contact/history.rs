@@ -235,43 +235,51 @@ impl<S: Space> ContactHistory<S> {
     /// stored the other way round: a shear displacement or a rolling moment is body a's
     /// relative to b); [`Carry::NEW`] is a new contact.
     pub fn carried(&self, source: &[Carry], threads: usize) -> Self {
+        let mut out = Self::new(self.layout);
+        out.resize(source.len());
+        self.carry_into(source, &mut out, 0, threads);
+        out
+    }
+
+    /// Writes entries `at .. at + source.len()` of `out` (a history of this layout) as
+    /// [`ContactHistory::carried`] would: a rebuild carries its list in runs of rows, so that
+    /// only one run's sources are alive at a time beside the two histories.
+    pub fn carry_into(&self, source: &[Carry], out: &mut Self, at: usize, threads: usize) {
         let l = self.layout;
-        let len = source.len();
-        let mut out = Self::new(l);
+        let r = at..at + source.len();
         // each entry is copied alone, so every thread count gives the same history
-        out.shear = vec![S::V::zero(); len];
-        fill_blocks(&mut out.shear, threads, |k| match source[k].get() {
-            Some((k, flip)) => {
-                let h = self.shear[k];
-                if flip { -h } else { h }
-            }
-            None => S::V::zero(),
-        });
-        if l.rolling {
-            out.rolling = vec![S::A::zero(); len];
-            fill_blocks(&mut out.rolling, threads, |k| match source[k].get() {
+        fill_blocks(&mut out.shear[r.clone()], threads, |k| {
+            match source[k].get() {
                 Some((k, flip)) => {
-                    let h = self.rolling[k];
+                    let h = self.shear[k];
                     if flip { -h } else { h }
                 }
-                None => S::A::zero(),
+                None => S::V::zero(),
+            }
+        });
+        if l.rolling {
+            fill_blocks(&mut out.rolling[r.clone()], threads, |k| {
+                match source[k].get() {
+                    Some((k, flip)) => {
+                        let h = self.rolling[k];
+                        if flip { -h } else { h }
+                    }
+                    None => S::A::zero(),
+                }
             });
         }
         if l.bond {
-            out.bond = vec![Bond::default(); len];
-            fill_blocks(&mut out.bond, threads, |k| {
+            fill_blocks(&mut out.bond[r.clone()], threads, |k| {
                 source[k]
                     .get()
                     .map_or(Bond::default(), |(k, _)| self.bond[k])
             });
         }
         if l.normal {
-            out.normal = vec![0.0; len];
-            fill_blocks(&mut out.normal, threads, |k| {
+            fill_blocks(&mut out.normal[r], threads, |k| {
                 source[k].get().map_or(0.0, |(k, _)| self.normal[k])
             });
         }
-        out
     }
 
     /// Appends the entries of `other` (of the same layout) after this history's.
