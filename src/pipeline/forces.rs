@@ -93,8 +93,89 @@ struct RowBody<S: Space> {
     mat: u16,
 }
 
-/// Pair forces of the neighbour-list rows `rows` into `force`/`torque` (indexed by slot);
-/// `hist` is the history block of those rows.
+/// Where the pair pass adds its forces [N] and torques [N·m]: row `i`'s own sums once a row,
+/// and each partner `j`'s share of a pair as it is found (`j > i`: a half list).
+trait PairSums<S: Space> {
+    /// Adds row `i`'s sums of all its pairs.
+    fn row(&mut self, i: usize, f: S::V, t: S::A);
+    /// Subtracts `f` from partner `j`'s force.
+    fn sub_force(&mut self, j: usize, f: S::V);
+    /// Adds `t` to partner `j`'s torque.
+    fn add_torque(&mut self, j: usize, t: S::A);
+    /// Subtracts `t` from partner `j`'s torque.
+    fn sub_torque(&mut self, j: usize, t: S::A);
+}
+
+/// The serial pass: straight into the columns (indexed by slot).
+struct AllRows<'a, S: Space> {
+    force: &'a mut [S::V],
+    torque: &'a mut [S::A],
+}
+
+impl<S: Space> PairSums<S> for AllRows<'_, S> {
+    #[inline(always)]
+    fn row(&mut self, i: usize, f: S::V, t: S::A) {
+        self.force[i] += f;
+        self.torque[i] += t;
+    }
+    #[inline(always)]
+    fn sub_force(&mut self, j: usize, f: S::V) {
+        self.force[j] -= f;
+    }
+    #[inline(always)]
+    fn add_torque(&mut self, j: usize, t: S::A) {
+        self.torque[j] += t;
+    }
+    #[inline(always)]
+    fn sub_torque(&mut self, j: usize, t: S::A) {
+        self.torque[j] -= t;
+    }
+}
+
+/// One block of the threaded pass: it owns the rows `start ..` of its slices and adds into
+/// them directly; a partner beyond them (a pair across the block's end) goes to the spill
+/// lists, added after every block is done, block by block in order. Rows are sorted along a
+/// space-filling curve, so only the pairs across a block's boundary spill (a few % at 10⁵),
+/// and no block needs a buffer of every particle's force.
+struct BlockRows<'a, S: Space> {
+    start: usize,
+    force: &'a mut [S::V],
+    torque: &'a mut [S::A],
+    force_spill: &'a mut Vec<(u32, S::V)>,
+    torque_spill: &'a mut Vec<(u32, S::A)>,
+}
+
+impl<S: Space> PairSums<S> for BlockRows<'_, S> {
+    #[inline(always)]
+    fn row(&mut self, i: usize, f: S::V, t: S::A) {
+        self.force[i - self.start] += f;
+        self.torque[i - self.start] += t;
+    }
+    #[inline(always)]
+    fn sub_force(&mut self, j: usize, f: S::V) {
+        match self.force.get_mut(j - self.start) {
+            Some(x) => *x -= f,
+            None => self.force_spill.push((j as u32, -f)),
+        }
+    }
+    #[inline(always)]
+    fn add_torque(&mut self, j: usize, t: S::A) {
+        match self.torque.get_mut(j - self.start) {
+            Some(x) => *x += t,
+            None => self.torque_spill.push((j as u32, t)),
+        }
+    }
+    #[inline(always)]
+    fn sub_torque(&mut self, j: usize, t: S::A) {
+        match self.torque.get_mut(j - self.start) {
+            Some(x) => *x -= t,
+            None => self.torque_spill.push((j as u32, -t)),
+        }
+    }
+}
+
+/// Pair forces of the neighbour-list rows `rows` into `sums`; `hist` is the history block of
+/// those rows.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn pair_rows<
@@ -112,8 +193,7 @@ fn pair_rows<
     mut hist: HistoryBlock<'_, S>,
     events: &mut Vec<BondEvent>,
     rows: std::ops::Range<usize>,
-    force: &mut [S::V],
-    torque: &mut [S::A],
+    sums: &mut impl PairSums<S>,
     table: &MaterialPairTable,
     periods: &[f64; 3],
     dt: f64,
@@ -153,7 +233,7 @@ fn pair_rows<
                     let nrm = d * (1.0 / dist2.sqrt());
                     let f = nrm * fa;
                     fi += f;
-                    force[j] -= f;
+                    sums.sub_force(j, f);
                     stats.adhesion_power += fa * (me.v - vel[j]).inner(nrm);
                 }
                 continue;
@@ -172,17 +252,16 @@ fn pair_rows<
             if T::ACTIVE {
                 let tq = S::cross_vv(nrm, out.tangential);
                 ti += tq * ai;
-                torque[j] += tq * aj;
+                sums.add_torque(j, tq * aj);
             }
             if R::ACTIVE {
                 ti += out.rolling;
-                torque[j] -= out.rolling;
+                sums.sub_torque(j, out.rolling);
             }
             fi += out.force;
-            force[j] -= out.force;
+            sums.sub_force(j, out.force);
         }
-        force[i] += fi;
-        torque[i] += ti;
+        sums.row(i, fi, ti);
     }
     stats
 }
@@ -308,8 +387,10 @@ fn separated<S: Space, N: NormalLaw, T: TangentialLaw, R: RollingLaw, A: Adhesio
 /// Per-thread accumulators of the parallel pair loop (pipeline scratch).
 #[derive(Clone, Debug)]
 pub struct ThreadBuffers<S: Space> {
-    force: Vec<Vec<S::V>>,
-    torque: Vec<Vec<S::A>>,
+    /// per pair-pass block: its pairs' force [N] on partners beyond its rows
+    force: Vec<Vec<(u32, S::V)>>,
+    /// per pair-pass block: its pairs' torque [N·m] on partners beyond its rows
+    torque: Vec<Vec<(u32, S::A)>>,
     hits: Vec<WallHit>,
     /// per wall-resolution block: its hits and its mesh claims
     wall_parts: Vec<(Vec<WallHit>, Vec<Claim>)>,
@@ -431,8 +512,7 @@ impl<S: Space, N: NormalLaw, T: TangentialLaw, R: RollingLaw, A: AdhesionLaw>
         hist: HistoryBlock<'_, S>,
         events: &mut Vec<BondEvent>,
         rows: std::ops::Range<usize>,
-        force: &mut [S::V],
-        torque: &mut [S::A],
+        sums: &mut impl PairSums<S>,
     ) -> RowStats {
         pair_rows::<S, N, T, R, A, PERIODIC>(
             self.law,
@@ -442,8 +522,7 @@ impl<S: Space, N: NormalLaw, T: TangentialLaw, R: RollingLaw, A: AdhesionLaw>
             hist,
             events,
             rows,
-            force,
-            torque,
+            sums,
             self.table,
             self.periods,
             self.dt,
@@ -451,8 +530,9 @@ impl<S: Space, N: NormalLaw, T: TangentialLaw, R: RollingLaw, A: AdhesionLaw>
     }
 
     /// The pair pass over the `n` rows in `threads` (> 1) blocks of equal pair counts, each
-    /// accumulating into its own buffers of `buffers`, which are then added to `force` [N] /
-    /// `torque` [N·m] in block order.
+    /// adding into its own rows of `force` [N] / `torque` [N·m] and spilling its pairs' shares
+    /// beyond them ([`BlockRows`]), which are then added in block order: the same bits for a
+    /// given thread count.
     fn blocks<const PERIODIC: bool>(
         &self,
         threads: usize,
@@ -484,43 +564,43 @@ impl<S: Space, N: NormalLaw, T: TangentialLaw, R: RollingLaw, A: AdhesionLaw>
         let hist_blocks = history.blocks(&lens);
         buffers.events.resize_with(threads, Vec::new);
         let mut results: Vec<RowStats> = vec![RowStats::default(); threads];
+        let force_parts = crate::math::split_blocks(&mut force[..n], &bounds);
+        let torque_parts = crate::math::split_blocks(&mut torque[..n], &bounds);
         rayon::scope(|s| {
-            for (((((hist, ev), fbuf), tbuf), res), t) in hist_blocks
+            for (((((((hist, ev), fs), ts), res), t), fpart), tpart) in hist_blocks
                 .into_iter()
                 .zip(buffers.events.iter_mut())
                 .zip(buffers.force.iter_mut())
                 .zip(buffers.torque.iter_mut())
                 .zip(results.iter_mut())
                 .zip(0..threads)
+                .zip(force_parts)
+                .zip(torque_parts)
             {
                 let rows = bounds[t]..bounds[t + 1];
                 s.spawn(move |_| {
-                    fbuf.clear();
-                    fbuf.resize(n, S::V::zero());
-                    tbuf.clear();
-                    tbuf.resize(n, S::A::zero());
-                    *res = self.rows::<PERIODIC>(hist, ev, rows, fbuf, tbuf);
+                    fs.clear();
+                    ts.clear();
+                    let mut sums = BlockRows::<S> {
+                        start: rows.start,
+                        force: fpart,
+                        torque: tpart,
+                        force_spill: fs,
+                        torque_spill: ts,
+                    };
+                    *res = self.rows::<PERIODIC>(hist, ev, rows, &mut sums);
                 });
             }
         });
-        // the blocks' sums, particle by particle in block order (so the same bits for a given
-        // thread count), added in parallel over particle ranges
-        let parts = crate::math::block_bounds(n, threads);
-        let mut chunks: Vec<_> = crate::math::split_blocks(force, &parts)
-            .into_iter()
-            .zip(crate::math::split_blocks(torque, &parts))
-            .collect();
-        let (bf, bt) = (&buffers.force, &buffers.torque);
-        crate::math::for_blocks(&parts, &mut chunks, |rows, (fc, tc)| {
-            for t in 0..threads {
-                for (f, b) in fc.iter_mut().zip(&bf[t][rows.clone()]) {
-                    *f += *b;
-                }
-                for (q, b) in tc.iter_mut().zip(&bt[t][rows.clone()]) {
-                    *q += *b;
-                }
+        // the shares of pairs across a block's end, block by block in order
+        for t in 0..threads {
+            for &(j, f) in &buffers.force[t] {
+                force[j as usize] += f;
             }
-        });
+            for &(j, q) in &buffers.torque[t] {
+                torque[j as usize] += q;
+            }
+        }
         let mut agg = RowStats::default();
         for r in results {
             agg.contacts += r.contacts;
@@ -689,8 +769,10 @@ fn pair_pass<
             list.history.block(),
             buffers.events.first_mut().unwrap_or(&mut spare),
             0..n,
-            &mut p.force,
-            &mut p.torque,
+            &mut AllRows::<S> {
+                force: &mut p.force,
+                torque: &mut p.torque,
+            },
         )
     } else {
         pass.blocks::<PERIODIC>(
