@@ -1132,7 +1132,7 @@ mod tests {
     fn contact_history_follows_the_pair_across_reordering_rebuilds() {
         // 4·10⁴ rows: the histories are carried in several runs of CARRY_RUN_ROWS rows
         for (n, len, threads) in [(400, 10.0, 1), (40_000, 46.4, 2)] {
-            assert!(n < CARRY_RUN_ROWS || n > 2 * CARRY_RUN_ROWS);
+            assert!(!(CARRY_RUN_ROWS..=2 * CARRY_RUN_ROWS).contains(&n));
             let mut p = cloud(n, 9, len);
             let domain = Domain::<Spatial> {
                 lo: Vector3::zeros(),
