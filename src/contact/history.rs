@@ -118,6 +118,19 @@ impl<S: Space> Default for Spare<S> {
     }
 }
 
+/// `out[k]` = entry `source[k]` of `from`, negated when the pair is now stored the other way
+/// round (a shear displacement or a rolling moment is body a's relative to b); zero for a new
+/// contact.
+fn carry_signed<T: Linear>(out: &mut [T], from: &[T], source: &[Carry], threads: usize) {
+    fill_blocks(out, threads, |k| match source[k].get() {
+        Some((k, flip)) => {
+            let h = from[k];
+            if flip { -h } else { h }
+        }
+        None => T::zero(),
+    });
+}
+
 impl<S: Space> Default for ContactHistory<S> {
     fn default() -> Self {
         Self::new(HistoryLayout {
@@ -248,25 +261,9 @@ impl<S: Space> ContactHistory<S> {
         let l = self.layout;
         let r = at..at + source.len();
         // each entry is copied alone, so every thread count gives the same history
-        fill_blocks(&mut out.shear[r.clone()], threads, |k| {
-            match source[k].get() {
-                Some((k, flip)) => {
-                    let h = self.shear[k];
-                    if flip { -h } else { h }
-                }
-                None => S::V::zero(),
-            }
-        });
+        carry_signed(&mut out.shear[r.clone()], &self.shear, source, threads);
         if l.rolling {
-            fill_blocks(&mut out.rolling[r.clone()], threads, |k| {
-                match source[k].get() {
-                    Some((k, flip)) => {
-                        let h = self.rolling[k];
-                        if flip { -h } else { h }
-                    }
-                    None => S::A::zero(),
-                }
-            });
+            carry_signed(&mut out.rolling[r.clone()], &self.rolling, source, threads);
         }
         if l.bond {
             fill_blocks(&mut out.bond[r.clone()], threads, |k| {
